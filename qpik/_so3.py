@@ -1,0 +1,44 @@
+"""Small SO(3) helpers for the per-tick hot path (rotation vectors, Jacobians).
+
+mink's ``SO3`` implements the same maps on objects; here they act on plain arrays
+so that one tick allocates almost nothing. Tests check both against mink and against
+finite differences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """``[v]×``, the 3×3 matrix with ``[v]× w = v × w``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""Inverse right and left Jacobians of SO(3) at rotation vector ``phi`` (rad).
+
+    .. math::
+
+        J_r^{-1}(\phi) = I + \tfrac12[\phi]_\times + c(\theta)[\phi]_\times^2,\quad
+        J_l^{-1}(\phi) = I - \tfrac12[\phi]_\times + c(\theta)[\phi]_\times^2,\\
+        c(\theta) = \frac{1}{\theta^2} - \frac{\cot(\theta/2)}{2\theta},
+        \quad \theta = \|\phi\|,
+
+    with the series :math:`c = 1/12 + \theta^2/720` near zero. They satisfy
+    :math:`\log(\exp(\phi)\exp(\delta)) \approx \phi + J_r^{-1}(\phi)\delta` and
+    :math:`\log(\exp(\delta)\exp(\phi)) \approx \phi + J_l^{-1}(\phi)\delta`.
+    """
+    theta2 = float(phi @ phi)
+    if theta2 < 1e-8:
+        c = 1.0 / 12.0 + theta2 / 720.0
+    else:
+        theta = np.sqrt(theta2)
+        c = 1.0 / theta2 - 1.0 / (2.0 * theta * np.tan(0.5 * theta))
+    S = skew(phi)
+    S2c = c * (S @ S)
+    S2c[0, 0] += 1.0
+    S2c[1, 1] += 1.0
+    S2c[2, 2] += 1.0
+    half = 0.5 * S
+    return S2c + half, S2c - half

@@ -1,0 +1,48 @@
+"""Backend interface: solve the box-constrained QP of one tick."""
+
+from __future__ import annotations
+
+import abc
+from typing import Any
+
+import numpy as np
+
+from ..problem import Problem
+
+BIG = 1e20
+"""Stand-in for an infinite bound, for solvers that want finite numbers."""
+
+
+class BackendFailure(Exception):
+    """Raised by a backend that did not find a finite solution (internal)."""
+
+    def __init__(self, status: str):
+        super().__init__(status)
+        self.status = status
+
+
+class Backend(abc.ABC):
+    """One QP solver behind qpik's seam.
+
+    Attributes:
+        name: The name it is chosen by (``Solver(backend=name)``).
+        exact: True for active-set/direct solvers whose answer is exact to rounding;
+            False for first-order or interior-point ones (osqp, proxqp, clarabel), whose
+            answer meets tolerances and is then projected onto the box by the Solver.
+    """
+
+    name: str = ""
+    exact: bool = True
+
+    def __init__(self, **settings: Any):
+        self.settings = dict(settings)
+
+    @abc.abstractmethod
+    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+        """Minimiser of ``problem`` (warm start ``x0``); raise BackendFailure if none."""
+
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget any warm-start state."""
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"

@@ -1,0 +1,88 @@
+r"""Closed-form solution of the unconstrained problem (no bounds).
+
+.. math::
+
+    \dot q^\star = \arg\min \tfrac12\|A\dot q - b\|^2 + \tfrac12 \dot q^T D \dot q
+
+- :math:`D = \lambda^2 I` with the SVD :math:`A = U \Sigma V^T`:
+  :math:`\dot q^\star = V\,\mathrm{diag}\!\big(\sigma_i/(\sigma_i^2+\lambda^2)\big)\,U^T b`.
+  For λ = 0 this is the minimum-norm least-squares solution :math:`A^+ b` (singular
+  values below ``max(m, n)·eps·σ_max`` are dropped, as in ``numpy.linalg.pinv``); for
+  λ > 0 it equals :math:`A^T(AA^T + \lambda^2 I)^{-1} b` (damped least squares).
+- :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
+  the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
+  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, by Cholesky.
+- general diagonal :math:`D \ge 0`: minimum-norm solution of
+  :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..problem import Problem
+
+_RTOL = np.finfo(float).eps
+
+
+def svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thin SVD ``U, s, Vt`` of ``A``."""
+    return np.linalg.svd(A, full_matrices=False)
+
+
+def dls_from_svd(
+    U: np.ndarray, s: np.ndarray, Vt: np.ndarray, b: np.ndarray, lam2: float
+) -> np.ndarray:
+    """:math:`V\\,\\mathrm{diag}(\\sigma/(\\sigma^2+\\lambda^2))\\,U^T b` (pinv for λ=0)."""
+    if lam2 > 0.0:
+        gain = s / (s * s + lam2)
+    else:
+        cutoff = (max(U.shape[0], Vt.shape[1]) * _RTOL * s[0]) if s.size else 0.0
+        gain = np.zeros_like(s)
+        keep = s > cutoff
+        gain[keep] = 1.0 / s[keep]
+    return Vt.T @ (gain * (U.T @ b))
+
+
+def solve_unconstrained(
+    problem: Problem,
+    factors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
+    """The unconstrained minimiser (see module docstring).
+
+    Args:
+        problem: The tick's problem; its bounds are ignored.
+        factors: ``svd(problem.A)`` if the caller already has it.
+    """
+    A, b, d = problem.A, problem.b, problem.diag
+    m, n = A.shape
+    lam2 = float(d[0]) if n else 0.0
+    uniform = bool(np.all(d == lam2))
+    if uniform:
+        if m == 0:
+            return np.zeros(n)
+        if factors is not None or lam2 <= 1e-10:
+            U, s, Vt = factors if factors is not None else svd(A)
+            return dls_from_svd(U, s, Vt, b, lam2)
+        if m <= n:
+            G = A @ A.T
+            G.flat[:: m + 1] += lam2
+            return A.T @ _spd_solve(G, b)
+        G = A.T @ A
+        G.flat[:: n + 1] += lam2
+        return _spd_solve(G, A.T @ b)
+    if np.all(d > 1e-10):
+        G = A.T @ A
+        G.flat[:: n + 1] += d
+        return _spd_solve(G, A.T @ b)
+    aug = np.vstack([A, np.diag(np.sqrt(d))])
+    rhs = np.concatenate([b, np.zeros(n)])
+    U, s, Vt = svd(aug)
+    return dls_from_svd(U, s, Vt, rhs, 0.0)
+
+
+def _spd_solve(G: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Solve ``G x = r`` for symmetric positive definite G (Cholesky)."""
+    L = np.linalg.cholesky(G)
+    y = np.linalg.solve(L, r)
+    return np.linalg.solve(L.T, y)

@@ -1,0 +1,77 @@
+"""OSQP (ADMM) through its own persistent ``osqp.OSQP`` object."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import osqp
+from scipy import sparse
+
+from ..problem import Problem
+from .base import BIG, Backend, BackendFailure
+
+DEFAULTS: dict[str, Any] = {
+    "eps_abs": 1e-7,
+    "eps_rel": 1e-7,
+    "polishing": True,
+    "max_iter": 4000,
+    "verbose": False,
+    "warm_starting": True,
+    # qpik problems are small and well conditioned; without scaling OSQP meets its
+    # tolerances on the unscaled problem (with scaling, an unconstrained optimum was
+    # off by ~1e-5).
+    "scaling": 0,
+}
+
+
+class OsqpBackend(Backend):
+    """Persistent OSQP workspace with a dense upper-triangular P and A = I (bounds).
+
+    Only the numeric values change between ticks (``update(Px=..., q=..., l=...,
+    u=...)``) and the last primal/dual solution warm-starts the next solve.
+    Tolerances default to 1e-7 with polishing, so that active sets are identified
+    and answers agree with the exact solvers; the Solver then projects onto the box.
+    """
+
+    name = "osqp"
+    exact = False
+
+    def __init__(self, **settings: Any):
+        super().__init__(**{**DEFAULTS, **settings})
+        self._solver: osqp.OSQP | None = None
+        self._n = -1
+
+    def reset(self) -> None:
+        self._solver = None
+
+    def _setup(self, H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        n = H.shape[0]
+        # Upper triangle, column by column: (row j, col i) for j <= i.
+        cols, rows = np.tril_indices(n)
+        self._rows, self._cols = rows, cols
+        indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+        P = sparse.csc_matrix((H[rows, cols], rows, indptr), shape=(n, n))
+        A = sparse.identity(n, format="csc")
+        self._solver = osqp.OSQP()
+        self._solver.setup(P=P, q=c, A=A, l=lo, u=hi, **self.settings)
+        self._n = n
+
+    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+        H, c = problem.hessian(), problem.gradient()
+        lo = np.clip(problem.lower, -BIG, BIG)
+        hi = np.clip(problem.upper, -BIG, BIG)
+        try:
+            if self._solver is None or self._n != problem.nv:
+                self._setup(H, c, lo, hi)
+            else:
+                self._solver.update(Px=H[self._rows, self._cols], q=c, l=lo, u=hi)
+            res = self._solver.solve()
+        except Exception as exc:
+            self._solver = None
+            raise BackendFailure(f"osqp raised {type(exc).__name__}: {exc}") from exc
+        status = int(res.info.status_val)
+        if status not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
+            self._solver = None
+            raise BackendFailure(f"osqp status {res.info.status}")
+        return np.array(res.x)

@@ -1,0 +1,59 @@
+"""ProxQP (proxsuite, dense) through its own persistent ``proxqp.dense.QP``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import proxsuite
+
+from ..problem import Problem
+from .base import BIG, Backend, BackendFailure
+
+DEFAULTS: dict[str, Any] = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000}
+
+
+class ProxqpBackend(Backend):
+    """Persistent dense ProxQP with native box constraints, warm-started from the
+    previous result. Tolerance 1e-9 by default; the Solver projects onto the box."""
+
+    name = "proxqp"
+    exact = False
+
+    def __init__(self, **settings: Any):
+        super().__init__(**{**DEFAULTS, **settings})
+        self._qp: Any = None
+        self._n = -1
+
+    def reset(self) -> None:
+        self._qp = None
+
+    def _setup(self, H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+        n = H.shape[0]
+        qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+        for key, value in self.settings.items():
+            setattr(qp.settings, key, value)
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.init(H, c, None, None, None, None, None, lo, hi)
+        self._qp, self._n = qp, n
+
+    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+        H, c = problem.hessian(), problem.gradient()
+        lo = np.clip(problem.lower, -BIG, BIG)
+        hi = np.clip(problem.upper, -BIG, BIG)
+        try:
+            if self._qp is None or self._n != problem.nv:
+                self._setup(H, c, lo, hi)
+            else:
+                self._qp.update(H=H, g=c, l_box=lo, u_box=hi)
+            self._qp.solve()
+            res = self._qp.results
+        except Exception as exc:
+            self._qp = None
+            raise BackendFailure(f"proxqp raised {type(exc).__name__}: {exc}") from exc
+        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(
+            np.isfinite(res.x)
+        ):
+            self._qp = None
+            raise BackendFailure(f"proxqp status {res.info.status}")
+        return np.array(res.x)

@@ -1,0 +1,118 @@
+"""Robot configuration: mink's ``Configuration`` with qpik's input checks.
+
+qpik has no kinematics engine of its own. :class:`Configuration` *is* a
+``mink.Configuration`` (forward kinematics with ``mj_kinematics`` + ``mj_comPos``,
+MuJoCo Jacobians, ``q ← q ⊕ v·dt`` with ``mj_integratePos``); the thin subclass only
+rejects bad input (NaN/inf, wrong shapes, ``dt ≤ 0``, unknown keyframes) with a
+:class:`~qpik.QpikError` *before* any state changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mink
+import mujoco
+import numpy as np
+
+from .exceptions import InvalidFrameError, InvalidJointError, UnknownNameError
+from .validation import check_dt, check_vector
+
+FRAME_TYPES = ("body", "site", "geom")
+_FRAME_OBJ = {
+    "body": mujoco.mjtObj.mjOBJ_BODY,
+    "site": mujoco.mjtObj.mjOBJ_SITE,
+    "geom": mujoco.mjtObj.mjOBJ_GEOM,
+}
+_SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+_FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
+
+
+def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
+    names = (mujoco.mj_id2name(model, obj, i) for i in range(count))
+    return [n for n in names if n]
+
+
+def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
+    """Id of frame ``frame_name`` of type ``frame_type`` ("body", "site" or "geom").
+
+    Raises:
+        UnknownNameError: ``frame_type`` is not a frame type.
+        InvalidFrameError: no such frame; the message lists the valid names.
+    """
+    if frame_type not in _FRAME_OBJ:
+        raise UnknownNameError("frame type", frame_type, FRAME_TYPES)
+    obj = _FRAME_OBJ[frame_type]
+    fid = mujoco.mj_name2id(model, obj, frame_name)
+    if fid < 0:
+        count = getattr(model, _FRAME_COUNT[frame_type])
+        raise InvalidFrameError(frame_type, frame_name, _names(model, obj, count))
+    return fid
+
+
+def joint_dof_indices(model: mujoco.MjModel, joint_names: Sequence[str]) -> list[int]:
+    """Tangent-space index (``dofadr``) of each named scalar (hinge/slide) joint.
+
+    Raises:
+        InvalidJointError: a name is not a joint of the model (valid names listed), or
+            names a free/ball joint (several degrees of freedom).
+    """
+    valid = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    dofs = []
+    for name in joint_names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise InvalidJointError("joint", name, valid)
+        if int(model.jnt_type[jid]) not in _SCALAR:
+            scalar = [n for n in valid if int(model.jnt_type[model.joint(n).id]) in _SCALAR]
+            raise InvalidJointError("scalar (hinge/slide) joint", name, scalar)
+        dofs.append(int(model.jnt_dofadr[jid]))
+    return dofs
+
+
+class Configuration(mink.Configuration):
+    """A MuJoCo model and data with forward kinematics kept up to date (mink's).
+
+    Args:
+        model: MuJoCo model.
+        q: Initial configuration (``nq``); ``None`` uses ``model.qpos0``.
+    """
+
+    def __init__(self, model: mujoco.MjModel, q: np.ndarray | None = None):
+        if q is not None:
+            q = check_vector(q, model.nq, "q")
+        super().__init__(model, q)
+
+    @classmethod
+    def from_keyframe(cls, model: mujoco.MjModel, key_name: str) -> Configuration:
+        """A configuration at keyframe ``key_name`` (e.g. ``"home"``)."""
+        cfg = cls(model)
+        cfg.update_from_keyframe(key_name)
+        return cfg
+
+    def update(self, q: np.ndarray | None = None) -> None:
+        """Set ``q`` (rad, m; shape ``nq``) if given, then run forward kinematics."""
+        if q is not None:
+            q = check_vector(q, self.model.nq, "q")
+        super().update(q)
+
+    def update_from_keyframe(self, key_name: str) -> None:
+        """Set ``q`` from a keyframe of the model, by name."""
+        kid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, key_name)
+        if kid < 0:
+            raise UnknownNameError(
+                "keyframe", key_name, _names(self.model, mujoco.mjtObj.mjOBJ_KEY, self.model.nkey)
+            )
+        super().update(self.model.key_qpos[kid].copy())
+
+    def integrate_inplace(self, velocity: np.ndarray, dt: float) -> None:
+        """``q ← q ⊕ velocity·dt`` (velocity in rad/s, m/s; dt in s), then FK."""
+        velocity = check_vector(velocity, self.model.nv, "velocity")
+        check_dt(dt)
+        super().integrate_inplace(velocity, dt)
+
+    def integrate(self, velocity: np.ndarray, dt: float) -> np.ndarray:
+        """The configuration ``q ⊕ velocity·dt``, without changing this one."""
+        velocity = check_vector(velocity, self.model.nv, "velocity")
+        check_dt(dt)
+        return super().integrate(velocity, dt)

@@ -1,0 +1,500 @@
+"""The singularity comparison: pseudoinverse vs DLS vs QP at the workspace edge.
+
+All controllers share one position-only :class:`~qpik.FrameTask` (gain K, 1/s), the
+same :class:`~qpik.VelocityLimit` and :class:`~qpik.ConfigurationLimit`; they differ
+only in the inverse (λ = 0 or λ > 0, constant or manipulability-triggered) and in how
+the limits meet the command (clip, scale, or QP constraints). The loop is kinematic,
+``q ← q ⊕ qdot·dt`` (a perfect inner servo).
+
+The default target lies ``margin`` (5 cm) outside the reachable workspace, straight
+out from the shoulder through the start position: the support point p* of the
+workspace in that direction d is computed (:func:`~qpik.experiments.workspace.support_point`)
+and the target is p* + margin·d, so its distance to the workspace is exactly
+``margin``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .. import scenes
+from ..configuration import Configuration, frame_id
+from ..damping import ManipulabilityDamping
+from ..exceptions import InvalidValueError, UnknownNameError
+from ..limits import ConfigurationLimit, VelocityLimit
+from ..solver import Solver
+from ..tasks import FrameTask
+from .workspace import support_point
+
+CONTROLLERS = ("pinv-clip", "dls-clip", "pinv-scale", "dls-adaptive", "qp")
+DEFAULT_FRAME = {"ur5e": "attachment_site", "panda": "tcp", "two_link": "tip"}
+SHOULDER_JOINT = {"ur5e": "shoulder_lift_joint", "panda": "joint2", "two_link": "joint1"}
+_DESCRIPTION = {
+    "pinv-clip": "undamped pseudoinverse, per-joint clipping",
+    "dls-clip": "DLS (constant λ), per-joint clipping",
+    "pinv-scale": "undamped pseudoinverse, one common scale factor",
+    "dls-adaptive": "manipulability-triggered DLS, per-joint clipping",
+    "qp": "QP with damping λ, limits as constraints",
+}
+
+
+@dataclass
+class Scenario:
+    """One comparison set-up (SI units: m, rad, s)."""
+
+    scene: str = "ur5e"
+    frame: str | None = None
+    start: str = "home"
+    target: np.ndarray | None = None
+    margin: float = 0.05
+    kp: float = 2.0
+    vmax: float | None = None
+    damping: float = 0.05
+    w0: float | None = None
+    dt: float = 0.002
+    duration: float = 3.0
+    backend: str = "daqp"
+
+    # Filled by prepare():
+    model: mujoco.MjModel = field(init=False, repr=False)
+    q_start: np.ndarray = field(init=False, repr=False)
+    x_start: np.ndarray = field(init=False, repr=False)
+    speed_limits: np.ndarray = field(init=False, repr=False)
+    support: np.ndarray | None = field(init=False, default=None)
+    direction: np.ndarray | None = field(init=False, default=None)
+
+    def prepare(self) -> Scenario:
+        """Load the scene, resolve defaults and the target (idempotent)."""
+        if hasattr(self, "model"):
+            return self
+        self.model = scenes.load(self.scene)
+        self.frame = self.frame or DEFAULT_FRAME.get(self.scene)
+        if self.frame is None:
+            raise InvalidValueError(f"scene {self.scene!r} needs an explicit frame (site)")
+        frame_id(self.model, self.frame, "site")
+        cfg = Configuration(self.model)
+        cfg.update_from_keyframe(self.start)
+        self.q_start = cfg.q
+        self.x_start = cfg.get_transform_frame_to_world(self.frame, "site").translation()
+        if self.vmax is None:
+            self.speed_limits = scenes.velocity_limits(self.model)
+        else:
+            if not np.isfinite(self.vmax) or self.vmax <= 0:
+                raise InvalidValueError(f"vmax must be > 0 rad/s, got {self.vmax}")
+            self.speed_limits = np.full(self.model.nv, float(self.vmax))
+        if self.target is None:
+            shoulder = self.shoulder_point(cfg)
+            d = self.x_start - shoulder
+            _q_star, p_star = support_point(self.model, self.frame, d, self.q_start)
+            self.direction = d / np.linalg.norm(d)
+            self.support = p_star
+            self.target = p_star + self.margin * self.direction
+        else:
+            t = np.asarray(self.target, dtype=float)
+            if t.shape != (3,) or not np.all(np.isfinite(t)):
+                raise InvalidValueError(f"target must be 3 finite numbers (m), got {self.target}")
+            self.target = t
+        if self.w0 is None:
+            # Damping switches on in the last part of the approach: below a quarter of
+            # the start configuration's manipulability.
+            self.w0 = 0.25 * _manipulability(self.model, cfg, self.frame)
+        return self
+
+    def shoulder_point(self, cfg: Configuration) -> np.ndarray:
+        name = SHOULDER_JOINT.get(self.scene)
+        jid = 0 if name is None else self.model.joint(name).id
+        return cfg.data.xanchor[jid].copy()
+
+
+def _manipulability(model: mujoco.MjModel, cfg: Configuration, site: str) -> float:
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, cfg.data, jacp, None, model.site(site).id)
+    return float(np.prod(np.linalg.svd(jacp, compute_uv=False)))
+
+
+@dataclass
+class Trajectory:
+    """Per-tick records of one controller (tick k: state before, command applied)."""
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    x: np.ndarray
+    sigma_min: np.ndarray
+    manipulability: np.ndarray
+    damping: np.ndarray
+    at_limit: np.ndarray
+    x_final: np.ndarray
+
+
+def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
+    """The solver of controller ``name`` for scenario ``sc`` (prepared)."""
+    if name not in CONTROLLERS:
+        raise UnknownNameError("controller", name, CONTROLLERS)
+    model = sc.model
+    task = FrameTask(
+        sc.frame, "site", position_cost=1.0, orientation_cost=0.0, gain=sc.kp, model=model
+    )
+    T = np.eye(4)
+    T[:3, 3] = sc.target
+    task.set_target(T)
+    limits = [VelocityLimit(model, sc.speed_limits), ConfigurationLimit(model)]
+    kind = {
+        "pinv-clip": (0.0, "clip"),
+        "dls-clip": (sc.damping, "clip"),
+        "pinv-scale": (0.0, "scale"),
+        "dls-adaptive": (ManipulabilityDamping(sc.damping, sc.w0), "clip"),
+        "qp": (sc.damping, "qp"),
+    }[name]
+    solver = Solver([task], limits, damping=kind[0], limit_mode=kind[1], backend=sc.backend)
+    return solver, task
+
+
+def run_controller(name: str, sc: Scenario) -> Trajectory:
+    """Run controller ``name`` kinematically for ``sc.duration`` seconds."""
+    sc.prepare()
+    solver, _ = make_solver(name, sc)
+    model = sc.model
+    cfg = Configuration(model, sc.q_start)
+    sid = model.site(sc.frame).id
+    n = round(sc.duration / sc.dt)
+    rec = {
+        "q": np.empty((n, model.nq)),
+        "qdot": np.empty((n, model.nv)),
+        "x": np.empty((n, 3)),
+        "sigma_min": np.empty(n),
+        "manipulability": np.empty(n),
+        "damping": np.empty(n),
+        "at_limit": np.empty(n, dtype=bool),
+    }
+    for k in range(n):
+        rec["q"][k] = cfg.data.qpos
+        rec["x"][k] = cfg.data.site_xpos[sid]
+        sol = solver.solve(cfg, sc.dt)
+        rec["qdot"][k] = sol.qdot
+        rec["sigma_min"][k] = sol.sigma_min
+        rec["manipulability"][k] = sol.manipulability
+        rec["damping"][k] = sol.damping
+        rec["at_limit"][k] = bool(sol.at_velocity_limit.any())
+        cfg.integrate_inplace(sol.qdot, sc.dt)
+    return Trajectory(name, np.arange(n) * sc.dt, x_final=cfg.data.site_xpos[sid].copy(), **rec)
+
+
+def run(sc: Scenario, controllers: Sequence[str] = CONTROLLERS) -> dict[str, Trajectory]:
+    """Every controller of ``controllers`` on scenario ``sc``."""
+    sc.prepare()
+    for name in controllers:
+        if name not in CONTROLLERS:
+            raise UnknownNameError("controller", name, CONTROLLERS)
+    return {name: run_controller(name, sc) for name in controllers}
+
+
+def line_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m) of points ``x`` (N×3) from the straight line through a and b."""
+    u = (b - a) / np.linalg.norm(b - a)
+    r = x - a
+    return np.linalg.norm(r - np.outer(r @ u, u), axis=1)
+
+
+def metrics(tr: Trajectory, sc: Scenario) -> dict[str, float | None]:
+    """The numbers of the comparison table (SI units)."""
+    sat = tr.at_limit
+    path = np.vstack([tr.x, tr.x_final])
+    acc = np.abs(np.diff(tr.qdot, axis=0)) / sc.dt if len(tr.qdot) > 1 else np.zeros(1)
+    return {
+        "saturated_fraction": float(sat.mean()),
+        "first_saturation_s": float(tr.t[np.argmax(sat)]) if sat.any() else None,
+        "max_line_deviation_m": float(line_distance(path, sc.x_start, sc.target).max()),
+        "final_error_m": float(np.linalg.norm(sc.target - tr.x_final)),
+        "final_joint_speed_rad_s": float(np.linalg.norm(tr.qdot[-1])),
+        "path_length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
+        "max_joint_acceleration_rad_s2": float(acc.max()),
+        "min_sigma_min": float(np.nanmin(tr.sigma_min)),
+    }
+
+
+def save(results: dict[str, Trajectory], sc: Scenario, out: Path) -> dict[str, dict]:
+    """Write ``<name>.npz`` per controller and ``metrics.json``; return the metrics."""
+    out.mkdir(parents=True, exist_ok=True)
+    table = {}
+    for name, tr in results.items():
+        np.savez(
+            out / f"{name}.npz",
+            t=tr.t,
+            q=tr.q,
+            qdot=tr.qdot,
+            x=tr.x,
+            sigma_min=tr.sigma_min,
+            manipulability=tr.manipulability,
+            damping=tr.damping,
+            at_limit=tr.at_limit,
+            x_final=tr.x_final,
+        )
+        table[name] = metrics(tr, sc)
+    meta = {
+        "scene": sc.scene,
+        "frame": sc.frame,
+        "start": sc.start,
+        "x_start_m": sc.x_start.tolist(),
+        "target_m": np.asarray(sc.target).tolist(),
+        "support_point_m": None if sc.support is None else sc.support.tolist(),
+        "distance_outside_workspace_m": None if sc.support is None else sc.margin,
+        "kp_per_s": sc.kp,
+        "speed_limits_rad_s": sc.speed_limits.tolist(),
+        "damping": sc.damping,
+        "w0": sc.w0,
+        "dt_s": sc.dt,
+        "duration_s": sc.duration,
+        "backend": sc.backend,
+    }
+    (out / "metrics.json").write_text(
+        json.dumps({"scenario": meta, "controllers": table}, indent=2)
+    )
+    return table
+
+
+def format_table(table: dict[str, dict]) -> str:
+    """The comparison as a fixed-width text table."""
+    head = (
+        f"{'controller':<13}{'sat.%':>7}{'1st sat s':>10}{'dev. mm':>9}{'err. mm':>9}"
+        f"{'|qdot| end':>11}{'path m':>8}{'max acc':>10}"
+    )
+    lines = [head, "-" * len(head)]
+    for name, m in table.items():
+        first = "-" if m["first_saturation_s"] is None else f"{m['first_saturation_s']:.3f}"
+        lines.append(
+            f"{name:<13}{100 * m['saturated_fraction']:>7.1f}{first:>10}"
+            f"{1e3 * m['max_line_deviation_m']:>9.2f}{1e3 * m['final_error_m']:>9.2f}"
+            f"{m['final_joint_speed_rad_s']:>11.2e}{m['path_length_m']:>8.3f}"
+            f"{m['max_joint_acceleration_rad_s2']:>10.1f}"
+        )
+    return "\n".join(lines)
+
+
+def boundary_arc(
+    sc: Scenario, e1: np.ndarray, e2: np.ndarray, n: int = 41, half_angle: float = 0.3
+) -> np.ndarray:
+    """Support points of the workspace for directions in the plot plane (N×3)."""
+    pts = []
+    q = sc.q_start.copy()
+    base = sc.direction if sc.direction is not None else e1
+    b1 = base - (base @ e2) * e2
+    b1 /= np.linalg.norm(b1)
+    for ang in np.linspace(-half_angle, half_angle, n):
+        d = np.cos(ang) * b1 + np.sin(ang) * e2
+        q, p = support_point(sc.model, sc.frame, d, q)
+        pts.append(p)
+    return np.array(pts)
+
+
+def plot(results: dict[str, Trajectory], sc: Scenario, out: Path) -> list[Path]:
+    """PNG plots: path in the plane of motion, joint speeds, σ_min; plus a summary."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    e1 = sc.target - sc.x_start
+    e1 /= np.linalg.norm(e1)
+    # Second axis: the dominant off-line direction of all paths (else any normal).
+    dev = np.vstack([tr.x - sc.x_start for tr in results.values()])
+    dev = dev - np.outer(dev @ e1, e1)
+    if np.linalg.norm(dev) > 1e-9:
+        e2 = np.linalg.svd(dev, full_matrices=False)[2][0]
+    else:
+        e2 = np.cross(e1, [0.0, 0.0, 1.0])
+        if np.linalg.norm(e2) < 1e-9:
+            e2 = np.cross(e1, [1.0, 0.0, 0.0])
+    e2 -= (e2 @ e1) * e1
+    e2 /= np.linalg.norm(e2)
+
+    def proj(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        r = np.atleast_2d(p) - sc.x_start
+        return r @ e1, r @ e2
+
+    colors = dict(zip(CONTROLLERS, ["C3", "C0", "C1", "C2", "C4"]))
+    files = []
+    arc = boundary_arc(sc, e1, e2) if sc.direction is not None else None
+
+    def draw_path(ax: plt.Axes) -> None:
+        if arc is not None:
+            a, b = proj(arc)
+            ax.plot(a, b, color="0.5", lw=1.0, ls="--", label="reachable boundary")
+        ax.plot(
+            *proj(np.vstack([sc.x_start, sc.target])),
+            color="k",
+            lw=0.8,
+            ls=":",
+            label="straight line",
+        )
+        for name, tr in results.items():
+            ax.plot(*proj(np.vstack([tr.x, tr.x_final])), color=colors[name], lw=1.4, label=name)
+        ax.plot(*proj(sc.target), "k*", ms=10, label="target")
+        ax.plot(*proj(sc.x_start), "ko", ms=5)
+        ax.set_xlabel("along start→target [m]")
+        ax.set_ylabel("across [m]")
+        # Zoom on the paths (not equal aspect: the deviations are centimetres).
+        ys = np.concatenate([proj(tr.x)[1] for tr in results.values()])
+        span = max(float(np.ptp(ys)), 0.01)
+        ax.set_ylim(ys.min() - 0.5 * span, ys.max() + 0.5 * span)
+        along = proj(np.vstack([sc.x_start, sc.target]))[0]
+        ax.set_xlim(along.min() - 0.05, along.max() + 0.08)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+        ax.set_title(f"{sc.scene}: end-effector path (plane of motion)", fontsize=9)
+
+    fig, ax = plt.subplots(figsize=(6, 5))
+    draw_path(ax)
+    fig.tight_layout()
+    files.append(out / "path.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(
+        len(results), 1, figsize=(7, 1.6 * len(results) + 0.6), sharex=True, squeeze=False
+    )
+    for ax, (name, tr) in zip(axes[:, 0], results.items()):
+        ax.plot(tr.t, np.abs(tr.qdot), lw=0.9)
+        ax.axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8)
+        ax.set_ylabel("|qdot| [rad/s]", fontsize=7)
+        ax.set_title(name, fontsize=8, loc="left")
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    files.append(out / "joint_speeds.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for name, tr in results.items():
+        ax.semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=colors[name], label=name)
+    ax.axhline(sc.damping, color="k", ls=":", lw=0.8, label="λ")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("σ_min(J_p) [m/rad]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    files.append(out / "sigma_min.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    # Summary figure (README): path, max joint speed, σ_min.
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    draw_path(axes[0])
+    for name, tr in results.items():
+        axes[1].plot(tr.t, np.abs(tr.qdot).max(axis=1), color=colors[name], lw=1.0, label=name)
+        axes[2].semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=colors[name], lw=1.0)
+    axes[1].axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8, label="limit")
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylabel("max_i |qdot_i| [rad/s]")
+    axes[1].set_title("joint speed", fontsize=9)
+    axes[1].legend(fontsize=7)
+    axes[2].axhline(sc.damping, color="k", ls=":", lw=0.8)
+    axes[2].set_xlabel("t [s]")
+    axes[2].set_ylabel("σ_min(J_p) [m/rad]")
+    axes[2].set_title("distance to the singularity", fontsize=9)
+    for ax in axes[1:]:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    files.append(out / "comparison.png")
+    fig.savefig(files[-1], dpi=90)
+    plt.close(fig)
+    return files
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", default="ur5e", help="scene name (ur5e, two_link, panda)")
+    p.add_argument("--frame", default=None, help="end-effector site (default per scene)")
+    p.add_argument("--start", default="home", help="start keyframe name")
+    p.add_argument(
+        "--target",
+        type=float,
+        nargs=3,
+        default=None,
+        metavar=("X", "Y", "Z"),
+        help="target in the world frame, m (default: 5 cm outside the workspace)",
+    )
+    p.add_argument(
+        "--margin",
+        type=float,
+        default=0.05,
+        help="distance of the default target outside the workspace, m",
+    )
+    p.add_argument("--kp", type=float, default=2.0, help="Cartesian gain, 1/s")
+    p.add_argument(
+        "--vmax",
+        type=float,
+        default=None,
+        help="joint speed limit for every joint, rad/s (default: the scene's)",
+    )
+    p.add_argument("--damping", type=float, default=0.05, help="λ of the damped controllers")
+    p.add_argument(
+        "--w0",
+        type=float,
+        default=None,
+        help="manipulability threshold of dls-adaptive (default: 1/4 of start's)",
+    )
+    p.add_argument("--dt", type=float, default=0.002, help="control period, s")
+    p.add_argument("--duration", type=float, default=3.0, help="s")
+    p.add_argument("--backend", default="daqp", help="QP backend of the 'qp' controller")
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        default=list(CONTROLLERS),
+        choices=CONTROLLERS,
+        metavar="NAME",
+        help=f"subset of {', '.join(CONTROLLERS)}",
+    )
+    p.add_argument("--out", default="qpik-compare", help="output directory")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+
+
+def main(args: argparse.Namespace) -> int:
+    sc = Scenario(
+        scene=args.scene,
+        frame=args.frame,
+        start=args.start,
+        target=None if args.target is None else np.array(args.target),
+        margin=args.margin,
+        kp=args.kp,
+        vmax=args.vmax,
+        damping=args.damping,
+        w0=args.w0,
+        dt=args.dt,
+        duration=args.duration,
+        backend=args.backend,
+    ).prepare()
+    out = Path(args.out)
+    print(
+        f"qpik compare: {sc.scene} '{sc.frame}', start '{sc.start}' at "
+        f"{np.round(sc.x_start, 4)} m, target {np.round(sc.target, 4)} m"
+    )
+    if sc.support is not None:
+        print(
+            f"  target is {sc.margin:.3f} m outside the workspace (support point "
+            f"{np.round(sc.support, 4)} m)"
+        )
+    print(
+        f"  K = {sc.kp} 1/s, λ = {sc.damping}, w0 = {sc.w0:.3g}, joint speed limits "
+        f"{np.round(sc.speed_limits, 3)} rad/s, dt = {sc.dt} s, {sc.duration} s"
+    )
+    results = run(sc, args.controllers)
+    table = save(results, sc, out)
+    print(format_table(table))
+    for name in results:
+        print(f"  {name:<13} {_DESCRIPTION[name]}")
+    if not args.no_plots:
+        os.environ.setdefault("MPLBACKEND", "Agg")
+        files = plot(results, sc, out)
+        print("plots: " + ", ".join(str(f) for f in files))
+    print(f"data: {out}/<controller>.npz, {out}/metrics.json")
+    return 0

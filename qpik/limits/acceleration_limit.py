@@ -1,0 +1,42 @@
+"""Joint acceleration limit."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..configuration import Configuration
+from .base import Limit, check_model, per_dof
+
+
+class AccelerationLimit(Limit):
+    r"""Box :math:`|\dot q_i - \dot q_{\mathrm{prev},i}| \le a_{\max,i}\,dt`.
+
+    :math:`\dot q_{\mathrm{prev}}` is the solver's previous command (zeros after
+    construction or :meth:`qpik.Solver.reset`). It has the lowest priority: when it
+    conflicts with the speed or range limits, those win.
+
+    Args:
+        model: MuJoCo model.
+        limits: a_max in rad/s² (m/s² for slides): scalar, ``nv`` array or dict by
+            joint name.
+    """
+
+    priority = 2
+
+    def __init__(self, model: mujoco.MjModel, limits: object):
+        self.nv = model.nv
+        self.limits = per_dof(model, limits, "acceleration limits")
+        self._lower = np.empty(model.nv)
+        self._upper = np.empty(model.nv)
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        check_model(self, self.nv, model)
+
+    def compute_bounds(
+        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        step = self.limits * dt
+        np.subtract(qdot_prev, step, out=self._lower)
+        np.add(qdot_prev, step, out=self._upper)
+        return self._lower, self._upper

@@ -1,0 +1,74 @@
+"""Joint position limit."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..configuration import Configuration
+from ..exceptions import InvalidValueError
+from ..validation import check_scalar
+from .base import Limit, check_model
+
+
+class ConfigurationLimit(Limit):
+    r"""Keep every limited hinge/slide joint inside its range at the next tick.
+
+    For joint :math:`i` with range :math:`[q_{\min}, q_{\max}]` shrunk by ``margin``:
+
+    .. math::
+
+        g\,\frac{q_{\min} + m - q_i}{dt} \;\le\; \dot q_i \;\le\;
+        g\,\frac{q_{\max} - m - q_i}{dt},
+
+    so that :math:`q_i + \dot q_i\,dt` stays inside (for :math:`0 < g \le 1`) and the
+    approach slows down geometrically near a bound. From *outside* the range the box
+    lies on the side that brings the joint back; with a :class:`VelocityLimit` (higher
+    priority) the return happens at no more than the speed limit.
+    Free and ball joints and joints without ``limited`` are left alone.
+
+    Args:
+        model: MuJoCo model.
+        gain: g in (0, 1]: the fraction of the remaining distance one tick may use.
+        margin: m ≥ 0, rad (hinges) or m (slides) kept clear of each bound.
+    """
+
+    priority = 1
+
+    def __init__(self, model: mujoco.MjModel, gain: float = 0.95, margin: float = 0.0):
+        gain = check_scalar(gain, "gain", strict=True)
+        if gain > 1.0:
+            raise InvalidValueError(f"gain must be in (0, 1], got {gain}")
+        self.gain = gain
+        self.margin = check_scalar(margin, "margin")
+        self.nv = model.nv
+        scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        joints = [
+            j
+            for j in range(model.njnt)
+            if model.jnt_limited[j] and int(model.jnt_type[j]) in scalar
+        ]
+        self.dof_indices = np.array([model.jnt_dofadr[j] for j in joints], dtype=int)
+        self.qpos_indices = np.array([model.jnt_qposadr[j] for j in joints], dtype=int)
+        rng = model.jnt_range[joints].reshape(-1, 2)
+        self.q_min = rng[:, 0] + self.margin
+        self.q_max = rng[:, 1] - self.margin
+        if np.any(self.q_min > self.q_max):
+            bad = [model.joint(j).name for j, ok in zip(joints, self.q_min <= self.q_max) if not ok]
+            raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
+        self._lower = np.full(model.nv, -np.inf)
+        self._upper = np.full(model.nv, np.inf)
+        self._q = np.empty(len(joints))
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        check_model(self, self.nv, model)
+
+    def compute_bounds(
+        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        q = self._q
+        np.take(configuration.data.qpos, self.qpos_indices, out=q)
+        scale = self.gain / dt
+        self._lower[self.dof_indices] = (self.q_min - q) * scale
+        self._upper[self.dof_indices] = (self.q_max - q) * scale
+        return self._lower, self._upper

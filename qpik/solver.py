@@ -1,0 +1,353 @@
+"""The per-tick solver: tasks + damping + limits → one problem → ``qdot``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from . import backends as _backends
+from .backends.base import BackendFailure
+from .backends.closed_form import solve_unconstrained, svd
+from .configuration import Configuration
+from .damping import DampingSchedule, as_schedule
+from .exceptions import InvalidValueError, SolverError, UnknownNameError
+from .limits.base import Limit
+from .problem import Problem
+from .tasks.base import DiagonalTask, Task
+from .validation import check_dt
+
+LIMIT_MODES = ("qp", "clip", "scale")
+FALLBACKS = (None, "clip")
+_AT_LIMIT_RTOL = 1e-9
+
+
+class Solution:
+    """Result of one tick.
+
+    Attributes:
+        qdot: Joint velocity command (rad/s; m/s for slides), shape ``(nv,)``.
+        status: ``"optimal"`` (the problem's minimiser, bounds met), ``"clipped"`` /
+            ``"scaled"`` (limit modes "clip"/"scale" changed the unconstrained
+            answer), or ``"fallback: <reason>"`` (the backend failed and the
+            configured fallback produced ``qdot``).
+        backend: Name of what produced ``qdot``: ``"closed_form"`` or a QP backend.
+        damping: The λ used this tick.
+        at_velocity_limit: Mask of joints whose command sits on a speed limit.
+        active_bounds: Mask of joints whose command sits on any bound of the box.
+        lower, upper: The tick's velocity box (rad/s).
+    Singular-value diagnostics of the stacked weighted task Jacobian ``A`` —
+    :attr:`singular_values`, :attr:`sigma_min`, :attr:`manipulability` — reuse the SVD
+    of the tick when it had one (adaptive damping) and are computed on first access
+    otherwise, so they cost nothing on the fast path.
+    """
+
+    __slots__ = (
+        "_A",
+        "_s",
+        "active_bounds",
+        "at_velocity_limit",
+        "backend",
+        "damping",
+        "lower",
+        "qdot",
+        "status",
+        "upper",
+    )
+
+    def __init__(self, qdot, status, backend, damping, at_vel, active, lower, upper, A, s):
+        self.qdot = qdot
+        self.status = status
+        self.backend = backend
+        self.damping = damping
+        self.at_velocity_limit = at_vel
+        self.active_bounds = active
+        self.lower = lower
+        self.upper = upper
+        self._A = A
+        self._s = s
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of the stacked weighted task Jacobian, descending."""
+        if self._s is None:
+            self._s = np.linalg.svd(self._A, compute_uv=False)
+        return self._s
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value σ_min of the task Jacobian (0 if rank-deficient)."""
+        s = self.singular_values
+        return float(s[-1]) if s.size else float("nan")
+
+    @property
+    def manipulability(self) -> float:
+        """Yoshikawa's manipulability ``w = Π σ_i = sqrt(det(A Aᵀ))`` (rows ≤ nv)."""
+        s = self.singular_values
+        return float(np.prod(s)) if s.size else float("nan")
+
+    @property
+    def task_jacobian(self) -> np.ndarray:
+        """The stacked weighted task Jacobian ``A`` of this tick (a copy)."""
+        return self._A.copy()
+
+    def __repr__(self) -> str:
+        return (
+            f"Solution(status={self.status!r}, backend={self.backend!r}, "
+            f"damping={self.damping:g}, qdot={np.array2string(self.qdot, precision=4)})"
+        )
+
+
+class Solver:
+    r"""Differential IK: one constrained least-squares problem per tick.
+
+    .. math::
+
+        \min_{\dot q}\; \tfrac12 \sum_i \|W_i (J_i \dot q - v_i^*)\|^2
+        + \tfrac12 \lambda(q)^2 \|\dot q\|^2 \quad\text{s.t.}\quad l \le \dot q \le u
+
+    The unconstrained minimiser has a closed form (pseudoinverse for λ = 0 — the
+    minimum-norm solution —, damped least squares for λ > 0). How the box from the
+    limits meets the command is ``limit_mode``:
+
+    - ``"qp"``: limits are constraints of the problem. The closed form is tried first
+      and kept when it lies inside the box (then it *is* the QP's minimiser, and the
+      minimum-norm one); otherwise the QP backend solves the problem and its answer is
+      projected onto the box, so even an approximate solver never exceeds a limit.
+    - ``"clip"``: closed form, then each joint clipped to its bound (changes the
+      Cartesian direction of the motion).
+    - ``"scale"``: closed form, then one common factor so every joint fits (keeps the
+      direction); joints whose box excludes 0 are clipped afterwards.
+
+    Args:
+        tasks: Tasks (``qpik.tasks``).
+        limits: Limits (``qpik.limits``).
+        damping: λ ≥ 0 (task units per rad/s) or a :class:`~qpik.damping.DampingSchedule`.
+        backend: A name from :func:`qpik.backends.available`.
+        limit_mode: One of ``"qp"``, ``"clip"``, ``"scale"``.
+        backend_settings: Keyword settings passed to the backend.
+        fallback: ``None`` — a backend failure raises :class:`~qpik.SolverError`;
+            ``"clip"`` — fall back to the clipped closed form and say so in the status.
+        always_qp: In ``"qp"`` mode, call the backend even when the closed form is
+            feasible (for benchmarking a backend; the answer is the same up to the
+            backend's accuracy, but with λ = 0 it need not be the minimum-norm one).
+        model: Optional model, to check every name at construction.
+
+    Use::
+
+        sol = solver.solve(configuration, dt)
+        configuration.integrate_inplace(sol.qdot, dt)
+    """
+
+    def __init__(
+        self,
+        tasks: Sequence[Task | DiagonalTask],
+        limits: Sequence[Limit] = (),
+        damping: float | DampingSchedule = 0.0,
+        backend: str = "daqp",
+        limit_mode: str = "qp",
+        backend_settings: Mapping[str, Any] | None = None,
+        fallback: str | None = None,
+        always_qp: bool = False,
+        model: mujoco.MjModel | None = None,
+    ):
+        tasks = list(tasks)
+        for t in tasks:
+            if not isinstance(t, Task | DiagonalTask):
+                raise InvalidValueError(f"not a qpik task: {t!r} (wrap mink tasks in MinkTask)")
+        for lim in limits:
+            if not isinstance(lim, Limit):
+                raise InvalidValueError(f"not a qpik limit: {lim!r}")
+        if limit_mode not in LIMIT_MODES:
+            raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
+        if fallback not in FALLBACKS:
+            raise UnknownNameError("fallback", fallback, ["clip"])
+        self._schedule = as_schedule(damping)
+        self._backend = _backends.make(backend, **dict(backend_settings or {}))
+        self.backend_name = backend
+        if self._backend is None and limit_mode == "qp" and limits:
+            raise InvalidValueError(
+                "backend 'closed_form' cannot enforce limits as constraints; use "
+                f"limit_mode 'clip' or 'scale', or a QP backend from {_backends.available()}"
+            )
+        self.tasks = tasks
+        self.limits = sorted(limits, key=lambda lim: lim.priority)
+        self.limit_mode = limit_mode
+        self.fallback = fallback
+        self.always_qp = bool(always_qp)
+        self._row_tasks = [t for t in tasks if isinstance(t, Task)]
+        self._diag_tasks = [t for t in tasks if isinstance(t, DiagonalTask)]
+        self._velocity_limits = [lim for lim in self.limits if lim.priority == 0]
+        self._model: mujoco.MjModel | None = None
+        if model is not None:
+            self._bind(model)
+
+    # -- properties ---------------------------------------------------------------
+    @property
+    def backend(self) -> str:
+        """Name of the QP backend (``"closed_form"`` if none)."""
+        return self.backend_name
+
+    @property
+    def damping(self) -> DampingSchedule:
+        return self._schedule
+
+    @property
+    def problem(self) -> Problem | None:
+        """The last tick's problem (arrays reused between ticks)."""
+        return self._problem if self._model is not None else None
+
+    @classmethod
+    def from_config(cls, config: str | Path | Mapping[str, Any], model=None) -> Solver:
+        """Build a solver from a TOML file or a mapping (see :mod:`qpik.config`)."""
+        from .config import load_controller
+
+        return load_controller(config, model=model).solver
+
+    # -- set-up -------------------------------------------------------------------
+    def _bind(self, model: mujoco.MjModel) -> None:
+        for t in self.tasks:
+            t.bind(model)
+        for lim in self.limits:
+            lim.bind(model)
+        nv = model.nv
+        self._slices = []
+        row = 0
+        for t in self._row_tasks:
+            self._slices.append(slice(row, row + t.dim))
+            row += t.dim
+        self._problem = Problem(row, nv)
+        self._qdot_prev = np.zeros(nv)
+        self._inf = np.full(nv, np.inf)
+        self._model = model
+
+    def reset(self) -> None:
+        """Forget the previous command (AccelerationLimit) and backend warm starts."""
+        if self._model is not None:
+            self._qdot_prev[:] = 0.0
+        if self._backend is not None:
+            self._backend.reset()
+
+    # -- one tick -------------------------------------------------------------------
+    def solve(self, configuration: Configuration, dt: float) -> Solution:
+        """Joint velocity command for this tick (see the class docstring).
+
+        Raises:
+            InvalidValueError: bad dt or a non-finite configuration.
+            TargetNotSetError: a task has no target.
+            SolverError: the backend failed and no fallback is configured.
+        """
+        dt = check_dt(dt)
+        model = configuration.model
+        if model is not self._model:
+            self._bind(model)
+        qpos = configuration.data.qpos
+        if not np.isfinite(qpos).all():
+            raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
+        for t in self.tasks:
+            t.prepare(configuration)
+        P = self._problem
+
+        # Tasks -> stacked rows.
+        for t, rows in zip(self._row_tasks, self._slices):
+            t.fill(configuration, dt, P.A[rows], P.b[rows])
+        if not (np.isfinite(P.A).all() and np.isfinite(P.b).all()):
+            raise InvalidValueError("a task produced a non-finite Jacobian or velocity")
+
+        # Damping.
+        factors = svd(P.A) if self._schedule.needs_singular_values else None
+        lam = float(self._schedule(None if factors is None else factors[1]))
+        P.diag.fill(lam * lam)
+        for t in self._diag_tasks:
+            P.diag += t.diagonal(P.nv)
+
+        # Limits -> box (higher priority wins on conflict).
+        lo, hi = P.lower, P.upper
+        lo.fill(-np.inf)
+        hi.fill(np.inf)
+        vel_lo = vel_hi = None
+        for lim in self.limits:
+            l_i, u_i = lim.compute_bounds(configuration, dt, self._qdot_prev)
+            np.clip(l_i, lo, hi, out=lo)
+            np.clip(u_i, lo, hi, out=hi)
+            if lim.priority == 0:
+                vel_lo, vel_hi = lo.copy(), hi.copy()
+
+        # Solve.
+        qdot = solve_unconstrained(P, factors)
+        status, used = "optimal", _backends.CLOSED_FORM
+        if not np.isfinite(qdot).all():
+            raise SolverError("closed-form solution is not finite", "failed", P.copy())
+        if self.limit_mode == "clip":
+            clipped = np.clip(qdot, lo, hi)
+            if not np.array_equal(clipped, qdot):
+                status = "clipped"
+            qdot = clipped
+        elif self.limit_mode == "scale":
+            qdot, status = _scale_into(qdot, lo, hi)
+        elif self.always_qp or not _inside(qdot, lo, hi):
+            if self._backend is None:
+                qdot = np.clip(qdot, lo, hi)
+                status = "clipped"
+            else:
+                try:
+                    qdot = self._backend.solve(P, self._qdot_prev)
+                    used = self.backend_name
+                except BackendFailure as exc:
+                    if self.fallback is None:
+                        raise SolverError(
+                            f"backend {self.backend_name!r} failed: {exc.status}",
+                            exc.status,
+                            P.copy(),
+                        ) from None
+                    status = f"fallback: {exc.status}"
+                np.clip(qdot, lo, hi, out=qdot)  # exact bounds whatever the backend
+
+        self._qdot_prev[:] = qdot
+        tol = _AT_LIMIT_RTOL * (1.0 + np.abs(qdot))
+        active = (qdot - lo <= tol) | (hi - qdot <= tol)
+        if vel_lo is None:
+            at_vel = np.zeros(P.nv, dtype=bool)
+        else:
+            at_vel = (qdot - vel_lo <= tol) | (vel_hi - qdot <= tol)
+        return Solution(
+            qdot.copy(),
+            status,
+            used,
+            lam,
+            at_vel,
+            active,
+            lo.copy(),
+            hi.copy(),
+            P.A.copy(),
+            None if factors is None else factors[1],
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Solver(tasks={self.tasks}, limits={[type(x).__name__ for x in self.limits]}, "
+            f"damping={self._schedule}, backend={self.backend_name!r}, "
+            f"limit_mode={self.limit_mode!r})"
+        )
+
+
+def _inside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    return bool(np.all(x >= lo) and np.all(x <= hi))
+
+
+def _scale_into(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, str]:
+    """One factor α ∈ [0, 1] so that α·x fits the box (joints whose box excludes 0
+    are clipped afterwards)."""
+    alpha = 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        over = (x > hi) & (hi >= 0)
+        under = (x < lo) & (lo <= 0)
+        if over.any():
+            alpha = min(alpha, float(np.min(hi[over] / x[over])))
+        if under.any():
+            alpha = min(alpha, float(np.min(lo[under] / x[under])))
+    y = np.clip(alpha * x, lo, hi)
+    return y, ("optimal" if alpha == 1.0 and np.array_equal(y, x) else "scaled")

@@ -1,0 +1,230 @@
+"""Pose (or position-only) task on a body, site or geom frame."""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+
+from .. import _so3
+from ..configuration import Configuration, frame_id
+from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
+from ..validation import check_costs, check_scalar, check_vector
+from .base import Task
+
+_JAC_FUNC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
+_POS_ATTR = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
+_MAT_ATTR = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
+
+
+def as_transform(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[np.ndarray, np.ndarray]:
+    """Rotation (3×3) and translation (m) of a ``mink.SE3`` or a 4×4 homogeneous array.
+
+    Raises:
+        InvalidValueError: not finite, wrong shape, or the rotation block is not a
+            proper rotation (orthonormal to 1e-6, det = +1).
+    """
+    if isinstance(T, mink.SE3):
+        M = T.as_matrix()
+    else:
+        try:
+            M = np.array(T, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidValueError(f"{name} must be a mink.SE3 or a 4x4 array") from None
+        if M.shape != (4, 4):
+            raise InvalidValueError(f"{name} must be 4x4, got shape {M.shape}")
+    if not np.all(np.isfinite(M)):
+        raise InvalidValueError(f"{name} must be finite, got {M.tolist()}")
+    R = M[:3, :3]
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
+        raise InvalidValueError(f"{name} rotation block is not a rotation: {R.tolist()}")
+    return R.copy(), M[:3, 3].copy()
+
+
+class FrameTask(Task):
+    r"""Drive a frame to a target pose, with decoupled world-frame errors.
+
+    Errors (world frame): position :math:`e_p = p_d - p` (m), orientation
+    :math:`e_R = \log(R_d R^T)` (rad). Their exact rates are
+    :math:`\dot e_p = v_d - J_p\dot q` and
+    :math:`\dot e_R = J_l^{-1}(e_R)\,\omega_d - J_r^{-1}(e_R)\,J_\omega \dot q`,
+    with :math:`J_p, J_\omega` MuJoCo's world-aligned Jacobians of the frame. The task
+    rows are therefore
+
+    .. math::
+
+        J = \begin{bmatrix} J_p \\ J_r^{-1}(e_R) J_\omega \end{bmatrix},\quad
+        v^* = \begin{bmatrix} v_d + K e_p \\ J_l^{-1}(e_R)\,\omega_d + K e_R \end{bmatrix},
+
+    and :math:`J_r^{-1}(0) = I`, so at small orientation error the rotational rows
+    are MuJoCo's :math:`J_\omega`. With ``orientation_cost=0`` the task is position
+    only and reproduces the tutorial exactly: :math:`\dot q` meets
+    :math:`J_p \dot q = \dot x_d + K (x_d - f(q))`.
+
+    Args:
+        frame_name: Name of the frame in the model.
+        frame_type: "site", "body" or "geom".
+        position_cost: Weight of the position rows, scalar or 3-vector ≥ 0 (1/m).
+        orientation_cost: Weight of the orientation rows, scalar or 3-vector ≥ 0
+            (1/rad). 0 makes a position-only task.
+        gain: Proportional gain K ≥ 0 on the error (1/s).
+        model: Optional model, to check the frame name at construction.
+    """
+
+    def __init__(
+        self,
+        frame_name: str,
+        frame_type: str = "site",
+        position_cost: float | np.ndarray = 1.0,
+        orientation_cost: float | np.ndarray = 1.0,
+        gain: float = 1.0,
+        model: mujoco.MjModel | None = None,
+    ):
+        if frame_type not in _JAC_FUNC:
+            raise UnknownNameError("frame type", frame_type, _JAC_FUNC)
+        self.frame_name = str(frame_name)
+        self.frame_type = frame_type
+        self.position_cost = check_costs(position_cost, 3, "position_cost")
+        self.orientation_cost = check_costs(orientation_cost, 3, "orientation_cost")
+        self.gain = check_scalar(gain, "gain")
+        weights = np.concatenate([self.position_cost, self.orientation_cost])
+        self._rows = np.flatnonzero(weights > 0)
+        self.dim = len(self._rows)
+        self._weights = weights[self._rows]
+        self._use_rotation = bool(np.any(self.orientation_cost > 0))
+        self._rows_slice = (
+            slice(int(self._rows[0]), int(self._rows[-1]) + 1)
+            if self.dim and np.all(np.diff(self._rows) == 1)
+            else None
+        )
+        self._p_d: np.ndarray | None = None
+        self._R_d: np.ndarray | None = None
+        self._quat_d = np.empty(4)
+        self._velocity = np.zeros(6)
+        self._model: mujoco.MjModel | None = None
+        self._fid = -1
+        if model is not None:
+            self.bind(model)
+
+    # -- set-up -------------------------------------------------------------------
+    def bind(self, model: mujoco.MjModel) -> None:
+        """Resolve the frame in ``model`` (raises InvalidFrameError listing names)."""
+        if self._model is model:
+            return
+        self._fid = frame_id(model, self.frame_name, self.frame_type)
+        self._model = model
+        self._jac = np.zeros((6, model.nv))
+        self._v = np.zeros(6)
+        self._quat = np.empty(4)
+        self._quat_err = np.empty(4)
+        self._err_R = np.zeros(3)
+        self._jac_func = _JAC_FUNC[self.frame_type]
+        self._pos_attr = _POS_ATTR[self.frame_type]
+        self._mat_attr = _MAT_ATTR[self.frame_type]
+
+    def set_target(
+        self, T_world_target: mink.SE3 | np.ndarray, velocity: np.ndarray | None = None
+    ) -> None:
+        """Set the target pose and an optional feedforward twist.
+
+        Args:
+            T_world_target: Target pose in the world frame (``mink.SE3`` or 4×4).
+            velocity: Feedforward twist ``(v, ω)`` of the target in the world frame,
+                m/s and rad/s (6-vector); ``None`` means a resting target.
+        """
+        R, p = as_transform(T_world_target, "T_world_target")
+        v = np.zeros(6) if velocity is None else check_vector(velocity, 6, "velocity")
+        self._R_d, self._p_d = R, p
+        mujoco.mju_mat2Quat(self._quat_d, R.reshape(-1))
+        self._velocity = v
+
+    def set_target_from_configuration(self, configuration: Configuration) -> None:
+        """Set the target to the frame's current pose (resting)."""
+        self.bind(configuration.model)
+        R, p = self._pose(configuration)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        self.set_target(T)
+
+    @property
+    def target(self) -> mink.SE3 | None:
+        """Target pose ``T_world_target``, or None before :meth:`set_target`."""
+        if self._p_d is None:
+            return None
+        return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(self._R_d), self._p_d)
+
+    @property
+    def target_velocity(self) -> np.ndarray:
+        """Feedforward twist ``(v, ω)`` in m/s, rad/s (copy)."""
+        return self._velocity.copy()
+
+    # -- per tick -------------------------------------------------------------------
+    def _pose(self, configuration: Configuration) -> tuple[np.ndarray, np.ndarray]:
+        data = configuration.data
+        p = getattr(data, self._pos_attr)[self._fid]
+        R = getattr(data, self._mat_attr)[self._fid].reshape(3, 3)
+        return R, p
+
+    def prepare(self, configuration: Configuration) -> None:
+        """Bind to the configuration's model and check that a target is set."""
+        self.bind(configuration.model)
+        if self._p_d is None:
+            raise TargetNotSetError(
+                f"FrameTask on {self.frame_type} {self.frame_name!r}: call set_target() "
+                "or set_target_from_configuration() before solving"
+            )
+
+    def _full(self, configuration: Configuration) -> None:
+        """Fill the 6-row Jacobian ``self._jac`` and ``v*`` in ``self._v``."""
+        model, data = configuration.model, configuration.data
+        jac, v = self._jac, self._v
+        self._jac_func(model, data, jac[:3], jac[3:], self._fid)
+        np.subtract(self._p_d, getattr(data, self._pos_attr)[self._fid], out=v[:3])
+        v[:3] *= self.gain
+        v[:3] += self._velocity[:3]
+        if self._use_rotation:
+            e = self._err_R
+            mujoco.mju_mat2Quat(self._quat, getattr(data, self._mat_attr)[self._fid])
+            self._quat[1:] *= -1.0  # conjugate: quaternion of Rᵀ
+            mujoco.mju_mulQuat(self._quat_err, self._quat_d, self._quat)
+            mujoco.mju_quat2Vel(e, self._quat_err, 1.0)
+            Jr_inv, Jl_inv = _so3.jacobians_inv(e)
+            jac[3:] = Jr_inv @ jac[3:]
+            v[3:] = Jl_inv @ self._velocity[3:]
+            v[3:] += self.gain * e
+
+    def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
+        self._full(configuration)
+        w = self._weights
+        if self._rows_slice is not None:
+            np.multiply(self._jac[self._rows_slice], w[:, None], out=A)
+            np.multiply(self._v[self._rows_slice], w, out=b)
+        else:
+            A[:] = self._jac[self._rows] * w[:, None]
+            b[:] = self._v[self._rows] * w
+
+    def compute_error(self, configuration: Configuration) -> np.ndarray:
+        """``[p_d − p, log(R_d Rᵀ)]`` restricted to the rows with nonzero cost."""
+        self.prepare(configuration)
+        R, p = self._pose(configuration)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, R.reshape(-1).copy())
+        quat[1:] *= -1.0
+        qe = np.empty(4)
+        mujoco.mju_mulQuat(qe, self._quat_d, quat)
+        e_R = np.empty(3)
+        mujoco.mju_quat2Vel(e_R, qe, 1.0)
+        return np.concatenate([self._p_d - p, e_R])[self._rows]
+
+    def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
+        """Rows ``[J_p; J_r⁻¹(e_R) J_ω]`` with nonzero cost (``dim×nv``)."""
+        self.prepare(configuration)
+        self._full(configuration)
+        return self._jac[self._rows].copy()
+
+    def __repr__(self) -> str:
+        return (
+            f"FrameTask({self.frame_name!r}, {self.frame_type!r}, "
+            f"position_cost={self.position_cost.tolist()}, "
+            f"orientation_cost={self.orientation_cost.tolist()}, gain={self.gain})"
+        )

@@ -1,0 +1,87 @@
+"""Joint-space pull toward a preferred posture."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..configuration import Configuration
+from ..exceptions import InvalidValueError, TargetNotSetError
+from ..validation import check_costs, check_scalar, check_vector
+from .base import Task
+
+
+class PostureTask(Task):
+    r"""Pull the configuration toward a target posture :math:`q_d`.
+
+    Error :math:`e = q_d \ominus q` (rad; ``mj_differentiatePos``, so that
+    :math:`q \oplus e = q_d`), Jacobian :math:`J = I`, :math:`v^* = K e`:
+    the term :math:`\tfrac12\|W(\dot q - K e)\|^2`. With a small cost it resolves the
+    redundancy of a 7-DoF arm (the null space of the frame task) and keeps the problem
+    strictly convex.
+
+    Args:
+        model: MuJoCo model.
+        cost: Weight per degree of freedom, scalar or ``nv``-vector ≥ 0 (1/rad).
+        gain: Proportional gain K ≥ 0 (1/s).
+    """
+
+    def __init__(self, model: mujoco.MjModel, cost: float | np.ndarray, gain: float = 1.0):
+        self.model = model
+        self.cost = check_costs(cost, model.nv, "cost")
+        self.gain = check_scalar(gain, "gain")
+        self._rows = np.flatnonzero(self.cost > 0)
+        self.dim = len(self._rows)
+        self._weights = self.cost[self._rows]
+        self._all = self.dim == model.nv
+        self._q_d: np.ndarray | None = None
+        self._e = np.zeros(model.nv)
+
+    def bind(self, model: mujoco.MjModel) -> None:
+        if model is not self.model and (model.nq, model.nv) != (self.model.nq, self.model.nv):
+            raise InvalidValueError(
+                f"PostureTask was built for a model with nq={self.model.nq}, "
+                f"nv={self.model.nv}; got nq={model.nq}, nv={model.nv}"
+            )
+
+    def set_target(self, q: np.ndarray) -> None:
+        """Set the preferred posture ``q`` (rad, shape ``nq``)."""
+        self._q_d = check_vector(q, self.model.nq, "q")
+
+    def set_target_from_configuration(self, configuration: Configuration) -> None:
+        """Prefer the current posture."""
+        self.set_target(configuration.q)
+
+    @property
+    def target(self) -> np.ndarray | None:
+        """Preferred posture (copy), or None."""
+        return None if self._q_d is None else self._q_d.copy()
+
+    def prepare(self, configuration: Configuration) -> None:
+        self.bind(configuration.model)
+        if self._q_d is None:
+            raise TargetNotSetError("PostureTask: call set_target(q) before solving")
+
+    def _error(self, configuration: Configuration) -> np.ndarray:
+        mujoco.mj_differentiatePos(
+            configuration.model, self._e, 1.0, configuration.data.qpos, self._q_d
+        )
+        return self._e
+
+    def compute_error(self, configuration: Configuration) -> np.ndarray:
+        self.prepare(configuration)
+        return self._error(configuration)[self._rows].copy()
+
+    def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
+        self.prepare(configuration)
+        return np.eye(configuration.model.nv)[self._rows]
+
+    def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
+        e = self._error(configuration)
+        A[:] = 0.0
+        if self._all:
+            A.flat[:: A.shape[1] + 1] = self._weights
+            np.multiply(e, self.gain * self._weights, out=b)
+        else:
+            A[np.arange(self.dim), self._rows] = self._weights
+            b[:] = self.gain * self._weights * e[self._rows]

@@ -1,0 +1,28 @@
+import subprocess
+import sys
+
+import qpik
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "qpik.cli", *args], capture_output=True, text=True, check=True
+    ).stdout
+
+
+def test_help_lists_subcommands():
+    out = run("--help")
+    for cmd in ("demo", "compare", "bench"):
+        assert cmd in out
+    assert qpik.__version__ in run("--version")
+
+
+def test_demo_converges():
+    out = run("demo", "--duration", "3")
+    last = out.strip().splitlines()[-1].split()
+    assert float(last[0]) == 3.0 and float(last[1]) < 1e-3
+
+
+def test_error_root():
+    for name in ("InvalidValueError", "UnknownNameError", "SolverError", "ConfigError"):
+        assert issubclass(getattr(qpik, name), qpik.QpikError)
