@@ -7,6 +7,8 @@ finite differences.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -29,16 +31,23 @@ def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     :math:`\log(\exp(\phi)\exp(\delta)) \approx \phi + J_r^{-1}(\phi)\delta` and
     :math:`\log(\exp(\delta)\exp(\phi)) \approx \phi + J_l^{-1}(\phi)\delta`.
     """
-    theta2 = float(phi @ phi)
+    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0
     else:
-        theta = np.sqrt(theta2)
-        c = 1.0 / theta2 - 1.0 / (2.0 * theta * np.tan(0.5 * theta))
-    S = skew(phi)
-    S2c = c * (S @ S)
-    S2c[0, 0] += 1.0
-    S2c[1, 1] += 1.0
-    S2c[2, 2] += 1.0
-    half = 0.5 * S
-    return S2c + half, S2c - half
+        theta = math.sqrt(theta2)
+        c = 1.0 / theta2 - 1.0 / (2.0 * theta * math.tan(0.5 * theta))
+    # [φ]×² = φφᵀ − θ² I, so both are (1 − cθ²) I ± ½[φ]× + c φφᵀ; built from floats
+    # because this runs every tick.
+    d = 1.0 - c * theta2
+    cxy, cxz, cyz = c * x * y, c * x * z, c * y * z
+    hx, hy, hz = 0.5 * x, 0.5 * y, 0.5 * z
+    sym = (d + c * x * x, d + c * y * y, d + c * z * z)
+    Jr_inv = np.array(
+        [[sym[0], cxy - hz, cxz + hy], [cxy + hz, sym[1], cyz - hx], [cxz - hy, cyz + hx, sym[2]]]
+    )
+    Jl_inv = np.array(
+        [[sym[0], cxy + hz, cxz - hy], [cxy - hz, sym[1], cyz + hx], [cxz + hy, cyz - hx, sym[2]]]
+    )
+    return Jr_inv, Jl_inv

@@ -9,6 +9,7 @@ rejects bad input (NaN/inf, wrong shapes, ``dt ≤ 0``, unknown keyframes) with 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mink
@@ -107,8 +108,17 @@ class Configuration(mink.Configuration):
 
     def integrate_inplace(self, velocity: np.ndarray, dt: float) -> None:
         """``q ← q ⊕ velocity·dt`` (velocity in rad/s, m/s; dt in s), then FK."""
-        velocity = check_vector(velocity, self.model.nv, "velocity")
-        check_dt(dt)
+        # Fast path for the per-tick call with a float array (a NaN/inf anywhere makes
+        # the sum non-finite); anything else goes through the full check.
+        if not (
+            type(velocity) is np.ndarray
+            and velocity.dtype == np.float64
+            and velocity.shape == (self.model.nv,)
+            and np.isfinite(velocity.sum())
+        ):
+            velocity = check_vector(velocity, self.model.nv, "velocity")
+        if not (type(dt) is float and 0.0 < dt < math.inf):
+            dt = check_dt(dt)
         super().integrate_inplace(velocity, dt)
 
     def integrate(self, velocity: np.ndarray, dt: float) -> np.ndarray:

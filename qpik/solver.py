@@ -36,8 +36,6 @@ class Solution:
             configured fallback produced ``qdot``).
         backend: Name of what produced ``qdot``: ``"closed_form"`` or a QP backend.
         damping: The λ used this tick.
-        at_velocity_limit: Mask of joints whose command sits on a speed limit.
-        active_bounds: Mask of joints whose command sits on any bound of the box.
         lower, upper: The tick's velocity box (rad/s).
     Singular-value diagnostics of the stacked weighted task Jacobian ``A`` —
     :attr:`singular_values`, :attr:`sigma_min`, :attr:`manipulability` — reuse the SVD
@@ -48,8 +46,8 @@ class Solution:
     __slots__ = (
         "_A",
         "_s",
-        "active_bounds",
-        "at_velocity_limit",
+        "_vel_hi",
+        "_vel_lo",
         "backend",
         "damping",
         "lower",
@@ -58,17 +56,33 @@ class Solution:
         "upper",
     )
 
-    def __init__(self, qdot, status, backend, damping, at_vel, active, lower, upper, A, s):
+    def __init__(self, qdot, status, backend, damping, lower, upper, vel_lo, vel_hi, A, s):
         self.qdot = qdot
         self.status = status
         self.backend = backend
         self.damping = damping
-        self.at_velocity_limit = at_vel
-        self.active_bounds = active
         self.lower = lower
         self.upper = upper
+        self._vel_lo = vel_lo
+        self._vel_hi = vel_hi
         self._A = A
         self._s = s
+
+    def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        tol = _AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))
+        return (self.qdot - lo <= tol) | (hi - self.qdot <= tol)
+
+    @property
+    def at_velocity_limit(self) -> np.ndarray:
+        """Mask of joints whose command sits on a speed limit (to 1e-9 relative)."""
+        if self._vel_lo is None:
+            return np.zeros(len(self.qdot), dtype=bool)
+        return self._on(self._vel_lo, self._vel_hi)
+
+    @property
+    def active_bounds(self) -> np.ndarray:
+        """Mask of joints whose command sits on any bound of the tick's box."""
+        return self._on(self.lower, self.upper)
 
     @property
     def singular_values(self) -> np.ndarray:
@@ -254,8 +268,6 @@ class Solver:
         # Tasks -> stacked rows.
         for t, rows in zip(self._row_tasks, self._slices):
             t.fill(configuration, dt, P.A[rows], P.b[rows])
-        if not (np.isfinite(P.A).all() and np.isfinite(P.b).all()):
-            raise InvalidValueError("a task produced a non-finite Jacobian or velocity")
 
         # Damping.
         factors = svd(P.A) if self._schedule.needs_singular_values else None
@@ -279,8 +291,11 @@ class Solver:
         # Solve.
         qdot = solve_unconstrained(P, factors)
         status, used = "optimal", _backends.CLOSED_FORM
-        if not np.isfinite(qdot).all():
-            raise SolverError("closed-form solution is not finite", "failed", P.copy())
+        if not np.isfinite(qdot.sum()):  # NaN/inf in a task's rows end up here too
+            raise InvalidValueError(
+                "the tasks produced a non-finite problem (check targets and costs): "
+                f"closed-form qdot = {qdot.tolist()}"
+            )
         if self.limit_mode == "clip":
             clipped = np.clip(qdot, lo, hi)
             if not np.array_equal(clipped, qdot):
@@ -307,21 +322,15 @@ class Solver:
                 np.clip(qdot, lo, hi, out=qdot)  # exact bounds whatever the backend
 
         self._qdot_prev[:] = qdot
-        tol = _AT_LIMIT_RTOL * (1.0 + np.abs(qdot))
-        active = (qdot - lo <= tol) | (hi - qdot <= tol)
-        if vel_lo is None:
-            at_vel = np.zeros(P.nv, dtype=bool)
-        else:
-            at_vel = (qdot - vel_lo <= tol) | (vel_hi - qdot <= tol)
         return Solution(
             qdot.copy(),
             status,
             used,
             lam,
-            at_vel,
-            active,
             lo.copy(),
             hi.copy(),
+            vel_lo,
+            vel_hi,
             P.A.copy(),
             None if factors is None else factors[1],
         )

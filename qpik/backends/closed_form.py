@@ -11,7 +11,7 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   λ > 0 it equals :math:`A^T(AA^T + \lambda^2 I)^{-1} b` (damped least squares).
 - :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
   the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
-  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, by Cholesky.
+  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, in one dense solve.
 - general diagonal :math:`D \ge 0`: minimum-norm solution of
   :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
 """
@@ -82,7 +82,9 @@ def solve_unconstrained(
 
 
 def _spd_solve(G: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Solve ``G x = r`` for symmetric positive definite G (Cholesky)."""
-    L = np.linalg.cholesky(G)
-    y = np.linalg.solve(L, r)
-    return np.linalg.solve(L.T, y)
+    """Solve ``G x = r`` for symmetric positive definite G.
+
+    G = AAᵀ + λ²I has condition number ≤ (σ_max² + λ²)/λ², small for the λ this path
+    is used with (λ² > 1e-10 relative to 1); one LAPACK call is the cheapest here.
+    """
+    return np.linalg.solve(G, r)

@@ -66,7 +66,7 @@ class OsqpBackend(Backend):
                 self._setup(H, c, lo, hi)
             else:
                 self._solver.update(Px=H[self._rows, self._cols], q=c, l=lo, u=hi)
-            res = self._solver.solve()
+            res = self._solver.solve(raise_error=False)
         except Exception as exc:
             self._solver = None
             raise BackendFailure(f"osqp raised {type(exc).__name__}: {exc}") from exc
