@@ -17,8 +17,8 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    r"""Inverse right and left Jacobians of SO(3) at rotation vector ``phi`` (rad).
+def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
+    r"""Inverse right (and, transposed, left) Jacobians of SO(3) at rotation vector ``phi`` (rad).
 
     .. math::
 
@@ -31,7 +31,7 @@ def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     :math:`\log(\exp(\phi)\exp(\delta)) \approx \phi + J_r^{-1}(\phi)\delta` and
     :math:`\log(\exp(\delta)\exp(\phi)) \approx \phi + J_l^{-1}(\phi)\delta`.
     """
-    x, y, z = float(phi[0]), float(phi[1]), float(phi[2])
+    x, y, z = phi.tolist()
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0
@@ -47,7 +47,10 @@ def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Jr_inv = np.array(
         [[sym[0], cxy - hz, cxz + hy], [cxy + hz, sym[1], cyz - hx], [cxz - hy, cyz + hx, sym[2]]]
     )
-    Jl_inv = np.array(
-        [[sym[0], cxy + hz, cxz - hy], [cxy - hz, sym[1], cyz + hx], [cxz + hy, cyz - hx, sym[2]]]
-    )
-    return Jr_inv, Jl_inv
+    return Jr_inv
+
+
+def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(J_r⁻¹(φ), J_l⁻¹(φ))``; note :math:`J_l^{-1}(\phi) = J_r^{-1}(\phi)^T`."""
+    Jr_inv = right_jacobian_inv(phi)
+    return Jr_inv, Jr_inv.T.copy()

@@ -25,6 +25,7 @@ _FRAME_OBJ = {
     "site": mujoco.mjtObj.mjOBJ_SITE,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
+_add_reduce = np.add.reduce
 _SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 _FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
 
@@ -114,12 +115,13 @@ class Configuration(mink.Configuration):
             type(velocity) is np.ndarray
             and velocity.dtype == np.float64
             and velocity.shape == (self.model.nv,)
-            and np.isfinite(velocity.sum())
+            and math.isfinite(_add_reduce(velocity))
         ):
             velocity = check_vector(velocity, self.model.nv, "velocity")
         if not (type(dt) is float and 0.0 < dt < math.inf):
             dt = check_dt(dt)
-        super().integrate_inplace(velocity, dt)
+        mujoco.mj_integratePos(self.model, self.data.qpos, velocity, dt)
+        mink.Configuration.update(self)  # FK as mink does it (q already set)
 
     def integrate(self, velocity: np.ndarray, dt: float) -> np.ndarray:
         """The configuration ``q ⊕ velocity·dt``, without changing this one."""

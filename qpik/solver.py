@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -11,7 +12,7 @@ import numpy as np
 
 from . import backends as _backends
 from .backends.base import BackendFailure
-from .backends.closed_form import solve_unconstrained, svd
+from .backends.closed_form import dls_normal, solve_unconstrained, svd
 from .configuration import Configuration
 from .damping import DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
@@ -23,6 +24,8 @@ from .validation import check_dt
 LIMIT_MODES = ("qp", "clip", "scale")
 FALLBACKS = (None, "clip")
 _AT_LIMIT_RTOL = 1e-9
+_maximum, _minimum = np.maximum, np.minimum
+_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
 
 class Solution:
@@ -228,14 +231,21 @@ class Solver:
         for lim in self.limits:
             lim.bind(model)
         nv = model.nv
-        self._slices = []
         row = 0
+        slices = []
         for t in self._row_tasks:
-            self._slices.append(slice(row, row + t.dim))
+            slices.append(slice(row, row + t.dim))
             row += t.dim
-        self._problem = Problem(row, nv)
+        self._problem = P = Problem(row, nv)
+        # Stable views: tasks may cache them (and write straight into the problem).
+        self._views = [(P.A[sl], P.b[sl]) for sl in slices]
         self._qdot_prev = np.zeros(nv)
-        self._inf = np.full(nv, np.inf)
+        self._needs_prev = any(lim.uses_previous_command for lim in self.limits)
+        self._diag_extra = np.zeros(nv)
+        for t in self._diag_tasks:
+            self._diag_extra += t.diagonal(nv)
+        self._diag_uniform = not self._diag_tasks
+        self._lam_cached = None
         self._model = model
 
     def reset(self) -> None:
@@ -254,76 +264,100 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
-        dt = check_dt(dt)
+        if type(dt) is not float or not 0.0 < dt < math.inf:
+            dt = check_dt(dt)
         model = configuration.model
         if model is not self._model:
             self._bind(model)
         qpos = configuration.data.qpos
-        if not np.isfinite(qpos).all():
+        if not math.isfinite(_add_reduce(qpos)):
             raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
         for t in self.tasks:
             t.prepare(configuration)
         P = self._problem
 
-        # Tasks -> stacked rows.
-        for t, rows in zip(self._row_tasks, self._slices):
-            t.fill(configuration, dt, P.A[rows], P.b[rows])
+        # Tasks -> stacked rows of A, b.
+        for t, (A_rows, b_rows) in zip(self._row_tasks, self._views):
+            t.fill(configuration, dt, A_rows, b_rows)
 
-        # Damping.
-        factors = svd(P.A) if self._schedule.needs_singular_values else None
-        lam = float(self._schedule(None if factors is None else factors[1]))
-        P.diag.fill(lam * lam)
-        for t in self._diag_tasks:
-            P.diag += t.diagonal(P.nv)
+        # Damping -> diagonal D = λ² + damping tasks.
+        schedule = self._schedule
+        if schedule.needs_singular_values:
+            factors = svd(P.A)
+            lam = float(schedule(factors[1]))
+        else:
+            factors, lam = None, schedule.lam
+        if lam != self._lam_cached:
+            np.add(self._diag_extra, lam * lam, out=P.diag)
+            self._lam2_eye = lam * lam * np.eye(P.A.shape[0])
+            self._lam_cached = lam
 
-        # Limits -> box (higher priority wins on conflict).
+        # Limits -> box (each box clipped into the ones before it: priority wins).
         lo, hi = P.lower, P.upper
-        lo.fill(-np.inf)
-        hi.fill(np.inf)
         vel_lo = vel_hi = None
-        for lim in self.limits:
-            l_i, u_i = lim.compute_bounds(configuration, dt, self._qdot_prev)
-            np.clip(l_i, lo, hi, out=lo)
-            np.clip(u_i, lo, hi, out=hi)
-            if lim.priority == 0:
-                vel_lo, vel_hi = lo.copy(), hi.copy()
+        limits = self.limits
+        if limits:
+            prev = self._qdot_prev
+            src_lo, src_hi = limits[0].compute_bounds(configuration, dt, prev)
+            if limits[0].priority == 0:
+                vel_lo, vel_hi = src_lo, src_hi
+            for lim in limits[1:]:
+                l_i, u_i = lim.compute_bounds(configuration, dt, prev)
+                # hi ← clip(u_i, src_lo, src_hi), then lo ← clip(l_i, src_lo, hi): the
+                # same as clipping both into the old box (l_i ≤ u_i), safe when src_* are
+                # lo/hi themselves; raw ufuncs, as np.clip's wrapper costs more here.
+                _maximum(_minimum(u_i, src_hi, out=hi), src_lo, out=hi)
+                _minimum(_maximum(l_i, src_lo, out=lo), hi, out=lo)
+                src_lo, src_hi = lo, hi
+                if lim.priority == 0:
+                    vel_lo, vel_hi = lo.copy(), hi.copy()
+            if src_lo is not lo:
+                np.copyto(lo, src_lo)
+                np.copyto(hi, src_hi)
 
         # Solve.
-        qdot = solve_unconstrained(P, factors)
+        if factors is None and self._diag_uniform and lam > 1e-5 and P.A.shape[0] <= P.nv:
+            qdot = dls_normal(P.A, P.b, self._lam2_eye)  # the common case, inlined
+        else:
+            qdot = solve_unconstrained(P, factors, lam * lam if self._diag_uniform else None)
         status, used = "optimal", _backends.CLOSED_FORM
-        if not np.isfinite(qdot.sum()):  # NaN/inf in a task's rows end up here too
+        if not math.isfinite(_add_reduce(qdot)):  # NaN/inf in a task's rows end up here too
             raise InvalidValueError(
                 "the tasks produced a non-finite problem (check targets and costs): "
                 f"closed-form qdot = {qdot.tolist()}"
             )
-        if self.limit_mode == "clip":
-            clipped = np.clip(qdot, lo, hi)
-            if not np.array_equal(clipped, qdot):
-                status = "clipped"
-            qdot = clipped
-        elif self.limit_mode == "scale":
-            qdot, status = _scale_into(qdot, lo, hi)
-        elif self.always_qp or not _inside(qdot, lo, hi):
-            if self._backend is None:
-                qdot = np.clip(qdot, lo, hi)
-                status = "clipped"
-            else:
-                try:
-                    qdot = self._backend.solve(P, self._qdot_prev)
-                    used = self.backend_name
-                except BackendFailure as exc:
-                    if self.fallback is None:
-                        raise SolverError(
-                            f"backend {self.backend_name!r} failed: {exc.status}",
-                            exc.status,
-                            P.copy(),
-                        ) from None
-                    status = f"fallback: {exc.status}"
-                np.clip(qdot, lo, hi, out=qdot)  # exact bounds whatever the backend
+        if limits:
+            mode = self.limit_mode
+            if mode == "clip":
+                clipped = _minimum(_maximum(qdot, lo), hi)
+                if not np.array_equal(clipped, qdot):
+                    status = "clipped"
+                qdot = clipped
+            elif mode == "scale":
+                qdot, status = _scale_into(qdot, lo, hi)
+            elif self.always_qp or not _inside(qdot, lo, hi):
+                if self._backend is None:
+                    qdot = np.clip(qdot, lo, hi)
+                    status = "clipped"
+                else:
+                    try:
+                        qdot = self._backend.solve(P, self._qdot_prev)
+                        used = self.backend_name
+                    except BackendFailure as exc:
+                        if self.fallback is None:
+                            raise SolverError(
+                                f"backend {self.backend_name!r} failed: {exc.status}",
+                                exc.status,
+                                P.copy(),
+                            ) from None
+                        status = f"fallback: {exc.status}"
+                    # Exact bounds whatever the backend (a projection onto the box).
+                    _minimum(_maximum(qdot, lo, out=qdot), hi, out=qdot)
 
-        self._qdot_prev[:] = qdot
+        if self._needs_prev:
+            self._qdot_prev[:] = qdot
         return Solution(
-            qdot.copy(),
+            qdot,
             status,
             used,
             lam,
@@ -344,7 +378,8 @@ class Solver:
 
 
 def _inside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
-    return bool(np.all(x >= lo) and np.all(x <= hi))
+    # On a handful of joints, plain floats beat two numpy reductions.
+    return all(a <= v <= b for v, a, b in zip(x.tolist(), lo.tolist(), hi.tolist()))
 
 
 def _scale_into(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, str]:

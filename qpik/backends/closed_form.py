@@ -11,7 +11,7 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   λ > 0 it equals :math:`A^T(AA^T + \lambda^2 I)^{-1} b` (damped least squares).
 - :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
   the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
-  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, in one dense solve.
+  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, by Cholesky (LAPACK ``dposv``).
 - general diagonal :math:`D \ge 0`: minimum-norm solution of
   :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
 """
@@ -19,6 +19,7 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dposv as _dposv
 
 from ..problem import Problem
 
@@ -44,20 +45,36 @@ def dls_from_svd(
     return Vt.T @ (gain * (U.T @ b))
 
 
+def dls_normal(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
+    """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` for ``rows ≤ nv`` and λ > 0 (``lam2_eye``
+    is :math:`\\lambda^2 I`, rows × rows). The per-tick fast path of the Solver."""
+    G = A @ A.T
+    G += lam2_eye
+    _, y, info = _dposv(G, b)
+    if info != 0:
+        y = np.linalg.solve(G, b)
+    return A.T @ y
+
+
 def solve_unconstrained(
     problem: Problem,
     factors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    lam2: float | None = None,
 ) -> np.ndarray:
     """The unconstrained minimiser (see module docstring).
 
     Args:
         problem: The tick's problem; its bounds are ignored.
         factors: ``svd(problem.A)`` if the caller already has it.
+        lam2: λ² when the caller knows that ``D = λ² I`` (skips that check).
     """
     A, b, d = problem.A, problem.b, problem.diag
     m, n = A.shape
-    lam2 = float(d[0]) if n else 0.0
-    uniform = bool(np.all(d == lam2))
+    if lam2 is None:
+        lam2 = float(d[0]) if n else 0.0
+        uniform = bool(np.all(d == lam2))
+    else:
+        uniform = True
     if uniform:
         if m == 0:
             return np.zeros(n)
@@ -82,9 +99,12 @@ def solve_unconstrained(
 
 
 def _spd_solve(G: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Solve ``G x = r`` for symmetric positive definite G.
+    """Solve ``G x = r`` for symmetric positive definite G (LAPACK ``dposv``, Cholesky).
 
-    G = AAᵀ + λ²I has condition number ≤ (σ_max² + λ²)/λ², small for the λ this path
-    is used with (λ² > 1e-10 relative to 1); one LAPACK call is the cheapest here.
+    G = AAᵀ + λ²I (or AᵀA + D) with λ² > 1e-10 is positive definite; ``dposv`` is one
+    thin call, several times cheaper than ``numpy.linalg.solve`` on these sizes.
     """
-    return np.linalg.solve(G, r)
+    _, x, info = _dposv(G, r)
+    if info != 0:  # not positive definite after all (rounding): fall back to LU
+        return np.linalg.solve(G, r)
+    return x

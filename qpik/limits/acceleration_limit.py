@@ -23,6 +23,7 @@ class AccelerationLimit(Limit):
     """
 
     priority = 2
+    uses_previous_command = True
 
     def __init__(self, model: mujoco.MjModel, limits: object):
         self.nv = model.nv

@@ -20,12 +20,17 @@ class Limit(abc.ABC):
     """
 
     priority: int = 10
+    uses_previous_command: bool = False
+    """Whether :meth:`compute_bounds` reads ``qdot_prev`` (the solver then keeps it)."""
 
     @abc.abstractmethod
     def compute_bounds(
         self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper bounds (``nv`` each) for this tick.
+
+        The arrays may be the limit's own buffers (the solver reads, never writes, them
+        and copies what it keeps).
 
         Args:
             configuration: Current configuration.

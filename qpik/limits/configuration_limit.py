@@ -59,6 +59,12 @@ class ConfigurationLimit(Limit):
         self._lower = np.full(model.nv, -np.inf)
         self._upper = np.full(model.nv, np.inf)
         self._q = np.empty(len(joints))
+        # Every degree of freedom limited, in order, with qpos = qvel layout: no indexing.
+        self._dense = (
+            len(joints) == model.nv == model.nq
+            and np.array_equal(self.dof_indices, np.arange(model.nv))
+            and np.array_equal(self.qpos_indices, np.arange(model.nq))
+        )
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)
@@ -66,9 +72,17 @@ class ConfigurationLimit(Limit):
     def compute_bounds(
         self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
+        scale = self.gain / dt
+        if self._dense:
+            q = configuration.data.qpos
+            lo, hi = self._lower, self._upper
+            np.subtract(self.q_min, q, out=lo)
+            lo *= scale
+            np.subtract(self.q_max, q, out=hi)
+            hi *= scale
+            return lo, hi
         q = self._q
         np.take(configuration.data.qpos, self.qpos_indices, out=q)
-        scale = self.gain / dt
         self._lower[self.dof_indices] = (self.q_min - q) * scale
         self._upper[self.dof_indices] = (self.q_max - q) * scale
         return self._lower, self._upper

@@ -114,7 +114,10 @@ class FrameTask(Task):
         self._fid = frame_id(model, self.frame_name, self.frame_type)
         self._model = model
         self._jac = np.zeros((6, model.nv))
+        self._jacr_raw = np.zeros((3, model.nv))
         self._v = np.zeros(6)
+        self._data = None
+        self._out: tuple | None = None
         self._quat = np.empty(4)
         self._quat_err = np.empty(4)
         self._err_R = np.zeros(3)
@@ -137,6 +140,8 @@ class FrameTask(Task):
         self._R_d, self._p_d = R, p
         mujoco.mju_mat2Quat(self._quat_d, R.reshape(-1))
         self._velocity = v
+        self._p_d_list, self._vel_list = p.tolist(), v[:3].tolist()
+        self._has_omega = bool(np.any(v[3:] != 0.0))
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
         """Set the target to the frame's current pose (resting)."""
@@ -167,41 +172,74 @@ class FrameTask(Task):
 
     def prepare(self, configuration: Configuration) -> None:
         """Bind to the configuration's model and check that a target is set."""
-        self.bind(configuration.model)
+        if configuration.model is not self._model:
+            self.bind(configuration.model)
         if self._p_d is None:
             raise TargetNotSetError(
                 f"FrameTask on {self.frame_type} {self.frame_name!r}: call set_target() "
                 "or set_target_from_configuration() before solving"
             )
 
-    def _full(self, configuration: Configuration) -> None:
-        """Fill the 6-row Jacobian ``self._jac`` and ``v*`` in ``self._v``."""
-        model, data = configuration.model, configuration.data
-        jac, v = self._jac, self._v
-        self._jac_func(model, data, jac[:3], jac[3:], self._fid)
-        np.subtract(self._p_d, getattr(data, self._pos_attr)[self._fid], out=v[:3])
-        v[:3] *= self.gain
-        v[:3] += self._velocity[:3]
-        if self._use_rotation:
-            e = self._err_R
-            mujoco.mju_mat2Quat(self._quat, getattr(data, self._mat_attr)[self._fid])
-            self._quat[1:] *= -1.0  # conjugate: quaternion of Rᵀ
-            mujoco.mju_mulQuat(self._quat_err, self._quat_d, self._quat)
+    def _attach(self, data: mujoco.MjData) -> None:
+        """Cache views on this data's pose of the frame (rows of MuJoCo's arrays)."""
+        self._data = data
+        self._xpos = getattr(data, self._pos_attr)[self._fid]
+        self._xmat = getattr(data, self._mat_attr)[self._fid]
+
+    def _route(self, A: np.ndarray, b: np.ndarray) -> None:
+        """Decide where this tick's rows are computed: straight into the solver's
+        ``A``/``b`` when every row is kept with unit weight, else in own buffers."""
+        direct = self.dim in (3, 6) and self._rows_slice == slice(0, self.dim)
+        direct = direct and bool(np.all(self._weights == 1.0))
+        if direct:
+            jacp, v = A[:3], b
+            jacr = A[3:] if self.dim == 6 else None
+        else:
+            jacp, jacr, v = self._jac[:3], self._jac[3:], self._v
+        self._out = (A, b, direct, jacp, jacr, v)
+
+    def _full(self, configuration: Configuration, A: np.ndarray, b: np.ndarray) -> None:
+        """Rows ``J`` and ``v*`` of the kept coordinates, weighted, into ``A``/``b``."""
+        data = configuration.data
+        if data is not self._data:
+            self._attach(data)
+        out = self._out
+        if out is None or out[0] is not A or out[1] is not b:
+            self._route(A, b)
+            out = self._out
+        _, _, direct, jacp, jacr, v = out
+        rotation = self._use_rotation
+        self._jac_func(self._model, data, jacp, self._jacr_raw if rotation else None, self._fid)
+        K = self.gain
+        x, y, z = self._xpos.tolist()
+        pd, vd = self._p_d_list, self._vel_list
+        v[0] = K * (pd[0] - x) + vd[0]
+        v[1] = K * (pd[1] - y) + vd[1]
+        v[2] = K * (pd[2] - z) + vd[2]
+        if rotation:
+            e, quat = self._err_R, self._quat
+            mujoco.mju_mat2Quat(quat, self._xmat)
+            mujoco.mju_negQuat(quat, quat)  # quaternion of Rᵀ
+            mujoco.mju_mulQuat(self._quat_err, self._quat_d, quat)
             mujoco.mju_quat2Vel(e, self._quat_err, 1.0)
-            Jr_inv, Jl_inv = _so3.jacobians_inv(e)
-            jac[3:] = Jr_inv @ jac[3:]
-            v[3:] = Jl_inv @ self._velocity[3:]
-            v[3:] += self.gain * e
+            Jr_inv = _so3.right_jacobian_inv(e)
+            np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
+            if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
+                np.matmul(Jr_inv.T, self._velocity[3:], out=v[3:])
+                v[3:] += K * e
+            else:
+                np.multiply(e, K, out=v[3:])
+        if not direct:
+            w, rows = self._weights, self._rows_slice
+            if rows is not None:
+                np.multiply(self._jac[rows], w[:, None], out=A)
+                np.multiply(self._v[rows], w, out=b)
+            else:
+                A[:] = self._jac[self._rows] * w[:, None]
+                b[:] = self._v[self._rows] * w
 
     def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
-        self._full(configuration)
-        w = self._weights
-        if self._rows_slice is not None:
-            np.multiply(self._jac[self._rows_slice], w[:, None], out=A)
-            np.multiply(self._v[self._rows_slice], w, out=b)
-        else:
-            A[:] = self._jac[self._rows] * w[:, None]
-            b[:] = self._v[self._rows] * w
+        self._full(configuration, A, b)
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         """``[p_d − p, log(R_d Rᵀ)]`` restricted to the rows with nonzero cost."""
@@ -219,8 +257,10 @@ class FrameTask(Task):
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         """Rows ``[J_p; J_r⁻¹(e_R) J_ω]`` with nonzero cost (``dim×nv``)."""
         self.prepare(configuration)
-        self._full(configuration)
-        return self._jac[self._rows].copy()
+        A, b = np.empty((self.dim, configuration.model.nv)), np.empty(self.dim)
+        self._full(configuration, A, b)
+        self._out = None
+        return A / self._weights[:, None]
 
     def __repr__(self) -> str:
         return (
