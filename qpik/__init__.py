@@ -15,6 +15,7 @@ One tick::
 __version__ = "0.1.0"
 
 from . import backends, damping, limits, scenes, tasks
+from .config import Controller, load_controller
 from .configuration import Configuration, frame_id
 from .damping import (
     ConstantDamping,
@@ -46,6 +47,7 @@ __all__ = [
     "Configuration",
     "ConfigurationLimit",
     "ConstantDamping",
+    "Controller",
     "DampingSchedule",
     "DampingTask",
     "FrameTask",
@@ -73,6 +75,7 @@ __all__ = [
     "damping",
     "frame_id",
     "limits",
+    "load_controller",
     "scenes",
     "tasks",
 ]

@@ -126,8 +126,14 @@ def _check(where: str, table: Mapping[str, Any], schema: Mapping[str, tuple]) ->
 
 
 def _names(types: tuple) -> str:
-    words = {int: "a number", float: "a number", str: "a string", list: "a list",
-             dict: "a table", bool: "true/false"}
+    words = {
+        int: "a number",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a table",
+        bool: "true/false",
+    }
     return " or ".join(dict.fromkeys(words[t] for t in types))
 
 
@@ -215,8 +221,9 @@ def load_controller(
                 if isinstance(target, str):
                     kid = model.key(target).id if target in _keys(model) else None
                     if kid is None:
-                        raise ConfigError(f"{where}.target: unknown keyframe {target!r}; "
-                                          f"valid: {_keys(model)}")
+                        raise ConfigError(
+                            f"{where}.target: unknown keyframe {target!r}; valid: {_keys(model)}"
+                        )
                     task.set_target(model.key_qpos[kid])
                 elif target is not None:
                     task.set_target(np.asarray(target, dtype=float))
@@ -233,9 +240,13 @@ def load_controller(
                 kind, params = _item(_LIMITS, where, item)
                 if kind == "AccelerationLimit" and "limits" not in params:
                     raise ConfigError(f"{where} (AccelerationLimit) needs key 'limits'")
-                limits.append({"VelocityLimit": VelocityLimit, "ConfigurationLimit":
-                               ConfigurationLimit, "AccelerationLimit": AccelerationLimit}[kind](
-                                   model, **params))
+                limits.append(
+                    {
+                        "VelocityLimit": VelocityLimit,
+                        "ConfigurationLimit": ConfigurationLimit,
+                        "AccelerationLimit": AccelerationLimit,
+                    }[kind](model, **params)
+                )
         else:
             limits = [ConfigurationLimit(model), VelocityLimit(model)]
         where = "damping"

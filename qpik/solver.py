@@ -316,17 +316,24 @@ class Solver:
                 np.copyto(hi, src_hi)
 
         # Solve.
-        if factors is None and self._diag_uniform and lam > 1e-5 and P.A.shape[0] <= P.nv:
+        status, used = "optimal", _backends.CLOSED_FORM
+        direct_qp = self.always_qp and self.limit_mode == "qp" and self._backend is not None
+        if direct_qp:  # the backend alone decides; skip the closed form
+            if not (math.isfinite(_add_reduce(P.A.ravel())) and math.isfinite(_add_reduce(P.b))):
+                raise InvalidValueError(
+                    "the tasks produced a non-finite problem (check targets and costs)"
+                )
+            qdot = None
+        elif factors is None and self._diag_uniform and lam > 1e-5 and P.A.shape[0] <= P.nv:
             qdot = dls_normal(P.A, P.b, self._lam2_eye)  # the common case, inlined
         else:
             qdot = solve_unconstrained(P, factors, lam * lam if self._diag_uniform else None)
-        status, used = "optimal", _backends.CLOSED_FORM
-        if not math.isfinite(_add_reduce(qdot)):  # NaN/inf in a task's rows end up here too
+        if qdot is not None and not math.isfinite(_add_reduce(qdot)):  # NaN/inf in a task
             raise InvalidValueError(
                 "the tasks produced a non-finite problem (check targets and costs): "
                 f"closed-form qdot = {qdot.tolist()}"
             )
-        if limits:
+        if limits or direct_qp:
             mode = self.limit_mode
             if mode == "clip":
                 clipped = _minimum(_maximum(qdot, lo), hi)
@@ -335,7 +342,7 @@ class Solver:
                 qdot = clipped
             elif mode == "scale":
                 qdot, status = _scale_into(qdot, lo, hi)
-            elif self.always_qp or not _inside(qdot, lo, hi):
+            elif direct_qp or not _inside(qdot, lo, hi):
                 if self._backend is None:
                     qdot = np.clip(qdot, lo, hi)
                     status = "clipped"
@@ -344,6 +351,8 @@ class Solver:
                         qdot = self._backend.solve(P, self._qdot_prev)
                         used = self.backend_name
                     except BackendFailure as exc:
+                        if qdot is None:
+                            qdot = solve_unconstrained(P, factors)
                         if self.fallback is None:
                             raise SolverError(
                                 f"backend {self.backend_name!r} failed: {exc.status}",

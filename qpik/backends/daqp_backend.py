@@ -7,8 +7,9 @@ from typing import Any
 import daqp
 import numpy as np
 
+from ..exceptions import UnknownNameError
 from ..problem import Problem
-from .base import BIG, Backend, BackendFailure
+from .base import Backend, BackendFailure
 
 
 class DaqpBackend(Backend):
@@ -20,6 +21,10 @@ class DaqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**settings)
+        valid = daqp.Model().settings
+        for key in settings:
+            if key not in valid:
+                raise UnknownNameError("daqp setting", key, valid)
         self._model: daqp.Model | None = None
         self._n = -1
 
@@ -28,8 +33,7 @@ class DaqpBackend(Backend):
 
     def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
         H, f = problem.hessian(), problem.gradient()
-        lo = np.clip(problem.lower, -BIG, BIG)
-        hi = np.clip(problem.upper, -BIG, BIG)
+        lo, hi = problem.lower, problem.upper  # DAQP takes ±inf as "no bound"
         n = problem.nv
         try:
             if self._model is None or self._n != n:

@@ -8,6 +8,7 @@ import numpy as np
 import osqp
 from scipy import sparse
 
+from ..exceptions import InvalidValueError
 from ..problem import Problem
 from .base import BIG, Backend, BackendFailure
 
@@ -39,6 +40,13 @@ class OsqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
+        try:  # a one-variable dry run: OSQP names unknown settings at setup
+            eye = sparse.identity(1, format="csc")
+            osqp.OSQP().setup(
+                P=eye, q=np.zeros(1), A=eye, l=-np.ones(1), u=np.ones(1), **self.settings
+            )
+        except (ValueError, TypeError) as exc:
+            raise InvalidValueError(f"osqp settings {settings}: {exc}") from None
         self._solver: osqp.OSQP | None = None
         self._n = -1
 

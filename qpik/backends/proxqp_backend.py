@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import proxsuite
 
+from ..exceptions import UnknownNameError
 from ..problem import Problem
 from .base import BIG, Backend, BackendFailure
 
@@ -22,6 +23,11 @@ class ProxqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
+        probe = proxsuite.proxqp.dense.QP(1, 0, 0, True).settings
+        for key in settings:
+            if key.startswith("_") or not hasattr(probe, key):
+                valid = [k for k in dir(probe) if not k.startswith("_")]
+                raise UnknownNameError("proxqp setting", key, valid)
         self._qp: Any = None
         self._n = -1
 

@@ -6,19 +6,22 @@ FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTa
 (cost 1e-2) + the same limits. Damping λ² = 1e-4 on both sides (mink's ``damping``
 is λ²). mink's gain α = 0.5 per tick is qpik's K = α/dt.
 
-One tick = solve + ``integrate_inplace``. mink and qpik ticks alternate (order swapped
-every tick) so machine noise hits both alike; figures are medians and 95th percentiles
-in µs, and the ratio qpik/mink of the medians. ``qpik`` is the default solver (the
-closed form when it is inside the box, the backend otherwise); ``qpik*`` forces the
-backend on every tick (``always_qp=True``). Also reported: the share of ticks on which
-the box bound (``QP %``), the worst joint-range and speed violations seen, and each
-backend's largest deviation from the daqp trajectory. A second table replays the QPs of
-the run through each backend's persistent native path and through qpsolvers.
+One tick = solve + ``integrate_inplace``. The implementations take turns in blocks of
+``BLOCK`` = 20 ticks (order swapped every block, garbage collector off for both), so
+machine noise hits all alike while each runs with its own data warm in cache. Figures
+are medians and 95th percentiles in µs, and the ratio qpik/mink of the medians.
+``qpik`` is the default solver (the closed form when it is inside the box, the backend
+otherwise); ``qpik*`` forces the backend on every tick (``always_qp=True``). Also
+reported: the share of ticks on which the box bound (``QP %``), the worst joint-range
+and speed violations seen, and each backend's largest deviation from the daqp
+trajectory. A second table replays the QPs of the run through each backend's persistent
+native path and through qpsolvers.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import time
 from collections.abc import Sequence
 
@@ -35,6 +38,8 @@ SITE = {"ur5e": "attachment_site", "panda": "tcp"}
 DT = 0.002
 ALPHA = 0.5
 LAMBDA2 = 1e-4
+BLOCK = 20
+"""Ticks one side runs before the next takes over (each keeps its caches warm)."""
 
 
 def _target(center: np.ndarray, R: np.ndarray, t: float) -> np.ndarray:
@@ -68,8 +73,9 @@ class _Side:
         self.v = np.empty((ticks, model.nv))
         self.qp_ticks = 0
         if impl == "mink":
-            self.task = mink.FrameTask(site, "site", position_cost=1.0, orientation_cost=1.0,
-                                       gain=ALPHA)
+            self.task = mink.FrameTask(
+                site, "site", position_cost=1.0, orientation_cost=1.0, gain=ALPHA
+            )
             self.tasks = [self.task]
             if scene == "panda":
                 posture = mink.PostureTask(model, cost=1e-2)
@@ -77,20 +83,27 @@ class _Side:
                 self.tasks.append(posture)
             names = [model.joint(j).name for j in range(model.njnt)]
             vmax = scenes.velocity_limits(model)
-            self.limits = [mink.ConfigurationLimit(model),
-                           mink.VelocityLimit(model, dict(zip(names, vmax)))]
+            self.limits = [
+                mink.ConfigurationLimit(model),
+                mink.VelocityLimit(model, dict(zip(names, vmax))),
+            ]
             self.backend = backend
         else:
-            self.task = FrameTask(site, position_cost=1.0, orientation_cost=1.0,
-                                  gain=ALPHA / DT, model=model)
+            self.task = FrameTask(
+                site, position_cost=1.0, orientation_cost=1.0, gain=ALPHA / DT, model=model
+            )
             tasks = [self.task]
             if scene == "panda":
                 posture = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
                 posture.set_target(model.key_qpos[0])
                 tasks.append(posture)
-            self.solver = Solver(tasks, [ConfigurationLimit(model), VelocityLimit(model)],
-                                 damping=np.sqrt(LAMBDA2), backend=backend,
-                                 always_qp=impl == "qpik*")
+            self.solver = Solver(
+                tasks,
+                [ConfigurationLimit(model), VelocityLimit(model)],
+                damping=np.sqrt(LAMBDA2),
+                backend=backend,
+                always_qp=impl == "qpik*",
+            )
             self.problems: list = []
 
     def tick(self, k: int, record_problem: bool = False) -> None:
@@ -99,8 +112,9 @@ class _Side:
         if self.impl == "mink":
             self.task.set_target(mink.SE3.from_matrix(T))
             t0 = time.perf_counter_ns()
-            v = mink.solve_ik(cfg, self.tasks, DT, self.backend, damping=LAMBDA2,
-                              limits=self.limits)
+            v = mink.solve_ik(
+                cfg, self.tasks, DT, self.backend, damping=LAMBDA2, limits=self.limits
+            )
             cfg.integrate_inplace(v, DT)
             t1 = time.perf_counter_ns()
         else:
@@ -122,9 +136,17 @@ class _Side:
 def run_case(scene: str, backend: str, ticks: int) -> dict:
     sides = {impl: _Side(scene, impl, backend, ticks) for impl in ("mink", "qpik", "qpik*")}
     order = list(sides.values())
-    for k in range(ticks):
-        for side in order if k % 2 == 0 else order[::-1]:
-            side.tick(k, record_problem=side.impl == "qpik" and backend == "daqp")
+    gc.collect()
+    gc.disable()  # for every side alike: no collector pauses inside a timed tick
+    try:
+        for start in range(0, ticks, BLOCK):
+            turn = order if (start // BLOCK) % 2 == 0 else order[::-1]
+            for side in turn:
+                record = side.impl == "qpik" and backend == "daqp"
+                for k in range(start, min(start + BLOCK, ticks)):
+                    side.tick(k, record_problem=record)
+    finally:
+        gc.enable()
     out = {"scene": scene, "backend": backend, "sides": sides}
     return out
 
@@ -149,8 +171,9 @@ def replay(problems: Sequence, names: Sequence[tuple[str, str]], rounds: int = 3
                     t0 = time.perf_counter_ns()
                     bes[n].solve(P, x0)
                     times[n].append((time.perf_counter_ns() - t0) * 1e-3)
-        rows.append((native, float(np.median(times[native])), generic,
-                     float(np.median(times[generic]))))
+        rows.append(
+            (native, float(np.median(times[native])), generic, float(np.median(times[generic])))
+        )
     return rows
 
 
@@ -163,12 +186,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     import mujoco
 
-    print(f"qpik bench: mink {mink.__version__ if hasattr(mink, '__version__') else '?'}, "
-          f"mujoco {mujoco.__version__}, {args.ticks} ticks per case, dt {DT} s")
-    head = (f"{'scene':<6}{'backend':<8}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
-            f"{'ratio':>7}{'qpik* med/p95':>15}{'ratio*':>8}{'QP %':>6}"
-            f"{'range viol. mink/qpik/qpik*':>30}{'speed viol. mink/qpik/qpik*':>30}"
-            f"{'Δq vs daqp':>12}")
+    print(
+        f"qpik bench: mink {mink.__version__ if hasattr(mink, '__version__') else '?'}, "
+        f"mujoco {mujoco.__version__}, {args.ticks} ticks per case, dt {DT} s"
+    )
+    head = (
+        f"{'scene':<6}{'backend':<8}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
+        f"{'ratio':>7}{'qpik* med/p95':>15}{'ratio*':>8}{'QP %':>6}"
+        f"{'range viol. mink/qpik/qpik*':>30}{'speed viol. mink/qpik/qpik*':>30}"
+        f"{'Δq vs daqp':>12}"
+    )
     print(head)
     print("-" * len(head))
     problems = None
@@ -188,15 +215,20 @@ def main(args: argparse.Namespace) -> int:
             dev = float("nan") if ref_q is None else float(np.abs(s["qpik*"].q - ref_q).max())
             rv = "/".join(f"{viol[k][0]:.1e}" for k in ("mink", "qpik", "qpik*"))
             sv = "/".join(f"{viol[k][1]:.1e}" for k in ("mink", "qpik", "qpik*"))
-            print(f"{scene:<6}{backend:<8}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
-                  f"{q_med / m_med:>7.2f}{a_med:>7.1f}/{a_p95:<7.1f}{a_med / m_med:>8.2f}"
-                  f"{100 * s['qpik'].qp_ticks / args.ticks:>6.1f}{rv:>30}{sv:>30}{dev:>12.1e}")
+            print(
+                f"{scene:<6}{backend:<8}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
+                f"{q_med / m_med:>7.2f}{a_med:>7.1f}/{a_p95:<7.1f}{a_med / m_med:>8.2f}"
+                f"{100 * s['qpik'].qp_ticks / args.ticks:>6.1f}{rv:>30}{sv:>30}{dev:>12.1e}"
+            )
     if problems:
         print()
-        print(f"backend call only, replaying {len(problems)} QPs of the {args.scenes[0]} run "
-              "(median µs):")
+        print(
+            f"backend call only, replaying {len(problems)} QPs of the {args.scenes[0]} run "
+            "(median µs):"
+        )
         pairs = [(b, f"qpsolvers:{b}") for b in args.backends]
         for native, t_n, generic, t_g in replay(problems, pairs):
-            print(f"  {native:<8}{t_n:>8.1f}   {generic:<18}{t_g:>8.1f}   speed-up "
-                  f"{t_g / t_n:>5.1f}x")
+            print(
+                f"  {native:<8}{t_n:>8.1f}   {generic:<18}{t_g:>8.1f}   speed-up {t_g / t_n:>5.1f}x"
+            )
     return 0
