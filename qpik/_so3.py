@@ -31,7 +31,11 @@ def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
     :math:`\log(\exp(\phi)\exp(\delta)) \approx \phi + J_r^{-1}(\phi)\delta` and
     :math:`\log(\exp(\delta)\exp(\phi)) \approx \phi + J_l^{-1}(\phi)\delta`.
     """
-    x, y, z = phi.tolist()
+    return right_jacobian_inv_xyz(*phi.tolist())
+
+
+def right_jacobian_inv_xyz(x: float, y: float, z: float) -> np.ndarray:
+    """:func:`right_jacobian_inv` of the rotation vector ``(x, y, z)`` given as floats."""
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0

@@ -33,6 +33,7 @@ class Problem:
         self.lower = np.full(nv, -np.inf)
         self.upper = np.full(nv, np.inf)
         self._H = np.empty((nv, nv))
+        self._H_diag = self._H.reshape(-1)[:: nv + 1]  # a view on H's diagonal
         self._c = np.empty(nv)
 
     @property
@@ -42,7 +43,7 @@ class Problem:
     def hessian(self) -> np.ndarray:
         """:math:`H = A^T A + D` (a view on an internal buffer)."""
         np.matmul(self.A.T, self.A, out=self._H)
-        self._H.flat[:: self.nv + 1] += self.diag
+        self._H_diag += self.diag
         return self._H
 
     def gradient(self) -> np.ndarray:

@@ -13,6 +13,13 @@ BIG = 1e20
 """Stand-in for an infinite bound, for solvers that want finite numbers."""
 
 
+def finite_box(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The problem's box with ±inf replaced by ±BIG, written into ``lo``/``hi``."""
+    np.minimum(np.maximum(problem.lower, -BIG, out=lo), BIG, out=lo)
+    np.minimum(np.maximum(problem.upper, -BIG, out=hi), BIG, out=hi)
+    return lo, hi
+
+
 class BackendFailure(Exception):
     """Raised by a backend that did not find a finite solution (internal)."""
 

@@ -10,7 +10,7 @@ from scipy import sparse
 
 from ..exceptions import InvalidValueError
 from ..problem import Problem
-from .base import BIG, Backend, BackendFailure
+from .base import Backend, BackendFailure, finite_box
 
 DEFAULTS: dict[str, Any] = {
     "eps_abs": 1e-7,
@@ -67,8 +67,9 @@ class OsqpBackend(Backend):
 
     def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
         H, c = problem.hessian(), problem.gradient()
-        lo = np.clip(problem.lower, -BIG, BIG)
-        hi = np.clip(problem.upper, -BIG, BIG)
+        if self._n != problem.nv:
+            self._lo, self._hi = np.empty(problem.nv), np.empty(problem.nv)
+        lo, hi = finite_box(problem, self._lo, self._hi)
         try:
             if self._solver is None or self._n != problem.nv:
                 self._setup(H, c, lo, hi)
@@ -82,4 +83,4 @@ class OsqpBackend(Backend):
         if status not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
             self._solver = None
             raise BackendFailure(f"osqp status {res.info.status}")
-        return np.array(res.x)
+        return np.array(res.x)  # a copy: OSQP keeps its own for the warm start

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -9,8 +10,9 @@ import proxsuite
 
 from ..exceptions import UnknownNameError
 from ..problem import Problem
-from .base import BIG, Backend, BackendFailure
+from .base import Backend, BackendFailure
 
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 DEFAULTS: dict[str, Any] = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000}
 
 
@@ -45,21 +47,21 @@ class ProxqpBackend(Backend):
 
     def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
         H, c = problem.hessian(), problem.gradient()
-        lo = np.clip(problem.lower, -BIG, BIG)
-        hi = np.clip(problem.upper, -BIG, BIG)
+        lo, hi = problem.lower, problem.upper  # ProxQP takes ±inf as "no bound"
+        qp = self._qp
         try:
-            if self._qp is None or self._n != problem.nv:
+            if qp is None or self._n != problem.nv:
                 self._setup(H, c, lo, hi)
+                qp = self._qp
             else:
-                self._qp.update(H=H, g=c, l_box=lo, u_box=hi)
-            self._qp.solve()
-            res = self._qp.results
+                qp.update(H=H, g=c, l_box=lo, u_box=hi)
+            qp.solve()
+            res = qp.results
+            x, status = res.x, res.info.status
         except Exception as exc:
             self._qp = None
             raise BackendFailure(f"proxqp raised {type(exc).__name__}: {exc}") from exc
-        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED or not np.all(
-            np.isfinite(res.x)
-        ):
+        if status != _SOLVED or not math.isfinite(np.add.reduce(x)):
             self._qp = None
-            raise BackendFailure(f"proxqp status {res.info.status}")
-        return np.array(res.x)
+            raise BackendFailure(f"proxqp status {status}")
+        return x.copy()  # results.x is ProxQP's own memory (and its next warm start)

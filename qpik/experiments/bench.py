@@ -1,7 +1,9 @@
 """``qpik bench``: per-tick cost of qpik against mink, measured in the same run.
 
-Scenario (seeded, deterministic): the tool frame tracks a target moving on a circle
-(radius 0.1 m, period 2 s, 0.31 m/s) with fixed orientation, dt = 2 ms. ``ur5e``: one pose
+Scenario (deterministic): the tool frame tracks a target moving on a circle (radius
+0.1 m, period 2 s, 0.31 m/s) with fixed orientation, which also jumps 3 cm up or down
+every 0.5 s (a teleop-style step, so that the speed limits bind for a few ticks), dt =
+2 ms. ``ur5e``: one pose
 FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTask
 (cost 1e-2) + the same limits. Damping λ² = 1e-4 on both sides (mink's ``damping``
 is λ²). mink's gain α = 0.5 per tick is qpik's K = α/dt.
@@ -46,7 +48,8 @@ def _target(center: np.ndarray, R: np.ndarray, t: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = R
     w = np.pi  # rad/s: one turn in 2 s
-    T[:3, 3] = center + 0.1 * np.array([np.cos(w * t) - 1.0, np.sin(w * t), 0.0])
+    step = 0.03 if int(t / 0.5) % 2 else 0.0  # teleop-like 3 cm jumps: limits bind
+    T[:3, 3] = center + np.array([0.1 * (np.cos(w * t) - 1.0), 0.1 * np.sin(w * t), step])
     return T
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import mink
 import mujoco
 import numpy as np
@@ -141,6 +143,7 @@ class FrameTask(Task):
         mujoco.mju_mat2Quat(self._quat_d, R.reshape(-1))
         self._velocity = v
         self._p_d_list, self._vel_list = p.tolist(), v[:3].tolist()
+        self._quat_d_list = self._quat_d.tolist()
         self._has_omega = bool(np.any(v[3:] != 0.0))
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
@@ -213,22 +216,29 @@ class FrameTask(Task):
         K = self.gain
         x, y, z = self._xpos.tolist()
         pd, vd = self._p_d_list, self._vel_list
-        v[0] = K * (pd[0] - x) + vd[0]
-        v[1] = K * (pd[1] - y) + vd[1]
-        v[2] = K * (pd[2] - z) + vd[2]
+        v[:3] = (K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2])
         if rotation:
-            e, quat = self._err_R, self._quat
+            # e_R = log(R_d Rᵀ) from quaternions, in floats (this runs every tick).
+            quat = self._quat
             mujoco.mju_mat2Quat(quat, self._xmat)
-            mujoco.mju_negQuat(quat, quat)  # quaternion of Rᵀ
-            mujoco.mju_mulQuat(self._quat_err, self._quat_d, quat)
-            mujoco.mju_quat2Vel(e, self._quat_err, 1.0)
-            Jr_inv = _so3.right_jacobian_inv(e)
+            w, a, bq, c = quat.tolist()
+            dw, da, db, dc = self._quat_d_list
+            ew = dw * w + da * a + db * bq + dc * c  # q_d ⊗ conj(q)
+            ex = -dw * a + da * w - db * c + dc * bq
+            ey = -dw * bq + da * c + db * w - dc * a
+            ez = -dw * c - da * bq + db * a + dc * w
+            if ew < 0.0:  # the shorter way round
+                ew, ex, ey, ez = -ew, -ex, -ey, -ez
+            sn = math.sqrt(ex * ex + ey * ey + ez * ez)
+            f = 2.0 * math.atan2(sn, ew) / sn if sn > 1e-12 else 2.0 / ew
+            ex, ey, ez = f * ex, f * ey, f * ez
+            Jr_inv = _so3.right_jacobian_inv_xyz(ex, ey, ez)
             np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
             if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
                 np.matmul(Jr_inv.T, self._velocity[3:], out=v[3:])
-                v[3:] += K * e
+                v[3:] += (K * ex, K * ey, K * ez)
             else:
-                np.multiply(e, K, out=v[3:])
+                v[3:] = (K * ex, K * ey, K * ez)
         if not direct:
             w, rows = self._weights, self._rows_slice
             if rows is not None:
