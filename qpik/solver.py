@@ -14,7 +14,7 @@ from . import backends as _backends
 from .backends.base import BackendFailure
 from .backends.closed_form import dls_normal, solve_unconstrained, svd
 from .configuration import Configuration
-from .damping import DampingSchedule, as_schedule
+from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
 from .limits.base import Limit
 from .problem import Problem
@@ -134,6 +134,8 @@ class Solver:
       and kept when it lies inside the box (then it *is* the QP's minimiser, and the
       minimum-norm one); otherwise the QP backend solves the problem and its answer is
       projected onto the box, so even an approximate solver never exceeds a limit.
+      While bounds keep binding, an exact backend (daqp, quadprog) with a unique
+      optimum (λ > 0) is called directly on the next tick, skipping the closed form.
     - ``"clip"``: closed form, then each joint clipped to its bound (changes the
       Cartesian direction of the motion).
     - ``"scale"``: closed form, then one common factor so every joint fits (keeps the
@@ -245,7 +247,19 @@ class Solver:
         for t in self._diag_tasks:
             self._diag_extra += t.diagonal(nv)
         self._diag_uniform = not self._diag_tasks
+        self._wide_uniform = self._diag_uniform and row <= nv  # DLS by the small system
         self._lam_cached = None
+        # Skipping the closed form is only safe for an exact backend with a unique
+        # optimum (D > 0); otherwise the closed form's minimum-norm answer is wanted.
+        self._qp_direct_ok = bool(
+            self._backend is not None
+            and self._backend.exact
+            and (
+                (isinstance(self._schedule, ConstantDamping) and self._schedule.lam > 0)
+                or bool(np.all(self._diag_extra > 0))
+            )
+        )
+        self._qp_last = False
         self._model = model
 
     def reset(self) -> None:
@@ -254,6 +268,7 @@ class Solver:
             self._qdot_prev[:] = 0.0
         if self._backend is not None:
             self._backend.reset()
+        self._qp_last = False
 
     # -- one tick -------------------------------------------------------------------
     def solve(self, configuration: Configuration, dt: float) -> Solution:
@@ -286,7 +301,7 @@ class Solver:
             factors = svd(P.A)
             lam = float(schedule(factors[1]))
         else:
-            factors, lam = None, schedule.lam
+            factors, lam = None, float(schedule(None))
         if lam != self._lam_cached:
             np.add(self._diag_extra, lam * lam, out=P.diag)
             self._lam2_eye = lam * lam * np.eye(P.A.shape[0])
@@ -317,14 +332,16 @@ class Solver:
 
         # Solve.
         status, used = "optimal", _backends.CLOSED_FORM
-        direct_qp = self.always_qp and self.limit_mode == "qp" and self._backend is not None
+        direct_qp = self.limit_mode == "qp" and self._backend is not None and (
+            self.always_qp or (self._qp_last and self._qp_direct_ok)
+        )
         if direct_qp:  # the backend alone decides; skip the closed form
             if not (math.isfinite(_add_reduce(P.A.ravel())) and math.isfinite(_add_reduce(P.b))):
                 raise InvalidValueError(
                     "the tasks produced a non-finite problem (check targets and costs)"
                 )
             qdot = None
-        elif factors is None and self._diag_uniform and lam > 1e-5 and P.A.shape[0] <= P.nv:
+        elif factors is None and self._wide_uniform and lam > 1e-5:
             qdot = dls_normal(P.A, P.b, self._lam2_eye)  # the common case, inlined
         else:
             qdot = solve_unconstrained(P, factors, lam * lam if self._diag_uniform else None)
@@ -350,6 +367,7 @@ class Solver:
                     try:
                         qdot = self._backend.solve(P, self._qdot_prev)
                         used = self.backend_name
+                        self._qp_last = True
                     except BackendFailure as exc:
                         if qdot is None:
                             qdot = solve_unconstrained(P, factors)
@@ -363,6 +381,12 @@ class Solver:
                     # Exact bounds whatever the backend (a projection onto the box).
                     _minimum(_maximum(qdot, lo, out=qdot), hi, out=qdot)
 
+        if used == self.backend_name and self._qp_direct_ok:
+            # While bounds bind, go straight to the (exact) backend next tick; once the
+            # answer leaves every bound, the closed form is tried first again.
+            self._qp_last = not _strictly_inside(qdot, lo, hi)
+        else:
+            self._qp_last = False
         if self._needs_prev:
             self._qdot_prev[:] = qdot
         return Solution(
@@ -389,6 +413,11 @@ class Solver:
 def _inside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
     # On a handful of joints, plain floats beat two numpy reductions.
     return all(a <= v <= b for v, a, b in zip(x.tolist(), lo.tolist(), hi.tolist()))
+
+
+def _strictly_inside(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    tol = 1e-12
+    return all(a + tol < v < b - tol for v, a, b in zip(x.tolist(), lo.tolist(), hi.tolist()))
 
 
 def _scale_into(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, str]:

@@ -48,12 +48,12 @@ def dls_from_svd(
 def dls_normal(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
     """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` for ``rows ≤ nv`` and λ > 0 (``lam2_eye``
     is :math:`\\lambda^2 I`, rows × rows). The per-tick fast path of the Solver."""
-    G = A @ A.T
+    G = np.dot(A, A.T)
     G += lam2_eye
     _, y, info = _dposv(G, b)
     if info != 0:
         y = np.linalg.solve(G, b)
-    return A.T @ y
+    return np.dot(y, A)
 
 
 def solve_unconstrained(

@@ -13,9 +13,13 @@ from ..problem import Problem
 from .base import Backend, BackendFailure, finite_box
 
 DEFAULTS: dict[str, Any] = {
-    "eps_abs": 1e-7,
-    "eps_rel": 1e-7,
-    "polishing": True,
+    # Tight tolerances without polishing: on qpik's problems this is both faster and
+    # closer to the exact solvers than 1e-7 with polishing (measured on the benchmark's
+    # QPs: 31 µs and 1e-8 rad from daqp, against 73 µs and 5e-7 rad), and polishing
+    # prints to stdout whenever no bound is active.
+    "eps_abs": 1e-9,
+    "eps_rel": 1e-9,
+    "polishing": False,
     "max_iter": 4000,
     "verbose": False,
     "warm_starting": True,
@@ -31,8 +35,8 @@ class OsqpBackend(Backend):
 
     Only the numeric values change between ticks (``update(Px=..., q=..., l=...,
     u=...)``) and the last primal/dual solution warm-starts the next solve.
-    Tolerances default to 1e-7 with polishing, so that active sets are identified
-    and answers agree with the exact solvers; the Solver then projects onto the box.
+    Tolerances default to 1e-9 (see ``DEFAULTS``), so that answers agree with the exact
+    solvers to ~1e-8; the Solver then projects onto the box.
     """
 
     name = "osqp"

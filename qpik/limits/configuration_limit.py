@@ -59,6 +59,8 @@ class ConfigurationLimit(Limit):
         self._lower = np.full(model.nv, -np.inf)
         self._upper = np.full(model.nv, np.inf)
         self._q = np.empty(len(joints))
+        self._sq = np.empty(model.nq)
+        self._scale = None
         # Every degree of freedom limited, in order, with qpos = qvel layout: no indexing.
         self._dense = (
             len(joints) == model.nv == model.nq
@@ -74,12 +76,13 @@ class ConfigurationLimit(Limit):
     ) -> tuple[np.ndarray, np.ndarray]:
         scale = self.gain / dt
         if self._dense:
-            q = configuration.data.qpos
-            lo, hi = self._lower, self._upper
-            np.subtract(self.q_min, q, out=lo)
-            lo *= scale
-            np.subtract(self.q_max, q, out=hi)
-            hi *= scale
+            if scale != self._scale:  # g·q_min/dt, g·q_max/dt: once per dt
+                self._scale = scale
+                self._smin, self._smax = scale * self.q_min, scale * self.q_max
+            lo, hi, sq = self._lower, self._upper, self._sq
+            np.multiply(configuration.data.qpos, scale, out=sq)
+            np.subtract(self._smin, sq, out=lo)
+            np.subtract(self._smax, sq, out=hi)
             return lo, hi
         q = self._q
         np.take(configuration.data.qpos, self.qpos_indices, out=q)

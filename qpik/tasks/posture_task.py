@@ -36,6 +36,8 @@ class PostureTask(Task):
         self._all = self.dim == model.nv
         self._q_d: np.ndarray | None = None
         self._e = np.zeros(model.nv)
+        self._gain_weights = self.gain * self.cost
+        self._A_written: np.ndarray | None = None
 
     def bind(self, model: mujoco.MjModel) -> None:
         if model is not self.model and (model.nq, model.nv) != (self.model.nq, self.model.nv):
@@ -78,10 +80,11 @@ class PostureTask(Task):
 
     def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
         e = self._error(configuration)
-        A[:] = 0.0
-        if self._all:
-            A.flat[:: A.shape[1] + 1] = self._weights
-            np.multiply(e, self.gain * self._weights, out=b)
-        else:
+        if A is not self._A_written:  # the rows W·I are constant: write them once
+            A[:] = 0.0
             A[np.arange(self.dim), self._rows] = self._weights
-            b[:] = self.gain * self._weights * e[self._rows]
+            self._A_written = A
+        if self._all:
+            np.multiply(e, self._gain_weights, out=b)
+        else:
+            b[:] = self._gain_weights[self._rows] * e[self._rows]
