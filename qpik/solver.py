@@ -332,8 +332,10 @@ class Solver:
 
         # Solve.
         status, used = "optimal", _backends.CLOSED_FORM
-        direct_qp = self.limit_mode == "qp" and self._backend is not None and (
-            self.always_qp or (self._qp_last and self._qp_direct_ok)
+        direct_qp = (
+            self.limit_mode == "qp"
+            and self._backend is not None
+            and (self.always_qp or (self._qp_last and self._qp_direct_ok))
         )
         if direct_qp:  # the backend alone decides; skip the closed form
             if not (math.isfinite(_add_reduce(P.A.ravel())) and math.isfinite(_add_reduce(P.b))):

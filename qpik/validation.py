@@ -34,12 +34,17 @@ def check_scalar(value: Any, name: str, *, minimum: float = 0.0, strict: bool = 
     return x
 
 
-def check_vector(value: Any, size: int, name: str) -> np.ndarray:
-    """A finite float vector of shape ``(size,)`` (a fresh copy)."""
+def as_float_array(value: Any, name: str) -> np.ndarray:
+    """``value`` as a fresh float array, or an InvalidValueError naming ``name``."""
     try:
-        arr = np.array(value, dtype=float)
+        return np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise InvalidValueError(f"{name} must be numeric, got {value!r}") from None
+
+
+def check_vector(value: Any, size: int, name: str) -> np.ndarray:
+    """A finite float vector of shape ``(size,)`` (a fresh copy)."""
+    arr = as_float_array(value, name)
     if arr.shape != (size,):
         raise InvalidValueError(f"{name} must have shape ({size},), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -49,10 +54,7 @@ def check_vector(value: Any, size: int, name: str) -> np.ndarray:
 
 def check_costs(value: Any, size: int, name: str) -> np.ndarray:
     """Non-negative finite costs: a scalar (broadcast) or a vector of ``size``."""
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidValueError(f"{name} must be numeric, got {value!r}") from None
+    arr = as_float_array(value, name)
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):

@@ -7,7 +7,9 @@ import abc
 import mujoco
 import numpy as np
 
-from ..configuration import Configuration
+from ..configuration import Configuration, joint_dof_indices
+from ..exceptions import InvalidValueError
+from ..validation import as_float_array
 
 
 class Limit(abc.ABC):
@@ -43,8 +45,7 @@ class Limit(abc.ABC):
 
 
 def check_model(limit: Limit, nv: int, model: mujoco.MjModel) -> None:
-    from ..exceptions import InvalidValueError
-
+    """Raise if ``limit`` (built for ``nv`` degrees of freedom) meets another model."""
     if model.nv != nv:
         raise InvalidValueError(
             f"{type(limit).__name__} was built for nv={nv}, the model has nv={model.nv}"
@@ -55,9 +56,6 @@ def per_dof(
     model: mujoco.MjModel, values: object, name: str, default: float = np.inf
 ) -> np.ndarray:
     """Per-DoF positive limits from a scalar, an ``nv`` array or a ``{joint: value}`` dict."""
-    from ..configuration import joint_dof_indices
-    from ..exceptions import InvalidValueError
-
     if isinstance(values, dict):
         out = np.full(model.nv, default)
         dofs = joint_dof_indices(model, list(values))
@@ -67,10 +65,7 @@ def per_dof(
             except (TypeError, ValueError):
                 raise InvalidValueError(f"{name}[{joint!r}] must be a number, got {v!r}") from None
     else:
-        try:
-            out = np.array(values, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidValueError(f"{name} must be numeric, got {values!r}") from None
+        out = as_float_array(values, name)
         if out.ndim == 0:
             out = np.full(model.nv, float(out))
         if out.shape != (model.nv,):
