@@ -19,28 +19,41 @@ _POS_ATTR = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
 _MAT_ATTR = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
 
 
-def as_transform(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[np.ndarray, np.ndarray]:
-    """Rotation (3×3) and translation (m) of a ``mink.SE3`` or a 4×4 homogeneous array.
+def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]:
+    """Rotation rows and translation of a pose, as Python floats, after checking it.
 
     Raises:
-        InvalidValueError: not finite, wrong shape, or the rotation block is not a
-            proper rotation (orthonormal to 1e-6, det = +1).
+        InvalidValueError: not finite, wrong shape, bottom row not ``0 0 0 1``, or the
+            rotation block is not a proper rotation (``RᵀR = I`` to 1e-6, det = +1).
     """
     if isinstance(T, mink.SE3):
         M = T.as_matrix()
     else:
         try:
-            M = np.array(T, dtype=float)
+            M = np.asarray(T, dtype=float)
         except (TypeError, ValueError):
             raise InvalidValueError(f"{name} must be a mink.SE3 or a 4x4 array") from None
         if M.shape != (4, 4):
             raise InvalidValueError(f"{name} must be 4x4, got shape {M.shape}")
-    if not np.all(np.isfinite(M)):
-        raise InvalidValueError(f"{name} must be finite, got {M.tolist()}")
-    R = M[:3, :3]
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
-        raise InvalidValueError(f"{name} rotation block is not a rotation: {R.tolist()}")
-    return R.copy(), M[:3, 3].copy()
+    # Checked in floats: targets are set every tick by teleop-style loops.
+    rows = M.tolist()
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), bottom = rows
+    if not math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
+        raise InvalidValueError(f"{name} must be finite, got {rows}")
+    if bottom != [0.0, 0.0, 0.0, 1.0]:
+        raise InvalidValueError(f"{name} bottom row must be [0, 0, 0, 1], got {bottom}")
+    off = max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if off > 1e-6 or det < 0.0:
+        raise InvalidValueError(f"{name} rotation block is not a rotation: {M[:3, :3].tolist()}")
+    return [[a, b, c], [d, e, f], [g, h, i]], [x, y, z]
 
 
 class FrameTask(Task):
@@ -99,9 +112,10 @@ class FrameTask(Task):
             if self.dim and np.all(np.diff(self._rows) == 1)
             else None
         )
-        self._p_d: np.ndarray | None = None
-        self._R_d: np.ndarray | None = None
-        self._quat_d = np.empty(4)
+        self._has_target = False
+        self._p_d = np.zeros(3)
+        self._R_d = np.eye(3)
+        self._quat_d = np.array([1.0, 0.0, 0.0, 0.0])
         self._velocity = np.zeros(6)
         self._model: mujoco.MjModel | None = None
         self._fid = -1
@@ -137,14 +151,25 @@ class FrameTask(Task):
             velocity: Feedforward twist ``(v, ω)`` of the target in the world frame,
                 m/s and rad/s (6-vector); ``None`` means a resting target.
         """
-        R, p = as_transform(T_world_target, "T_world_target")
-        v = np.zeros(6) if velocity is None else check_vector(velocity, 6, "velocity")
-        self._R_d, self._p_d = R, p
-        mujoco.mju_mat2Quat(self._quat_d, R.reshape(-1))
-        self._velocity = v
-        self._p_d_list, self._vel_list = p.tolist(), v[:3].tolist()
+        R, p = checked_pose(T_world_target, "T_world_target")
+        if velocity is None:
+            omega = False
+        else:
+            v = check_vector(velocity, 6, "velocity")
+            omega = bool(v[3] != 0.0 or v[4] != 0.0 or v[5] != 0.0)
+        # All checked: now write (into the task's own buffers, no new arrays per call).
+        self._R_d[...] = R
+        self._p_d[...] = p
+        mujoco.mju_mat2Quat(self._quat_d, self._R_d.reshape(-1))
+        if velocity is None:
+            self._velocity.fill(0.0)
+        else:
+            self._velocity[...] = v
+        self._p_d_list = p
+        self._vel_list = self._velocity[:3].tolist()
         self._quat_d_list = self._quat_d.tolist()
-        self._has_omega = bool(np.any(v[3:] != 0.0))
+        self._has_omega = omega
+        self._has_target = True
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
         """Set the target to the frame's current pose (resting)."""
@@ -157,9 +182,11 @@ class FrameTask(Task):
     @property
     def target(self) -> mink.SE3 | None:
         """Target pose ``T_world_target``, or None before :meth:`set_target`."""
-        if self._p_d is None:
+        if not self._has_target:
             return None
-        return mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(self._R_d), self._p_d)
+        return mink.SE3.from_rotation_and_translation(
+            mink.SO3.from_matrix(self._R_d.copy()), self._p_d.copy()
+        )
 
     @property
     def target_velocity(self) -> np.ndarray:
@@ -177,7 +204,7 @@ class FrameTask(Task):
         """Bind to the configuration's model and check that a target is set."""
         if configuration.model is not self._model:
             self.bind(configuration.model)
-        if self._p_d is None:
+        if not self._has_target:
             raise TargetNotSetError(
                 f"FrameTask on {self.frame_type} {self.frame_name!r}: call set_target() "
                 "or set_target_from_configuration() before solving"
