@@ -35,8 +35,10 @@ class Solution:
         qdot: Joint velocity command (rad/s; m/s for slides), shape ``(nv,)``.
         status: ``"optimal"`` (the problem's minimiser, bounds met), ``"clipped"`` /
             ``"scaled"`` (limit modes "clip"/"scale" changed the unconstrained
-            answer), or ``"fallback: <reason>"`` (the backend failed and the
-            configured fallback produced ``qdot``).
+            answer), ``"inaccurate"`` (an approximate backend stopped at its iteration
+            limit with small residuals; bounds still met exactly), or
+            ``"fallback: <reason>"`` (the backend failed and the configured fallback
+            produced ``qdot``).
         backend: Name of what produced ``qdot``: ``"closed_form"`` or a QP backend.
         damping: The λ used this tick.
         lower, upper: The tick's velocity box (rad/s).
@@ -369,7 +371,8 @@ class Solver:
                     try:
                         qdot = self._backend.solve(P, self._qdot_prev)
                         used = self.backend_name
-                        self._qp_last = True
+                        if self._backend.inexact:
+                            status = "inaccurate"
                     except BackendFailure as exc:
                         if qdot is None:
                             qdot = solve_unconstrained(P, factors)

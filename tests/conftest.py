@@ -29,3 +29,18 @@ def pose_matrix(p, R=None):
     if R is not None:
         T[:3, :3] = R
     return T
+
+
+def random_rotation(rng):
+    """A uniformly random rotation (mink.SO3) drawn from ``rng`` (deterministic)."""
+    import mink
+
+    q = rng.normal(size=4)
+    return mink.SO3(wxyz=q / np.linalg.norm(q))
+
+
+def random_pose(rng, scale=1.0):
+    """A random mink.SE3: uniform rotation, normal translation (m)."""
+    import mink
+
+    return mink.SE3.from_rotation_and_translation(random_rotation(rng), scale * rng.normal(size=3))

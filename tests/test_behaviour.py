@@ -3,7 +3,7 @@
 import mink
 import numpy as np
 import pytest
-from conftest import SCENES, SITE, pose_matrix
+from conftest import SCENES, SITE, pose_matrix, random_rotation
 
 import qpik
 
@@ -108,12 +108,17 @@ def test_limits_hold_over_long_random_runs(name, mode, backend):
     lo, hi = model.jnt_range.T
     for k in range(600):
         if k % 40 == 0:  # targets anywhere, reachable or not: limits get hit
-            T = pose_matrix(rng.uniform(-1.2, 1.2, 3), mink.SO3.sample_uniform().as_matrix())
+            T = pose_matrix(rng.uniform(-1.2, 1.2, 3), random_rotation(rng).as_matrix())
             if name == "two_link":
                 T = pose_matrix(np.r_[rng.uniform(-2.2, 2.2, 2), 0.0])
             task.set_target(T)
         sol = solver.solve(cfg, dt)
-        assert np.all(np.isfinite(sol.qdot))
+        assert np.all(np.isfinite(sol.qdot)) and sol.status in (
+            "optimal",
+            "inaccurate",
+            "clipped",
+            "scaled",
+        )
         worst_v = max(worst_v, np.max(np.abs(sol.qdot) - vel.limits))
         cfg.integrate_inplace(sol.qdot, dt)
         worst_q = max(worst_q, np.max(lo - cfg.q), np.max(cfg.q - hi))

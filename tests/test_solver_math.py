@@ -3,7 +3,7 @@
 import mink
 import numpy as np
 import pytest
-from conftest import SCENES, SITE, pose_matrix, random_q
+from conftest import SCENES, SITE, pose_matrix, random_pose, random_q, random_rotation
 
 import qpik
 from qpik import _so3
@@ -118,12 +118,12 @@ def test_task_jacobians_match_finite_differences(name, models):
     for _ in range(10):
         cfg = qpik.Configuration(model, random_q(model, rng))
         frame = qpik.FrameTask(SITE[name], position_cost=[1, 2, 3], orientation_cost=0.5)
-        R = mink.SO3.sample_uniform().as_matrix()  # large orientation errors too
+        R = random_rotation(rng).as_matrix()  # large orientation errors too
         frame.set_target(pose_matrix(rng.normal(size=3), R))
         posture = qpik.PostureTask(model, cost=0.3)
         posture.set_target(random_q(model, rng))
         mtask = mink.FrameTask(SITE[name], "site", position_cost=1.0, orientation_cost=1.0)
-        mtask.set_target(mink.SE3.sample_uniform())
+        mtask.set_target(random_pose(rng))
         adapted = qpik.MinkTask(mtask)
         for task in (frame, posture, adapted):
             J = task.compute_jacobian(cfg)
@@ -148,7 +148,7 @@ def test_orientation_error_is_world_log():
     rng = np.random.default_rng(16)
     cfg = qpik.Configuration(model, random_q(model, rng))
     task = qpik.FrameTask("attachment_site")
-    R_d = mink.SO3.sample_uniform()
+    R_d = random_rotation(rng)
     task.set_target(mink.SE3.from_rotation_and_translation(R_d, np.zeros(3)))
     T = cfg.get_transform_frame_to_world("attachment_site", "site")
     e = task.compute_error(cfg)
@@ -163,7 +163,7 @@ def test_mink_task_reproduces_mink_solve_ik():
     for _ in range(10):
         cfg = qpik.Configuration(model, random_q(model, rng))
         mt = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5)
-        mt.set_target(mink.SE3.sample_uniform())
+        mt.set_target(random_pose(rng, 0.5))
         mp = mink.PostureTask(model, cost=0.1)
         mp.set_target(random_q(model, rng))
         ref = mink.solve_ik(cfg, [mt, mp], dt, "daqp", damping=lam2, limits=[])

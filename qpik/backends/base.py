@@ -40,6 +40,9 @@ class Backend(abc.ABC):
 
     name: str = ""
     exact: bool = True
+    inexact: bool = False
+    """Set by :meth:`solve`: True when the solver stopped before its tolerance (e.g.
+    OSQP's iteration limit) with residuals still small, and returned that point."""
 
     def __init__(self, **settings: Any):
         self.settings = dict(settings)

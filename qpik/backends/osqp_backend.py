@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -84,7 +85,14 @@ class OsqpBackend(Backend):
             self._solver = None
             raise BackendFailure(f"osqp raised {type(exc).__name__}: {exc}") from exc
         status = int(res.info.status_val)
-        if status not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
+        x = res.x
+        if x is None or not math.isfinite(np.add.reduce(x)):
             self._solver = None
             raise BackendFailure(f"osqp status {res.info.status}")
-        return np.array(res.x)  # a copy: OSQP keeps its own for the warm start
+        self.inexact = status != 1
+        if self.inexact and not (
+            status == 2 or (status == 7 and max(res.info.prim_res, res.info.dual_res) < 1e-5)
+        ):  # iterations ran out before the residuals came near the tolerance
+            self._solver = None
+            raise BackendFailure(f"osqp status {res.info.status}")
+        return np.array(x)  # a copy: OSQP keeps its own for the warm start

@@ -13,6 +13,7 @@ from ..problem import Problem
 from .base import Backend, BackendFailure
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+_MAX_ITER = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
 DEFAULTS: dict[str, Any] = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000}
 
 
@@ -65,7 +66,12 @@ class ProxqpBackend(Backend):
         except Exception as exc:
             self._qp = None
             raise BackendFailure(f"proxqp raised {type(exc).__name__}: {exc}") from exc
-        if status != _SOLVED or not math.isfinite(np.add.reduce(x)):
+        self.inexact = status != _SOLVED
+        ok = math.isfinite(np.add.reduce(x)) and (
+            not self.inexact
+            or (status == _MAX_ITER and max(res.info.pri_res, res.info.dua_res) < 1e-5)
+        )
+        if not ok:
             self._qp = None
             raise BackendFailure(f"proxqp status {status}")
         self._x_prev = x.copy()

@@ -6,6 +6,7 @@ from typing import Any
 
 import numpy as np
 import qpsolvers
+from scipy import sparse
 
 from ..problem import Problem
 from .base import BIG, Backend, BackendFailure
@@ -25,9 +26,12 @@ class QpsolversBackend(Backend):
     def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
         lb = np.clip(problem.lower, -BIG, BIG)
         ub = np.clip(problem.upper, -BIG, BIG)
+        H = problem.hessian().copy()
+        if self.solver in qpsolvers.sparse_solvers and self.solver not in qpsolvers.dense_solvers:
+            H = sparse.csc_matrix(H)  # what the solver takes (qpsolvers would warn)
         try:
             x = qpsolvers.solve_qp(
-                problem.hessian().copy(),
+                H,
                 problem.gradient().copy(),
                 lb=lb,
                 ub=ub,
