@@ -201,7 +201,6 @@ class Solver:
         self.always_qp = bool(always_qp)
         self._row_tasks = [t for t in tasks if isinstance(t, Task)]
         self._diag_tasks = [t for t in tasks if isinstance(t, DiagonalTask)]
-        self._velocity_limits = [lim for lim in self.limits if lim.priority == 0]
         self._model: mujoco.MjModel | None = None
         if model is not None:
             self._bind(model)
@@ -214,6 +213,7 @@ class Solver:
 
     @property
     def damping(self) -> DampingSchedule:
+        """The damping schedule (a :class:`~qpik.ConstantDamping` for a number)."""
         return self._schedule
 
     @property
@@ -318,6 +318,8 @@ class Solver:
             src_lo, src_hi = limits[0].compute_bounds(configuration, dt, prev)
             if limits[0].priority == 0:
                 vel_lo, vel_hi = src_lo, src_hi
+                if vel_lo.flags.writeable:  # a constant box (VelocityLimit) is shared as is
+                    vel_lo, vel_hi = vel_lo.copy(), vel_hi.copy()
             for lim in limits[1:]:
                 l_i, u_i = lim.compute_bounds(configuration, dt, prev)
                 # hi ← clip(u_i, src_lo, src_hi), then lo ← clip(l_i, src_lo, hi): the

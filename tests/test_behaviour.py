@@ -314,3 +314,21 @@ def test_backend_failure_raises_or_falls_back(ur5e):
     sol = safe.solve(cfg, 0.01)
     assert sol.status.startswith("fallback") and np.all(np.isfinite(sol.qdot))
     assert np.all(np.abs(sol.qdot) <= 0.1 + 1e-12)
+
+
+def test_gains_are_checked_and_costs_fixed():
+    model = qpik.scenes.load("panda")
+    task = qpik.FrameTask("tcp", gain=2.0)
+    task.gain = 3.0
+    assert task.gain == 3.0
+    with pytest.raises(qpik.InvalidValueError):
+        task.gain = -1.0
+    assert task.gain == 3.0
+    with pytest.raises(ValueError):
+        task.position_cost[0] = 5.0  # fixed: the rows were laid out from it
+    posture = qpik.PostureTask(model, 0.1, gain=1.0)
+    posture.set_target(model.key_qpos[0] + 0.1)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    posture.gain = 2.0  # used at the next solve
+    sol = qpik.Solver([posture]).solve(cfg, 0.01)
+    np.testing.assert_allclose(sol.qdot, 0.2, atol=1e-9)

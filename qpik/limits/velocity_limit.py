@@ -30,6 +30,8 @@ class VelocityLimit(Limit):
         self.limits = per_dof(model, limits, "velocity limits")
         self._lower = -self.limits
         self._upper = self.limits.copy()
+        for box in (self._lower, self._upper):  # constant: solutions may share them
+            box.setflags(write=False)
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)

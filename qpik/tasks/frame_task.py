@@ -101,8 +101,10 @@ class FrameTask(Task):
         self.frame_type = frame_type
         self.position_cost = check_costs(position_cost, 3, "position_cost")
         self.orientation_cost = check_costs(orientation_cost, 3, "orientation_cost")
-        self.gain = check_scalar(gain, "gain")
+        self._gain = check_scalar(gain, "gain")
         weights = np.concatenate([self.position_cost, self.orientation_cost])
+        for cost in (self.position_cost, self.orientation_cost):
+            cost.setflags(write=False)  # the rows are laid out from them: fixed
         self._rows = np.flatnonzero(weights > 0)
         self.dim = len(self._rows)
         self._weights = weights[self._rows]
@@ -121,6 +123,15 @@ class FrameTask(Task):
         self._fid = -1
         if model is not None:
             self.bind(model)
+
+    @property
+    def gain(self) -> float:
+        """K in 1/s (settable; checked). Costs are fixed at construction."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        self._gain = check_scalar(value, "gain")
 
     # -- set-up -------------------------------------------------------------------
     def bind(self, model: mujoco.MjModel) -> None:
@@ -240,7 +251,7 @@ class FrameTask(Task):
         _, _, direct, jacp, jacr, v = out
         rotation = self._use_rotation
         self._jac_func(self._model, data, jacp, self._jacr_raw if rotation else None, self._fid)
-        K = self.gain
+        K = self._gain
         x, y, z = self._xpos.tolist()
         pd, vd = self._p_d_list, self._vel_list
         v[:3] = (K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2])

@@ -29,15 +29,26 @@ class PostureTask(Task):
     def __init__(self, model: mujoco.MjModel, cost: float | np.ndarray, gain: float = 1.0):
         self.model = model
         self.cost = check_costs(cost, model.nv, "cost")
-        self.gain = check_scalar(gain, "gain")
+        self.cost.setflags(write=False)  # the rows are laid out from it: fixed
+        self._gain = check_scalar(gain, "gain")
         self._rows = np.flatnonzero(self.cost > 0)
         self.dim = len(self._rows)
         self._weights = self.cost[self._rows]
         self._all = self.dim == model.nv
         self._q_d: np.ndarray | None = None
         self._e = np.zeros(model.nv)
-        self._gain_weights = self.gain * self.cost
+        self._gain_weights = self._gain * self.cost
         self._A_written: np.ndarray | None = None
+
+    @property
+    def gain(self) -> float:
+        """K in 1/s (settable; checked)."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        self._gain = check_scalar(value, "gain")
+        self._gain_weights = self._gain * self.cost
 
     def bind(self, model: mujoco.MjModel) -> None:
         if model is not self.model and (model.nq, model.nv) != (self.model.nq, self.model.nv):
