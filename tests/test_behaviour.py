@@ -332,3 +332,13 @@ def test_gains_are_checked_and_costs_fixed():
     posture.gain = 2.0  # used at the next solve
     sol = qpik.Solver([posture]).solve(cfg, 0.01)
     np.testing.assert_allclose(sol.qdot, 0.2, atol=1e-9)
+
+
+def test_edge_problems_without_rows():
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    for tasks in ([], [qpik.DampingTask(model, 0.1)]):
+        for damping in (0.0, 0.1):
+            sol = qpik.Solver(tasks, [qpik.VelocityLimit(model)], damping=damping).solve(cfg, 0.01)
+            np.testing.assert_array_equal(sol.qdot, np.zeros(6))
+            assert np.isnan(sol.sigma_min)

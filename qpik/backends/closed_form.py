@@ -56,6 +56,18 @@ def dls_normal(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray
     return np.dot(y, A)
 
 
+def dls_tall(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
+    """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` for ``rows > nv`` and λ > 0 (``lam2_eye``
+    is :math:`\\lambda^2 I`, nv × nv): the same DLS answer from the smaller system."""
+    G = np.dot(A.T, A)
+    G += lam2_eye
+    r = np.dot(b, A)
+    _, x, info = _dposv(G, r)
+    if info != 0:
+        x = np.linalg.solve(G, r)
+    return x
+
+
 def solve_unconstrained(
     problem: Problem,
     factors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
