@@ -7,7 +7,8 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
 - :math:`D = \lambda^2 I` with the SVD :math:`A = U \Sigma V^T`:
   :math:`\dot q^\star = V\,\mathrm{diag}\!\big(\sigma_i/(\sigma_i^2+\lambda^2)\big)\,U^T b`.
   For λ = 0 this is the minimum-norm least-squares solution :math:`A^+ b` (singular
-  values below ``max(m, n)·eps·σ_max`` are dropped, as in ``numpy.linalg.pinv``); for
+  values below ``max(m, n)·eps·σ_max`` are dropped, as in ``numpy.linalg.pinv``, and
+  below 1.5e-154 whatever σ_max); for
   λ > 0 it equals :math:`A^T(AA^T + \lambda^2 I)^{-1} b` (damped least squares).
 - :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
   the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
@@ -24,6 +25,7 @@ from scipy.linalg.lapack import dposv as _dposv
 from ..problem import Problem
 
 _RTOL = np.finfo(float).eps
+_ABS_FLOOR = float(np.sqrt(np.finfo(float).tiny))  # ~1.5e-154
 
 
 def svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -38,7 +40,10 @@ def dls_from_svd(
     if lam2 > 0.0:
         gain = s / (s * s + lam2)
     else:
+        # numpy.linalg.pinv's relative cutoff, and an absolute floor so that a matrix of
+        # subnormal numbers gives a finite (zero) answer instead of inf.
         cutoff = (max(U.shape[0], Vt.shape[1]) * _RTOL * s[0]) if s.size else 0.0
+        cutoff = max(cutoff, _ABS_FLOOR)
         gain = np.zeros_like(s)
         keep = s > cutoff
         gain[keep] = 1.0 / s[keep]
