@@ -54,7 +54,7 @@ def test_feedforward_removes_tracking_lag():
     lag_fb = track_circle(False)
     lag_ff = track_circle(True)
     # Feedback alone lags by ≈ r·w/K = 4 cm; with the target velocity the residual
-    # comes from the first-order integration only (measured: ~0.1 mm, 400× smaller).
+    # comes from the first-order integration only (measured: 0.075 mm, ~500× smaller).
     assert lag_fb == pytest.approx(0.1 * 2.0 / np.hypot(5.0, 2.0), rel=0.05)
     assert lag_ff < lag_fb / 100
 
