@@ -142,3 +142,13 @@ def test_cli_bad_input_is_an_error_message(tmp_path):
         text=True,
     )
     assert proc.returncode == 2 and "ur5e" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_redundant_panda_runs_the_same_comparison():
+    sc = compare.Scenario(scene="panda", duration=2.0).prepare()
+    res = compare.run(sc, ["pinv-clip", "dls-clip", "qp"])
+    assert compare.metrics(res["pinv-clip"], sc)["first_saturation_s"] is not None
+    dls = compare.metrics(res["dls-clip"], sc)
+    assert dls["first_saturation_s"] is None
+    assert dls["final_error_m"] == pytest.approx(sc.margin, abs=1e-3)
+    np.testing.assert_allclose(res["qp"].qdot, res["dls-clip"].qdot, atol=1e-8)
