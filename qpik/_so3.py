@@ -12,11 +12,6 @@ import math
 import numpy as np
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """``[v]×``, the 3×3 matrix with ``[v]× w = v × w``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
     r"""Inverse right (and, transposed, left) Jacobians of SO(3) at rotation vector ``phi`` (rad).
 
