@@ -342,3 +342,47 @@ def test_edge_problems_without_rows():
             sol = qpik.Solver(tasks, [qpik.VelocityLimit(model)], damping=damping).solve(cfg, 0.01)
             np.testing.assert_array_equal(sol.qdot, np.zeros(6))
             assert np.isnan(sol.sigma_min)
+
+
+FLOATING = """
+<mujoco>
+  <custom><numeric name="velocity_limits" data="1 1 1 1 1 1 2 2"/></custom>
+  <worldbody>
+    <body name="base">
+      <freejoint name="root"/>
+      <geom size="0.1" mass="1"/>
+      <body name="l1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 1 0" range="-0.5 0.5" limited="true"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.5" size="0.03"/>
+        <body name="l2" pos="0 0 0.5">
+          <joint name="j2" type="hinge" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0 0 0.4" size="0.03"/>
+          <site name="tip" pos="0 0 0.4"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_floating_base_and_unlimited_joints():
+    """Free joint (nq ≠ nv), a limited and an unlimited hinge: limits index correctly."""
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(FLOATING)
+    cfg = qpik.Configuration(model)
+    task = qpik.FrameTask("tip", orientation_cost=0.0, gain=5.0, model=model)
+    task.set_target(pose_matrix([0.6, 0.0, 0.4]))
+    posture = qpik.PostureTask(model, 1e-3)
+    posture.set_target(cfg.q)
+    lim = qpik.ConfigurationLimit(model)
+    np.testing.assert_array_equal(lim.dof_indices, [6])  # only j1
+    solver = qpik.Solver([task, posture], [qpik.VelocityLimit(model), lim], damping=1e-2)
+    for _ in range(500):
+        sol = solver.solve(cfg, 0.01)
+        assert np.all(np.abs(sol.qdot) <= qpik.scenes.velocity_limits(model) + 1e-12)
+        cfg.integrate_inplace(sol.qdot, 0.01)
+        assert -0.5 - 1e-9 <= cfg.q[7] <= 0.5 + 1e-9  # j1's qpos address is 7
+    assert np.linalg.norm(task.compute_error(cfg)) < 1e-3
+    np.testing.assert_allclose(np.linalg.norm(cfg.q[3:7]), 1.0, atol=1e-12)  # unit quat
