@@ -12,7 +12,7 @@ import numpy as np
 
 from . import backends as _backends
 from .backends.base import BackendFailure
-from .backends.closed_form import dls_normal, dls_tall, solve_unconstrained, svd
+from .backends.closed_form import solve_unconstrained, svd
 from .configuration import Configuration
 from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
@@ -249,8 +249,6 @@ class Solver:
         for t in self._diag_tasks:
             self._diag_extra += t.diagonal(nv)
         self._diag_uniform = not self._diag_tasks
-        self._wide = row <= nv  # DLS by the smaller of the two normal systems
-        self._fast_dls = self._diag_uniform and row > 0
         self._lam_cached = None
         # Skipping the closed form is only safe for an exact backend with a unique
         # optimum (D > 0); otherwise the closed form's minimum-norm answer is wanted.
@@ -307,7 +305,6 @@ class Solver:
             factors, lam = None, float(schedule(None))
         if lam != self._lam_cached:
             np.add(self._diag_extra, lam * lam, out=P.diag)
-            self._lam2_eye = lam * lam * np.eye(min(P.A.shape))
             self._lam_cached = lam
 
         # Limits -> box (each box clipped into the ones before it: priority wins).
@@ -348,9 +345,6 @@ class Solver:
                     "the tasks produced a non-finite problem (check targets and costs)"
                 )
             qdot = None
-        elif factors is None and self._fast_dls and lam > 1e-5:  # the common case
-            dls = dls_normal if self._wide else dls_tall
-            qdot = dls(P.A, P.b, self._lam2_eye)
         else:
             qdot = solve_unconstrained(P, factors, lam * lam if self._diag_uniform else None)
         if qdot is not None and not math.isfinite(_add_reduce(qdot)):  # NaN/inf in a task

@@ -23,13 +23,17 @@ def problems(draw):
     return A, b, lam
 
 
+def as_problem(A, b, lam2=0.0):
+    P = qpik.Problem(*A.shape)
+    P.A[:], P.b[:], P.diag[:] = A, b, lam2
+    return P
+
+
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(problems())
 def test_dls_paths_agree_and_minimise(data):
     A, b, lam = data
-    m, n = A.shape
-    P = qpik.Problem(m, n)
-    P.A[:], P.b[:], P.diag[:] = A, b, lam**2
+    P = as_problem(A, b, lam**2)
     x = solve_unconstrained(P)
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     ref = Vt.T @ (sv / (sv**2 + lam**2) * (U.T @ b))  # the stable reference
@@ -37,18 +41,23 @@ def test_dls_paths_agree_and_minimise(data):
     cond = (sv.max() ** 2 + lam**2) / lam**2
     tol = 1e-14 * cond * (1.0 + np.abs(b).max() / lam)
     np.testing.assert_allclose(x, ref, atol=tol)
-    small = dls_normal(A, b, lam**2 * np.eye(m)) if m <= n else dls_tall(A, b, lam**2 * np.eye(n))
-    np.testing.assert_allclose(small, ref, atol=tol)
+    # Both normal systems give it (the solver picks the smaller one).
+    for small in (dls_normal(A, b, lam**2), dls_tall(A, b, lam**2)):
+        np.testing.assert_allclose(small, ref, atol=tol)
+    # It is the minimiser: small steps in any coordinate never lower the objective.
+    f = P.objective(x)
+    for i in range(len(x)):
+        for step in (-1e-4, 1e-4):
+            y = x.copy()
+            y[i] += step
+            assert P.objective(y) >= f - 1e-9 * (1.0 + abs(f))
 
 
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(problems())
 def test_undamped_is_pinv(data):
     A, b, _ = data
-    m, n = A.shape
-    P = qpik.Problem(m, n)
-    P.A[:], P.b[:] = A, b
-    x = solve_unconstrained(P)
+    x = solve_unconstrained(as_problem(A, b))
     ref = np.linalg.pinv(A) @ b
     assert np.all(np.isfinite(x))
     np.testing.assert_allclose(x, ref, atol=1e-7 * (1 + np.abs(ref).max()))

@@ -50,27 +50,19 @@ def dls_from_svd(
     return Vt.T @ (gain * (U.T @ b))
 
 
-def dls_normal(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
-    """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` for ``rows ≤ nv`` and λ > 0 (``lam2_eye``
-    is :math:`\\lambda^2 I`, rows × rows). The per-tick fast path of the Solver."""
+def dls_normal(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
+    """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` (λ² > 0): DLS from the rows × rows system."""
     G = np.dot(A, A.T)
-    G += lam2_eye
-    _, y, info = _dposv(G, b)
-    if info != 0:
-        y = np.linalg.solve(G, b)
-    return np.dot(y, A)
+    G.ravel()[:: G.shape[0] + 1] += lam2  # a view: G is fresh and contiguous
+    return np.dot(_spd_solve(G, b), A)
 
 
-def dls_tall(A: np.ndarray, b: np.ndarray, lam2_eye: np.ndarray) -> np.ndarray:
-    """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` for ``rows > nv`` and λ > 0 (``lam2_eye``
-    is :math:`\\lambda^2 I`, nv × nv): the same DLS answer from the smaller system."""
+def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
+    """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` (λ² > 0): the same DLS answer from the
+    nv × nv system, the smaller one when rows > nv."""
     G = np.dot(A.T, A)
-    G += lam2_eye
-    r = np.dot(b, A)
-    _, x, info = _dposv(G, r)
-    if info != 0:
-        x = np.linalg.solve(G, r)
-    return x
+    G.ravel()[:: G.shape[0] + 1] += lam2
+    return _spd_solve(G, np.dot(b, A))
 
 
 def solve_unconstrained(
@@ -98,17 +90,11 @@ def solve_unconstrained(
         if factors is not None or lam2 <= 1e-10:
             U, s, Vt = factors if factors is not None else svd(A)
             return dls_from_svd(U, s, Vt, b, lam2)
-        if m <= n:
-            G = A @ A.T
-            G.flat[:: m + 1] += lam2
-            return A.T @ _spd_solve(G, b)
-        G = A.T @ A
-        G.flat[:: n + 1] += lam2
-        return _spd_solve(G, A.T @ b)
+        return dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
     if np.all(d > 1e-10):
-        G = A.T @ A
-        G.flat[:: n + 1] += d
-        return _spd_solve(G, A.T @ b)
+        G = np.dot(A.T, A)
+        G.ravel()[:: n + 1] += d
+        return _spd_solve(G, np.dot(b, A))
     aug = np.vstack([A, np.diag(np.sqrt(d))])
     rhs = np.concatenate([b, np.zeros(n)])
     U, s, Vt = svd(aug)

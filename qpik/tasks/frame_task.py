@@ -146,8 +146,6 @@ class FrameTask(Task):
         self._data = None
         self._out: tuple | None = None
         self._quat = np.empty(4)
-        self._quat_err = np.empty(4)
-        self._err_R = np.zeros(3)
         self._jac_func = _JAC_FUNC[self.frame_type]
         self._pos_attr = _POS_ATTR[self.frame_type]
         self._mat_attr = _MAT_ATTR[self.frame_type]
@@ -239,6 +237,23 @@ class FrameTask(Task):
             jacp, jacr, v = self._jac[:3], self._jac[3:], self._v
         self._out = (A, b, direct, jacp, jacr, v)
 
+    def _rotation_error(self) -> tuple[float, float, float]:
+        """:math:`e_R = \\log(R_d R^T)` (rad) of the attached frame, from quaternions in
+        floats (this runs every tick)."""
+        quat = self._quat
+        mujoco.mju_mat2Quat(quat, self._xmat)
+        w, a, bq, c = quat.tolist()
+        dw, da, db, dc = self._quat_d_list
+        ew = dw * w + da * a + db * bq + dc * c  # q_d ⊗ conj(q)
+        ex = -dw * a + da * w - db * c + dc * bq
+        ey = -dw * bq + da * c + db * w - dc * a
+        ez = -dw * c - da * bq + db * a + dc * w
+        if ew < 0.0:  # the shorter way round
+            ew, ex, ey, ez = -ew, -ex, -ey, -ez
+        sn = math.sqrt(ex * ex + ey * ey + ez * ez)
+        f = 2.0 * math.atan2(sn, ew) / sn if sn > 1e-12 else 2.0 / ew
+        return f * ex, f * ey, f * ez
+
     def _full(self, configuration: Configuration, A: np.ndarray, b: np.ndarray) -> None:
         """Rows ``J`` and ``v*`` of the kept coordinates, weighted, into ``A``/``b``."""
         data = configuration.data
@@ -256,20 +271,7 @@ class FrameTask(Task):
         pd, vd = self._p_d_list, self._vel_list
         v[:3] = (K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2])
         if rotation:
-            # e_R = log(R_d Rᵀ) from quaternions, in floats (this runs every tick).
-            quat = self._quat
-            mujoco.mju_mat2Quat(quat, self._xmat)
-            w, a, bq, c = quat.tolist()
-            dw, da, db, dc = self._quat_d_list
-            ew = dw * w + da * a + db * bq + dc * c  # q_d ⊗ conj(q)
-            ex = -dw * a + da * w - db * c + dc * bq
-            ey = -dw * bq + da * c + db * w - dc * a
-            ez = -dw * c - da * bq + db * a + dc * w
-            if ew < 0.0:  # the shorter way round
-                ew, ex, ey, ez = -ew, -ex, -ey, -ez
-            sn = math.sqrt(ex * ex + ey * ey + ez * ez)
-            f = 2.0 * math.atan2(sn, ew) / sn if sn > 1e-12 else 2.0 / ew
-            ex, ey, ez = f * ex, f * ey, f * ez
+            ex, ey, ez = self._rotation_error()
             Jr_inv = _so3.right_jacobian_inv_xyz(ex, ey, ez)
             np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
             if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
@@ -292,15 +294,10 @@ class FrameTask(Task):
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         """``[p_d − p, log(R_d Rᵀ)]`` restricted to the rows with nonzero cost."""
         self.prepare(configuration)
-        R, p = self._pose(configuration)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, R.reshape(-1).copy())
-        quat[1:] *= -1.0
-        qe = np.empty(4)
-        mujoco.mju_mulQuat(qe, self._quat_d, quat)
-        e_R = np.empty(3)
-        mujoco.mju_quat2Vel(e_R, qe, 1.0)
-        return np.concatenate([self._p_d - p, e_R])[self._rows]
+        if configuration.data is not self._data:
+            self._attach(configuration.data)
+        e = np.concatenate([self._p_d - self._xpos, self._rotation_error()])
+        return e[self._rows]
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         """Rows ``[J_p; J_r⁻¹(e_R) J_ω]`` with nonzero cost (``dim×nv``)."""
