@@ -15,7 +15,8 @@ One tick::
 __version__ = "0.1.0"
 
 from . import backends, damping, limits, scenes, tasks
-from .config import Controller, load_controller
+from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
+from .controller_file import load_controller, load_solver
 from .configuration import Configuration, frame_id
 from .damping import (
     ConstantDamping,
@@ -35,14 +36,17 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
-from .limits import AccelerationLimit, ConfigurationLimit, Limit, VelocityLimit
-from .problem import Problem
-from .solver import LIMIT_MODES, Solution, Solver
+from .limits import AccelerationLimit, Box, BoxKind, ConfigurationLimit, Limit, VelocityLimit
+from .problem import Problem, build_problem
+from .solution import Solution, Status
+from .solver import LIMIT_MODES, Solver
 from .tasks import DampingTask, FrameTask, MinkTask, PostureTask, Task
 
 __all__ = [
     "LIMIT_MODES",
     "AccelerationLimit",
+    "Box",
+    "BoxKind",
     "ConfigError",
     "Configuration",
     "ConfigurationLimit",
@@ -54,28 +58,35 @@ __all__ = [
     "InvalidFrameError",
     "InvalidJointError",
     "InvalidValueError",
+    "KinematicPlant",
     "Limit",
     "ManipulabilityDamping",
     "MinkTask",
+    "Plant",
     "PostureTask",
     "Problem",
     "QpikError",
+    "Recorder",
     "SingularValueDamping",
     "Solution",
     "Solver",
     "SolverError",
+    "Status",
     "TargetNotSetError",
     "Task",
+    "Tick",
     "UnknownBackendError",
     "UnknownNameError",
     "UnknownSceneError",
     "VelocityLimit",
     "__version__",
     "backends",
+    "build_problem",
     "damping",
     "frame_id",
     "limits",
     "load_controller",
+    "load_solver",
     "scenes",
     "tasks",
 ]

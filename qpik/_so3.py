@@ -8,6 +8,7 @@ finite differences.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -53,3 +54,25 @@ def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""``(J_r⁻¹(φ), J_l⁻¹(φ))``; note :math:`J_l^{-1}(\phi) = J_r^{-1}(\phi)^T`."""
     Jr_inv = right_jacobian_inv(phi)
     return Jr_inv, Jr_inv.T.copy()
+
+
+def rotation_error_xyz(
+    quat_d: Sequence[float], quat: Sequence[float]
+) -> tuple[float, float, float]:
+    r""":math:`e_R = \log(R_d R^T)` (rad) from unit quaternions ``(w, x, y, z)``, in floats.
+
+    :math:`q_e = q_d \otimes \bar q`, taken the shorter way round (:math:`w_e \ge 0`),
+    and :math:`e_R = 2\,\mathrm{atan2}(\|v_e\|, w_e)\,v_e/\|v_e\|` (``2 v_e / w_e``
+    near zero). This runs every tick; tests hold it to mink's ``SO3.log``.
+    """
+    w, a, b, c = quat
+    dw, da, db, dc = quat_d
+    ew = dw * w + da * a + db * b + dc * c
+    ex = -dw * a + da * w - db * c + dc * b
+    ey = -dw * b + da * c + db * w - dc * a
+    ez = -dw * c - da * b + db * a + dc * w
+    if ew < 0.0:
+        ew, ex, ey, ez = -ew, -ex, -ey, -ez
+    sn = math.sqrt(ex * ex + ey * ey + ez * ez)
+    f = 2.0 * math.atan2(sn, ew) / sn if sn > 1e-12 else 2.0 / ew
+    return f * ex, f * ey, f * ez

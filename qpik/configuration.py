@@ -28,6 +28,12 @@ _FRAME_OBJ = {
 _add_reduce = np.add.reduce
 _SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 _FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
+_JOINT_DOFS = {
+    int(mujoco.mjtJoint.mjJNT_FREE): 6,
+    int(mujoco.mjtJoint.mjJNT_BALL): 3,
+    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
+    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
+}
 
 
 def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
@@ -40,7 +46,8 @@ def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
 
     Raises:
         UnknownNameError: ``frame_type`` is not a frame type.
-        InvalidFrameError: no such frame; the message lists the valid names.
+        InvalidFrameError: no such frame; the message lists the valid names and, when
+            a frame of another type has that name, says so.
     """
     if frame_type not in _FRAME_OBJ:
         raise UnknownNameError("frame type", frame_type, FRAME_TYPES)
@@ -48,8 +55,34 @@ def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
     fid = mujoco.mj_name2id(model, obj, frame_name)
     if fid < 0:
         count = getattr(model, _FRAME_COUNT[frame_type])
-        raise InvalidFrameError(frame_type, frame_name, _names(model, obj, count))
+        others = [
+            kind
+            for kind, other in _FRAME_OBJ.items()
+            if kind != frame_type and mujoco.mj_name2id(model, other, frame_name) >= 0
+        ]
+        err = InvalidFrameError(frame_type, frame_name, _names(model, obj, count))
+        if others:
+            hint = f"; a {' and a '.join(others)} of that name exists: frame_type={others[0]!r}"
+            err.args = (err.args[0] + hint,)
+        raise err
     return fid
+
+
+def joint_dof_spans(model: mujoco.MjModel, joint_names: Sequence[str]) -> list[tuple[int, int]]:
+    """``(dofadr, number of dofs)`` of each named joint: 1 for hinge/slide, 3 for a ball,
+    6 for a free joint.
+
+    Raises:
+        InvalidJointError: a name is not a joint of the model (valid names listed).
+    """
+    valid = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    spans = []
+    for name in joint_names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise InvalidJointError("joint", name, valid)
+        spans.append((int(model.jnt_dofadr[jid]), _JOINT_DOFS[int(model.jnt_type[jid])]))
+    return spans
 
 
 def joint_dof_indices(model: mujoco.MjModel, joint_names: Sequence[str]) -> list[int]:
@@ -59,16 +92,13 @@ def joint_dof_indices(model: mujoco.MjModel, joint_names: Sequence[str]) -> list
         InvalidJointError: a name is not a joint of the model (valid names listed), or
             names a free/ball joint (several degrees of freedom).
     """
-    valid = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
     dofs = []
-    for name in joint_names:
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0:
-            raise InvalidJointError("joint", name, valid)
-        if int(model.jnt_type[jid]) not in _SCALAR:
+    for name, (dof, width) in zip(joint_names, joint_dof_spans(model, joint_names)):
+        if width != 1:
+            valid = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
             scalar = [n for n in valid if int(model.jnt_type[model.joint(n).id]) in _SCALAR]
             raise InvalidJointError("scalar (hinge/slide) joint", name, scalar)
-        dofs.append(int(model.jnt_dofadr[jid]))
+        dofs.append(dof)
     return dofs
 
 

@@ -1,29 +1,51 @@
-r"""The one problem of a tick, assembled from tasks, damping and limits.
+r"""The one problem of a tick, and :func:`build_problem`, which assembles it statelessly.
 
 .. math::
 
     \min_{\dot q}\; \tfrac12 \|A \dot q - b\|^2 + \tfrac12 \dot q^T D \dot q
-    \quad \text{s.t.} \quad l \le \dot q \le u
+    \quad \text{s.t.} \quad l \le \dot q \le u,\quad G \dot q \le h,\quad E \dot q = f
 
 with :math:`A = [W_1 J_1; W_2 J_2; \dots]`, :math:`b = [W_1 v_1^*; \dots]` stacked from
-the tasks, :math:`D = \lambda^2 I + \sum` (damping tasks) and the box from the limits.
-As a QP: :math:`H = A^T A + D`, :math:`c = -A^T b`.
+the row tasks, :math:`D = \lambda^2 I + \sum` (diagonal tasks) and the box from the
+limits (:func:`qpik.limits.handling.intersect`). As a QP: :math:`H = A^T A + D`,
+:math:`c = -A^T b`. The general rows ``G, h`` and ``E, f`` are empty so far (no task
+or limit writes them yet); backends that meet a problem with rows they cannot take
+say so instead of ignoring them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
+
+from .configuration import Configuration
+from .damping import DampingSchedule, as_schedule
+from .exceptions import InvalidValueError
+from .limits.base import Box, Limit
+from .limits.handling import intersect
+from .tasks.base import DiagonalTask, Task, layout_epoch
+from .validation import all_finite, check_dt
+
+_EMPTY: tuple = ()
 
 
 class Problem:
-    """Arrays of one tick's problem (reused between ticks by the solver).
+    """Arrays of one tick's problem.
 
     Attributes:
         A: Stacked weighted task Jacobian, ``(m, nv)``.
         b: Stacked weighted desired task velocities, ``(m,)``.
-        diag: Diagonal regularisation D, ``(nv,)`` (λ² plus damping tasks).
-        lower: Lower velocity bounds, ``(nv,)`` (rad/s; ``-inf`` = none).
-        upper: Upper velocity bounds, ``(nv,)``.
+        diag: Diagonal regularisation D, ``(nv,)`` (λ² plus diagonal tasks).
+        lower, upper: The velocity box, ``(nv,)`` (rad/s; ``±inf`` = none).
+        G, h: Inequality rows ``G q̇ ≤ h``, ``(k, nv)`` and ``(k,)`` (empty so far).
+        E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)`` (empty so far).
+        damping: The λ of this tick.
+        boxes: The limits' boxes of this tick (each kept by value, see ``Box``).
+        singular_values: Singular values of the monitored task rows (see
+            :func:`build_problem`) when the damping schedule needed them, else None.
+        svd: ``(U, s, Vt)`` of the whole ``A`` when that SVD was computed (the
+            monitored rows were all rows), for the closed form to reuse; else None.
     """
 
     def __init__(self, m: int, nv: int):
@@ -32,12 +54,24 @@ class Problem:
         self.diag = np.zeros(nv)
         self.lower = np.full(nv, -np.inf)
         self.upper = np.full(nv, np.inf)
+        self.G = np.zeros((0, nv))
+        self.h = np.zeros(0)
+        self.E = np.zeros((0, nv))
+        self.f = np.zeros(0)
+        self.damping = 0.0
+        self.boxes: tuple[Box, ...] = _EMPTY
+        self.singular_values: np.ndarray | None = None
+        self.svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.layout: Layout | None = None
+        self._views: list = []
+        self._written_lam: float | None = None
         self._H = np.empty((nv, nv))
         self._H_diag = self._H.reshape(-1)[:: nv + 1]  # a view on H's diagonal
         self._c = np.empty(nv)
 
     @property
     def nv(self) -> int:
+        """Number of decision variables (the model's ``nv``)."""
         return self.A.shape[1]
 
     def hessian(self) -> np.ndarray:
@@ -57,12 +91,184 @@ class Problem:
         r = self.A @ qdot - self.b
         return 0.5 * float(r @ r + qdot @ (self.diag * qdot))
 
+    def is_finite(self) -> bool:
+        """Whether ``A``, ``b`` and ``D`` are finite (the box may hold ±inf)."""
+        return all_finite(self.A) and all_finite(self.b) and all_finite(self.diag)
+
     def copy(self) -> Problem:
-        """An independent copy (for error reports)."""
+        """An independent copy of the arrays and the tick's scalars (no layout)."""
         p = Problem(*self.A.shape)
         for name in ("A", "b", "diag", "lower", "upper"):
             getattr(p, name)[...] = getattr(self, name)
+        p.G, p.h, p.E, p.f = self.G.copy(), self.h.copy(), self.E.copy(), self.f.copy()
+        p.damping, p.boxes = self.damping, self.boxes
         return p
 
     def __repr__(self) -> str:
-        return f"Problem(m={self.A.shape[0]}, nv={self.nv})"
+        return f"Problem(m={self.A.shape[0]}, nv={self.nv}, damping={self.damping:g})"
+
+
+class Layout:
+    """Where each task's rows sit in a :class:`Problem` (built once per task list).
+
+    Attributes:
+        row_tasks: The tasks that add rows, in order, with their row slices.
+        diagonal: Sum of the diagonal tasks' D (``nv``).
+        monitored: Row indices of the tasks whose singularity the damping schedule
+            and the diagnostics watch; ``None`` when they are all rows.
+    """
+
+    def __init__(
+        self,
+        tasks: Sequence[Task | DiagonalTask],
+        nv: int,
+        singular_tasks: Sequence[Task] | None = None,
+    ):
+        check_tasks(tasks)
+        self.tasks = tasks
+        self.nv = nv
+        self.epoch = layout_epoch()
+        row, slices = 0, {}
+        for t in tasks:
+            if isinstance(t, Task):
+                slices[t] = slice(row, row + t.dim)
+                row += t.dim
+        self.m = row
+        self.row_slices = slices
+        self.diagonal = np.zeros(nv)
+        for t in tasks:
+            if isinstance(t, DiagonalTask):
+                self.diagonal += t.diagonal(nv)
+        self.uniform_diagonal = not np.any(self.diagonal)
+        watched = default_singular_tasks(tasks) if singular_tasks is None else singular_tasks
+        for t in watched:
+            if t not in slices:
+                raise InvalidValueError(f"singular_tasks: {t!r} is not one of the row tasks")
+        self.singular_tasks = tuple(watched)
+        rows = [i for t in watched for i in range(slices[t].start, slices[t].stop)]
+        self.monitored = None if rows == list(range(row)) else np.array(rows, dtype=int)
+
+    def fits(self, tasks: Sequence, nv: int, singular_tasks: Sequence | None) -> bool:
+        """Whether this layout still describes ``tasks`` (same list, same row counts)."""
+        return (
+            tasks is self.tasks
+            and nv == self.nv
+            and self.epoch == layout_epoch()
+            and (singular_tasks is None or tuple(singular_tasks) == self.singular_tasks)
+        )
+
+    def new_problem(self) -> Problem:
+        """A zeroed problem with this layout and stable views for every task's rows."""
+        P = Problem(self.m, self.nv)
+        P.layout = self
+        P._views = [(t, P.A[sl], P.b[sl]) for t, sl in self.row_slices.items()]
+        P._written_lam = None
+        return P
+
+
+def check_tasks(tasks: Sequence[object]) -> None:
+    """Raise unless every item is a qpik task and no two tasks share a name."""
+    for t in tasks:
+        if not isinstance(t, Task | DiagonalTask):
+            raise InvalidValueError(f"not a qpik task: {t!r} (wrap mink tasks in MinkTask)")
+    names = [t.name for t in tasks if t.name is not None]
+    if len(names) != len(set(names)):
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        raise InvalidValueError(f"task names must be unique; repeated: {repeated}")
+
+
+def default_singular_tasks(tasks: Sequence[Task | DiagonalTask]) -> list[Task]:
+    """The tasks whose Jacobian can become singular: those with ``can_be_singular``
+    (frame tasks, mink tasks), or every row task if none has it."""
+    rows = [t for t in tasks if isinstance(t, Task)]
+    return [t for t in rows if t.can_be_singular] or rows
+
+
+def build_problem(
+    configuration: Configuration,
+    tasks: Sequence[Task | DiagonalTask],
+    damping: float | DampingSchedule,
+    limits: Sequence[Limit],
+    dt: float,
+    previous_command: np.ndarray | None = None,
+    *,
+    singular_tasks: Sequence[Task] | None = None,
+    out: Problem | None = None,
+) -> Problem:
+    """Assemble the tick's problem. Stateless: reads the configuration, tasks and limits.
+
+    Checks come first (``dt``, a finite ``q``, every task bound and with a target), so
+    a failure changes nothing.
+
+    Args:
+        configuration: Current configuration.
+        tasks: Row tasks and diagonal tasks (``qpik.tasks``).
+        damping: λ ≥ 0 or a :class:`~qpik.damping.DampingSchedule`.
+        limits: Limits (``qpik.limits``); their boxes are intersected by kind.
+        dt: Control period (s).
+        previous_command: The last tick's command (rad/s), for limits that use it;
+            ``None`` means zeros.
+        singular_tasks: The row tasks whose singular values the damping schedule reads
+            (and :class:`~qpik.Solution` reports); default
+            :func:`default_singular_tasks`.
+        out: A problem returned by an earlier call with the *same* task list, to be
+            overwritten (no allocation); ignored when it does not fit.
+
+    Returns:
+        The problem (``out`` when it fitted).
+    """
+    if type(dt) is not float or not 0.0 < dt < np.inf:
+        dt = check_dt(dt)
+    qpos = configuration.data.qpos
+    if not all_finite(qpos):
+        raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
+    for t in tasks:
+        t.prepare(configuration)
+    model = configuration.model
+    schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)
+    layout = out.layout if out is not None else None
+    if layout is None or not layout.fits(tasks, model.nv, singular_tasks):
+        layout = Layout(tasks, model.nv, singular_tasks)
+        out = layout.new_problem()
+    P = out
+    for limit in limits:
+        limit.bind(model)
+
+    # Tasks -> stacked rows of A, b.
+    for t, A_rows, b_rows in P._views:
+        t.fill(configuration, dt, A_rows, b_rows)
+
+    # Damping -> D = λ² I + diagonal tasks.
+    if schedule.needs_singular_values:
+        if layout.monitored is None:
+            P.svd = np.linalg.svd(P.A, full_matrices=False)
+            P.singular_values = P.svd[1]
+        else:
+            P.svd = None
+            P.singular_values = np.linalg.svd(P.A[layout.monitored], compute_uv=False)
+        lam = float(schedule(P.singular_values))
+    else:
+        P.svd = P.singular_values = None
+        lam = float(schedule(None))
+    if lam != P._written_lam:  # D changes only with λ
+        np.add(layout.diagonal, lam * lam, out=P.diag)
+        P._written_lam = lam
+    P.damping = lam
+
+    # Limits -> one box, by the priority of their kinds.
+    prev = previous_command if previous_command is not None else _zeros(model.nv)
+    boxes = tuple([limit.compute_box(configuration, dt, prev) for limit in limits])
+    intersect(boxes, P.lower, P.upper)
+    P.boxes = boxes
+    return P
+
+
+_ZEROS: dict[int, np.ndarray] = {}
+
+
+def _zeros(n: int) -> np.ndarray:
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros(n)
+        z.setflags(write=False)
+    return z

@@ -9,6 +9,18 @@ import numpy as np
 
 from .exceptions import InvalidValueError
 
+_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
+
+
+def all_finite(x: np.ndarray) -> bool:
+    """Whether every entry of the float array ``x`` is finite (no NaN, no ±inf).
+
+    Fast path: a finite sum proves every entry finite (one NaN or inf makes the sum
+    NaN or inf) and costs one reduction; only a non-finite sum, which may also be an
+    overflow of large finite entries (``[1e308, 1e308]``), is settled entry by entry.
+    """
+    return math.isfinite(_add_reduce(x, axis=None)) or bool(np.isfinite(x).all())
+
 
 def check_dt(dt: Any) -> float:
     """A finite, positive time step in seconds."""
@@ -34,12 +46,22 @@ def check_scalar(value: Any, name: str, *, minimum: float = 0.0, strict: bool = 
     return x
 
 
-def as_float_array(value: Any, name: str) -> np.ndarray:
-    """``value`` as a fresh float array, or an InvalidValueError naming ``name``."""
-    try:
+def as_float_array(value: Any, name: str, what: str = "numeric") -> np.ndarray:
+    """``value`` as a fresh float array, or an InvalidValueError naming ``name``.
+
+    Only numbers convert: strings, bools, objects and complex numbers are refused
+    (``np.array(..., dtype=float)`` alone would turn ``"0.5"`` or ``True`` into a
+    number).
+    """
+    if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
         return np.array(value, dtype=float)
+    try:
+        raw = np.asarray(value)
     except (TypeError, ValueError):
-        raise InvalidValueError(f"{name} must be numeric, got {value!r}") from None
+        raise InvalidValueError(f"{name} must be {what}, got {value!r}") from None
+    if raw.dtype.kind not in "fiu":
+        raise InvalidValueError(f"{name} must be {what}, got {value!r}")
+    return np.array(raw, dtype=float)
 
 
 def check_vector(value: Any, size: int, name: str) -> np.ndarray:

@@ -171,8 +171,8 @@ def test_scale_keeps_direction_clip_does_not():
     task.set_target(pose_matrix([0.2, 0.5, 0.6]))
     free = qpik.Solver([task], damping=0.0, backend="closed_form").solve(cfg, 0.01).qdot
     lim = [qpik.VelocityLimit(model, 0.5)]
-    scaled = qpik.Solver([task], lim, limit_mode="scale").solve(cfg, 0.01)
-    clipped = qpik.Solver([task], lim, limit_mode="clip").solve(cfg, 0.01)
+    scaled = qpik.Solver([task], lim, limit_mode="scale", damping=0.0).solve(cfg, 0.01)
+    clipped = qpik.Solver([task], lim, limit_mode="clip", damping=0.0).solve(cfg, 0.01)
     assert scaled.status == "scaled" and clipped.status == "clipped"
     alpha = np.max(np.abs(scaled.qdot)) / np.max(np.abs(free))
     np.testing.assert_allclose(scaled.qdot, alpha * free, atol=1e-12)
@@ -330,7 +330,7 @@ def test_gains_are_checked_and_costs_fixed():
     posture.set_target(model.key_qpos[0] + 0.1)
     cfg = qpik.Configuration.from_keyframe(model, "home")
     posture.gain = 2.0  # used at the next solve
-    sol = qpik.Solver([posture]).solve(cfg, 0.01)
+    sol = qpik.Solver([posture], damping=0.0).solve(cfg, 0.01)
     np.testing.assert_allclose(sol.qdot, 0.2, atol=1e-9)
 
 

@@ -26,7 +26,7 @@ orientation_cost = 1.0
 def test_minimal_file_works_as_it_stands(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text(MINIMAL)
-    solver = qpik.Solver.from_config(path)
+    solver = qpik.load_solver(path)
     assert solver.backend == "daqp"
     assert solver.damping.lam == 0.01
     ctrl = qpik.load_controller(path)
@@ -42,7 +42,7 @@ def test_minimal_file_works_as_it_stands(tmp_path):
 def test_backend_switch_is_one_line(tmp_path, backend):
     path = tmp_path / "c.toml"
     path.write_text(MINIMAL.replace('backend = "daqp"', f'backend = "{backend}"'))
-    assert qpik.Solver.from_config(path).backend == backend
+    assert qpik.load_solver(path).backend == backend
 
 
 @pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)

@@ -52,9 +52,8 @@ def test_damped_is_dls(name, lam, models):
         # Per singular direction the gain is σ/(σ²+λ²).
         U, s, Vt = np.linalg.svd(J, full_matrices=False)
         np.testing.assert_allclose(Vt @ sol.qdot, s / (s**2 + lam**2) * (U.T @ v), atol=1e-8)
-        # Same through an explicit DampingTask, and through a singular-value schedule
-        # that is saturated (σ_min = 0 is impossible here, so use a huge ε).
-        sol2 = qpik.Solver([task, qpik.DampingTask(cfg.model, lam)]).solve(cfg, 0.01)
+        # Same through an explicit DampingTask.
+        sol2 = qpik.Solver([task, qpik.DampingTask(cfg.model, lam)], damping=0.0).solve(cfg, 0.01)
         np.testing.assert_allclose(sol2.qdot, dls, atol=1e-8)
 
 
@@ -62,7 +61,7 @@ def test_damping_task_vector_matches_weighted_formula(models):
     rng = np.random.default_rng(12)
     cfg, task, J, v = setup("panda", models, rng)
     d = rng.uniform(0.01, 0.3, 7)
-    sol = qpik.Solver([task, qpik.DampingTask(cfg.model, d)]).solve(cfg, 0.01)
+    sol = qpik.Solver([task, qpik.DampingTask(cfg.model, d)], damping=0.0).solve(cfg, 0.01)
     ref = np.linalg.solve(J.T @ J + np.diag(d**2), J.T @ v)
     np.testing.assert_allclose(sol.qdot, ref, atol=1e-8)
 
@@ -167,7 +166,8 @@ def test_mink_task_reproduces_mink_solve_ik():
         mp = mink.PostureTask(model, cost=0.1)
         mp.set_target(random_q(model, rng))
         ref = mink.solve_ik(cfg, [mt, mp], dt, "daqp", damping=lam2, limits=[])
-        sol = qpik.Solver([qpik.MinkTask(mt), qpik.MinkTask(mp)], damping=np.sqrt(lam2))
+        tasks = [qpik.MinkTask(mt, gain=mt.gain / dt), qpik.MinkTask(mp, gain=mp.gain / dt)]
+        sol = qpik.Solver(tasks, damping=np.sqrt(lam2))
         np.testing.assert_allclose(sol.solve(cfg, dt).qdot, ref, atol=1e-8)
 
 
@@ -178,11 +178,11 @@ def test_posture_task_keeps_redundant_arm_well_posed():
     frame.set_target_from_configuration(cfg)
     posture = qpik.PostureTask(model, cost=1e-2)
     posture.set_target(model.key_qpos[0])
-    sol = qpik.Solver([frame, posture]).solve(cfg, 0.01)
+    sol = qpik.Solver([frame, posture], damping=0.0).solve(cfg, 0.01)
     assert sol.sigma_min > 0 and np.all(np.abs(sol.qdot) < 1e-12)
     # The null-space pull: a posture offset moves the joints, not the tool.
     posture.set_target(model.key_qpos[0] + 0.1)
-    sol = qpik.Solver([frame, posture]).solve(cfg, 0.01)
+    sol = qpik.Solver([frame, posture], damping=0.0).solve(cfg, 0.01)
     assert np.abs(sol.qdot).max() > 1e-4
     J = frame.compute_jacobian(cfg)
     # The tool moves far less than under the posture pull alone (qdot = K·0.1 each).

@@ -19,8 +19,9 @@ from typing import Any
 
 import qpsolvers
 
-from ..exceptions import UnknownBackendError
-from .base import Backend, BackendFailure
+from ..exceptions import UnknownBackendError, UnknownNameError
+from .base import Backend, BackendResult, ResultStatus
+from .closed_form import ClosedFormBackend
 from .qpsolvers_backend import QpsolversBackend
 
 CLOSED_FORM = "closed_form"
@@ -44,8 +45,8 @@ def available() -> list[str]:
     return [CLOSED_FORM, *native, *plain, *(f"qpsolvers:{s}" for s in qps)]
 
 
-def make(name: str, **settings: Any) -> Backend | None:
-    """The backend called ``name`` (``None`` for ``"closed_form"``).
+def make(name: str, **settings: Any) -> Backend:
+    """The backend called ``name``, with its settings checked.
 
     Raises:
         UnknownBackendError: unknown or not installed; lists the available names.
@@ -53,7 +54,9 @@ def make(name: str, **settings: Any) -> Backend | None:
     if not isinstance(name, str) or name not in available():
         raise UnknownBackendError("backend", name, available())
     if name == CLOSED_FORM:
-        return None
+        if settings:
+            raise UnknownNameError("closed_form setting", next(iter(settings)), [])
+        return ClosedFormBackend()
     if name in _NATIVE:
         _, module, cls = _NATIVE[name]
         return getattr(importlib.import_module(module), cls)(**settings)
@@ -61,4 +64,12 @@ def make(name: str, **settings: Any) -> Backend | None:
     return QpsolversBackend(solver, **settings)
 
 
-__all__ = ["CLOSED_FORM", "Backend", "BackendFailure", "available", "make"]
+__all__ = [
+    "CLOSED_FORM",
+    "Backend",
+    "BackendResult",
+    "ClosedFormBackend",
+    "ResultStatus",
+    "available",
+    "make",
+]

@@ -1,9 +1,10 @@
-"""Backend interface: solve the box-constrained QP of one tick."""
+"""Backend interface: solve the box-constrained QP of one tick, and say how it went."""
 
 from __future__ import annotations
 
 import abc
-from typing import Any
+import enum
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -13,6 +14,42 @@ BIG = 1e20
 """Stand-in for an infinite bound, for solvers that want finite numbers."""
 
 
+class ResultStatus(str, enum.Enum):
+    """What a backend says of its answer."""
+
+    OPTIMAL = "optimal"
+    """Converged to the solver's tolerance."""
+    INACCURATE = "inaccurate"
+    """Stopped early (e.g. an iteration limit) with small residuals; x is usable."""
+    FAILED = "failed"
+    """No usable answer; ``x`` is None."""
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class BackendResult(NamedTuple):
+    """A backend's answer.
+
+    Attributes:
+        x: The minimiser (rad/s, ``nv``), or None when the backend failed.
+        status: :class:`ResultStatus`.
+        exact: Whether ``x`` is exact to rounding (active-set and direct solvers) or
+            meets tolerances (first-order and interior-point solvers).
+        message: What the solver said, when it did not simply succeed.
+    """
+
+    x: np.ndarray | None
+    status: ResultStatus
+    exact: bool
+    message: str = ""
+
+
+def failed(message: str, exact: bool) -> BackendResult:
+    """A failed result carrying the solver's words."""
+    return BackendResult(None, ResultStatus.FAILED, exact, message)
+
+
 def finite_box(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The problem's box with ±inf replaced by ±BIG, written into ``lo``/``hi``."""
     np.minimum(np.maximum(problem.lower, -BIG, out=lo), BIG, out=lo)
@@ -20,36 +57,28 @@ def finite_box(problem: Problem, lo: np.ndarray, hi: np.ndarray) -> tuple[np.nda
     return lo, hi
 
 
-class BackendFailure(Exception):
-    """Raised by a backend that did not find a finite solution (internal)."""
-
-    def __init__(self, status: str):
-        super().__init__(status)
-        self.status = status
-
-
 class Backend(abc.ABC):
-    """One QP solver behind qpik's seam.
+    """One solver behind qpik's seam. :meth:`solve` never raises for a solver failure:
+    it returns a result whose status says so (the Solver decides what follows).
 
     Attributes:
         name: The name it is chosen by (``Solver(backend=name)``).
         exact: True for active-set/direct solvers whose answer is exact to rounding;
-            False for first-order or interior-point ones (osqp, proxqp, clarabel), whose
-            answer meets tolerances and is then projected onto the box by the Solver.
+            False for first-order or interior-point ones (osqp, proxqp, clarabel).
+        handles_bounds: Whether the answer meets the problem's box (the closed form
+            ignores it).
     """
 
     name: str = ""
     exact: bool = True
-    inexact: bool = False
-    """Set by :meth:`solve`: True when the solver stopped before its tolerance (e.g.
-    OSQP's iteration limit) with residuals still small, and returned that point."""
+    handles_bounds: bool = True
 
     def __init__(self, **settings: Any):
         self.settings = dict(settings)
 
     @abc.abstractmethod
-    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
-        """Minimiser of ``problem`` (warm start ``x0``); raise BackendFailure if none."""
+    def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
+        """Minimiser of ``problem``, warm-started from ``x0`` where the solver can."""
 
     def reset(self) -> None:  # noqa: B027 - optional hook
         """Forget any warm-start state."""

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..problem import Problem
+from .base import Backend, BackendResult, ResultStatus
 
 _RTOL = np.finfo(float).eps
 _ABS_FLOOR = float(np.sqrt(np.finfo(float).tiny))  # ~1.5e-154
@@ -65,25 +66,32 @@ def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     return _spd_solve(G, np.dot(b, A))
 
 
-def solve_unconstrained(
-    problem: Problem,
-    factors: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-    lam2: float | None = None,
-) -> np.ndarray:
-    """The unconstrained minimiser (see module docstring).
+class ClosedFormBackend(Backend):
+    """The unconstrained minimiser in closed form; the box is left to ``limit_mode``."""
 
-    Args:
-        problem: The tick's problem; its bounds are ignored.
-        factors: ``svd(problem.A)`` if the caller already has it.
-        lam2: λ² when the caller knows that ``D = λ² I`` (skips that check).
+    name = "closed_form"
+    exact = True
+    handles_bounds = False
+
+    def solve(self, problem: Problem, x0: np.ndarray | None = None) -> BackendResult:
+        return BackendResult(solve_unconstrained(problem), ResultStatus.OPTIMAL, True)
+
+
+def solve_unconstrained(problem: Problem) -> np.ndarray:
+    """The unconstrained minimiser (see module docstring); the box is ignored.
+
+    Reuses ``problem.svd`` when the tick computed it, and reads ``D = λ² I`` from the
+    problem's layout when it has one (no diagonal tasks).
     """
     A, b, d = problem.A, problem.b, problem.diag
     m, n = A.shape
-    if lam2 is None:
+    factors = problem.svd
+    layout = problem.layout
+    if layout is not None and layout.uniform_diagonal:
+        lam2, uniform = problem.damping * problem.damping, True
+    else:
         lam2 = float(d[0]) if n else 0.0
         uniform = bool(np.all(d == lam2))
-    else:
-        uniform = True
     if uniform:
         if m == 0:
             return np.zeros(n)

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..exceptions import UnknownNameError
 from ..problem import Problem
-from .base import Backend, BackendFailure
+from .base import Backend, BackendResult, ResultStatus, failed
 
 
 class DaqpBackend(Backend):
@@ -31,7 +31,7 @@ class DaqpBackend(Backend):
     def reset(self) -> None:
         self._model = None
 
-    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+    def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         H, f = problem.hessian(), problem.gradient()
         lo, hi = problem.lower, problem.upper  # DAQP takes ±inf as "no bound"
         n = problem.nv
@@ -45,15 +45,13 @@ class DaqpBackend(Backend):
             else:
                 flag = self._model.update(H=H, f=f, bupper=hi, blower=lo)
             if flag < 0:
-                raise BackendFailure(f"daqp setup/update failed (exitflag {flag})")
+                self._model = None
+                return failed(f"daqp setup/update failed (exitflag {flag})", True)
             x, _, exitflag, _ = self._model.solve()
-        except BackendFailure:
+        except Exception as exc:  # solver errors are wrapped, never leaked
             self._model = None
-            raise
-        except Exception as exc:
+            return failed(f"daqp raised {type(exc).__name__}: {exc}", True)
+        if exitflag <= 0:
             self._model = None
-            raise BackendFailure(f"daqp raised {type(exc).__name__}: {exc}") from exc
-        if exitflag <= 0 or not np.all(np.isfinite(x)):
-            self._model = None
-            raise BackendFailure(f"daqp exitflag {exitflag}")
-        return x
+            return failed(f"daqp exitflag {exitflag}", True)
+        return BackendResult(x, ResultStatus.OPTIMAL, True)

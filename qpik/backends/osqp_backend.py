@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -11,7 +10,7 @@ from scipy import sparse
 
 from ..exceptions import InvalidValueError
 from ..problem import Problem
-from .base import Backend, BackendFailure, finite_box
+from .base import Backend, BackendResult, ResultStatus, failed, finite_box
 
 DEFAULTS: dict[str, Any] = {
     # Tight tolerances without polishing: on qpik's problems this is both faster and
@@ -70,7 +69,7 @@ class OsqpBackend(Backend):
         self._solver.setup(P=P, q=c, A=A, l=lo, u=hi, **self.settings)
         self._n = n
 
-    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+    def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         H, c = problem.hessian(), problem.gradient()
         if self._n != problem.nv:
             self._lo, self._hi = np.empty(problem.nv), np.empty(problem.nv)
@@ -81,18 +80,18 @@ class OsqpBackend(Backend):
             else:
                 self._solver.update(Px=H[self._rows, self._cols], q=c, l=lo, u=hi)
             res = self._solver.solve(raise_error=False)
-        except Exception as exc:
+        except Exception as exc:  # solver errors are wrapped, never leaked
             self._solver = None
-            raise BackendFailure(f"osqp raised {type(exc).__name__}: {exc}") from exc
+            return failed(f"osqp raised {type(exc).__name__}: {exc}", False)
         status = int(res.info.status_val)
-        x = res.x
-        if x is None or not math.isfinite(np.add.reduce(x)):
+        if res.x is None:
             self._solver = None
-            raise BackendFailure(f"osqp status {res.info.status}")
-        self.inexact = status != 1
-        if self.inexact and not (
-            status == 2 or (status == 7 and max(res.info.prim_res, res.info.dual_res) < 1e-5)
-        ):  # iterations ran out before the residuals came near the tolerance
-            self._solver = None
-            raise BackendFailure(f"osqp status {res.info.status}")
-        return np.array(x)  # a copy: OSQP keeps its own for the warm start
+            return failed(f"osqp status {res.info.status}", False)
+        x = np.array(res.x)  # a copy: OSQP keeps its own for the warm start
+        if status == 1:
+            return BackendResult(x, ResultStatus.OPTIMAL, False)
+        if status == 2 or (status == 7 and max(res.info.prim_res, res.info.dual_res) < 1e-5):
+            return BackendResult(x, ResultStatus.INACCURATE, False, f"osqp {res.info.status}")
+        # Iterations ran out before the residuals came near the tolerance.
+        self._solver = None
+        return failed(f"osqp status {res.info.status}", False)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -10,7 +9,7 @@ import proxsuite
 
 from ..exceptions import UnknownNameError
 from ..problem import Problem
-from .base import Backend, BackendFailure
+from .base import Backend, BackendResult, ResultStatus, failed
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 _MAX_ITER = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
@@ -49,7 +48,7 @@ class ProxqpBackend(Backend):
         qp.init(H, c, None, None, None, None, None, lo, hi)
         self._qp, self._n = qp, n
 
-    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+    def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         H, c = problem.hessian(), problem.gradient()
         lo, hi = problem.lower, problem.upper  # ProxQP takes ±inf as "no bound"
         qp = self._qp
@@ -62,17 +61,16 @@ class ProxqpBackend(Backend):
                 qp.update(H=H, g=c, l_box=lo, u_box=hi)
                 qp.solve(self._x_prev, None, None)
             res = qp.results
-            x, status = res.x, res.info.status
-        except Exception as exc:
+            x, status = res.x.copy(), res.info.status  # results.x is ProxQP's own memory
+        except Exception as exc:  # solver errors are wrapped, never leaked
             self._qp = None
-            raise BackendFailure(f"proxqp raised {type(exc).__name__}: {exc}") from exc
-        self.inexact = status != _SOLVED
-        ok = math.isfinite(np.add.reduce(x)) and (
-            not self.inexact
-            or (status == _MAX_ITER and max(res.info.pri_res, res.info.dua_res) < 1e-5)
-        )
-        if not ok:
+            return failed(f"proxqp raised {type(exc).__name__}: {exc}", False)
+        if status == _SOLVED:
+            result = BackendResult(x, ResultStatus.OPTIMAL, False)
+        elif status == _MAX_ITER and max(res.info.pri_res, res.info.dua_res) < 1e-5:
+            result = BackendResult(x, ResultStatus.INACCURATE, False, f"proxqp {status}")
+        else:
             self._qp = None
-            raise BackendFailure(f"proxqp status {status}")
-        self._x_prev = x.copy()
-        return x.copy()  # results.x is ProxQP's own memory
+            return failed(f"proxqp status {status}", False)
+        self._x_prev = x
+        return result

@@ -9,7 +9,7 @@ import qpsolvers
 from scipy import sparse
 
 from ..problem import Problem
-from .base import BIG, Backend, BackendFailure
+from .base import BIG, Backend, BackendResult, ResultStatus, failed
 
 APPROXIMATE = {"osqp", "proxqp", "clarabel", "scs", "ecos", "piqp", "hpipm", "qpalm", "highs"}
 
@@ -23,7 +23,7 @@ class QpsolversBackend(Backend):
         self.name = f"qpsolvers:{solver}"
         self.exact = solver not in APPROXIMATE
 
-    def solve(self, problem: Problem, x0: np.ndarray) -> np.ndarray:
+    def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         lb = np.clip(problem.lower, -BIG, BIG)
         ub = np.clip(problem.upper, -BIG, BIG)
         H = problem.hessian().copy()
@@ -40,7 +40,7 @@ class QpsolversBackend(Backend):
                 **self.settings,
             )
         except Exception as exc:  # backend errors are wrapped, never leaked
-            raise BackendFailure(f"{self.solver} raised {type(exc).__name__}: {exc}") from exc
-        if x is None or not np.all(np.isfinite(x)):
-            raise BackendFailure(f"{self.solver} found no solution")
-        return x
+            return failed(f"{self.solver} raised {type(exc).__name__}: {exc}", self.exact)
+        if x is None:
+            return failed(f"{self.solver} found no solution", self.exact)
+        return BackendResult(x, ResultStatus.OPTIMAL, self.exact)

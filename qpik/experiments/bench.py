@@ -188,11 +188,11 @@ def replay(problems: Sequence, backends_: Sequence[str]) -> list[tuple[str, floa
     error = dict.fromkeys(backends_, 0.0)
     for i, P in enumerate(problems):
         x0 = np.zeros(P.nv)
-        ref = reference.solve(P, x0)
+        ref = reference.solve(P, x0).x
         order = backends_ if i % 2 == 0 else backends_[::-1]
         for n in order:
             t0 = time.perf_counter_ns()
-            x = bes[n].solve(P, x0)
+            x = bes[n].solve(P, x0).x
             times[n].append((time.perf_counter_ns() - t0) * 1e-3)
             x = np.clip(x, P.lower, P.upper)
             error[n] = max(error[n], float(np.abs(x - ref).max()))

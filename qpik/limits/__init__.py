@@ -1,8 +1,8 @@
-"""Limits: per-tick boxes on the joint velocity."""
+"""Limits: per-tick boxes on the joint velocity, and how they are combined (``handling``)."""
 
 from .acceleration_limit import AccelerationLimit
-from .base import Limit
+from .base import Box, BoxKind, Limit
 from .configuration_limit import ConfigurationLimit
 from .velocity_limit import VelocityLimit
 
-__all__ = ["AccelerationLimit", "ConfigurationLimit", "Limit", "VelocityLimit"]
+__all__ = ["AccelerationLimit", "Box", "BoxKind", "ConfigurationLimit", "Limit", "VelocityLimit"]

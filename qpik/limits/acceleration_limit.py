@@ -6,15 +6,15 @@ import mujoco
 import numpy as np
 
 from ..configuration import Configuration
-from .base import Limit, check_model, per_dof
+from .base import Box, BoxKind, Limit, check_model, per_dof
 
 
 class AccelerationLimit(Limit):
     r"""Box :math:`|\dot q_i - \dot q_{\mathrm{prev},i}| \le a_{\max,i}\,dt`.
 
     :math:`\dot q_{\mathrm{prev}}` is the solver's previous command (zeros after
-    construction or :meth:`qpik.Solver.reset`). It has the lowest priority: when it
-    conflicts with the speed or range limits, those win.
+    construction or :meth:`qpik.Solver.reset`). Its kind has the lowest priority: when
+    it conflicts with the speed or range limits, those win.
 
     Args:
         model: MuJoCo model.
@@ -22,22 +22,16 @@ class AccelerationLimit(Limit):
             joint name.
     """
 
-    priority = 2
+    kind = BoxKind.ACCELERATION
     uses_previous_command = True
 
     def __init__(self, model: mujoco.MjModel, limits: object):
         self.nv = model.nv
         self.limits = per_dof(model, limits, "acceleration limits")
-        self._lower = np.empty(model.nv)
-        self._upper = np.empty(model.nv)
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)
 
-    def compute_bounds(
-        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
         step = self.limits * dt
-        np.subtract(qdot_prev, step, out=self._lower)
-        np.add(qdot_prev, step, out=self._upper)
-        return self._lower, self._upper
+        return Box(qdot_prev - step, qdot_prev + step, BoxKind.ACCELERATION)

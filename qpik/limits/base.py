@@ -1,38 +1,57 @@
-"""Limit interface: every limit is a box on the joint velocity for this tick."""
+"""Limit interface: every limit gives a named box on the joint velocity for this tick."""
 
 from __future__ import annotations
 
 import abc
+import enum
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
 
-from ..configuration import Configuration, joint_dof_indices
+from ..configuration import Configuration, joint_dof_spans
 from ..exceptions import InvalidValueError
 from ..validation import as_float_array
 
 
-class Limit(abc.ABC):
-    r"""A per-tick box :math:`l(q) \le \dot q \le u(q)` (rad/s, m/s; ``±inf`` = none).
+class BoxKind(enum.IntEnum):
+    """What a box limits, in the order boxes win a conflict (lower value first).
 
-    When boxes conflict (their intersection is empty, e.g. a joint that starts
-    outside its range and may come back no faster than its speed limit), the one with
-    the lower :attr:`priority` wins: each box is clipped into the intersection of the
-    boxes before it. Order: velocity (0), configuration (1), acceleration (2).
+    A joint that starts outside its range may come back no faster than its speed
+    limit, so the speed box wins over the range box; the acceleration box (a comfort
+    limit on the change of command) gives way to both.
     """
 
-    priority: int = 10
+    VELOCITY = 0
+    POSITION = 1
+    ACCELERATION = 2
+
+
+class Box(NamedTuple):
+    r"""A box :math:`l \le \dot q \le u` on the joint velocity (rad/s, m/s; ±inf = none).
+
+    A value: whoever receives a box may keep it, so a limit never writes into arrays it
+    has returned (a constant limit returns one read-only box every tick).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    kind: BoxKind
+
+
+class Limit(abc.ABC):
+    """A per-tick :class:`Box` on the joint velocity (see ``qpik.limits.handling`` for
+    how boxes of different kinds are combined)."""
+
+    kind: BoxKind
     uses_previous_command: bool = False
-    """Whether :meth:`compute_bounds` reads ``qdot_prev`` (the solver then keeps it)."""
+    """Whether :meth:`compute_box` reads ``qdot_prev`` (the solver then keeps it)."""
 
     @abc.abstractmethod
-    def compute_bounds(
+    def compute_box(
         self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper bounds (``nv`` each) for this tick.
-
-        The arrays may be the limit's own buffers (the solver reads, never writes, them
-        and copies what it keeps).
+    ) -> Box:
+        """The box (``nv`` bounds each side) for this tick.
 
         Args:
             configuration: Current configuration.
@@ -55,15 +74,16 @@ def check_model(limit: Limit, nv: int, model: mujoco.MjModel) -> None:
 def per_dof(
     model: mujoco.MjModel, values: object, name: str, default: float = np.inf
 ) -> np.ndarray:
-    """Per-DoF positive limits from a scalar, an ``nv`` array or a ``{joint: value}`` dict."""
+    """Per-DoF positive limits from a scalar, an ``nv`` array or a ``{joint: value}`` dict.
+
+    A dict names hinge/slide joints (one value each) or free/ball joints (one value
+    for all their degrees of freedom); joints not named get ``default``.
+    """
     if isinstance(values, dict):
         out = np.full(model.nv, default)
-        dofs = joint_dof_indices(model, list(values))
-        for dof, (joint, v) in zip(dofs, values.items()):
-            try:
-                out[dof] = float(v)
-            except (TypeError, ValueError):
-                raise InvalidValueError(f"{name}[{joint!r}] must be a number, got {v!r}") from None
+        spans = joint_dof_spans(model, list(values))
+        for (start, width), (joint, v) in zip(spans, values.items()):
+            out[start : start + width] = _number(v, f"{name}[{joint!r}]")
     else:
         out = as_float_array(values, name)
         if out.ndim == 0:
@@ -76,3 +96,9 @@ def per_dof(
     if np.any(np.isnan(out)) or np.any(out <= 0) or np.any(np.isneginf(out)):
         raise InvalidValueError(f"{name} must be > 0 (inf = unlimited), got {out.tolist()}")
     return out
+
+
+def _number(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise InvalidValueError(f"{name} must be a number, got {value!r}")
+    return float(value)

@@ -8,7 +8,7 @@ import numpy as np
 from ..configuration import Configuration
 from ..exceptions import InvalidValueError
 from ..validation import check_scalar
-from .base import Limit, check_model
+from .base import Box, BoxKind, Limit, check_model
 
 
 class ConfigurationLimit(Limit):
@@ -23,8 +23,8 @@ class ConfigurationLimit(Limit):
 
     so that :math:`q_i + \dot q_i\,dt` stays inside (for :math:`0 < g \le 1`) and the
     approach slows down geometrically near a bound. From *outside* the range the box
-    lies on the side that brings the joint back; with a :class:`VelocityLimit` (higher
-    priority) the return happens at no more than the speed limit.
+    lies on the side that brings the joint back; with a :class:`VelocityLimit` (its
+    kind wins conflicts) the return happens at no more than the speed limit.
     Free and ball joints and joints without ``limited`` are left alone.
 
     Args:
@@ -33,7 +33,7 @@ class ConfigurationLimit(Limit):
         margin: m ≥ 0, rad (hinges) or m (slides) kept clear of each bound.
     """
 
-    priority = 1
+    kind = BoxKind.POSITION
 
     def __init__(self, model: mujoco.MjModel, gain: float = 0.95, margin: float = 0.0):
         gain = check_scalar(gain, "gain", strict=True)
@@ -56,8 +56,6 @@ class ConfigurationLimit(Limit):
         if np.any(self.q_min > self.q_max):
             bad = [model.joint(j).name for j, ok in zip(joints, self.q_min <= self.q_max) if not ok]
             raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
-        self._lower = np.full(model.nv, -np.inf)
-        self._upper = np.full(model.nv, np.inf)
         self._q = np.empty(len(joints))
         self._sq = np.empty(model.nq)
         self._scale = None
@@ -71,21 +69,20 @@ class ConfigurationLimit(Limit):
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)
 
-    def compute_bounds(
-        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
         scale = self.gain / dt
-        if self._dense:
+        if self._dense:  # fast path: every dof limited, qpos = qvel layout, no indexing
             if scale != self._scale:  # g·q_min/dt, g·q_max/dt: once per dt
                 self._scale = scale
                 self._smin, self._smax = scale * self.q_min, scale * self.q_max
-            lo, hi, sq = self._lower, self._upper, self._sq
-            np.multiply(configuration.data.qpos, scale, out=sq)
-            np.subtract(self._smin, sq, out=lo)
-            np.subtract(self._smax, sq, out=hi)
-            return lo, hi
-        q = self._q
-        np.take(configuration.data.qpos, self.qpos_indices, out=q)
-        self._lower[self.dof_indices] = (self.q_min - q) * scale
-        self._upper[self.dof_indices] = (self.q_max - q) * scale
-        return self._lower, self._upper
+            sq = np.multiply(configuration.data.qpos, scale, out=self._sq)
+            return Box(self._smin - sq, self._smax - sq, BoxKind.POSITION)
+        return self._plain_box(configuration, scale)
+
+    def _plain_box(self, configuration: Configuration, scale: float) -> Box:
+        """The reference version of :meth:`compute_box` (any joint layout)."""
+        lower, upper = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
+        q = np.take(configuration.data.qpos, self.qpos_indices, out=self._q)
+        lower[self.dof_indices] = (self.q_min - q) * scale
+        upper[self.dof_indices] = (self.q_max - q) * scale
+        return Box(lower, upper, BoxKind.POSITION)

@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import scenes
 from ..configuration import Configuration
-from .base import Limit, check_model, per_dof
+from .base import Box, BoxKind, Limit, check_model, per_dof
 
 
 class VelocityLimit(Limit):
@@ -21,22 +21,20 @@ class VelocityLimit(Limit):
             not named are unlimited).
     """
 
-    priority = 0
+    kind = BoxKind.VELOCITY
 
     def __init__(self, model: mujoco.MjModel, limits: object = None):
         self.nv = model.nv
         if limits is None:
             limits = scenes.velocity_limits(model)
         self.limits = per_dof(model, limits, "velocity limits")
-        self._lower = -self.limits
-        self._upper = self.limits.copy()
-        for box in (self._lower, self._upper):  # constant: solutions may share them
-            box.setflags(write=False)
+        lower, upper = -self.limits, self.limits.copy()
+        for bound in (lower, upper):  # one constant box, returned every tick
+            bound.setflags(write=False)
+        self._box = Box(lower, upper, BoxKind.VELOCITY)
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)
 
-    def compute_bounds(
-        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        return self._lower, self._upper
+    def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
+        return self._box

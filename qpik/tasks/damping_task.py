@@ -21,9 +21,11 @@ class DampingTask(DiagonalTask):
         model: MuJoCo model.
         cost: λ, scalar or ``nv``-vector ≥ 0 (task units per rad/s; m/rad for a
             position task in metres).
+        name: Optional task name.
     """
 
-    def __init__(self, model: mujoco.MjModel, cost: float | np.ndarray):
+    def __init__(self, model: mujoco.MjModel, cost: float | np.ndarray, name: str | None = None):
+        self.name = None if name is None else str(name)
         self.nv = model.nv
         self.cost = check_costs(cost, model.nv, "cost")
         self._diag = self.cost**2

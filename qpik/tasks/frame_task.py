@@ -2,58 +2,20 @@
 
 from __future__ import annotations
 
-import math
-
 import mink
 import mujoco
 import numpy as np
 
 from .. import _so3
 from ..configuration import Configuration, frame_id
-from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
-from ..validation import check_costs, check_scalar, check_vector
-from .base import Task
+from ..exceptions import TargetNotSetError, UnknownNameError
+from ..pose import checked_pose
+from ..validation import check_costs, check_vector
+from .base import Task, layout_changed
 
 _JAC_FUNC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
 _POS_ATTR = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
 _MAT_ATTR = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
-
-
-def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]:
-    """Rotation rows and translation of a pose, as Python floats, after checking it.
-
-    Raises:
-        InvalidValueError: not finite, wrong shape, bottom row not ``0 0 0 1``, or the
-            rotation block is not a proper rotation (``RᵀR = I`` to 1e-6, det = +1).
-    """
-    if isinstance(T, mink.SE3):
-        M = T.as_matrix()
-    else:
-        try:
-            M = np.asarray(T, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidValueError(f"{name} must be a mink.SE3 or a 4x4 array") from None
-        if M.shape != (4, 4):
-            raise InvalidValueError(f"{name} must be 4x4, got shape {M.shape}")
-    # Checked in floats: targets are set every tick by teleop-style loops.
-    rows = M.tolist()
-    (a, b, c, x), (d, e, f, y), (g, h, i, z), bottom = rows
-    if not math.isfinite(a + b + c + d + e + f + g + h + i + x + y + z):
-        raise InvalidValueError(f"{name} must be finite, got {rows}")
-    if bottom != [0.0, 0.0, 0.0, 1.0]:
-        raise InvalidValueError(f"{name} bottom row must be [0, 0, 0, 1], got {bottom}")
-    off = max(
-        abs(a * a + d * d + g * g - 1.0),
-        abs(b * b + e * e + h * h - 1.0),
-        abs(c * c + f * f + i * i - 1.0),
-        abs(a * b + d * e + g * h),
-        abs(a * c + d * f + g * i),
-        abs(b * c + e * f + h * i),
-    )
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if off > 1e-6 or det < 0.0:
-        raise InvalidValueError(f"{name} rotation block is not a rotation: {M[:3, :3].tolist()}")
-    return [[a, b, c], [d, e, f], [g, h, i]], [x, y, z]
 
 
 class FrameTask(Task):
@@ -84,7 +46,10 @@ class FrameTask(Task):
             (1/rad). 0 makes a position-only task.
         gain: Proportional gain K ≥ 0 on the error (1/s).
         model: Optional model, to check the frame name at construction.
+        name: Optional task name.
     """
+
+    can_be_singular = True
 
     def __init__(
         self,
@@ -94,25 +59,17 @@ class FrameTask(Task):
         orientation_cost: float | np.ndarray = 1.0,
         gain: float = 1.0,
         model: mujoco.MjModel | None = None,
+        name: str | None = None,
     ):
+        super().__init__(gain, name)
         if frame_type not in _JAC_FUNC:
             raise UnknownNameError("frame type", frame_type, _JAC_FUNC)
         self.frame_name = str(frame_name)
         self.frame_type = frame_type
-        self.position_cost = check_costs(position_cost, 3, "position_cost")
-        self.orientation_cost = check_costs(orientation_cost, 3, "orientation_cost")
-        self._gain = check_scalar(gain, "gain")
-        weights = np.concatenate([self.position_cost, self.orientation_cost])
-        for cost in (self.position_cost, self.orientation_cost):
-            cost.setflags(write=False)  # the rows are laid out from them: fixed
-        self._rows = np.flatnonzero(weights > 0)
-        self.dim = len(self._rows)
-        self._weights = weights[self._rows]
-        self._use_rotation = bool(np.any(self.orientation_cost > 0))
-        self._rows_slice = (
-            slice(int(self._rows[0]), int(self._rows[-1]) + 1)
-            if self.dim and np.all(np.diff(self._rows) == 1)
-            else None
+        self.dim = 0
+        self._set_costs(
+            check_costs(position_cost, 3, "position_cost"),
+            check_costs(orientation_cost, 3, "orientation_cost"),
         )
         self._has_target = False
         self._p_d = np.zeros(3)
@@ -124,14 +81,40 @@ class FrameTask(Task):
         if model is not None:
             self.bind(model)
 
-    @property
-    def gain(self) -> float:
-        """K in 1/s (settable; checked). Costs are fixed at construction."""
-        return self._gain
+    # -- costs ----------------------------------------------------------------------
+    def _set_costs(self, position_cost: np.ndarray, orientation_cost: np.ndarray) -> None:
+        for cost in (position_cost, orientation_cost):
+            cost.setflags(write=False)  # changed through the setters only
+        self.position_cost, self.orientation_cost = position_cost, orientation_cost
+        weights = np.concatenate([position_cost, orientation_cost])
+        rows = np.flatnonzero(weights > 0)
+        if len(rows) != self.dim:
+            layout_changed()  # problems laid out for the old row count are rebuilt
+        self._rows = rows
+        self.dim = len(rows)
+        self._weights = weights[rows]
+        self._use_rotation = bool(np.any(orientation_cost > 0))
+        self._rows_slice = (
+            slice(int(rows[0]), int(rows[-1]) + 1)
+            if self.dim and np.all(np.diff(rows) == 1)
+            else None
+        )
+        self._out = None  # re-route the rows on the next fill
 
-    @gain.setter
-    def gain(self, value: float) -> None:
-        self._gain = check_scalar(value, "gain")
+    def set_position_cost(self, position_cost: float | np.ndarray) -> None:
+        """Weight of the position rows, scalar or 3-vector ≥ 0 (1/m); 0 drops them."""
+        self._set_costs(check_costs(position_cost, 3, "position_cost"), self.orientation_cost)
+
+    def set_orientation_cost(self, orientation_cost: float | np.ndarray) -> None:
+        """Weight of the orientation rows, scalar or 3-vector ≥ 0 (1/rad); 0 drops them."""
+        self._set_costs(
+            self.position_cost, check_costs(orientation_cost, 3, "orientation_cost")
+        )
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Weights of the kept rows, ``[position_cost, orientation_cost]`` without zeros."""
+        return self._weights.copy()
 
     # -- set-up -------------------------------------------------------------------
     def bind(self, model: mujoco.MjModel) -> None:
@@ -144,7 +127,7 @@ class FrameTask(Task):
         self._jacr_raw = np.zeros((3, model.nv))
         self._v = np.zeros(6)
         self._data = None
-        self._out: tuple | None = None
+        self._out = None
         self._quat = np.empty(4)
         self._jac_func = _JAC_FUNC[self.frame_type]
         self._pos_attr = _POS_ATTR[self.frame_type]
@@ -238,21 +221,9 @@ class FrameTask(Task):
         self._out = (A, b, direct, jacp, jacr, v)
 
     def _rotation_error(self) -> tuple[float, float, float]:
-        """:math:`e_R = \\log(R_d R^T)` (rad) of the attached frame, from quaternions in
-        floats (this runs every tick)."""
-        quat = self._quat
-        mujoco.mju_mat2Quat(quat, self._xmat)
-        w, a, bq, c = quat.tolist()
-        dw, da, db, dc = self._quat_d_list
-        ew = dw * w + da * a + db * bq + dc * c  # q_d ⊗ conj(q)
-        ex = -dw * a + da * w - db * c + dc * bq
-        ey = -dw * bq + da * c + db * w - dc * a
-        ez = -dw * c - da * bq + db * a + dc * w
-        if ew < 0.0:  # the shorter way round
-            ew, ex, ey, ez = -ew, -ex, -ey, -ez
-        sn = math.sqrt(ex * ex + ey * ey + ez * ez)
-        f = 2.0 * math.atan2(sn, ew) / sn if sn > 1e-12 else 2.0 / ew
-        return f * ex, f * ey, f * ez
+        """:math:`e_R = \\log(R_d R^T)` (rad) of the attached frame."""
+        mujoco.mju_mat2Quat(self._quat, self._xmat)
+        return _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
 
     def _full(self, configuration: Configuration, A: np.ndarray, b: np.ndarray) -> None:
         """Rows ``J`` and ``v*`` of the kept coordinates, weighted, into ``A``/``b``."""
@@ -289,27 +260,42 @@ class FrameTask(Task):
                 b[:] = self._v[self._rows] * w
 
     def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
+        """Fast path of :meth:`Task.fill` (held equal to it by a test): rows written in
+        floats, straight into the problem when every row is kept with unit weight."""
         self._full(configuration, A, b)
 
+    # -- the reference quantities (plain NumPy and mink; not on the per-tick path) -------
+    def _reference_error_rotation(self, configuration: Configuration) -> np.ndarray:
+        R = getattr(configuration.data, self._mat_attr)[self._fid].reshape(3, 3)
+        return (mink.SO3.from_matrix(self._R_d) @ mink.SO3.from_matrix(R).inverse()).log()
+
     def compute_error(self, configuration: Configuration) -> np.ndarray:
-        """``[p_d − p, log(R_d Rᵀ)]`` restricted to the rows with nonzero cost."""
+        """``[p_d − p, log(R_d Rᵀ)]`` (m, rad) restricted to the rows with nonzero cost."""
         self.prepare(configuration)
-        if configuration.data is not self._data:
-            self._attach(configuration.data)
-        e = np.concatenate([self._p_d - self._xpos, self._rotation_error()])
+        p = getattr(configuration.data, self._pos_attr)[self._fid]
+        e = np.concatenate([self._p_d - p, self._reference_error_rotation(configuration)])
         return e[self._rows]
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         """Rows ``[J_p; J_r⁻¹(e_R) J_ω]`` with nonzero cost (``dim×nv``)."""
         self.prepare(configuration)
-        A, b = np.empty((self.dim, configuration.model.nv)), np.empty(self.dim)
-        self._full(configuration, A, b)
-        self._out = None
-        return A / self._weights[:, None]
+        model = configuration.model
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        self._jac_func(model, configuration.data, jacp, jacr, self._fid)
+        Jr_inv = _so3.right_jacobian_inv(self._reference_error_rotation(configuration))
+        return np.vstack([jacp, Jr_inv @ jacr])[self._rows]
+
+    def compute_feedforward(self, configuration: Configuration) -> np.ndarray:
+        """``[v_d; J_l⁻¹(e_R) ω_d]`` (m/s, rad/s) of the kept rows."""
+        self.prepare(configuration)
+        Jl_inv = _so3.right_jacobian_inv(self._reference_error_rotation(configuration)).T
+        ff = np.concatenate([self._velocity[:3], Jl_inv @ self._velocity[3:]])
+        return ff[self._rows]
 
     def __repr__(self) -> str:
         return (
             f"FrameTask({self.frame_name!r}, {self.frame_type!r}, "
             f"position_cost={self.position_cost.tolist()}, "
-            f"orientation_cost={self.orientation_cost.tolist()}, gain={self.gain})"
+            f"orientation_cost={self.orientation_cost.tolist()}, gain={self.gain}"
+            + (f", name={self.name!r})" if self.name else ")")
         )

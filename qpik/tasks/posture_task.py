@@ -7,7 +7,7 @@ import numpy as np
 
 from ..configuration import Configuration
 from ..exceptions import InvalidValueError, TargetNotSetError
-from ..validation import check_costs, check_scalar, check_vector
+from ..validation import check_costs, check_vector
 from .base import Task
 
 
@@ -24,31 +24,33 @@ class PostureTask(Task):
         model: MuJoCo model.
         cost: Weight per degree of freedom, scalar or ``nv``-vector ≥ 0 (1/rad).
         gain: Proportional gain K ≥ 0 (1/s).
+        name: Optional task name.
     """
 
-    def __init__(self, model: mujoco.MjModel, cost: float | np.ndarray, gain: float = 1.0):
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        cost: float | np.ndarray,
+        gain: float = 1.0,
+        name: str | None = None,
+    ):
+        super().__init__(gain, name)
         self.model = model
         self.cost = check_costs(cost, model.nv, "cost")
         self.cost.setflags(write=False)  # the rows are laid out from it: fixed
-        self._gain = check_scalar(gain, "gain")
         self._rows = np.flatnonzero(self.cost > 0)
         self.dim = len(self._rows)
         self._weights = self.cost[self._rows]
         self._all = self.dim == model.nv
         self._q_d: np.ndarray | None = None
         self._e = np.zeros(model.nv)
-        self._gain_weights = self._gain * self.cost
         self._A_written: np.ndarray | None = None
+        self._gain_of_weights = None
 
     @property
-    def gain(self) -> float:
-        """K in 1/s (settable; checked)."""
-        return self._gain
-
-    @gain.setter
-    def gain(self, value: float) -> None:
-        self._gain = check_scalar(value, "gain")
-        self._gain_weights = self._gain * self.cost
+    def weights(self) -> np.ndarray:
+        """Weights of the kept rows (the nonzero costs)."""
+        return self._weights.copy()
 
     def bind(self, model: mujoco.MjModel) -> None:
         if model is not self.model and (model.nq, model.nv) != (self.model.nq, self.model.nv):
@@ -90,11 +92,16 @@ class PostureTask(Task):
         return np.eye(configuration.model.nv)[self._rows]
 
     def fill(self, configuration: Configuration, dt: float, A: np.ndarray, b: np.ndarray) -> None:
+        """Fast path of :meth:`Task.fill` (held equal to it by a test): the rows W·I are
+        constant, so they are written once per problem."""
         e = self._error(configuration)
-        if A is not self._A_written:  # the rows W·I are constant: write them once
+        if A is not self._A_written:
             A[:] = 0.0
             A[np.arange(self.dim), self._rows] = self._weights
             self._A_written = A
+        if self._gain != self._gain_of_weights:  # K·w, recomputed when K changes
+            self._gain_weights = self._gain * self.cost
+            self._gain_of_weights = self._gain
         if self._all:
             np.multiply(e, self._gain_weights, out=b)
         else:

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +46,7 @@ import numpy as np
 
 from . import scenes
 from .configuration import Configuration
+from .controller import Controller
 from .damping import ConstantDamping, ManipulabilityDamping, SingularValueDamping
 from .exceptions import ConfigError, QpikError
 from .limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
@@ -95,23 +95,6 @@ _DAMPING = {
     "sigma": {"lambda_max": _NUM, "epsilon": _NUM},
 }
 _REQUIRED = {"FrameTask": ("frame_name",), "PostureTask": ("cost",), "DampingTask": ("cost",)}
-
-
-@dataclass
-class Controller:
-    """What :func:`load_controller` builds."""
-
-    model: mujoco.MjModel
-    configuration: Configuration
-    solver: Solver
-    tasks: dict[str, Any]
-    dt: float
-
-    def step(self) -> Any:
-        """One tick: solve, integrate ``q ← q ⊕ qdot·dt``; returns the Solution."""
-        sol = self.solver.solve(self.configuration, self.dt)
-        self.configuration.integrate_inplace(sol.qdot, self.dt)
-        return sol
 
 
 def _check(where: str, table: Mapping[str, Any], schema: Mapping[str, tuple]) -> None:
@@ -272,8 +255,13 @@ def load_controller(
         raise ConfigError(f"{where}: {exc}") from exc
     except TypeError as exc:  # a backend setting the solver does not know, say
         raise ConfigError(f"{where}: {exc}") from exc
-    return Controller(model, configuration, solver, named, dt)
+    return Controller(solver, configuration, dt, tasks=named)
 
 
 def _keys(model: mujoco.MjModel) -> list[str]:
     return [model.key(i).name for i in range(model.nkey)]
+
+
+def load_solver(config: str | Path | Mapping[str, Any], model: mujoco.MjModel | None = None):
+    """Only the :class:`~qpik.Solver` of :func:`load_controller` (same arguments)."""
+    return load_controller(config, model=model).solver

@@ -1,0 +1,184 @@
+"""The tick loop: solve → apply to a plant → telemetry.
+
+A :class:`Controller` owns a solver, the configuration it reads, a control period and
+a :class:`Plant` that turns each command into motion. :class:`KinematicPlant`
+integrates ``q ← q ⊕ qdot·dt`` (a perfect inner servo); a plant that steps MuJoCo
+physics with a joint servo plugs in at the same seam.
+
+Use::
+
+    ctrl = qpik.Controller(solver, configuration, dt=0.002)
+    for k in range(1000):
+        task.set_target(T_world_target(k * ctrl.dt))
+        sol = ctrl.step()
+
+or ``ctrl.run(1000, before_tick=set_targets)`` with listeners for telemetry.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Callable, Mapping
+from typing import NamedTuple
+
+import numpy as np
+
+from .configuration import Configuration
+from .solution import Solution
+from .solver import Solver
+from .tasks.base import DiagonalTask, Task
+from .exceptions import InvalidValueError
+from .validation import check_dt
+
+
+class Plant(abc.ABC):
+    """What a command acts on. After :meth:`apply`, ``configuration`` holds the new
+    joint positions (and their forward kinematics)."""
+
+    @abc.abstractmethod
+    def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
+        """Carry out the joint velocity command ``qdot`` (rad/s) for ``dt`` seconds."""
+
+    def reset(self, configuration: Configuration) -> None:  # noqa: B027 - optional hook
+        """Bring the plant's own state (if any) to ``configuration``."""
+
+
+class KinematicPlant(Plant):
+    """``q ← q ⊕ qdot·dt`` (``mj_integratePos``), then forward kinematics."""
+
+    def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
+        configuration.integrate_inplace(qdot, dt)
+
+
+class Tick(NamedTuple):
+    """One tick as listeners see it.
+
+    Attributes:
+        index: Tick number k (0 for the first tick of the controller).
+        time: t = k·dt at the start of the tick (s).
+        q: Joint positions at the start of the tick (a copy; rad, m).
+        solution: The tick's :class:`~qpik.Solution` (``qdot`` was then applied).
+        configuration: The configuration after the tick (live, not a copy).
+    """
+
+    index: int
+    time: float
+    q: np.ndarray
+    solution: Solution
+    configuration: Configuration
+
+
+class Controller:
+    """A solver, a configuration, a period and a plant, stepped tick by tick.
+
+    Args:
+        solver: The per-tick solver.
+        configuration: The configuration the solver reads and the plant updates.
+        dt: Control period (s).
+        plant: Default :class:`KinematicPlant`.
+        tasks: Tasks by name, for scripts (default: the solver's named tasks).
+    """
+
+    def __init__(
+        self,
+        solver: Solver,
+        configuration: Configuration,
+        dt: float,
+        plant: Plant | None = None,
+        tasks: Mapping[str, Task | DiagonalTask] | None = None,
+    ):
+        self.solver = solver
+        self.configuration = configuration
+        self.dt = check_dt(dt)
+        self.plant = KinematicPlant() if plant is None else plant
+        if tasks is None:
+            tasks = {t.name: t for t in solver.tasks if t.name is not None}
+        self.tasks = dict(tasks)
+        self.listeners: list[Callable[[Tick], None]] = []
+        self.ticks = 0
+
+    @property
+    def model(self):
+        """The MuJoCo model."""
+        return self.configuration.model
+
+    @property
+    def time(self) -> float:
+        """Time of the next tick, t = k·dt (s)."""
+        return self.ticks * self.dt
+
+    def step(self) -> Solution:
+        """One tick: solve, apply the command to the plant, tell the listeners."""
+        q = self.configuration.data.qpos.copy() if self.listeners else None
+        sol = self.solver.solve(self.configuration, self.dt)
+        self.plant.apply(self.configuration, sol.qdot, self.dt)
+        if q is not None:
+            tick = Tick(self.ticks, self.ticks * self.dt, q, sol, self.configuration)
+            for listener in self.listeners:
+                listener(tick)
+        self.ticks += 1
+        return sol
+
+    def run(
+        self,
+        ticks: int,
+        before_tick: Callable[[Controller], None] | None = None,
+    ) -> Solution | None:
+        """``ticks`` ticks; ``before_tick(controller)`` runs before each (set targets
+        there, reading ``controller.time``). Returns the last solution."""
+        if isinstance(ticks, bool) or not isinstance(ticks, int | np.integer) or ticks < 0:
+            raise InvalidValueError(f"ticks must be a whole number >= 0, got {ticks!r}")
+        sol = None
+        for _ in range(int(ticks)):
+            if before_tick is not None:
+                before_tick(self)
+            sol = self.step()
+        return sol
+
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Back to tick 0: optionally set ``q``, reset the plant and the solver's state."""
+        if q is not None:
+            self.configuration.update(q)
+        self.plant.reset(self.configuration)
+        self.solver.reset()
+        self.ticks = 0
+
+    def __repr__(self) -> str:
+        return (
+            f"Controller(dt={self.dt}, plant={type(self.plant).__name__}, "
+            f"solver={self.solver!r})"
+        )
+
+
+class Recorder:
+    """A listener that keeps per-tick arrays: time, q before the tick, qdot, λ, status.
+
+    Add ``fields`` ``{name: function(tick) -> array or number}`` for more (e.g. a frame
+    position); :meth:`arrays` stacks everything.
+    """
+
+    def __init__(self, fields: Mapping[str, Callable[[Tick], object]] | None = None):
+        self.fields = dict(fields or {})
+        self._rows: dict[str, list] = {
+            k: [] for k in ("t", "q", "qdot", "damping", "status", *self.fields)
+        }
+
+    def __call__(self, tick: Tick) -> None:
+        rows = self._rows
+        rows["t"].append(tick.time)
+        rows["q"].append(tick.q)
+        rows["qdot"].append(tick.solution.qdot)
+        rows["damping"].append(tick.solution.damping)
+        rows["status"].append(tick.solution.status.value)
+        for name, fn in self.fields.items():
+            rows[name].append(fn(tick))
+
+    def __len__(self) -> int:
+        return len(self._rows["t"])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Each field stacked over the ticks recorded (first axis: tick)."""
+        return {k: np.array(v) for k, v in self._rows.items()}
+
+
+__all__ = ["Controller", "KinematicPlant", "Plant", "Recorder", "Tick"]

@@ -1,0 +1,86 @@
+r"""How limit boxes become one box, and how a command is made to fit it.
+
+- :func:`intersect` — boxes of several limits into one, by an explicit priority rule:
+  boxes are taken in the order of their :class:`~qpik.limits.BoxKind` (velocity,
+  position, acceleration) and each is clipped into the intersection of those before
+  it. Where two boxes do not overlap, the earlier kind wins and the later one pulls
+  the bound to the nearest edge (a joint outside its range returns at no more than
+  its speed limit; an acceleration limit never pushes a command past a speed limit).
+- :func:`clip` — per-joint clipping (limit mode ``"clip"``: changes the Cartesian
+  direction of the motion).
+- :func:`scale` — one common factor α ∈ [0, 1] for all joints (limit mode
+  ``"scale"``: keeps the direction).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from operator import attrgetter
+
+import numpy as np
+
+from .base import Box
+
+_by_kind = attrgetter("kind")
+
+
+def intersect(boxes: Sequence[Box], lower: np.ndarray, upper: np.ndarray) -> None:
+    r"""Write the priority intersection of ``boxes`` into ``lower`` and ``upper``.
+
+    With boxes sorted by kind, :math:`[l, u] \leftarrow [l_1, u_1]`, then for each
+    next box :math:`u \leftarrow \mathrm{clip}(u_i, l, u)`,
+    :math:`l \leftarrow \mathrm{clip}(l_i, l, u)` (the new u): the result lies inside
+    every earlier box and is never empty (:math:`l \le u`). No boxes: ``±inf``.
+    """
+    if not boxes:
+        lower.fill(-np.inf)
+        upper.fill(np.inf)
+        return
+    ordered = sorted(boxes, key=_by_kind) if len(boxes) > 1 else boxes
+    src_lo, src_hi = ordered[0].lower, ordered[0].upper
+    for box in ordered[1:]:
+        # Into lower/upper directly; safe when src_* are lower/upper themselves.
+        np.maximum(np.minimum(box.upper, src_hi, out=upper), src_lo, out=upper)
+        np.minimum(np.maximum(box.lower, src_lo, out=lower), upper, out=lower)
+        src_lo, src_hi = lower, upper
+    if src_lo is not lower:  # a single box
+        np.copyto(lower, src_lo)
+        np.copyto(upper, src_hi)
+
+
+def clip(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` clipped joint by joint into the box (a new array)."""
+    return np.minimum(np.maximum(x, lower), upper)
+
+
+def scale(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, bool]:
+    r"""The largest :math:`\alpha \in [0, 1]` with :math:`\alpha x` in the box, applied.
+
+    Joints whose box excludes 0 (α cannot help them) are clipped afterwards.
+
+    Returns:
+        ``(α x clipped, changed)`` — ``changed`` is False when ``x`` already fitted.
+    """
+    alpha = 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        over = (x > upper) & (upper >= 0)
+        under = (x < lower) & (lower <= 0)
+        if over.any():
+            alpha = min(alpha, float(np.min(upper[over] / x[over])))
+        if under.any():
+            alpha = min(alpha, float(np.min(lower[under] / x[under])))
+    y = np.clip(alpha * x, lower, upper)
+    return y, not (alpha == 1.0 and np.array_equal(y, x))
+
+
+def inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether ``lower ≤ x ≤ upper`` everywhere."""
+    # On a handful of joints, plain floats beat two numpy reductions.
+    return all(a <= v <= b for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist()))
+
+
+def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> bool:
+    """Whether every entry of ``x`` is more than ``tol`` away from both bounds."""
+    return all(
+        a + tol < v < b - tol for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist())
+    )

@@ -1,0 +1,164 @@
+"""What one tick returns: the command, how it was found, and diagnostics on demand."""
+
+from __future__ import annotations
+
+import enum
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .limits.base import Box, BoxKind
+
+if TYPE_CHECKING:
+    from .problem import Layout
+
+AT_LIMIT_RTOL = 1e-9
+"""A joint is "at" a bound when within this much of it, relative to ``1 + |qdot|``."""
+
+
+class Status(str, enum.Enum):
+    """How the command of a tick was found; each value equals its string."""
+
+    OPTIMAL = "optimal"
+    """The problem's minimiser, bounds met."""
+    CLIPPED = "clipped"
+    """Limit mode "clip" changed the unconstrained answer."""
+    SCALED = "scaled"
+    """Limit mode "scale" changed the unconstrained answer."""
+    INACCURATE = "inaccurate"
+    """An approximate backend stopped at its iteration limit with small residuals;
+    bounds still met exactly."""
+    FALLBACK = "fallback"
+    """The backend failed and the configured fallback produced the command
+    (:attr:`Solution.reason` says why)."""
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class Solution:
+    """Result of one tick.
+
+    Attributes:
+        qdot: Joint velocity command (rad/s; m/s for slides), shape ``(nv,)``.
+        status: A :class:`Status` (compares equal to its string, e.g. ``"optimal"``).
+        reason: What the backend said when the status is not plain success, else "".
+        backend: Name of what produced ``qdot``: ``"closed_form"`` or a QP backend.
+        damping: The λ used this tick.
+        lower, upper: The tick's velocity box (rad/s).
+
+    Singular-value diagnostics — :attr:`singular_values`, :attr:`sigma_min`,
+    :attr:`manipulability` — describe the *monitored* tasks (by default the frame
+    tasks, the ones that can become singular; see ``Solver(singular_tasks=...)``);
+    :meth:`task_singular_values` gives them per task. They reuse the tick's SVD when
+    adaptive damping needed one and are computed on first access otherwise, so they
+    cost nothing on the fast path.
+    """
+
+    __slots__ = (
+        "_A",
+        "_boxes",
+        "_layout",
+        "_s",
+        "backend",
+        "damping",
+        "lower",
+        "qdot",
+        "reason",
+        "status",
+        "upper",
+    )
+
+    def __init__(
+        self,
+        qdot: np.ndarray,
+        status: Status,
+        backend: str,
+        damping: float,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        boxes: tuple[Box, ...],
+        A: np.ndarray,
+        layout: Layout | None = None,
+        singular_values: np.ndarray | None = None,
+        reason: str = "",
+    ):
+        self.qdot = qdot
+        self.status = status
+        self.reason = reason
+        self.backend = backend
+        self.damping = damping
+        self.lower = lower
+        self.upper = upper
+        self._boxes = boxes
+        self._A = A
+        self._layout = layout
+        self._s = singular_values
+
+    def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))
+        return (self.qdot - lo <= tol) | (hi - self.qdot <= tol)
+
+    @property
+    def at_velocity_limit(self) -> np.ndarray:
+        """Mask of joints whose command sits on a speed limit (to 1e-9 relative)."""
+        mask = np.zeros(len(self.qdot), dtype=bool)
+        for box in self._boxes:
+            if box.kind is BoxKind.VELOCITY:
+                mask |= self._on(box.lower, box.upper)
+        return mask
+
+    @property
+    def active_bounds(self) -> np.ndarray:
+        """Mask of joints whose command sits on any bound of the tick's box."""
+        return self._on(self.lower, self.upper)
+
+    @property
+    def boxes(self) -> tuple[Box, ...]:
+        """The limits' boxes of this tick (before intersection)."""
+        return self._boxes
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """Singular values of the monitored tasks' stacked weighted Jacobian, descending."""
+        if self._s is None:
+            monitored = None if self._layout is None else self._layout.monitored
+            block = self._A if monitored is None else self._A[monitored]
+            self._s = np.linalg.svd(block, compute_uv=False)
+        return self._s
+
+    @property
+    def sigma_min(self) -> float:
+        """Smallest singular value σ_min of the monitored Jacobian (0 if rank-deficient)."""
+        s = self.singular_values
+        return float(s[-1]) if s.size else float("nan")
+
+    @property
+    def manipulability(self) -> float:
+        """Yoshikawa's manipulability ``w = Π σ_i = sqrt(det(J Jᵀ))`` (rows ≤ nv) of the
+        monitored Jacobian."""
+        s = self.singular_values
+        return float(np.prod(s)) if s.size else float("nan")
+
+    def task_singular_values(self) -> dict[str, np.ndarray]:
+        """Singular values of each row task's weighted Jacobian, by task name (the
+        task's ``name``, else its class name and position)."""
+        if self._layout is None:
+            return {"tasks": self.singular_values}
+        out = {}
+        for i, (task, rows) in enumerate(self._layout.row_slices.items()):
+            key = task.name or f"{type(task).__name__}[{i}]"
+            out[key] = np.linalg.svd(self._A[rows], compute_uv=False)
+        return out
+
+    @property
+    def task_jacobian(self) -> np.ndarray:
+        """The stacked weighted task Jacobian ``A`` of this tick (a copy)."""
+        return self._A.copy()
+
+    def __repr__(self) -> str:
+        reason = f", reason={self.reason!r}" if self.reason else ""
+        return (
+            f"Solution(status={self.status.value!r}{reason}, backend={self.backend!r}, "
+            f"damping={self.damping:g}, qdot={np.array2string(self.qdot, precision=4)})"
+        )
