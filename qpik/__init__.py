@@ -15,9 +15,9 @@ One tick::
 __version__ = "0.1.0"
 
 from . import backends, damping, limits, scenes, tasks
+from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
-from .configuration import Configuration, frame_id
 from .damping import (
     ConstantDamping,
     DampingSchedule,

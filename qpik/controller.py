@@ -24,10 +24,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .configuration import Configuration
+from .exceptions import InvalidValueError
 from .solution import Solution
 from .solver import Solver
 from .tasks.base import DiagonalTask, Task
-from .exceptions import InvalidValueError
 from .validation import check_dt
 
 
@@ -145,8 +145,7 @@ class Controller:
 
     def __repr__(self) -> str:
         return (
-            f"Controller(dt={self.dt}, plant={type(self.plant).__name__}, "
-            f"solver={self.solver!r})"
+            f"Controller(dt={self.dt}, plant={type(self.plant).__name__}, solver={self.solver!r})"
         )
 
 

@@ -175,8 +175,8 @@ class Solver:
         if isinstance(schedule, ConstantDamping) and schedule.lam > 0:
             return self._backend.exact
         P = self._problem
-        diag_positive = P is not None and P.layout is not None and bool(
-            np.all(P.layout.diagonal > 0)
+        diag_positive = (
+            P is not None and P.layout is not None and bool(np.all(P.layout.diagonal > 0))
         )
         return self._backend.exact and diag_positive
 
@@ -267,9 +267,7 @@ class Solver:
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
         if self.fallback is None:
-            raise SolverError(
-                f"backend {self.backend_name!r} failed: {reason}", reason, P.copy()
-            )
+            raise SolverError(f"backend {self.backend_name!r} failed: {reason}", reason, P.copy())
         x = solve_unconstrained(P) if x_closed is None else x_closed
         return handling.clip(x, P.lower, P.upper), Status.FALLBACK, _backends.CLOSED_FORM, reason
 

@@ -48,9 +48,7 @@ class Limit(abc.ABC):
     """Whether :meth:`compute_box` reads ``qdot_prev`` (the solver then keeps it)."""
 
     @abc.abstractmethod
-    def compute_box(
-        self, configuration: Configuration, dt: float, qdot_prev: np.ndarray
-    ) -> Box:
+    def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
         """The box (``nv`` bounds each side) for this tick.
 
         Args:

@@ -81,6 +81,4 @@ def inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
 
 def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> bool:
     """Whether every entry of ``x`` is more than ``tol`` away from both bounds."""
-    return all(
-        a + tol < v < b - tol for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist())
-    )
+    return all(a + tol < v < b - tol for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist()))

@@ -107,9 +107,7 @@ class FrameTask(Task):
 
     def set_orientation_cost(self, orientation_cost: float | np.ndarray) -> None:
         """Weight of the orientation rows, scalar or 3-vector ≥ 0 (1/rad); 0 drops them."""
-        self._set_costs(
-            self.position_cost, check_costs(orientation_cost, 3, "orientation_cost")
-        )
+        self._set_costs(self.position_cost, check_costs(orientation_cost, 3, "orientation_cost"))
 
     @property
     def weights(self) -> np.ndarray:
