@@ -30,8 +30,11 @@ def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
     return right_jacobian_inv_xyz(*phi.tolist())
 
 
-def right_jacobian_inv_xyz(x: float, y: float, z: float) -> np.ndarray:
-    """:func:`right_jacobian_inv` of the rotation vector ``(x, y, z)`` given as floats."""
+def right_jacobian_inv_xyz(
+    x: float, y: float, z: float, out: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`right_jacobian_inv` of the rotation vector ``(x, y, z)`` given as floats,
+    written into the 3×3 C-contiguous ``out`` when given."""
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0
@@ -43,11 +46,15 @@ def right_jacobian_inv_xyz(x: float, y: float, z: float) -> np.ndarray:
     d = 1.0 - c * theta2
     cxy, cxz, cyz = c * x * y, c * x * z, c * y * z
     hx, hy, hz = 0.5 * x, 0.5 * y, 0.5 * z
-    sym = (d + c * x * x, d + c * y * y, d + c * z * z)
-    Jr_inv = np.array(
-        [[sym[0], cxy - hz, cxz + hy], [cxy + hz, sym[1], cyz - hx], [cxz - hy, cyz + hx, sym[2]]]
+    entries = (
+        *(d + c * x * x, cxy - hz, cxz + hy),
+        *(cxy + hz, d + c * y * y, cyz - hx),
+        *(cxz - hy, cyz + hx, d + c * z * z),
     )
-    return Jr_inv
+    if out is None:
+        return np.array(entries).reshape(3, 3)
+    out.reshape(-1)[:] = entries
+    return out
 
 
 def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

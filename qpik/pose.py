@@ -36,7 +36,10 @@ def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]
             ``0 0 0 1``, or the rotation block is not a proper rotation (``RᵀR = I`` to
             :data:`ROTATION_TOL`, det = +1).
     """
-    M = _matrix(T, name)
+    if type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4):
+        M = T  # the per-tick case, read and never written
+    else:
+        M = _matrix(T, name)
     rows = M.tolist()
     (a, b, c, x), (d, e, f, y), (g, h, i, z), bottom = rows
     total = a + b + c + d + e + f + g + h + i + x + y + z

@@ -15,20 +15,21 @@ say so instead of ignoring them.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
+import mujoco
 import numpy as np
 
 from .configuration import Configuration
 from .damping import DampingSchedule, as_schedule
 from .exceptions import InvalidValueError
 from .limits.base import Box, Limit
-from .limits.handling import intersect
-from .tasks.base import DiagonalTask, Task, layout_epoch
+from .limits.handling import by_priority, intersect
+from .tasks.base import DiagonalTask, Task, _epoch, layout_epoch
 from .validation import all_finite, check_dt
 
-_EMPTY: tuple = ()
-
+_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
 class Problem:
     """Arrays of one tick's problem.
@@ -41,7 +42,8 @@ class Problem:
         G, h: Inequality rows ``G q̇ ≤ h``, ``(k, nv)`` and ``(k,)`` (empty so far).
         E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)`` (empty so far).
         damping: The λ of this tick.
-        boxes: The limits' boxes of this tick (each kept by value, see ``Box``).
+        boxes: The limits' boxes of this tick, in priority order (a new list each
+            tick; each box is a value, see ``Box``).
         singular_values: Singular values of the monitored task rows (see
             :func:`build_problem`) when the damping schedule needed them, else None.
         svd: ``(U, s, Vt)`` of the whole ``A`` when that SVD was computed (the
@@ -59,7 +61,7 @@ class Problem:
         self.E = np.zeros((0, nv))
         self.f = np.zeros(0)
         self.damping = 0.0
-        self.boxes: tuple[Box, ...] = _EMPTY
+        self.boxes: list[Box] = []
         self.singular_values: np.ndarray | None = None
         self.svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.layout: Layout | None = None
@@ -109,23 +111,36 @@ class Problem:
 
 
 class Layout:
-    """Where each task's rows sit in a :class:`Problem` (built once per task list).
+    """What stays fixed from tick to tick for one task list and one limit list: where
+    each task's rows sit, the diagonal tasks' sum, the limits in priority order.
 
     Attributes:
-        row_tasks: The tasks that add rows, in order, with their row slices.
+        row_slices: Each row task's rows, ``{task: slice}``, in order.
         diagonal: Sum of the diagonal tasks' D (``nv``).
+        uniform_diagonal: No diagonal task: ``D = λ² I``.
+        limits: The limits in priority order (:func:`~qpik.limits.handling.by_priority`).
         monitored: Row indices of the tasks whose singularity the damping schedule
             and the diagnostics watch; ``None`` when they are all rows.
     """
 
     def __init__(
         self,
+        model: mujoco.MjModel,
         tasks: Sequence[Task | DiagonalTask],
-        nv: int,
+        limits: Sequence[Limit] = (),
         singular_tasks: Sequence[Task] | None = None,
     ):
         check_tasks(tasks)
-        self.tasks = tasks
+        for limit in limits:
+            if not isinstance(limit, Limit):
+                raise InvalidValueError(f"not a qpik limit: {limit!r}")
+            limit.bind(model)
+        nv = model.nv
+        self.model = model
+        self.tasks, self.given_limits, self.given_singular = tasks, limits, singular_tasks
+        self.limits = by_priority(limits)
+        self.zeros = np.zeros(nv)
+        self.zeros.setflags(write=False)
         self.nv = nv
         self.epoch = layout_epoch()
         row, slices = 0, {}
@@ -148,13 +163,22 @@ class Layout:
         rows = [i for t in watched for i in range(slices[t].start, slices[t].stop)]
         self.monitored = None if rows == list(range(row)) else np.array(rows, dtype=int)
 
-    def fits(self, tasks: Sequence, nv: int, singular_tasks: Sequence | None) -> bool:
-        """Whether this layout still describes ``tasks`` (same list, same row counts)."""
+    def fits(
+        self,
+        model: mujoco.MjModel,
+        tasks: Sequence,
+        limits: Sequence,
+        singular_tasks: Sequence | None,
+    ) -> bool:
+        """Whether this layout still describes these arguments: the same model and the
+        same list objects (by identity, so that the check costs nothing per tick), and
+        no task's row count changed since."""
         return (
             tasks is self.tasks
-            and nv == self.nv
-            and self.epoch == layout_epoch()
-            and (singular_tasks is None or tuple(singular_tasks) == self.singular_tasks)
+            and limits is self.given_limits
+            and singular_tasks is self.given_singular
+            and model is self.model
+            and self.epoch == _epoch[0]
         )
 
     def new_problem(self) -> Problem:
@@ -197,8 +221,8 @@ def build_problem(
 ) -> Problem:
     """Assemble the tick's problem. Stateless: reads the configuration, tasks and limits.
 
-    Checks come first (``dt``, a finite ``q``, every task bound and with a target), so
-    a failure changes nothing.
+    Checks come first (``dt``, a finite ``q``, every task bound and with a target, the
+    limits built for this model), so a failure changes nothing.
 
     Args:
         configuration: Current configuration.
@@ -217,22 +241,20 @@ def build_problem(
     Returns:
         The problem (``out`` when it fitted).
     """
-    if type(dt) is not float or not 0.0 < dt < np.inf:
+    if type(dt) is not float or not 0.0 < dt < math.inf:
         dt = check_dt(dt)
     qpos = configuration.data.qpos
-    if not all_finite(qpos):
+    if not (math.isfinite(_add_reduce(qpos)) or all_finite(qpos)):
         raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
     for t in tasks:
         t.prepare(configuration)
     model = configuration.model
     schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)
-    layout = out.layout if out is not None else None
-    if layout is None or not layout.fits(tasks, model.nv, singular_tasks):
-        layout = Layout(tasks, model.nv, singular_tasks)
+    layout = None if out is None else out.layout
+    if layout is None or not layout.fits(model, tasks, limits, singular_tasks):
+        layout = Layout(model, tasks, limits, singular_tasks)
         out = layout.new_problem()
     P = out
-    for limit in limits:
-        limit.bind(model)
 
     # Tasks -> stacked rows of A, b.
     for t, A_rows, b_rows in P._views:
@@ -256,19 +278,8 @@ def build_problem(
     P.damping = lam
 
     # Limits -> one box, by the priority of their kinds.
-    prev = previous_command if previous_command is not None else _zeros(model.nv)
-    boxes = tuple([limit.compute_box(configuration, dt, prev) for limit in limits])
+    prev = layout.zeros if previous_command is None else previous_command
+    boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
     intersect(boxes, P.lower, P.upper)
     P.boxes = boxes
     return P
-
-
-_ZEROS: dict[int, np.ndarray] = {}
-
-
-def _zeros(n: int) -> np.ndarray:
-    z = _ZEROS.get(n)
-    if z is None:
-        z = _ZEROS[n] = np.zeros(n)
-        z.setflags(write=False)
-    return z

@@ -2,11 +2,12 @@
 
 What persists between ticks, and nothing else: the backend's workspace and warm start,
 the previous command (for limits that read it), the problem's arrays (overwritten each
-tick), and the policy of :meth:`Solver._skip_closed_form`.
+tick), and the policy of :meth:`Solver._skip_closed_form_next`.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -35,6 +36,7 @@ redundant arm with a position-only task, and the closed form stays bounded at a
 singularity (gain ≤ 1/(2λ)); for σ ≥ 0.03 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
 Pass ``damping=0`` for the undamped pseudoinverse."""
 _BINDING_TOL = 1e-12
+_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
 
 class Solver:
@@ -121,7 +123,7 @@ class Solver:
         self._needs_prev = any(lim.uses_previous_command for lim in self.limits)
         self._qdot_prev: np.ndarray | None = None
         self._problem: Problem | None = None
-        self._last_binding = False
+        self._skip_next = self.always_qp
         if model is not None:
             self._bind(model)
 
@@ -145,40 +147,34 @@ class Solver:
         """Check every name and size against ``model`` (construction with a model)."""
         for t in self.tasks:
             t.bind(model)
-        for lim in self.limits:
-            lim.bind(model)
-        Layout(self.tasks, model.nv, self._singular_tasks)  # checks the task list
+        Layout(model, self.tasks, self.limits, self._singular_tasks)  # checks the lists
 
     def reset(self) -> None:
         """Forget the previous command (AccelerationLimit) and backend warm starts."""
         self._qdot_prev = None
         self._backend.reset()
-        self._last_binding = False
+        self._skip_next = self.always_qp
 
     # -- the policy -----------------------------------------------------------------
-    def _skip_closed_form(self) -> bool:
-        """Whether this tick calls the QP backend directly, without trying the closed
-        form first ("qp" mode only).
+    def _skip_closed_form_next(self, binding: bool) -> bool:
+        """Whether the next tick calls the QP backend directly, without trying the closed
+        form first ("qp" mode only; decided after each tick).
 
-        Yes with ``always_qp``. Otherwise yes when the last tick's QP answer sat on a
-        bound — bounds tend to keep binding for several ticks, and then the closed form
-        is wasted work — but only for an exact backend with a unique optimum (D > 0):
-        an approximate backend's answer is worse than a feasible closed form, and
-        without damping the closed form's minimum-norm answer is the one wanted. Once
-        an answer leaves every bound, the closed form is tried first again.
+        Yes with ``always_qp``. Otherwise yes when this tick's QP answer sits on a bound
+        (``binding``) — bounds tend to keep binding for several ticks, and then the
+        closed form is wasted work — but only for an exact backend with a unique
+        optimum (D > 0): an approximate backend's answer is worse than a feasible closed
+        form, and without damping the closed form's minimum-norm answer is the one
+        wanted. Once an answer leaves every bound, the closed form is tried first again.
         """
-        return self.always_qp or (self._last_binding and self._direct_ok)
-
-    @property
-    def _direct_ok(self) -> bool:
-        schedule = self._schedule
+        if self.always_qp:
+            return True
+        if not (binding and self._backend.exact):
+            return False
+        schedule, P = self._schedule, self._problem
         if isinstance(schedule, ConstantDamping) and schedule.lam > 0:
-            return self._backend.exact
-        P = self._problem
-        diag_positive = (
-            P is not None and P.layout is not None and bool(np.all(P.layout.diagonal > 0))
-        )
-        return self._backend.exact and diag_positive
+            return True
+        return P is not None and P.layout is not None and bool(np.all(P.layout.diagonal > 0))
 
     # -- one tick -------------------------------------------------------------------
     def solve(self, configuration: Configuration, dt: float) -> Solution:
@@ -220,19 +216,19 @@ class Solver:
     def _command(self, P: Problem) -> tuple[np.ndarray, Status, str, str]:
         """``(qdot, status, backend used, reason)`` by the limit mode."""
         mode = self.limit_mode
-        if mode == "qp" and self._skip_closed_form():
+        if mode == "qp" and self._skip_next:
             if not P.is_finite():
                 raise InvalidValueError(
                     "the tasks produced a non-finite problem (check targets and costs)"
                 )
             return self._qp(P, None)
         x = solve_unconstrained(P)
-        if not all_finite(x):  # NaN/inf in a task
+        if not (math.isfinite(_add_reduce(x)) or all_finite(x)):  # NaN/inf in a task
             raise InvalidValueError(
                 "the tasks produced a non-finite problem (check targets and costs): "
                 f"closed-form qdot = {x.tolist()}"
             )
-        self._last_binding = False
+        self._skip_next = self.always_qp
         lo, hi = P.lower, P.upper
         if not P.boxes:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
@@ -249,16 +245,17 @@ class Solver:
 
     def _qp(self, P: Problem, x_closed: np.ndarray | None) -> tuple[np.ndarray, Status, str, str]:
         """The backend's answer, checked and projected onto the box; or the fallback."""
-        prev = self._qdot_prev if self._qdot_prev is not None else np.zeros(P.nv)
+        prev = np.zeros(P.nv) if self._qdot_prev is None else self._qdot_prev
         result = self._backend.solve(P, prev)
         x = result.x
         if result.status is ResultStatus.FAILED or x is None or not all_finite(x):
-            self._last_binding = False
+            self._skip_next = self.always_qp
             reason = result.message or f"{self.backend_name} returned a non-finite answer"
             return self._fallback(P, x_closed, reason)
         lo, hi = P.lower, P.upper
         np.minimum(np.maximum(x, lo, out=x), hi, out=x)  # exact bounds, whatever the backend
-        self._last_binding = not handling.strictly_inside(x, lo, hi, _BINDING_TOL)
+        binding = not handling.strictly_inside(x, lo, hi, _BINDING_TOL)
+        self._skip_next = self._skip_closed_form_next(binding)
         if result.status is ResultStatus.INACCURATE:
             return x, Status.INACCURATE, self.backend_name, result.message
         return x, Status.OPTIMAL, self.backend_name, ""

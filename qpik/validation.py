@@ -18,6 +18,8 @@ def all_finite(x: np.ndarray) -> bool:
     Fast path: a finite sum proves every entry finite (one NaN or inf makes the sum
     NaN or inf) and costs one reduction; only a non-finite sum, which may also be an
     overflow of large finite entries (``[1e308, 1e308]``), is settled entry by entry.
+    Per-tick call sites write the first test inline,
+    ``math.isfinite(np.add.reduce(x)) or all_finite(x)``, to save the call.
     """
     return math.isfinite(_add_reduce(x, axis=None)) or bool(np.isfinite(x).all())
 

@@ -12,14 +12,18 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   λ > 0 it equals :math:`A^T(AA^T + \lambda^2 I)^{-1} b` (damped least squares).
 - :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
   the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
-  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, by Cholesky (LAPACK ``dposv``).
+  :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, formed by BLAS ``dsyrk`` and solved by Cholesky
+  (LAPACK ``dposv``).
 - general diagonal :math:`D \ge 0`: minimum-norm solution of
   :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
+from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..problem import Problem
@@ -53,17 +57,23 @@ def dls_from_svd(
 
 def dls_normal(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` (λ² > 0): DLS from the rows × rows system."""
-    G = np.dot(A, A.T)
-    G.ravel()[:: G.shape[0] + 1] += lam2  # a view: G is fresh and contiguous
+    G = _dsyrk(1.0, A, beta=1.0, c=_scaled_identity(A.shape[0], lam2))  # upper triangle
     return np.dot(_spd_solve(G, b), A)
 
 
 def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` (λ² > 0): the same DLS answer from the
     nv × nv system, the smaller one when rows > nv."""
-    G = np.dot(A.T, A)
-    G.ravel()[:: G.shape[0] + 1] += lam2
+    G = _dsyrk(1.0, A, beta=1.0, c=_scaled_identity(A.shape[1], lam2), trans=1)
     return _spd_solve(G, np.dot(b, A))
+
+
+@functools.lru_cache(maxsize=16)
+def _scaled_identity(n: int, lam2: float) -> np.ndarray:
+    """λ² I (read-only; BLAS ``dsyrk`` copies it): cached, as λ is mostly constant."""
+    out = lam2 * np.eye(n)
+    out.setflags(write=False)
+    return out
 
 
 class ClosedFormBackend(Backend):
@@ -110,12 +120,14 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
 
 
 def _spd_solve(G: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Solve ``G x = r`` for symmetric positive definite G (LAPACK ``dposv``, Cholesky).
+    """Solve ``G x = r`` for symmetric positive definite G given by its upper triangle
+    (LAPACK ``dposv``, Cholesky; the strict lower triangle is not read).
 
     G = AAᵀ + λ²I (or AᵀA + D) with λ² > 1e-10 is positive definite; ``dposv`` is one
     thin call, several times cheaper than ``numpy.linalg.solve`` on these sizes.
     """
     _, x, info = _dposv(G, r)
     if info != 0:  # not positive definite after all (rounding): fall back to LU
-        return np.linalg.solve(G, r)
+        upper = np.triu(G)
+        return np.linalg.solve(upper + np.triu(upper, 1).T, r)
     return x

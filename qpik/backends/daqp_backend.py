@@ -7,7 +7,7 @@ from typing import Any
 import daqp
 import numpy as np
 
-from ..exceptions import UnknownNameError
+from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus, failed
 
@@ -21,10 +21,17 @@ class DaqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**settings)
-        valid = daqp.Model().settings
+        probe = daqp.Model()
+        valid = probe.settings
         for key in settings:
             if key not in valid:
                 raise UnknownNameError("daqp setting", key, valid)
+        try:  # DAQP converts each value as the workspace would at setup
+            probe.settings = dict(settings)
+        except Exception as exc:
+            raise InvalidValueError(
+                f"daqp rejects settings {settings}: {type(exc).__name__}: {exc}"
+            ) from None
         self._model: daqp.Model | None = None
         self._n = -1
 

@@ -8,7 +8,7 @@ import numpy as np
 import osqp
 from scipy import sparse
 
-from ..exceptions import InvalidValueError
+from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus, failed, finite_box
 
@@ -30,6 +30,40 @@ DEFAULTS: dict[str, Any] = {
 }
 
 
+# Names ``OSQP.setup``/``update_settings`` translate into OSQPSettings fields.
+_TRANSLATED = ("solver_type", "cg_preconditioner")
+
+
+def setting_names() -> list[str]:
+    """Every setting ``osqp.OSQP().setup(..., **settings)`` accepts (osqp 1.x), read
+    from osqp's own ``OSQPSettings`` type, sorted."""
+    fields = osqp.OSQP().ext.OSQPSettings()
+    names = {k for k in dir(fields) if not k.startswith("_") and not callable(getattr(fields, k))}
+    return sorted(names | set(_TRANSLATED))
+
+
+def check_settings(settings: dict[str, Any], kind: str = "osqp setting") -> None:
+    """Raise unless ``settings`` can set up OSQP: names first, then values (a
+    one-variable dry run, where OSQP checks each value).
+
+    Raises:
+        UnknownNameError: an unknown name; lists :func:`setting_names`.
+        InvalidValueError: a value OSQP rejects.
+    """
+    valid = setting_names()
+    for key in settings:
+        if key not in valid:
+            raise UnknownNameError(kind, key, valid)
+    try:
+        eye = sparse.identity(1, format="csc")
+        osqp.OSQP().setup(P=eye, q=np.zeros(1), A=eye, l=-np.ones(1), u=np.ones(1), **settings)
+    except Exception as exc:  # ValueError, TypeError, AssertionError, OSQPException
+        raise InvalidValueError(
+            f"osqp rejects settings {settings} (OSQP validates values at setup and prints "
+            f"why): {type(exc).__name__}: {exc}"
+        ) from None
+
+
 class OsqpBackend(Backend):
     """Persistent OSQP workspace with a dense upper-triangular P and A = I (bounds).
 
@@ -44,13 +78,7 @@ class OsqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
-        try:  # a one-variable dry run: OSQP names unknown settings at setup
-            eye = sparse.identity(1, format="csc")
-            osqp.OSQP().setup(
-                P=eye, q=np.zeros(1), A=eye, l=-np.ones(1), u=np.ones(1), **self.settings
-            )
-        except (ValueError, TypeError) as exc:
-            raise InvalidValueError(f"osqp settings {settings}: {exc}") from None
+        check_settings(self.settings)
         self._solver: osqp.OSQP | None = None
         self._n = -1
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import proxsuite
 
-from ..exceptions import UnknownNameError
+from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus, failed
 
@@ -30,6 +30,12 @@ class ProxqpBackend(Backend):
             if key.startswith("_") or not hasattr(probe, key):
                 valid = [k for k in dir(probe) if not k.startswith("_")]
                 raise UnknownNameError("proxqp setting", key, valid)
+            try:  # the settings object checks each value's type
+                setattr(probe, key, settings[key])
+            except Exception as exc:
+                raise InvalidValueError(
+                    f"proxqp setting {key!r} = {settings[key]!r}: {type(exc).__name__}: {exc}"
+                ) from None
         self._qp: Any = None
         self._n = -1
 

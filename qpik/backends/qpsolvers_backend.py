@@ -1,46 +1,211 @@
-"""Any solver known to qpsolvers, through its generic ``solve_qp`` (the fallback path)."""
+"""Any solver known to qpsolvers, through its generic ``solve_problem`` (the fallback path).
+
+Settings are checked at construction: names against what the solver takes (read from
+the solver's own API, see :func:`setting_names`), values by a one-variable dry run.
+qpsolvers passes its ``**kwargs`` straight to each solver, so without the check a
+misspelt setting would be ignored or fail only when a limit first binds.
+"""
 
 from __future__ import annotations
 
+import inspect
+import re
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import qpsolvers
 from scipy import sparse
 
+from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
 from .base import BIG, Backend, BackendResult, ResultStatus, failed
 
 APPROXIMATE = {"osqp", "proxqp", "clarabel", "scs", "ecos", "piqp", "hpipm", "qpalm", "highs"}
 
+DEFAULTS: dict[str, dict[str, Any]] = {
+    # qpsolvers leaves OSQP at eps 1e-3: on 300 of qpik's QPs with a binding box
+    # (ur5e, panda) that ends up to 0.6 rad/s from daqp while OSQP reports "solved";
+    # 1e-9 brings it to ≤ 3e-8 rad/s, as the native backend's defaults. Polishing off
+    # as there (it prints to stdout when no bound is active). ``raise_error=False``
+    # is what osqp 1.x will not default to any more (it warns on every solve without
+    # it); qpik reads the status instead.
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False, "raise_error": False},
+    # ProxQP's default eps_abs 1e-5 ends up to 0.1 rad/s from daqp on the same QPs;
+    # 1e-9 (the native backend's default) ≤ 1e-4.
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
+}
+"""Settings each solver gets unless the user sets them."""
+
+INACCURATE_TOL = 1e-5
+"""Largest KKT residual (:func:`_kkt_residual`) at which an answer the solver did not
+call solved is still reported as ``"inaccurate"`` rather than failed (the native
+backends' rule on their solvers' own residuals)."""
+
+COMMON = ("verbose",)
+"""Keywords qpsolvers itself takes for every solver (``initvals`` is qpik's)."""
+
+
+def _keywords(function: Callable, positional: tuple[str, ...]) -> list[str] | None:
+    """Keyword parameters of ``function`` beyond those qpsolvers fills positionally."""
+    try:
+        params = inspect.signature(function).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    return [p.name for p in params if p.name not in positional and p.kind != p.VAR_KEYWORD]
+
+
+def _quadprog() -> list[str] | None:
+    import quadprog  # qpsolvers calls solve_qp(G, a, C, b, meq, **kwargs)
+
+    return _keywords(quadprog.solve_qp, ("G", "a", "C", "b", "meq"))
+
+
+def _daqp() -> list[str] | None:
+    import daqp  # qpsolvers calls daqp.solve(H, f, A, bupper, blower, sense, primal_start=)
+
+    fixed = ("H", "f", "A", "bupper", "blower", "sense", "primal_start")
+    return _keywords(daqp.solve, fixed)
+
+
+def _osqp() -> list[str]:
+    from .osqp_backend import setting_names  # qpsolvers passes them to OSQP.setup
+
+    return [*setting_names(), "raise_error"]
+
+
+def _proxqp() -> list[str] | None:
+    import proxsuite  # qpsolvers calls proxqp.dense/sparse.solve(P, q, A, b, C, l, u, ...)
+
+    # A pybind function: its keywords are in the signature lines of its docstring.
+    doc = proxsuite.proxqp.dense.solve.__doc__ or ""
+    lines = [line for line in doc.splitlines() if line.startswith("solve(")]
+    names = {m for line in lines for m in re.findall(r"[(,]\s*(\w+):", line)}
+    fixed = {"H", "g", "A", "b", "C", "l", "u", "l_box", "u_box", "x"}  # x: initvals
+    return [*sorted(names - fixed), "backend"] if names else None
+
+
+def _clarabel() -> list[str]:
+    import clarabel  # qpsolvers sets each kwarg on clarabel.DefaultSettings()
+
+    settings = clarabel.DefaultSettings()
+    return [
+        k for k in dir(settings) if not k.startswith("_") and not callable(getattr(settings, k))
+    ]
+
+
+_SETTING_NAMES: dict[str, Callable[[], list[str] | None]] = {
+    "quadprog": _quadprog,
+    "daqp": _daqp,
+    "osqp": _osqp,
+    "proxqp": _proxqp,
+    "clarabel": _clarabel,
+}
+
+
+def setting_names(solver: str) -> list[str] | None:
+    """The settings qpsolvers' ``solver`` accepts, from the solver's own API (keyword
+    parameters of the function qpsolvers calls, or its settings type); None for a
+    solver qpik does not know how to ask (its settings then get only the dry run)."""
+    probe = _SETTING_NAMES.get(solver)
+    names = probe() if probe is not None else None
+    return None if names is None else sorted({*names, *COMMON})
+
 
 class QpsolversBackend(Backend):
-    """``qpsolvers.solve_qp(H, c, lb=l, ub=u, solver=solver)``; errors are wrapped."""
+    """``qpsolvers.solve_problem`` on ``½ xᵀHx + cᵀx, l ≤ x ≤ u``; errors are wrapped.
+
+    Status: ``"optimal"`` when the solver says solved (qpsolvers' ``Solution.found``);
+    ``"inaccurate"`` when it does not (an iteration limit, say) but returned an answer
+    and box multipliers that meet the optimality conditions to :data:`INACCURATE_TOL`
+    (:func:`_kkt_residual`); failed otherwise, with the solver's status in the message.
+
+    Raises:
+        UnknownNameError: a setting the solver does not take (lists the valid ones).
+        InvalidValueError: a setting value the solver rejects on a one-variable QP.
+    """
 
     def __init__(self, solver: str, **settings: Any):
-        super().__init__(**settings)
+        name = f"qpsolvers:{solver}"
+        valid = setting_names(solver)
+        if valid is not None:
+            for key in settings:
+                if key not in valid:
+                    raise UnknownNameError(f"{name} setting", key, valid)
+        super().__init__(**{**DEFAULTS.get(solver, {}), **settings})
         self.solver = solver
-        self.name = f"qpsolvers:{solver}"
+        self.name = name
         self.exact = solver not in APPROXIMATE
+        self._sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
+        self._dry_run(settings)
+
+    def _dry_run(self, settings: dict[str, Any]) -> None:
+        """Solve min ½x² on [-1, 1] with the settings: the solver checks the values."""
+        H = np.eye(1)
+        P = sparse.csc_matrix(H) if self._sparse else H
+        qp = qpsolvers.Problem(P, np.zeros(1), lb=-np.ones(1), ub=np.ones(1))
+        try:
+            qpsolvers.solve_problem(qp, solver=self.solver, **self.settings)
+        except Exception as exc:  # whatever the solver raises for a bad value
+            raise InvalidValueError(
+                f"{self.name} rejects settings {settings}: {type(exc).__name__}: {exc}"
+            ) from None
 
     def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         lb = np.clip(problem.lower, -BIG, BIG)
         ub = np.clip(problem.upper, -BIG, BIG)
         H = problem.hessian().copy()
-        if self.solver in qpsolvers.sparse_solvers and self.solver not in qpsolvers.dense_solvers:
-            H = sparse.csc_matrix(H)  # what the solver takes (qpsolvers would warn)
+        c = problem.gradient().copy()
         try:
-            x = qpsolvers.solve_qp(
-                H,
-                problem.gradient().copy(),
-                lb=lb,
-                ub=ub,
-                solver=self.solver,
-                initvals=x0,
-                **self.settings,
-            )
+            qp = qpsolvers.Problem(sparse.csc_matrix(H) if self._sparse else H, c, lb=lb, ub=ub)
+            sol = qpsolvers.solve_problem(qp, solver=self.solver, initvals=x0, **self.settings)
         except Exception as exc:  # backend errors are wrapped, never leaked
             return failed(f"{self.solver} raised {type(exc).__name__}: {exc}", self.exact)
-        if x is None:
-            return failed(f"{self.solver} found no solution", self.exact)
-        return BackendResult(x, ResultStatus.OPTIMAL, self.exact)
+        x = None if sol.x is None else np.array(sol.x, dtype=float).reshape(-1)
+        if x is None or x.shape != (problem.nv,) or not np.isfinite(x).all():
+            return failed(f"{self.solver} found no solution ({_said(sol)})", self.exact)
+        if sol.found:
+            return BackendResult(x, ResultStatus.OPTIMAL, self.exact)
+        kkt = _kkt_residual(H, c, lb, ub, x, sol.z_box)
+        words = f"{self.solver} {_said(sol)}: KKT residual {kkt:.1e}"
+        if kkt <= INACCURATE_TOL:
+            return BackendResult(x, ResultStatus.INACCURATE, self.exact, words)
+        return failed(words, self.exact)
+
+
+def _kkt_residual(
+    H: np.ndarray,
+    c: np.ndarray,
+    lb: np.ndarray,
+    ub: np.ndarray,
+    x: np.ndarray,
+    z_box: np.ndarray | None,
+) -> float:
+    """Largest violation of the optimality conditions of ``min ½xᵀHx + cᵀx, lb ≤ x ≤ ub``
+    at ``x`` with box multipliers ``z_box`` (qpsolvers' sign: > 0 at the upper bound):
+    primal ``[lb − x]⁺, [x − ub]⁺``, stationarity ``|Hx + c + z|``, complementarity
+    ``z⁺ (ub − x)``, ``z⁻ (x − lb)`` (a multiplier on an absent bound counts itself).
+    Infinite when the solver gave no multipliers."""
+    if z_box is None or np.shape(z_box) != x.shape:
+        return np.inf
+    z = np.asarray(z_box, dtype=float)
+    up, down = np.maximum(z, 0.0), np.maximum(-z, 0.0)
+    gap_up = np.where(ub < BIG, ub - x, 1.0)
+    gap_down = np.where(lb > -BIG, x - lb, 1.0)
+    return float(
+        max(
+            np.max(lb - x, initial=0.0),
+            np.max(x - ub, initial=0.0),
+            np.max(np.abs(H @ x + c + z)),
+            np.max(up * np.abs(gap_up)),
+            np.max(down * np.abs(gap_down)),
+        )
+    )
+
+
+def _said(sol: qpsolvers.Solution) -> str:
+    """The solver's own status word, where qpsolvers keeps it."""
+    extras = sol.extras or {}
+    info = extras.get("info")
+    status = getattr(info, "status", None) if info is not None else extras.get("status")
+    return "status unknown" if status is None else f"status {status}"

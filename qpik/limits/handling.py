@@ -2,7 +2,7 @@ r"""How limit boxes become one box, and how a command is made to fit it.
 
 - :func:`intersect` — boxes of several limits into one, by an explicit priority rule:
   boxes are taken in the order of their :class:`~qpik.limits.BoxKind` (velocity,
-  position, acceleration) and each is clipped into the intersection of those before
+  position, acceleration; :func:`by_priority`) and each is clipped into the intersection of those before
   it. Where two boxes do not overlap, the earlier kind wins and the later one pulls
   the bound to the nearest edge (a joint outside its range returns at no more than
   its speed limit; an acceleration limit never pushes a command past a speed limit).
@@ -19,15 +19,21 @@ from operator import attrgetter
 
 import numpy as np
 
-from .base import Box
+from .base import Box, Limit
 
 _by_kind = attrgetter("kind")
+
+
+def by_priority(limits: Sequence[Limit]) -> list[Limit]:
+    """``limits`` in the order their boxes win conflicts (by :class:`BoxKind`, stable)."""
+    return sorted(limits, key=_by_kind)
 
 
 def intersect(boxes: Sequence[Box], lower: np.ndarray, upper: np.ndarray) -> None:
     r"""Write the priority intersection of ``boxes`` into ``lower`` and ``upper``.
 
-    With boxes sorted by kind, :math:`[l, u] \leftarrow [l_1, u_1]`, then for each
+    ``boxes`` come in priority order (the boxes of :func:`by_priority`'s limits):
+    :math:`[l, u] \leftarrow [l_1, u_1]`, then for each
     next box :math:`u \leftarrow \mathrm{clip}(u_i, l, u)`,
     :math:`l \leftarrow \mathrm{clip}(l_i, l, u)` (the new u): the result lies inside
     every earlier box and is never empty (:math:`l \le u`). No boxes: ``±inf``.
@@ -36,9 +42,8 @@ def intersect(boxes: Sequence[Box], lower: np.ndarray, upper: np.ndarray) -> Non
         lower.fill(-np.inf)
         upper.fill(np.inf)
         return
-    ordered = sorted(boxes, key=_by_kind) if len(boxes) > 1 else boxes
-    src_lo, src_hi = ordered[0].lower, ordered[0].upper
-    for box in ordered[1:]:
+    src_lo, src_hi = boxes[0].lower, boxes[0].upper
+    for box in boxes[1:]:
         # Into lower/upper directly; safe when src_* are lower/upper themselves.
         np.maximum(np.minimum(box.upper, src_hi, out=upper), src_lo, out=upper)
         np.minimum(np.maximum(box.lower, src_lo, out=lower), upper, out=lower)

@@ -127,6 +127,7 @@ class FrameTask(Task):
         self._data = None
         self._out = None
         self._quat = np.empty(4)
+        self._Jr_inv = np.empty((3, 3))
         self._jac_func = _JAC_FUNC[self.frame_type]
         self._pos_attr = _POS_ATTR[self.frame_type]
         self._mat_attr = _MAT_ATTR[self.frame_type]
@@ -218,11 +219,6 @@ class FrameTask(Task):
             jacp, jacr, v = self._jac[:3], self._jac[3:], self._v
         self._out = (A, b, direct, jacp, jacr, v)
 
-    def _rotation_error(self) -> tuple[float, float, float]:
-        """:math:`e_R = \\log(R_d R^T)` (rad) of the attached frame."""
-        mujoco.mju_mat2Quat(self._quat, self._xmat)
-        return _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
-
     def _full(self, configuration: Configuration, A: np.ndarray, b: np.ndarray) -> None:
         """Rows ``J`` and ``v*`` of the kept coordinates, weighted, into ``A``/``b``."""
         data = configuration.data
@@ -238,16 +234,19 @@ class FrameTask(Task):
         K = self._gain
         x, y, z = self._xpos.tolist()
         pd, vd = self._p_d_list, self._vel_list
-        v[:3] = (K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2])
+        vx, vy, vz = K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2]
         if rotation:
-            ex, ey, ez = self._rotation_error()
-            Jr_inv = _so3.right_jacobian_inv_xyz(ex, ey, ez)
+            mujoco.mju_mat2Quat(self._quat, self._xmat)
+            ex, ey, ez = _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
+            Jr_inv = _so3.right_jacobian_inv_xyz(ex, ey, ez, out=self._Jr_inv)
             np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
             if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
-                np.matmul(Jr_inv.T, self._velocity[3:], out=v[3:])
-                v[3:] += (K * ex, K * ey, K * ez)
+                wx, wy, wz = (Jr_inv.T @ self._velocity[3:]).tolist()
+                v[:] = (vx, vy, vz, wx + K * ex, wy + K * ey, wz + K * ez)
             else:
-                v[3:] = (K * ex, K * ey, K * ez)
+                v[:] = (vx, vy, vz, K * ex, K * ey, K * ez)
+        else:
+            v[:3] = (vx, vy, vz)
         if not direct:
             w, rows = self._weights, self._rows_slice
             if rows is not None:

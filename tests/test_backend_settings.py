@@ -1,0 +1,156 @@
+"""Backend settings are checked at construction, and qpsolvers' answers are labelled
+honestly (accurate defaults, "inaccurate" when the solver stopped early)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik import backends
+from qpik.backends import osqp_backend, qpsolvers_backend
+from qpik.backends.base import ResultStatus
+
+# A bogus setting, and one real setting to show in the list, per backend name.
+TYPOS = {
+    "daqp": ("primal_tl", "primal_tol"),
+    "osqp": ("eps_ab", "eps_abs"),
+    "proxqp": ("eps", "eps_abs"),
+    "quadprog": ("bogus", "factorized"),
+    "clarabel": ("tol_fea", "tol_feas"),
+    **{f"qpsolvers:{s}": t for s, t in {
+        "daqp": ("primal_tl", "primal_tol"),
+        "osqp": ("polish", "polishing"),  # osqp 0.x name: now a typo
+        "proxqp": ("eps", "eps_abs"),
+        "quadprog": ("bogus", "factorized"),
+        "clarabel": ("tol_fea", "tol_feas"),
+    }.items()},
+}  # fmt: skip
+VALID = {
+    "daqp": {"primal_tol": 1e-7},
+    "osqp": {"eps_abs": 1e-7},
+    "proxqp": {"max_iter": 500},
+    "quadprog": {"factorized": False},
+    "clarabel": {"tol_feas": 1e-9},
+    "qpsolvers:daqp": {"iter_limit": 100},
+    "qpsolvers:osqp": {"eps_abs": 1e-8, "verbose": False},
+    "qpsolvers:proxqp": {"max_iter": 500, "backend": "dense"},
+    "qpsolvers:quadprog": {"factorized": False},
+    "qpsolvers:clarabel": {"max_iter": 50},
+}
+BAD_VALUES = {
+    "daqp": {"iter_limit": "many"},
+    "osqp": {"eps_abs": "small"},
+    "proxqp": {"eps_abs": "small"},
+    "qpsolvers:daqp": {"iter_limit": "many"},
+    "qpsolvers:osqp": {"solver_type": "magic"},
+    "qpsolvers:clarabel": {"tol_feas": "small"},
+}
+
+
+def _installed(names):
+    return [
+        pytest.param(n, marks=pytest.mark.skip(reason=f"{n} not installed"))
+        if n not in backends.available()
+        else n
+        for n in names
+    ]
+
+
+@pytest.mark.parametrize("name", _installed(TYPOS))
+def test_setting_typo_lists_the_valid_keys(name):
+    bogus, real = TYPOS[name]
+    with pytest.raises(qpik.UnknownNameError, match=rf"{bogus!r}; valid choices: .*'{real}'"):
+        backends.make(name, **{bogus: 1})
+
+
+@pytest.mark.parametrize("name", _installed(VALID))
+def test_real_settings_are_accepted(name):
+    backend = backends.make(name, **VALID[name])
+    for key, value in VALID[name].items():
+        assert backend.settings[key] == value
+
+
+@pytest.mark.parametrize("name", _installed(BAD_VALUES))
+def test_bad_setting_value_fails_at_construction(name):
+    with pytest.raises(qpik.InvalidValueError, match=next(iter(BAD_VALUES[name]))):
+        backends.make(name, **BAD_VALUES[name])
+
+
+def test_osqp_setting_names_come_from_osqp():
+    names = osqp_backend.setting_names()
+    assert {"eps_abs", "eps_rel", "polishing", "max_iter", "scaling", "rho"} <= set(names)
+    assert set(osqp_backend.DEFAULTS) <= set(names)
+
+
+@pytest.mark.parametrize("solver", sorted(qpsolvers_backend.DEFAULTS))
+def test_qpsolvers_defaults_are_valid_settings(solver):
+    assert set(qpsolvers_backend.DEFAULTS[solver]) <= set(qpsolvers_backend.setting_names(solver))
+
+
+def test_a_bogus_quadprog_setting_fails_before_the_solver_exists():
+    pytest.importorskip("quadprog")
+    ur5e = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", model=ur5e)
+    with pytest.raises(qpik.UnknownNameError, match="factorized"):
+        qpik.Solver(
+            [task], [qpik.VelocityLimit(ur5e)], backend="quadprog", backend_settings={"x": 1}
+        )
+
+
+# -- qpsolvers' osqp: accurate by default, no warning, honest status --------------------
+
+
+def _problems(count: int, seed: int = 0) -> list[qpik.Problem]:
+    """QPs of qpik's own ticks whose speed limit binds (ur5e, random q and targets)."""
+    model = qpik.scenes.load("ur5e")
+    rng = np.random.default_rng(seed)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site", orientation_cost=0.5, gain=20.0, model=model)
+    limits = [qpik.VelocityLimit(model, 1.0), qpik.ConfigurationLimit(model)]
+    lo, hi = model.jnt_range.T
+    out = []
+    for _ in range(count):
+        cfg.update(rng.uniform(0.9 * lo, 0.9 * hi))
+        T = np.eye(4)
+        T[:3, 3] = rng.uniform([-0.6, -0.6, 0.1], [0.6, 0.6, 0.9])
+        task.set_target(T)
+        out.append(qpik.build_problem(cfg, [task], 1e-3, limits, 0.002).copy())
+    return out
+
+
+def test_qpsolvers_osqp_matches_daqp_without_warnings():
+    problems = _problems(60)
+    exact, generic = backends.make("daqp"), backends.make("qpsolvers:osqp")
+    worst = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # PendingDeprecationWarning of raise_error included
+        for p in problems:
+            ref = exact.solve(p, np.zeros(p.nv))
+            res = generic.solve(p, np.zeros(p.nv))
+            assert res.status == ResultStatus.OPTIMAL and not res.exact
+            worst = max(worst, np.abs(np.clip(res.x, p.lower, p.upper) - ref.x).max())
+    # qpsolvers' own default (eps 1e-3) is ~0.6 rad/s off on these; the native osqp ~1e-8
+    assert worst < 1e-6
+
+
+def test_stopped_early_is_inaccurate_or_failed_never_optimal():
+    problem = _problems(1, seed=3)[0]
+    ref = backends.make("daqp").solve(problem, np.zeros(problem.nv)).x
+    tight = {"eps_abs": 1e-16, "eps_rel": 1e-16, "check_termination": 1}
+    with pytest.warns(UserWarning, match="OSQP exited"):  # qpsolvers' own words
+        close = backends.make("qpsolvers:osqp", max_iter=200, **tight).solve(problem, ref * 0)
+        far = backends.make("qpsolvers:osqp", max_iter=1, **tight).solve(problem, ref * 0)
+    assert close.status == ResultStatus.INACCURATE and "osqp status" in close.message
+    np.testing.assert_allclose(close.x, ref, atol=1e-6)
+    assert far.status == ResultStatus.FAILED and far.x is None and "KKT" in far.message
+
+
+def test_kkt_residual_sees_complementarity():
+    H, c = np.eye(2), np.array([-2.0, 0.0])  # optimum x = (1, 0) on [-1, 1]²: z = (1, 0)
+    lb, ub = -np.ones(2), np.ones(2)
+    kkt = qpsolvers_backend._kkt_residual
+    assert kkt(H, c, lb, ub, np.array([1.0, 0.0]), np.array([1.0, 0.0])) == 0.0
+    # Stationary but the multiplier sits on a bound that is not active:
+    assert kkt(H, c, lb, ub, np.array([0.5, 0.0]), np.array([1.5, 0.0])) == pytest.approx(0.75)
+    assert kkt(H, c, lb, ub, np.array([1.0, 0.0]), None) == np.inf

@@ -1,0 +1,337 @@
+"""Controllers from TOML files and mappings."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import qpik
+
+EXAMPLES = Path(__file__).parent.parent / "examples" / "configs"
+
+MINIMAL = """
+scene = "ur5e"
+backend = "daqp"
+damping = 0.01
+
+[[tasks]]
+type = "FrameTask"
+frame_name = "attachment_site"
+frame_type = "site"
+position_cost = 1.0
+orientation_cost = 1.0
+"""
+
+
+def test_minimal_file_works_as_it_stands(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(MINIMAL)
+    solver = qpik.load_solver(path)
+    assert solver.backend == "daqp"
+    assert solver.damping.lam == 0.01
+    ctrl = qpik.load_controller(path)
+    q0 = ctrl.configuration.q
+    np.testing.assert_allclose(q0, ctrl.model.key_qpos[0])  # starts at "home"
+    sol = ctrl.step()  # target = current pose: nothing moves
+    assert np.abs(sol.qdot).max() < 1e-12
+    kinds = {type(lim).__name__ for lim in ctrl.solver.limits}
+    assert kinds == {"ConfigurationLimit", "VelocityLimit"}  # safe default
+
+
+@pytest.mark.parametrize("backend", ["osqp", "proxqp", "quadprog"])
+def test_backend_switch_is_one_line(tmp_path, backend):
+    path = tmp_path / "c.toml"
+    path.write_text(MINIMAL.replace('backend = "daqp"', f'backend = "{backend}"'))
+    assert qpik.load_solver(path).backend == backend
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_shipped_configs_build_and_track(path):
+    ctrl = qpik.load_controller(path)
+    tool = ctrl.tasks["tool"]
+    T = tool.target.as_matrix()
+    T[:3, 3] += [0.05, -0.05, 0.05]
+    tool.set_target(T)
+    for _ in range(1500):
+        sol = ctrl.step()
+    assert sol.status == "optimal"
+    err = tool.compute_error(ctrl.configuration)
+    assert np.linalg.norm(err[:3]) < 1e-3
+
+
+def test_mapping_with_schedules_and_limits():
+    ctrl = qpik.load_controller(
+        {
+            "scene": "panda",
+            "damping": {"type": "sigma", "lambda_max": 0.05, "epsilon": 0.02},
+            "limit_mode": "scale",
+            "tasks": [
+                {"type": "FrameTask", "frame_name": "tcp", "orientation_cost": [1, 1, 0]},
+                {"type": "PostureTask", "cost": 0.01, "target": [0, 0, 0, -1.5, 0, 1.5, 0]},
+                {"type": "DampingTask", "cost": 0.001},
+            ],
+            "limits": [
+                {"type": "VelocityLimit", "limits": {"joint1": 1.0, "joint7": 2.0}},
+                {"type": "AccelerationLimit", "limits": 10.0},
+            ],
+        }
+    )
+    assert isinstance(ctrl.solver.damping, qpik.SingularValueDamping)
+    assert ctrl.solver.limit_mode == "scale"
+    vel = ctrl.solver.limits[0]
+    assert vel.limits[0] == 1.0 and vel.limits[6] == 2.0 and np.isinf(vel.limits[1])
+    ctrl.step()
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"backnd": "daqp"}, "backnd"),
+        ({"damping": "lots"}, "damping"),
+        ({"dt": -1.0}, "dt"),
+        ({"dt": True}, "dt"),
+        ({"backend": "gurobi"}, "daqp"),
+        ({"scene": "ur10"}, "ur5e"),
+        ({"limit_mode": "saturate"}, "clip"),
+        ({"tasks": [{"type": "FrameTask", "frame_name": "tool0"}]}, "attachment_site"),
+        ({"tasks": [{"type": "FrameTask", "frame_nam": "x"}]}, "frame_nam"),
+        ({"tasks": [{"type": "FrameTask", "frame_name": "attachment_site", "gain": "1"}]}, "gain"),
+        ({"tasks": [{"type": "FrameTask", "frame_name": "attachment_site", "gain": -1}]}, "gain"),
+        ({"tasks": [{"type": "Frame"}]}, "FrameTask"),
+        ({"tasks": [{"type": "PostureTask"}]}, "cost"),
+        ({"tasks": [{"type": "PostureTask", "cost": 1, "target": "ready"}]}, "home"),
+        ({"limits": [{"type": "VelocityLimit", "limits": {"elbow": 1.0}}]}, "elbow_joint"),
+        ({"limits": [{"type": "AccelerationLimit"}]}, "limits"),
+        ({"limits": [{"type": "SpeedLimit"}]}, "VelocityLimit"),
+        ({"damping": {"type": "adaptive"}}, "manipulability"),
+        ({"damping": {"type": "sigma", "lambda_max": 0.1, "eps": 0.1}}, "eps"),
+        ({"backend": "osqp", "backend_settings": {"not_a_setting": 1}}, "backend"),
+    ],
+)
+def test_bad_config_names_the_key(change, match):
+    base = {
+        "scene": "ur5e",
+        "tasks": [{"type": "FrameTask", "frame_name": "attachment_site"}],
+    }
+    base.update(change)
+    with pytest.raises(qpik.ConfigError, match=match):
+        qpik.load_controller(base)
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(qpik.ConfigError, match="not found"):
+        qpik.load_controller(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("scene = ")
+    with pytest.raises(qpik.ConfigError, match="TOML"):
+        qpik.load_controller(bad)
+
+
+# -- every error names the key where it is ------------------------------------------
+
+FRAME = {"type": "FrameTask", "frame_name": "attachment_site"}
+
+
+def _load(**change):
+    return qpik.load_controller({"scene": "ur5e", "tasks": [FRAME], **change})
+
+
+@pytest.mark.parametrize(
+    ("damping", "missing"),
+    [
+        ({"type": "manipulability", "lambda_max": 0.05}, "damping.w0"),
+        ({"type": "manipulability", "w0": 0.01}, "damping.lambda_max"),
+        ({"type": "sigma", "lambda_max": 0.05}, "damping.epsilon"),
+        ({"type": "sigma", "epsilon": 0.02}, "damping.lambda_max"),
+        ({"type": "constant"}, "damping.lambda"),
+    ],
+)
+def test_damping_table_names_each_missing_key(damping, missing):
+    with pytest.raises(qpik.ConfigError, match=f"'{missing}' is required"):
+        _load(damping=damping)
+
+
+@pytest.mark.parametrize(
+    ("change", "key"),
+    [
+        ({"limit_mode": "saturate"}, "'limit_mode'"),
+        ({"fallback": "clamp"}, "'fallback'"),
+        ({"backend": "gurobi"}, "'backend'"),
+        ({"start": "ready"}, "start:"),
+        ({"singular_tasks": ["tool"]}, "'singular_tasks[0]'"),
+        ({"tasks": [{**FRAME, "frame_name": "tool0"}]}, "tasks[0].frame_name:"),
+        (
+            {"tasks": [FRAME, {"type": "PostureTask", "cost": 1, "target": [0.0]}]},
+            "tasks[1].target",
+        ),
+        ({"limits": [{"type": "AccelerationLimit"}]}, "'limits[0].limits' is required"),
+        ({"limits": [{"type": "VelocityLimit", "limits": -1.0}]}, "limits[0]:"),
+        ({"backend_settings": {"primal_tl": 1e-6}}, "backend_settings:"),
+        ({"backend": "closed_form"}, "backend:"),  # cannot enforce "qp" limits
+    ],
+)
+def test_error_names_its_key(change, key):
+    with pytest.raises(qpik.ConfigError) as info:
+        _load(**change)
+    message = str(info.value)
+    assert key in message
+    if "backend" not in change and "backend_settings" not in change:
+        assert "backend" not in message.split(":")[0]
+
+
+def test_limit_mode_and_fallback_typos_list_the_choices():
+    with pytest.raises(qpik.ConfigError, match=r"'limit_mode'.*'clip'.*'saturate'"):
+        _load(limit_mode="saturate")
+    with pytest.raises(qpik.ConfigError, match=r"'fallback'.*\['clip'\].*'clamp'"):
+        _load(fallback="clamp")
+
+
+@pytest.mark.parametrize(
+    ("backend", "settings", "valid"),
+    [
+        ("osqp", {"eps_ab": 1e-7}, "eps_abs"),
+        ("daqp", {"primal_tl": 1e-6}, "primal_tol"),
+        ("proxqp", {"eps": 1e-7}, "eps_abs"),
+        ("quadprog", {"bogus": 1}, "factorized"),
+        ("qpsolvers:osqp", {"polish": True}, "polishing"),
+    ],
+)
+def test_backend_setting_typo_lists_valid_keys(backend, settings, valid):
+    with pytest.raises(qpik.ConfigError, match=rf"^backend_settings: .*{valid}"):
+        _load(backend=backend, backend_settings=settings)
+
+
+# -- one's own robot: an MJCF path as the scene --------------------------------------
+
+OWN_ARM = """
+<mujoco model="own_arm">
+  <worldbody>
+    <body name="link1">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-3 3"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03"/>
+      <body name="link2" pos="0.5 0 0">
+        <joint name="j2" type="hinge" axis="0 0 1" range="-3 3"/>
+        <geom type="capsule" fromto="0 0 0 0.4 0 0" size="0.03"/>
+        <site name="tip" pos="0.4 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  {keyframe}
+</mujoco>
+"""
+OWN_TOML = """
+scene = "{scene}"
+damping = 0.01
+[[tasks]]
+type = "FrameTask"
+name = "tip"
+frame_name = "tip"
+orientation_cost = 0.0
+[[limits]]
+type = "VelocityLimit"
+limits = 2.0
+[[limits]]
+type = "ConfigurationLimit"
+"""
+
+
+def _own_arm(folder: Path, keyframe: str = "") -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "arm.xml"
+    path.write_text(OWN_ARM.replace("{keyframe}", keyframe))
+    return path
+
+
+def test_scene_path_relative_to_the_toml_file(tmp_path, monkeypatch):
+    _own_arm(tmp_path / "robots", '<keyframe><key name="home" qpos="0.3 0.6"/></keyframe>')
+    path = tmp_path / "c.toml"
+    path.write_text(OWN_TOML.format(scene="robots/arm.xml"))
+    monkeypatch.chdir("/")  # relative to the file, not to cwd
+    ctrl = qpik.load_controller(path)
+    assert ctrl.model.nv == 2
+    np.testing.assert_allclose(ctrl.configuration.q, [0.3, 0.6])  # "home" if it exists
+    assert ctrl.tasks["tip"].name == "tip"
+    ctrl.step()
+
+
+def test_scene_path_in_a_mapping_relative_to_cwd(tmp_path, monkeypatch):
+    _own_arm(tmp_path / "robots")
+    monkeypatch.chdir(tmp_path)
+    cfg = {"scene": "robots/arm.xml", "tasks": [{"type": "PostureTask", "cost": 1.0}]}
+    cfg["limits"] = [{"type": "VelocityLimit", "limits": [1.0, 2.0]}]
+    ctrl = qpik.load_controller(cfg)
+    np.testing.assert_allclose(ctrl.configuration.q, 0.0)  # no "home": the model's qpos0
+    absolute = {**cfg, "scene": str(tmp_path / "robots" / "arm.xml")}
+    monkeypatch.chdir("/")
+    assert qpik.load_controller(absolute).model.nv == 2
+
+
+@pytest.mark.parametrize(
+    ("scene", "match"),
+    [
+        ("ur10", r"'ur10' is neither a scene name.*'ur5e'.*\.xml"),
+        ("robots/missing.xml", r"MJCF file not found.*missing\.xml.*'ur5e'"),
+        ("broken.xml", r"MuJoCo cannot load"),
+    ],
+)
+def test_bad_scene_says_what_it_takes(tmp_path, scene, match):
+    (tmp_path / "broken.xml").write_text("<mujoco><worldbody><body>")
+    path = tmp_path / "c.toml"
+    path.write_text(MINIMAL.replace('scene = "ur5e"', f'scene = "{scene}"'))
+    with pytest.raises(qpik.ConfigError, match=f"^key 'scene': {match}"):
+        qpik.load_controller(path)
+
+
+def test_default_velocity_limit_without_the_numeric_is_blamed_on_limits(tmp_path):
+    _own_arm(tmp_path)
+    path = tmp_path / "c.toml"
+    path.write_text(OWN_TOML.format(scene="arm.xml").split("[[limits]]")[0])
+    with pytest.raises(qpik.ConfigError) as info:
+        qpik.load_controller(path)
+    message = str(info.value)
+    assert message.startswith("limits: omitted") and "tasks[0]" not in message
+    assert "velocity_limits" in message and 'type = "VelocityLimit"' in message
+
+
+# -- task names ------------------------------------------------------------------------
+
+
+def test_task_names_reach_the_tasks_and_default_by_position():
+    ctrl = _load(tasks=[{**FRAME, "name": "tool"}, {"type": "PostureTask", "cost": 0.01}])
+    assert list(ctrl.tasks) == ["tool", "PostureTask1"]
+    assert [t.name for t in ctrl.solver.tasks] == ["tool", "PostureTask1"]
+    assert ctrl.tasks["tool"] is ctrl.solver.tasks[0]
+
+
+@pytest.mark.parametrize(
+    ("tasks", "match"),
+    [
+        (
+            [{**FRAME, "name": "tool"}, {"type": "PostureTask", "cost": 1, "name": "tool"}],
+            r"'tasks\[1\]\.name': 'tool' is already the name of tasks\[0\]",
+        ),
+        (
+            [FRAME, {"type": "PostureTask", "cost": 1, "name": "FrameTask0"}],
+            r"'tasks\[1\]\.name': 'FrameTask0' is already the default name of tasks\[0\]",
+        ),
+        (
+            [{**FRAME, "name": "PostureTask1"}, {"type": "PostureTask", "cost": 1}],
+            r"'tasks\[1\] \(default name\)': 'PostureTask1' is already the name of tasks\[0\]",
+        ),
+        ([{**FRAME, "name": ""}], r"'tasks\[0\]\.name' must not be empty"),
+        ([{**FRAME, "name": 3}], r"'tasks\[0\]\.name' must be a string"),
+    ],
+)
+def test_repeated_task_names_fail_naming_both_positions(tasks, match):
+    with pytest.raises(qpik.ConfigError, match=match):
+        _load(tasks=tasks)
+
+
+def test_singular_tasks_by_name_and_default_damping():
+    posture = {"type": "PostureTask", "cost": 0.01, "name": "posture"}
+    ctrl = qpik.load_controller(
+        {"scene": "panda", "tasks": [{"type": "FrameTask", "frame_name": "tcp"}, posture]}
+        | {"singular_tasks": ["FrameTask0"]}
+    )
+    assert ctrl.solver.damping.lam == qpik.Solver([]).damping.lam  # the Solver's default
+    ctrl.step()
