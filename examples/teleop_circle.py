@@ -27,27 +27,32 @@ def main() -> None:
     parser.add_argument("--render", action="store_true", help="save a frame (MUJOCO_GL=egl)")
     args = parser.parse_args()
 
-    ctrl = qpik.load_controller(args.config)
+    ctrl = qpik.load_controller(args.config)  # a qpik.Controller (kinematic plant)
     tool = ctrl.tasks["tool"]
     T0 = tool.target.as_matrix()  # starts at the tool's pose
     radius, omega = 0.1, np.pi  # m, rad/s (0.31 m/s)
     center = T0[:3, 3] - [radius, 0.0, 0.0]
     site = ctrl.model.site(tool.frame_name).id
-    errors = []
-    n = round(args.duration / ctrl.dt)
-    for k in range(n):
-        t = k * ctrl.dt
+
+    def follow_circle(c: qpik.Controller) -> None:  # before each tick, at t = c.time
+        t = c.time
         T = T0.copy()
         T[:3, 3] = center + radius * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
         v = radius * omega * np.array([-np.sin(omega * t), np.cos(omega * t), 0.0])
         tool.set_target(T, velocity=np.r_[v, 0.0, 0.0, 0.0])  # feedforward (m/s, rad/s)
-        sol = ctrl.step()
-        errors.append(np.linalg.norm(T[:3, 3] - ctrl.configuration.data.site_xpos[site]))
-    errors = np.array(errors)
+
+    def error(tick: qpik.Tick) -> float:  # m, after the tick, to the tick's target
+        return np.linalg.norm(tool.target.translation() - tick.configuration.data.site_xpos[site])
+
+    recorder = qpik.Recorder({"error": error})
+    ctrl.listeners.append(recorder)
+    n = round(args.duration / ctrl.dt)
+    sol = ctrl.run(n, before_tick=follow_circle)
+    errors = recorder.arrays()["error"]
     print(f"{args.config}: backend {ctrl.solver.backend}, {n} ticks of {ctrl.dt * 1e3:.1f} ms")
     print(
         f"tracking error after 1 s: max {errors[round(1 / ctrl.dt) :].max() * 1e3:.3f} mm, "
-        f"last status {sol.status!r}"
+        f"last status {str(sol.status)!r}"
     )
 
     import matplotlib
@@ -70,7 +75,7 @@ def main() -> None:
 
         renderer = mujoco.Renderer(ctrl.model, 480, 640)
         try:
-            ctrl.configuration.data.mocap_pos[0] = T[:3, 3]  # show the target
+            ctrl.configuration.data.mocap_pos[0] = tool.target.translation()  # target
             mujoco.mj_forward(ctrl.model, ctrl.configuration.data)
             renderer.update_scene(ctrl.configuration.data)
             plt.imsave("teleop_circle_frame.png", renderer.render())

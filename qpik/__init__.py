@@ -14,7 +14,7 @@ One tick::
 
 __version__ = "0.1.0"
 
-from . import backends, damping, limits, scenes, tasks
+from . import backends, damping, limits, sampling, scenes, tasks, workspace
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -87,6 +87,8 @@ __all__ = [
     "limits",
     "load_controller",
     "load_solver",
+    "sampling",
     "scenes",
     "tasks",
+    "workspace",
 ]

@@ -12,15 +12,23 @@ from . import __version__
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from . import Configuration, ConfigurationLimit, FrameTask, Solver, VelocityLimit, scenes
+    from . import (
+        Configuration,
+        ConfigurationLimit,
+        Controller,
+        FrameTask,
+        Solver,
+        VelocityLimit,
+        scenes,
+    )
 
-    model = scenes.load(args.scene)
-    frame = {"ur5e": "attachment_site", "panda": "tcp", "two_link": "tip"}[args.scene]
-    cfg = Configuration.from_keyframe(model, "home")
-    task = FrameTask(frame, orientation_cost=0.0, gain=args.kp, model=model)
-    p0 = cfg.get_transform_frame_to_world(frame, "site").translation()
+    model, facts = scenes.load(args.scene), scenes.facts(args.scene)
+    frame, frame_type = facts.tool_frame, facts.tool_frame_type
+    cfg = Configuration.from_keyframe(model, facts.home_keyframe)
+    task = FrameTask(frame, frame_type, orientation_cost=0.0, gain=args.kp, model=model)
     target = np.eye(4)
-    target[:3, 3] = p0 + np.array(args.offset)
+    target[:3, 3] = cfg.get_transform_frame_to_world(frame, frame_type).translation()
+    target[:3, 3] += np.array(args.offset)
     task.set_target(target)
     solver = Solver(
         [task],
@@ -28,16 +36,18 @@ def _demo(args: argparse.Namespace) -> int:
         damping=args.damping,
         backend=args.backend,
     )
-    dt = args.dt
-    steps_per_s = round(1.0 / dt)
-    print(f"qpik demo: {args.scene} '{frame}' from home to {np.round(target[:3, 3], 3)} m")
+    ctrl = Controller(solver, cfg, args.dt)
+    ticks_per_s = round(1.0 / ctrl.dt)
+
+    def report(c: Controller) -> None:  # once a second, before the tick
+        if c.ticks % ticks_per_s == 0:
+            p = c.configuration.get_transform_frame_to_world(frame, frame_type).translation()
+            print(f"{c.time:6.1f}  {np.linalg.norm(target[:3, 3] - p):18.3e}")
+
+    goal = np.round(target[:3, 3], 3)
+    print(f"qpik demo: {args.scene} '{frame}' from {facts.home_keyframe} to {goal} m")
     print(f"{'t [s]':>6}  {'position error [m]':>18}")
-    for k in range(round(args.duration / dt) + 1):
-        if k % steps_per_s == 0:
-            err = np.linalg.norm(target[:3, 3] - cfg.data.site_xpos[model.site(frame).id])
-            print(f"{k * dt:6.1f}  {err:18.3e}")
-        sol = solver.solve(cfg, dt)
-        cfg.integrate_inplace(sol.qdot, dt)
+    ctrl.run(round(args.duration / ctrl.dt) + 1, before_tick=report)
     return 0
 
 
@@ -61,7 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     demo = sub.add_parser("demo", help="drive a scene's tool to a target, print the error")
-    demo.add_argument("--scene", default="ur5e", choices=["ur5e", "panda", "two_link"])
+    from .scenes import names as scene_names
+
+    demo.add_argument("--scene", default="ur5e", choices=scene_names())
     demo.add_argument(
         "--offset",
         type=float,

@@ -62,7 +62,8 @@ def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
         ]
         err = InvalidFrameError(frame_type, frame_name, _names(model, obj, count))
         if others:
-            hint = f"; a {' and a '.join(others)} of that name exists: frame_type={others[0]!r}"
+            kinds = " and ".join(others)
+            hint = f"; there is a {kinds} of that name: use frame_type={others[0]!r}"
             err.args = (err.args[0] + hint,)
         raise err
     return fid

@@ -109,13 +109,20 @@ class Controller:
 
     def step(self) -> Solution:
         """One tick: solve, apply the command to the plant, tell the listeners."""
-        q = self.configuration.data.qpos.copy() if self.listeners else None
+        if self.listeners:
+            return self._step_and_tell()
         sol = self.solver.solve(self.configuration, self.dt)
         self.plant.apply(self.configuration, sol.qdot, self.dt)
-        if q is not None:
-            tick = Tick(self.ticks, self.ticks * self.dt, q, sol, self.configuration)
-            for listener in self.listeners:
-                listener(tick)
+        self.ticks += 1
+        return sol
+
+    def _step_and_tell(self) -> Solution:
+        q = self.configuration.data.qpos.copy()
+        sol = self.solver.solve(self.configuration, self.dt)
+        self.plant.apply(self.configuration, sol.qdot, self.dt)
+        tick = Tick(self.ticks, self.ticks * self.dt, q, sol, self.configuration)
+        for listener in self.listeners:
+            listener(tick)
         self.ticks += 1
         return sol
 

@@ -31,6 +31,7 @@ from .validation import all_finite, check_dt
 
 _add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
+
 class Problem:
     """Arrays of one tick's problem.
 
@@ -246,15 +247,15 @@ def build_problem(
     qpos = configuration.data.qpos
     if not (math.isfinite(_add_reduce(qpos)) or all_finite(qpos)):
         raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
-    for t in tasks:
-        t.prepare(configuration)
     model = configuration.model
     schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)
     layout = None if out is None else out.layout
     if layout is None or not layout.fits(model, tasks, limits, singular_tasks):
-        layout = Layout(model, tasks, limits, singular_tasks)
+        layout = Layout(model, tasks, limits, singular_tasks)  # checks the lists
         out = layout.new_problem()
     P = out
+    for t in tasks:
+        t.prepare(configuration)
 
     # Tasks -> stacked rows of A, b.
     for t, A_rows, b_rows in P._views:

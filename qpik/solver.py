@@ -264,7 +264,15 @@ class Solver:
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
         if self.fallback is None:
-            raise SolverError(f"backend {self.backend_name!r} failed: {reason}", reason, P.copy())
+            hint = ""
+            if not np.all(P.diag > 0):  # H = AᵀA + D is singular when A has a null space
+                hint = (
+                    "; with damping 0 the QP is not strictly convex when the tasks leave "
+                    "joints free (a redundant arm): use damping > 0 (e.g. "
+                    f"{DEFAULT_DAMPING:g}) or add a PostureTask"
+                )
+            message = f"backend {self.backend_name!r} failed: {reason}{hint}"
+            raise SolverError(message, reason, P.copy())
         x = solve_unconstrained(P) if x_closed is None else x_closed
         return handling.clip(x, P.lower, P.upper), Status.FALLBACK, _backends.CLOSED_FORM, reason
 

@@ -24,23 +24,31 @@ def all_finite(x: np.ndarray) -> bool:
     return math.isfinite(_add_reduce(x, axis=None)) or bool(np.isfinite(x).all())
 
 
+def is_real_number(value: Any) -> bool:
+    """Whether ``value`` is a real number: int, float or a NumPy real scalar (or a 0-d
+    array of one); not a bool, a string or anything else ``float()`` would convert."""
+    if isinstance(value, bool | np.bool_):
+        return False
+    if isinstance(value, int | float | np.integer | np.floating):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "fiu"
+
+
 def check_dt(dt: Any) -> float:
-    """A finite, positive time step in seconds."""
-    try:
-        value = float(dt)
-    except (TypeError, ValueError):
-        raise InvalidValueError(f"dt must be a number of seconds, got {dt!r}") from None
+    """A finite, positive time step in seconds (a real number: no bool, no string)."""
+    if not is_real_number(dt):
+        raise InvalidValueError(f"dt must be a number of seconds, got {dt!r}")
+    value = float(dt)
     if not math.isfinite(value) or value <= 0.0:
         raise InvalidValueError(f"dt must be finite and > 0 s, got {dt!r}")
     return value
 
 
 def check_scalar(value: Any, name: str, *, minimum: float = 0.0, strict: bool = False) -> float:
-    """A finite number ``>= minimum`` (``> minimum`` if ``strict``)."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InvalidValueError(f"{name} must be a number, got {value!r}") from None
+    """A finite real number ``>= minimum`` (``> minimum`` if ``strict``)."""
+    if not is_real_number(value):
+        raise InvalidValueError(f"{name} must be a number, got {value!r}")
+    x = float(value)
     bad = x <= minimum if strict else x < minimum
     if not math.isfinite(x) or bad:
         op = ">" if strict else ">="

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik.sampling import random_configuration
 
 SCENES = ("two_link", "ur5e", "panda")
-SITE = {"two_link": "tip", "ur5e": "attachment_site", "panda": "tcp"}
+SITE = {name: qpik.scenes.facts(name).tool_frame for name in SCENES}
 
 
 @pytest.fixture(scope="session")
@@ -13,9 +14,9 @@ def models():
 
 
 def random_q(model, rng, shrink=0.9):
-    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * shrink
-    return mid + half * rng.uniform(-1, 1, model.nq)
+    """A random configuration (nq,) inside the ranges shrunk to ``shrink`` of their width
+    (for the shipped scenes, the same draw as ``mid + half·rng.uniform(-1, 1, nq)``)."""
+    return random_configuration(model, rng, shrink)
 
 
 def site_pose(cfg, site):

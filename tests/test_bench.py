@@ -32,5 +32,9 @@ def test_bench_sides_follow_the_same_scenario():
             - side.cfg.get_transform_frame_to_world("attachment_site", "site").translation()
         )
         assert np.linalg.norm(err) < 5e-3
+    # The qpik sides time Controller.step with nothing else attached.
+    for impl in ("qpik", "qpik*"):
+        ctrl = case[impl].controller
+        assert ctrl.ticks == 400 and ctrl.listeners == [] and ctrl.configuration is case[impl].cfg
     # qpik with and without the always-QP path agree (daqp is exact).
     np.testing.assert_allclose(case["qpik"].q, case["qpik*"].q, atol=1e-9)

@@ -7,8 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from qpik.experiments import compare
-from qpik.experiments.workspace import support_point
+import qpik
+from qpik.configuration import Configuration
+from qpik.experiments import compare, plots
+from qpik.workspace import support_point
 
 
 @pytest.fixture(scope="module", params=["ur5e", "two_link"])
@@ -152,3 +154,47 @@ def test_redundant_panda_runs_the_same_comparison():
     assert dls["first_saturation_s"] is None
     assert dls["final_error_m"] == pytest.approx(sc.margin, abs=1e-3)
     np.testing.assert_allclose(res["qp"].qdot, res["dls-clip"].qdot, atol=1e-8)
+
+
+def test_defaults_come_from_the_scene_facts():
+    for scene in ("ur5e", "panda", "two_link"):
+        sc = compare.Scenario(scene=scene, duration=0.01).prepare()
+        facts = qpik.scenes.facts(scene)
+        assert (sc.frame, sc.start) == (facts.tool_frame, facts.home_keyframe)
+        np.testing.assert_array_equal(sc.speed_limits, facts.velocity_limits)
+
+
+def test_controller_run_records_the_state_before_each_command():
+    """run_controller (a qpik.Controller + Recorder) equals the plain solve-and-integrate
+    loop: row k holds q and x before tick k, and the command of tick k."""
+    sc = compare.Scenario(scene="two_link", duration=0.2).prepare()
+    tr = compare.run_controller("pinv-clip", sc)
+    solver, _ = compare.make_solver("pinv-clip", sc)
+    cfg = Configuration(sc.model, sc.q_start)
+    sid = sc.model.site(sc.frame).id
+    for k in range(len(tr.t)):
+        np.testing.assert_array_equal(tr.q[k], cfg.data.qpos)
+        np.testing.assert_array_equal(tr.x[k], cfg.data.site_xpos[sid])
+        sol = solver.solve(cfg, sc.dt)
+        np.testing.assert_array_equal(tr.qdot[k], sol.qdot)
+        assert tr.damping[k] == sol.damping and tr.sigma_min[k] == sol.sigma_min
+        cfg.integrate_inplace(sol.qdot, sc.dt)
+    np.testing.assert_array_equal(tr.x_final, cfg.data.site_xpos[sid])
+    assert len(tr.t) == 100 and tr.t[-1] == pytest.approx(99 * sc.dt)
+
+
+def test_plot_plane_is_orthonormal_and_contains_the_line(outside):
+    sc, res = outside
+    e1, e2 = plots.plane_axes(res, sc)
+    np.testing.assert_allclose([e1 @ e1, e2 @ e2, e1 @ e2], [1.0, 1.0, 0.0], atol=1e-12)
+    line = (sc.target - sc.x_start) / np.linalg.norm(sc.target - sc.x_start)
+    np.testing.assert_allclose(e1, line, atol=1e-12)
+    arc = plots.boundary_arc(sc, e1, e2, n=5, half_angle=0.3)
+    assert arc.shape == (5, 3)
+    # Point i is the support point in its direction d_i (within the plot plane's tilt
+    # of the target direction): no other arc point reaches further along d_i.
+    b1 = sc.direction - (sc.direction @ e2) * e2
+    b1 /= np.linalg.norm(b1)
+    d = np.array([np.cos(a) * b1 + np.sin(a) * e2 for a in np.linspace(-0.3, 0.3, 5)])
+    reach = d @ arc.T  # reach[i, j] = d_i · p_j
+    assert np.all(np.diag(reach)[:, None] >= reach - 1e-9)

@@ -12,7 +12,7 @@ from conftest import SCENES, random_q
 
 import qpik
 
-L1, L2 = 1.0, 0.8
+L1, L2 = qpik.scenes.facts("two_link").link_lengths  # m
 
 
 def fk(model, q, site):
@@ -181,3 +181,125 @@ def test_scenes_load_from_installed_package(tmp_path):
     info = json.loads(out.stdout)
     assert info["nq"] == [7, 2, 6]  # panda, two_link, ur5e
     assert str(tmp_path) not in info["file"]
+
+
+def test_facts_table_matches_the_mjcf(models):
+    for name in qpik.scenes.names():
+        model, facts = models[name], qpik.scenes.facts(name)
+        assert facts.name == name and facts.tool_frame_type == "site"
+        qpik.frame_id(model, facts.tool_frame, facts.tool_frame_type)
+        assert model.key(facts.home_keyframe).id >= 0
+        assert model.joint(facts.shoulder_joint).id >= 0
+        np.testing.assert_array_equal(facts.velocity_limits, qpik.scenes.velocity_limits(model))
+        np.testing.assert_array_equal(facts.torque_limits, qpik.scenes.torque_limits(model))
+        assert not facts.velocity_limits.flags.writeable
+        assert not facts.torque_limits.flags.writeable
+        assert qpik.scenes.facts(model).tool_frame == facts.tool_frame  # by model name
+    assert [qpik.scenes.facts(n).link_lengths is None for n in ("ur5e", "panda")] == [1, 1]
+
+
+def test_two_link_lengths_are_the_mjcf_geometry(models):
+    model = models["two_link"]
+    L1_, L2_ = qpik.scenes.facts("two_link").link_lengths
+    assert model.body("link2").pos.tolist() == [L1_, 0.0, 0.0]  # joint 2 at L1
+    assert model.site("tip").pos.tolist() == [L2_, 0.0, 0.0]  # tip at L2 from joint 2
+    assert [model.geom(g).size[1] * 2 for g in ("link1", "link2")] == pytest.approx([L1_, L2_])
+
+
+def test_published_torque_limits():
+    np.testing.assert_array_equal(qpik.scenes.torque_limits("ur5e"), [150] * 3 + [28] * 3)
+    np.testing.assert_array_equal(qpik.scenes.torque_limits("panda"), [87] * 4 + [12] * 3)
+    np.testing.assert_array_equal(qpik.scenes.torque_limits("two_link"), [30, 10])
+    bare = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><body><joint/><geom size='.1'/></body></worldbody></mujoco>"
+    )
+    assert qpik.scenes.torque_limits(bare).tolist() == [np.inf]
+
+
+def test_two_link_torque_limits_reach_the_speed_limit_in_half_a_second(models):
+    """The documented choice: at full stretch, τ_i / M_ii >= v_max / 0.5 s per joint."""
+    model = models["two_link"]
+    data = mujoco.MjData(model)  # q = 0: stretched, the largest inertia about joint 1
+    M = np.empty((model.nv, model.nv))
+    for i in range(model.nv):  # M e_i by inverse dynamics (q̇ = 0; no gravity torque)
+        data.qacc[:] = np.eye(model.nv)[i]
+        mujoco.mj_inverse(model, data)
+        M[:, i] = data.qfrc_inverse
+    assert M[0, 0] > 4.0  # links + armature, about joint 1 at full stretch
+    facts = qpik.scenes.facts("two_link")
+    assert np.all(facts.torque_limits / np.diag(M) >= facts.velocity_limits / 0.5)
+
+
+def test_facts_errors_list_the_choices():
+    with pytest.raises(qpik.UnknownSceneError, match="two_link"):
+        qpik.scenes.facts("ur10")
+    other = mujoco.MjModel.from_xml_string(
+        "<mujoco model='arm'><worldbody><body><joint/><geom size='.1'/></body></worldbody></mujoco>"
+    )
+    with pytest.raises(qpik.UnknownSceneError, match=r"'arm'.*panda"):
+        qpik.scenes.facts(other)
+    impostor = mujoco.MjModel.from_xml_string(
+        "<mujoco model='panda'><worldbody><body><joint/><geom size='.1'/></body></worldbody>"
+        "</mujoco>"
+    )
+    with pytest.raises(qpik.InvalidValueError, match="no site 'tcp'"):
+        qpik.scenes.facts(impostor)
+
+
+# A user's arm: a hinge and a slide, no qpik numeric.
+OWN_ARM = """
+<mujoco model="own">
+  <compiler angle="radian"/>
+  <worldbody>
+    <body><joint name="shoulder" range="-2 2"/><geom size="0.1"/>
+      <body><joint name="lift" type="slide" range="0 0.5"/><geom size="0.1"/></body>
+    </body>
+  </worldbody>
+  {extra}
+</mujoco>
+"""
+
+
+def own_arm(extra=""):
+    return mujoco.MjModel.from_xml_string(OWN_ARM.format(extra=extra))
+
+
+def test_own_robot_error_says_how_to_add_the_limits():
+    model = own_arm()
+    with pytest.raises(qpik.InvalidValueError) as err:
+        qpik.VelocityLimit(model)
+    msg = str(err.value)
+    assert "['shoulder', 'lift']" in msg and "VelocityLimit(model, {'shoulder': 1.0" in msg
+    # The XML the message shows is valid: pasted in, it gives the model its limits.
+    snippet = msg[msg.index("<custom>") : msg.index("</custom>") + len("</custom>")]
+    fixed = own_arm(snippet.replace('"1.0 1.0"', '"2.5 0.3"'))
+    np.testing.assert_array_equal(qpik.VelocityLimit(fixed).limits, [2.5, 0.3])
+    # ... and the explicit ways it names work.
+    assert qpik.VelocityLimit(model, [2.5, 0.3]).limits.tolist() == [2.5, 0.3]
+    assert qpik.VelocityLimit(model, {"shoulder": 2.5, "lift": 0.3}).limits.tolist() == [2.5, 0.3]
+
+
+def test_own_robot_velocity_actuators_give_the_limits():
+    """Velocity actuators on every DoF: |q̇| <= min(-c_lo, c_hi) / |gear| is the limit."""
+    model = own_arm(
+        "<actuator>"
+        "<velocity joint='shoulder' kv='10' ctrlrange='-3 4' gear='2'/>"
+        "<velocity joint='lift' kv='50' ctrlrange='-0.25 0.25'/>"
+        "</actuator>"
+    )
+    np.testing.assert_array_equal(qpik.scenes.velocity_limits(model), [1.5, 0.25])
+    np.testing.assert_array_equal(qpik.VelocityLimit(model).limits, [1.5, 0.25])
+
+
+def test_own_robot_partial_or_position_actuators_do_not_count():
+    partial = own_arm("<actuator><velocity joint='shoulder' kv='10' ctrlrange='-3 3'/></actuator>")
+    assert qpik.scenes.actuator_velocity_limits(partial).tolist() == [3.0, np.inf]
+    with pytest.raises(qpik.InvalidValueError, match=r"ctrlrange on \['lift'\]"):
+        qpik.VelocityLimit(partial)
+    position = own_arm(
+        "<actuator><position joint='shoulder' kp='10' ctrlrange='-3 3'/>"
+        "<position joint='lift' kp='10' ctrlrange='-3 3'/></actuator>"
+    )
+    assert np.all(np.isinf(qpik.scenes.actuator_velocity_limits(position)))
+    with pytest.raises(qpik.InvalidValueError, match="any degree of freedom"):
+        qpik.scenes.velocity_limits(position)

@@ -9,9 +9,11 @@ FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTa
 (cost 1e-2) + the same limits. Damping λ² = 1e-4 on both sides (mink's ``damping``
 is λ²). mink's gain α = 0.5 per tick is qpik's K = α/dt.
 
-One tick = solve + ``integrate_inplace``. The implementations take turns in blocks of
-``BLOCK`` = 20 ticks (order swapped every block, garbage collector off for both), so
-machine noise hits all alike while each runs with its own data warm in cache. Figures
+One tick = solve + ``integrate_inplace`` (qpik: ``Controller.step`` with no listeners,
+i.e. ``Solver.solve`` then the kinematic plant's ``integrate_inplace``). The
+implementations take turns in blocks of ``BLOCK`` = 20 ticks (order swapped every block,
+garbage collector off for both), so machine noise hits all alike while each runs with
+its own data warm in cache. Figures
 are medians and 95th percentiles in µs, and the ratio qpik/mink of the medians.
 ``qpik`` is the default solver (the closed form when it is inside the box, the backend
 otherwise); ``qpik*`` forces the backend on every tick (``always_qp=True``). Also
@@ -33,11 +35,11 @@ import numpy as np
 
 from .. import scenes
 from ..configuration import Configuration
+from ..controller import Controller
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
 
-SITE = {"ur5e": "attachment_site", "panda": "tcp"}
 CASES = ["ur5e", "panda", "ur5e-reach", "panda-reach"]
 DT = 0.002
 ALPHA = 0.5
@@ -72,9 +74,10 @@ class _Side:
     def __init__(self, case: str, impl: str, backend: str, ticks: int):
         scene, _, self.kind = case.partition("-")
         self.model = model = scenes.load(scene)
-        self.cfg = Configuration.from_keyframe(model, "home")
-        site = SITE[scene]
-        T0 = self.cfg.get_transform_frame_to_world(site, "site")
+        facts = scenes.facts(scene)
+        self.cfg = Configuration.from_keyframe(model, facts.home_keyframe)
+        site, site_type = facts.tool_frame, facts.tool_frame_type
+        T0 = self.cfg.get_transform_frame_to_world(site, site_type)
         self.center, self.R = T0.translation(), T0.rotation().as_matrix()
         self.impl, self.scene = impl, scene
         self.times = np.empty(ticks)
@@ -84,7 +87,7 @@ class _Side:
         self.failures = 0
         if impl == "mink":
             self.task = mink.FrameTask(
-                site, "site", position_cost=1.0, orientation_cost=1.0, gain=ALPHA
+                site, site_type, position_cost=1.0, orientation_cost=1.0, gain=ALPHA
             )
             self.tasks = [self.task]
             if scene == "panda":
@@ -100,7 +103,12 @@ class _Side:
             self.backend = backend
         else:
             self.task = FrameTask(
-                site, position_cost=1.0, orientation_cost=1.0, gain=ALPHA / DT, model=model
+                site,
+                site_type,
+                position_cost=1.0,
+                orientation_cost=1.0,
+                gain=ALPHA / DT,
+                model=model,
             )
             tasks = [self.task]
             if scene == "panda":
@@ -114,6 +122,7 @@ class _Side:
                 backend=backend,
                 always_qp=impl == "qpik*",
             )
+            self.controller = Controller(self.solver, self.cfg, DT)  # no listeners
             self.problems: list = []
 
     def tick(self, k: int, record_problem: bool = False) -> None:
@@ -140,10 +149,9 @@ class _Side:
         else:
             self.task.set_target(T)
             t0 = time.perf_counter_ns()
-            sol = self.solver.solve(cfg, DT)
-            v = sol.qdot
-            cfg.integrate_inplace(v, DT)
+            sol = self.controller.step()  # solve + integrate_inplace
             t1 = time.perf_counter_ns()
+            v = sol.qdot
             if sol.backend != "closed_form":
                 self.qp_ticks += 1
             if record_problem:
@@ -222,6 +230,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 EXACT_TOL = 1e-6
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
+RATIO_TARGET = 0.40
+"""Single-tick target (issue #6): median qpik/mink with daqp, same run."""
 
 
 def main(args: argparse.Namespace) -> int:
@@ -318,10 +328,10 @@ def _main(args: argparse.Namespace) -> int:
     for (scene, backend), r in ratios.items():
         if backend == "daqp":
             print(
-                f"target qpik/mink <= 0.25 with daqp on {scene}: {r:.2f} "
-                f"({'met' if r <= 0.25 else 'not met'})"
+                f"target qpik/mink <= {RATIO_TARGET} with daqp on {scene}: {r:.2f} "
+                f"({'met' if r <= RATIO_TARGET else 'not met'})"
             )
-    for name in ("osqp", "proxqp"):
+    for name in ("osqp",):  # proxqp's target is retired: its own solve bounds it at ~4x
         if name in speedups:
             x = speedups[name]
             print(

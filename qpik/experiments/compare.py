@@ -8,9 +8,10 @@ the limits meet the command (clip, scale, or QP constraints). The loop is kinema
 
 The default target lies ``margin`` (5 cm) outside the reachable workspace, straight
 out from the shoulder through the start position: the support point p* of the
-workspace in that direction d is computed (:func:`~qpik.experiments.workspace.support_point`)
-and the target is p* + margin·d, so its distance to the workspace is exactly
-``margin``.
+workspace in that direction d is computed (:func:`~qpik.workspace.support_point`) and
+the target is p* + margin·d, so its distance to the workspace is exactly ``margin``.
+Each controller runs in a :class:`~qpik.Controller` (kinematic plant) with a
+:class:`~qpik.Recorder`; the plots are in :mod:`qpik.experiments.plots`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,16 +28,15 @@ import numpy as np
 
 from .. import scenes
 from ..configuration import Configuration, frame_id
+from ..controller import Controller, Recorder, Tick
 from ..damping import ManipulabilityDamping
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..solver import Solver
 from ..tasks import FrameTask
-from .workspace import support_point
+from ..workspace import support_point
 
 CONTROLLERS = ("pinv-clip", "dls-clip", "pinv-scale", "dls-adaptive", "qp")
-DEFAULT_FRAME = {"ur5e": "attachment_site", "panda": "tcp", "two_link": "tip"}
-SHOULDER_JOINT = {"ur5e": "shoulder_lift_joint", "panda": "joint2", "two_link": "joint1"}
 _DESCRIPTION = {
     "pinv-clip": "undamped pseudoinverse, per-joint clipping",
     "dls-clip": "DLS (constant λ), per-joint clipping",
@@ -51,8 +51,8 @@ class Scenario:
     """One comparison set-up (SI units: m, rad, s)."""
 
     scene: str = "ur5e"
-    frame: str | None = None
-    start: str = "home"
+    frame: str | None = None  # default: the scene's tool frame (a site)
+    start: str | None = None  # default: the scene's home keyframe
     target: np.ndarray | None = None
     margin: float = 0.05
     kp: float = 2.0
@@ -75,10 +75,10 @@ class Scenario:
         """Load the scene, resolve defaults and the target (idempotent)."""
         if hasattr(self, "model"):
             return self
+        facts = scenes.facts(self.scene)
         self.model = scenes.load(self.scene)
-        self.frame = self.frame or DEFAULT_FRAME.get(self.scene)
-        if self.frame is None:
-            raise InvalidValueError(f"scene {self.scene!r} needs an explicit frame (site)")
+        self.frame = self.frame or facts.tool_frame
+        self.start = self.start or facts.home_keyframe
         frame_id(self.model, self.frame, "site")
         cfg = Configuration(self.model)
         cfg.update_from_keyframe(self.start)
@@ -109,8 +109,8 @@ class Scenario:
         return self
 
     def shoulder_point(self, cfg: Configuration) -> np.ndarray:
-        name = SHOULDER_JOINT.get(self.scene)
-        jid = 0 if name is None else self.model.joint(name).id
+        """World position (m) of the scene's shoulder joint anchor at ``cfg``."""
+        jid = self.model.joint(scenes.facts(self.scene).shoulder_joint).id
         return cfg.data.xanchor[jid].copy()
 
 
@@ -163,30 +163,29 @@ def run_controller(name: str, sc: Scenario) -> Trajectory:
     """Run controller ``name`` kinematically for ``sc.duration`` seconds."""
     sc.prepare()
     solver, _ = make_solver(name, sc)
-    model = sc.model
-    cfg = Configuration(model, sc.q_start)
-    sid = model.site(sc.frame).id
-    n = round(sc.duration / sc.dt)
-    rec = {
-        "q": np.empty((n, model.nq)),
-        "qdot": np.empty((n, model.nv)),
-        "x": np.empty((n, 3)),
-        "sigma_min": np.empty(n),
-        "manipulability": np.empty(n),
-        "damping": np.empty(n),
-        "at_limit": np.empty(n, dtype=bool),
+    ctrl = Controller(solver, Configuration(sc.model, sc.q_start), sc.dt)
+    sid = sc.model.site(sc.frame).id
+    x_start = ctrl.configuration.data.site_xpos[sid].copy()
+    recorder = Recorder(_trajectory_fields(sid))
+    ctrl.listeners.append(recorder)
+    ctrl.run(round(sc.duration / sc.dt))
+    rec = recorder.arrays()
+    # Tick k records the state before its command: x_k is where tick k-1 ended.
+    x_after = rec.pop("x_after").reshape(-1, 3)
+    x = np.vstack([x_start, x_after[:-1]])
+    x_final = x_after[-1] if len(x_after) else x_start
+    keep = ("t", "q", "qdot", "sigma_min", "manipulability", "damping", "at_limit")
+    return Trajectory(name, x=x, x_final=x_final, **{k: rec[k] for k in keep})
+
+
+def _trajectory_fields(site_id: int) -> dict[str, Callable[[Tick], object]]:
+    """The Recorder fields of a comparison run (beyond t, q, qdot, damping)."""
+    return {
+        "x_after": lambda tick: tick.configuration.data.site_xpos[site_id].copy(),
+        "sigma_min": lambda tick: tick.solution.sigma_min,
+        "manipulability": lambda tick: tick.solution.manipulability,
+        "at_limit": lambda tick: bool(tick.solution.at_velocity_limit.any()),
     }
-    for k in range(n):
-        rec["q"][k] = cfg.data.qpos
-        rec["x"][k] = cfg.data.site_xpos[sid]
-        sol = solver.solve(cfg, sc.dt)
-        rec["qdot"][k] = sol.qdot
-        rec["sigma_min"][k] = sol.sigma_min
-        rec["manipulability"][k] = sol.manipulability
-        rec["damping"][k] = sol.damping
-        rec["at_limit"][k] = bool(sol.at_velocity_limit.any())
-        cfg.integrate_inplace(sol.qdot, sc.dt)
-    return Trajectory(name, np.arange(n) * sc.dt, x_final=cfg.data.site_xpos[sid].copy(), **rec)
 
 
 def run(sc: Scenario, controllers: Sequence[str] = CONTROLLERS) -> dict[str, Trajectory]:
@@ -280,141 +279,10 @@ def format_table(table: dict[str, dict]) -> str:
     return "\n".join(lines)
 
 
-def boundary_arc(
-    sc: Scenario, e1: np.ndarray, e2: np.ndarray, n: int = 41, half_angle: float = 0.3
-) -> np.ndarray:
-    """Support points of the workspace for directions in the plot plane (N×3)."""
-    pts = []
-    q = sc.q_start.copy()
-    base = sc.direction if sc.direction is not None else e1
-    b1 = base - (base @ e2) * e2
-    b1 /= np.linalg.norm(b1)
-    for ang in np.linspace(-half_angle, half_angle, n):
-        d = np.cos(ang) * b1 + np.sin(ang) * e2
-        q, p = support_point(sc.model, sc.frame, d, q)
-        pts.append(p)
-    return np.array(pts)
-
-
-def plot(results: dict[str, Trajectory], sc: Scenario, out: Path) -> list[Path]:
-    """PNG plots: path in the plane of motion, joint speeds, σ_min; plus a summary."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    e1 = sc.target - sc.x_start
-    e1 /= np.linalg.norm(e1)
-    # Second axis: the dominant off-line direction of all paths (else any normal).
-    dev = np.vstack([tr.x - sc.x_start for tr in results.values()])
-    dev = dev - np.outer(dev @ e1, e1)
-    if np.linalg.norm(dev) > 1e-9:
-        e2 = np.linalg.svd(dev, full_matrices=False)[2][0]
-    else:
-        e2 = np.cross(e1, [0.0, 0.0, 1.0])
-        if np.linalg.norm(e2) < 1e-9:
-            e2 = np.cross(e1, [1.0, 0.0, 0.0])
-    e2 -= (e2 @ e1) * e1
-    e2 /= np.linalg.norm(e2)
-
-    def proj(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        r = np.atleast_2d(p) - sc.x_start
-        return r @ e1, r @ e2
-
-    colors = dict(zip(CONTROLLERS, ["C3", "C0", "C1", "C2", "C4"]))
-    files = []
-    arc = boundary_arc(sc, e1, e2) if sc.direction is not None else None
-
-    def draw_path(ax: plt.Axes) -> None:
-        if arc is not None:
-            a, b = proj(arc)
-            ax.plot(a, b, color="0.5", lw=1.0, ls="--", label="reachable boundary")
-        ax.plot(
-            *proj(np.vstack([sc.x_start, sc.target])),
-            color="k",
-            lw=0.8,
-            ls=":",
-            label="straight line",
-        )
-        for name, tr in results.items():
-            ax.plot(*proj(np.vstack([tr.x, tr.x_final])), color=colors[name], lw=1.4, label=name)
-        ax.plot(*proj(sc.target), "k*", ms=10, label="target")
-        ax.plot(*proj(sc.x_start), "ko", ms=5)
-        ax.set_xlabel("along start→target [m]")
-        ax.set_ylabel("across [m]")
-        # Zoom on the paths (not equal aspect: the deviations are centimetres).
-        ys = np.concatenate([proj(tr.x)[1] for tr in results.values()])
-        span = max(float(np.ptp(ys)), 0.01)
-        ax.set_ylim(ys.min() - 0.5 * span, ys.max() + 0.5 * span)
-        along = proj(np.vstack([sc.x_start, sc.target]))[0]
-        ax.set_xlim(along.min() - 0.05, along.max() + 0.08)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
-        ax.set_title(f"{sc.scene}: end-effector path (plane of motion)", fontsize=9)
-
-    fig, ax = plt.subplots(figsize=(6, 5))
-    draw_path(ax)
-    fig.tight_layout()
-    files.append(out / "path.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
-
-    fig, axes = plt.subplots(
-        len(results), 1, figsize=(7, 1.6 * len(results) + 0.6), sharex=True, squeeze=False
-    )
-    for ax, (name, tr) in zip(axes[:, 0], results.items()):
-        ax.plot(tr.t, np.abs(tr.qdot), lw=0.9)
-        ax.axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8)
-        ax.set_ylabel("|qdot| [rad/s]", fontsize=7)
-        ax.set_title(name, fontsize=8, loc="left")
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("t [s]")
-    fig.tight_layout()
-    files.append(out / "joint_speeds.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    for name, tr in results.items():
-        ax.semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=colors[name], label=name)
-    ax.axhline(sc.damping, color="k", ls=":", lw=0.8, label="λ")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("σ_min(J_p) [m/rad]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    files.append(out / "sigma_min.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
-
-    # Summary figure (README): path, max joint speed, σ_min.
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    draw_path(axes[0])
-    for name, tr in results.items():
-        axes[1].plot(tr.t, np.abs(tr.qdot).max(axis=1), color=colors[name], lw=1.0, label=name)
-        axes[2].semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=colors[name], lw=1.0)
-    axes[1].axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8, label="limit")
-    axes[1].set_xlabel("t [s]")
-    axes[1].set_ylabel("max_i |qdot_i| [rad/s]")
-    axes[1].set_title("joint speed", fontsize=9)
-    axes[1].legend(fontsize=7)
-    axes[2].axhline(sc.damping, color="k", ls=":", lw=0.8)
-    axes[2].set_xlabel("t [s]")
-    axes[2].set_ylabel("σ_min(J_p) [m/rad]")
-    axes[2].set_title("distance to the singularity", fontsize=9)
-    for ax in axes[1:]:
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    files.append(out / "comparison.png")
-    fig.savefig(files[-1], dpi=90)
-    plt.close(fig)
-    return files
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", default="ur5e", help="scene name (ur5e, two_link, panda)")
     p.add_argument("--frame", default=None, help="end-effector site (default per scene)")
-    p.add_argument("--start", default="home", help="start keyframe name")
+    p.add_argument("--start", default=None, help="start keyframe (default: the scene's home)")
     p.add_argument(
         "--target",
         type=float,
@@ -494,6 +362,8 @@ def main(args: argparse.Namespace) -> int:
         print(f"  {name:<13} {_DESCRIPTION[name]}")
     if not args.no_plots:
         os.environ.setdefault("MPLBACKEND", "Agg")
+        from .plots import plot
+
         files = plot(results, sc, out)
         print("plots: " + ", ".join(str(f) for f in files))
     print(f"data: {out}/<controller>.npz, {out}/metrics.json")

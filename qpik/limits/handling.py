@@ -2,10 +2,11 @@ r"""How limit boxes become one box, and how a command is made to fit it.
 
 - :func:`intersect` — boxes of several limits into one, by an explicit priority rule:
   boxes are taken in the order of their :class:`~qpik.limits.BoxKind` (velocity,
-  position, acceleration; :func:`by_priority`) and each is clipped into the intersection of those before
-  it. Where two boxes do not overlap, the earlier kind wins and the later one pulls
-  the bound to the nearest edge (a joint outside its range returns at no more than
-  its speed limit; an acceleration limit never pushes a command past a speed limit).
+  position, acceleration; see :func:`by_priority`) and each is clipped into the
+  intersection of those before it. Where two boxes do not overlap, the earlier kind
+  wins and the later one pulls the bound to the nearest edge (a joint outside its
+  range returns at no more than its speed limit; an acceleration limit never pushes a
+  command past a speed limit).
 - :func:`clip` — per-joint clipping (limit mode ``"clip"``: changes the Cartesian
   direction of the motion).
 - :func:`scale` — one common factor α ∈ [0, 1] for all joints (limit mode

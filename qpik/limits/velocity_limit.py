@@ -15,10 +15,17 @@ class VelocityLimit(Limit):
 
     Args:
         model: MuJoCo model.
-        limits: ``None`` for the scene's speed limits (the model's custom numeric
-            ``velocity_limits``, see :func:`qpik.scenes.velocity_limits`); a scalar
-            for all joints; an ``nv`` array; or a dict ``{joint_name: limit}`` (joints
-            not named are unlimited).
+        limits: ``None`` for the model's own speed limits (its custom numeric
+            ``velocity_limits``, else its velocity actuators' ``ctrlrange`` if they
+            drive every degree of freedom, see :func:`qpik.scenes.velocity_limits`);
+            a scalar for all joints; an ``nv`` array; or a dict ``{joint_name: limit}``
+            (one value for all of a ball/free joint's degrees of freedom; joints not
+            named are unlimited).
+
+    Raises:
+        InvalidValueError: ``limits`` is ``None`` and the model states no speed limits
+            (the message shows the MJCF ``<custom>`` element to add), or the limits
+            are not positive.
     """
 
     kind = BoxKind.VELOCITY

@@ -10,6 +10,8 @@
     <!-- joint speed limits in rad/s (Franka datasheet) -->
     <numeric name="velocity_limits" data="2.175 2.175 2.175 2.175 2.61 2.61 2.61"/>
   </custom>
+  <!-- joint torque limits in N·m as each joint's actuatorfrcrange (Franka datasheet:
+       87 N·m on joints 1-4, 12 N·m on joints 5-7) -->
   <default>
     <joint type="hinge" axis="0 0 1" damping="1" armature="0.1"/>
     <geom contype="0" conaffinity="0" rgba="0.92 0.92 0.92 1"/>
@@ -34,41 +36,41 @@
       <body name="link1" pos="0 0 0.333">
         <inertial pos="0.003875 0.002081 -0.04762" mass="4.970684"
                   diaginertia="0.70337 0.70661 0.009117"/>
-        <joint name="joint1" range="-2.8973 2.8973"/>
+        <joint name="joint1" actuatorfrcrange="-87 87" range="-2.8973 2.8973"/>
         <geom name="link1" type="capsule" fromto="0 0 -0.19 0 0 -0.06" size="0.06"/>
         <body name="link2" quat="1 -1 0 0">
           <inertial pos="-0.003141 -0.02872 0.003495" mass="0.646926"
                     diaginertia="0.007962 0.02811 0.025995"/>
-          <joint name="joint2" range="-1.7628 1.7628"/>
+          <joint name="joint2" actuatorfrcrange="-87 87" range="-1.7628 1.7628"/>
           <geom name="joint2" class="joint_cap"/>
           <geom name="link2" type="capsule" fromto="0 0 0 0 -0.25 0" size="0.06"/>
           <body name="link3" pos="0 -0.316 0" quat="1 1 0 0">
             <inertial pos="0.027518 0.039252 -0.066502" mass="3.228604"
                       diaginertia="0.037242 0.036155 0.01083"/>
-            <joint name="joint3" range="-2.8973 2.8973"/>
+            <joint name="joint3" actuatorfrcrange="-87 87" range="-2.8973 2.8973"/>
             <geom name="link3" type="capsule" fromto="0 0 -0.12 0.08 0 0" size="0.055"/>
             <body name="link4" pos="0.0825 0 0" quat="1 1 0 0">
               <inertial pos="-0.05317 0.104419 0.027454" mass="3.587895"
                         diaginertia="0.025853 0.019552 0.028323"/>
-              <joint name="joint4" range="-3.0718 -0.0698"/>
+              <joint name="joint4" actuatorfrcrange="-87 87" range="-3.0718 -0.0698"/>
               <geom name="joint4" class="joint_cap" size="0.055 0.06"/>
               <geom name="link4" type="capsule" fromto="0 0 0 -0.08 0.12 0" size="0.055"/>
               <body name="link5" pos="-0.0825 0.384 0" quat="1 -1 0 0">
                 <inertial pos="-0.011953 0.041065 -0.038437" mass="1.225946"
                           diaginertia="0.035549 0.029474 0.008627"/>
-                <joint name="joint5" range="-2.8973 2.8973"/>
+                <joint name="joint5" actuatorfrcrange="-12 12" range="-2.8973 2.8973"/>
                 <geom name="link5" type="capsule" fromto="0 0.05 -0.26 0 0 -0.02"
                       size="0.05"/>
                 <body name="link6" quat="1 1 0 0">
                   <inertial pos="0.060149 -0.014117 -0.010517" mass="1.666555"
                             diaginertia="0.001964 0.004354 0.005433"/>
-                  <joint name="joint6" range="-0.0175 3.7525"/>
+                  <joint name="joint6" actuatorfrcrange="-12 12" range="-0.0175 3.7525"/>
                   <geom name="joint6" class="joint_cap" size="0.05 0.05"/>
                   <geom name="link6" type="capsule" fromto="0 0 0 0.088 0 0" size="0.045"/>
                   <body name="link7" pos="0.088 0 0" quat="1 1 0 0">
                     <inertial pos="0.010517 -0.004252 0.061597" mass="0.735522"
                               diaginertia="0.012516 0.010027 0.004815"/>
-                    <joint name="joint7" range="-2.8973 2.8973"/>
+                    <joint name="joint7" actuatorfrcrange="-12 12" range="-2.8973 2.8973"/>
                     <geom name="link7" type="cylinder" size="0.045 0.04" pos="0 0 0.06"/>
                     <body name="link8" pos="0 0 0.107">
                       <body name="hand" quat="0.9238795 0 0 -0.3826834">

@@ -8,6 +8,10 @@
     <!-- joint speed limits in rad/s, one per degree of freedom (qpik convention) -->
     <numeric name="velocity_limits" data="3.141592653589793 3.141592653589793"/>
   </custom>
+  <!-- joint torque limits in N·m as each joint's actuatorfrcrange (chosen for qpik: at
+       full stretch each joint alone reaches its speed limit in under 0.5 s,
+       30 N·m / M11 = 7.1 rad/s², 10 N·m / M22 = 27 rad/s²; the vertical hinge axes
+       carry no gravity load) -->
   <default>
     <joint type="hinge" axis="0 0 1" range="-3.141592653589793 3.141592653589793"
            damping="0.5" armature="0.01"/>
@@ -27,11 +31,11 @@
     <geom name="pedestal" type="cylinder" size="0.08 0.05" pos="0 0 -0.05"
           rgba="0.3 0.3 0.3 1"/>
     <body name="link1">
-      <joint name="joint1"/>
+      <joint name="joint1" actuatorfrcrange="-30 30"/>
       <geom name="link1" type="capsule" fromto="0 0 0 1.0 0 0" size="0.04"
             rgba="0.2 0.4 0.8 1"/>
       <body name="link2" pos="1.0 0 0">
-        <joint name="joint2"/>
+        <joint name="joint2" actuatorfrcrange="-10 10"/>
         <geom name="link2" type="capsule" fromto="0 0 0 0.8 0 0" size="0.035"
               rgba="0.9 0.5 0.1 1"/>
         <site name="tip" pos="0.8 0 0" size="0.02" rgba="1 0 0 1"/>

@@ -11,6 +11,8 @@
              data="3.141592653589793 3.141592653589793 3.141592653589793
                    3.141592653589793 3.141592653589793 3.141592653589793"/>
   </custom>
+  <!-- joint torque limits in N·m as each joint's actuatorfrcrange (UR5e datasheet:
+       150 N·m on the base, shoulder and elbow, 28 N·m on the wrists) -->
   <default>
     <joint type="hinge" axis="0 1 0" range="-6.283185307179586 6.283185307179586"
            damping="1" armature="0.1"/>
@@ -35,36 +37,36 @@
       <geom name="base" type="cylinder" size="0.075 0.045" pos="0 0 0.045"/>
       <body name="shoulder_link" pos="0 0 0.163">
         <inertial pos="0 0 0" mass="3.7" diaginertia="0.0102675 0.0102675 0.00666"/>
-        <joint name="shoulder_pan_joint" axis="0 0 1"/>
+        <joint name="shoulder_pan_joint" actuatorfrcrange="-150 150" axis="0 0 1"/>
         <geom name="shoulder" class="joint_cap" size="0.06 0.07" pos="0 0.07 0"
               quat="1 1 0 0"/>
         <body name="upper_arm_link" pos="0 0.138 0" quat="1 0 1 0">
           <inertial pos="0 0 0.2125" mass="8.393"
                     diaginertia="0.133886 0.133886 0.0151074"/>
-          <joint name="shoulder_lift_joint"/>
+          <joint name="shoulder_lift_joint" actuatorfrcrange="-150 150"/>
           <geom name="upper_arm" type="capsule" fromto="0 0 0 0 0 0.425" size="0.05"/>
           <body name="forearm_link" pos="0 -0.131 0.425">
             <inertial pos="0 0 0.196" mass="2.275"
                       diaginertia="0.0311796 0.0311796 0.004095"/>
-            <joint name="elbow_joint" range="-3.141592653589793 3.141592653589793"/>
+            <joint name="elbow_joint" actuatorfrcrange="-150 150" range="-3.141592653589793 3.141592653589793"/>
             <geom name="elbow" class="joint_cap" size="0.05 0.06" pos="0 0.06 0"
                   quat="1 1 0 0"/>
             <geom name="forearm" type="capsule" fromto="0 0 0 0 0 0.392" size="0.04"/>
             <body name="wrist_1_link" pos="0 0 0.392" quat="1 0 1 0">
               <inertial pos="0 0.127 0" mass="1.219"
                         diaginertia="0.0025599 0.0025599 0.0021942"/>
-              <joint name="wrist_1_joint"/>
+              <joint name="wrist_1_joint" actuatorfrcrange="-28 28"/>
               <geom name="wrist_1" class="joint_cap" size="0.04 0.06" pos="0 0.067 0"
                     quat="1 1 0 0"/>
               <body name="wrist_2_link" pos="0 0.127 0">
                 <inertial pos="0 0 0.1" mass="1.219"
                           diaginertia="0.0025599 0.0025599 0.0021942"/>
-                <joint name="wrist_2_joint" axis="0 0 1"/>
+                <joint name="wrist_2_joint" actuatorfrcrange="-28 28" axis="0 0 1"/>
                 <geom name="wrist_2" class="joint_cap" size="0.04 0.05" pos="0 0 0.05"/>
                 <body name="wrist_3_link" pos="0 0 0.1">
                   <inertial pos="0 0.0771 0" quat="1 0 0 1" mass="0.1889"
                             diaginertia="9.89041e-05 9.89041e-05 0.0001321"/>
-                  <joint name="wrist_3_joint"/>
+                  <joint name="wrist_3_joint" actuatorfrcrange="-28 28"/>
                   <geom name="wrist_3" class="joint_cap" size="0.04 0.045"
                         pos="0 0.055 0" quat="1 1 0 0" rgba="0.4 0.4 0.4 1"/>
                   <site name="attachment_site" pos="0 0.1 0" quat="-1 1 0 0"

@@ -1,12 +1,19 @@
-"""Reachable-workspace geometry of a frame's position, computed numerically."""
+"""Reachable-workspace geometry of a frame's position, computed numerically.
+
+The reachable workspace W = {f(q) : q within the joint ranges} of a site's position
+f(q) is described by its support function h(d) = max_{x in W} dᵀx: the hyperplane
+dᵀx = h(d) touches W at the support point p*, and the point p* + δd is exactly δ from
+W (all of W lies in dᵀx ≤ h(d), and p* is in W). :func:`support_point` finds p* by
+local ascent, so this holds when the ascent starts in the basin of the global maximum.
+"""
 
 from __future__ import annotations
 
 import mujoco
 import numpy as np
 
-from ..configuration import frame_id
-from ..exceptions import InvalidValueError
+from .configuration import frame_id
+from .exceptions import InvalidValueError
 
 
 def support_point(
@@ -32,13 +39,19 @@ def support_point(
         q0: Start configuration (rad).
 
     Returns:
-        ``(q_star, p_star)``.
+        ``(q_star, p_star)``: the maximiser (rad, m) and f(q_star) in the world frame (m).
+
+    Raises:
+        InvalidValueError: ``direction`` is zero or not finite, or the model has a
+            free or ball joint.
+        InvalidFrameError: no site ``site``.
     """
     d = np.asarray(direction, dtype=float)
     norm = np.linalg.norm(d)
     if not np.isfinite(norm) or norm == 0:
         raise InvalidValueError(f"direction must be a finite nonzero 3-vector, got {direction}")
     d = d / norm
+    _check_scalar_joints(model)
     sid = frame_id(model, site, "site")
     data = mujoco.MjData(model)
     lo = np.where(model.jnt_limited, model.jnt_range[:, 0], -np.inf)
@@ -76,3 +89,13 @@ def support_point(
     data.qpos[:] = q
     mujoco.mj_kinematics(model, data)
     return q, data.site_xpos[sid].copy()
+
+
+def _check_scalar_joints(model: mujoco.MjModel) -> None:
+    scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    types = [int(t) for t in model.jnt_type]
+    others = [model.joint(j).name for j, t in enumerate(types) if t not in scalar]
+    if others:
+        raise InvalidValueError(
+            f"support_point needs a model with hinge/slide joints only; free/ball joints: {others}"
+        )

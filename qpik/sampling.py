@@ -1,0 +1,118 @@
+"""Random joint configurations within a model's ranges, for tests, benchmarks and
+sampling-based tools (reachability maps, restarts of batch IK).
+
+>>> rng = np.random.default_rng(0)
+>>> q = qpik.sampling.random_configuration(model, rng)  # (nq,)
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .exceptions import InvalidValueError
+
+FREE_POSITION_HALF_WIDTH = 1.0
+"""Half-width (m) of the box, centred on the model's reference position ``qpos0``, in
+which free joints' positions and unlimited slides are drawn."""
+
+_FREE, _BALL = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+
+
+def random_configuration(
+    model: mujoco.MjModel,
+    rng: np.random.Generator | int,
+    shrink: float = 1.0,
+    half_width: float = FREE_POSITION_HALF_WIDTH,
+) -> np.ndarray:
+    r"""A random configuration ``q`` of shape ``(nq,)``, drawn from ``rng``.
+
+    Per joint:
+
+    - limited hinge/slide with range :math:`[l, u]`: uniform in
+      :math:`m \pm s\,(u - l)/2` with :math:`m = (l + u)/2` and ``s = shrink`` (rad, m);
+    - unlimited hinge: uniform in :math:`[-\pi, \pi]` (all angles); unlimited slide:
+      uniform in :math:`q_0 \pm` ``half_width`` (m);
+    - ball: a uniform unit quaternion (w, x, y, z) — normalised 4-D Gaussian, uniform on
+      :math:`S^3` and so on SO(3); a limited ball (rotation angle ≤ r) gets a uniform
+      axis and an angle uniform in :math:`[0, s\,r]`;
+    - free: position uniform in the box :math:`p_0 \pm` ``half_width`` (m) around the
+      body's reference position, orientation a uniform unit quaternion.
+
+    All the hinges and slides are drawn first, in one call ``rng.uniform(-1, 1, n)``,
+    then the ball and free joints in joint order, so a seed gives the same ``q`` on
+    every machine.
+
+    Args:
+        model: MuJoCo model.
+        rng: A ``numpy.random.Generator``, or an integer seed for one.
+        shrink: Fraction ``s`` in (0, 1] of each limited range to use (1 = all of it;
+            0.9 keeps 5 % away from each bound).
+        half_width: Half-width of the position box of free joints and unlimited slides
+            (m), > 0.
+    """
+    if not 0.0 < shrink <= 1.0:
+        raise InvalidValueError(f"shrink must be in (0, 1], got {shrink!r}")
+    if not 0.0 < half_width < np.inf:
+        raise InvalidValueError(f"half_width must be finite and > 0 m, got {half_width!r}")
+    rng = _generator(rng)
+    types = model.jnt_type.astype(int)
+    scalar = [j for j in range(model.njnt) if types[j] not in (_FREE, _BALL)]
+    q = model.qpos0.copy()
+    adr = model.jnt_qposadr[scalar]
+    mid, half = _scalar_mid_half(model, scalar, half_width, shrink)
+    q[adr] = mid + half * rng.uniform(-1, 1, len(scalar))
+    for j in range(model.njnt):
+        a = model.jnt_qposadr[j]
+        if types[j] == _FREE:
+            q[a : a + 3] = model.qpos0[a : a + 3] + rng.uniform(-half_width, half_width, 3)
+            q[a + 3 : a + 7] = random_quaternion(rng)
+        elif types[j] == _BALL:
+            limited = model.jnt_limited[j]
+            max_angle = shrink * model.jnt_range[j, 1] if limited else None
+            q[a : a + 4] = random_quaternion(rng, max_angle)
+    return q
+
+
+def _scalar_mid_half(
+    model: mujoco.MjModel, joints: list[int], half_width: float, shrink: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and half-width of the sampling interval of each hinge/slide (rad, m)."""
+    limited = model.jnt_limited[joints].astype(bool)
+    hinge = model.jnt_type[joints] == int(mujoco.mjtJoint.mjJNT_HINGE)
+    q0 = model.qpos0[model.jnt_qposadr[joints]]
+    lo, hi = model.jnt_range[joints, 0], model.jnt_range[joints, 1]
+    mid = np.where(limited, 0.5 * (lo + hi), np.where(hinge, 0.0, q0))
+    half = np.where(limited, 0.5 * (hi - lo) * shrink, np.where(hinge, np.pi, half_width))
+    return mid, half
+
+
+def random_quaternion(rng: np.random.Generator | int, max_angle: float | None = None) -> np.ndarray:
+    r"""A random unit quaternion (w, x, y, z).
+
+    With ``max_angle=None``: uniform on :math:`S^3` (a normalised 4-D standard normal;
+    the Haar measure of SO(3)). Otherwise rotation angle θ uniform in
+    ``[0, max_angle]`` (rad) about a uniform axis u: :math:`(\cos\frac{θ}{2},
+    \sin\frac{θ}{2}\,u)`, so every draw stays within a ball joint's limit cone.
+    """
+    rng = _generator(rng)
+    if max_angle is None:
+        while True:  # a zero draw has probability 0; loop rather than divide by it
+            x = rng.standard_normal(4)
+            n = np.linalg.norm(x)
+            if n > 1e-12:
+                return x / n
+    axis = random_quaternion(rng)[1:]  # uniform direction (symmetry of S^3 in x, y, z)
+    axis /= np.linalg.norm(axis)
+    angle = rng.uniform(0.0, max_angle)
+    return np.r_[np.cos(0.5 * angle), np.sin(0.5 * angle) * axis]
+
+
+def _generator(rng: np.random.Generator | int) -> np.random.Generator:
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if isinstance(rng, bool) or not isinstance(rng, int | np.integer):
+        raise InvalidValueError(
+            f"rng must be a numpy.random.Generator or an integer seed, got {rng!r}"
+        )
+    return np.random.default_rng(int(rng))

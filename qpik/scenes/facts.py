@@ -1,0 +1,116 @@
+"""One table of facts per shipped scene: what every tool, test and example needs to know.
+
+Each fact has one source of truth:
+
+- names (tool frame, home keyframe, shoulder joint) and the two-link arm's link lengths
+  are written here, once (``tests/test_scenes.py`` checks them against the MJCF: the
+  frame, keyframe and joint exist, and the lengths are the link geometry);
+- numbers the MJCF can hold stay in the MJCF and are read from it — speed limits from
+  the custom numeric ``velocity_limits``, torque limits from each joint's
+  ``actuatorfrcrange`` (:mod:`qpik.scenes.joint_limits`).
+
+>>> qpik.scenes.facts("ur5e").tool_frame
+'attachment_site'
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from ..exceptions import InvalidValueError, UnknownSceneError
+from .files import load, names
+from .joint_limits import torque_limits, velocity_limits
+
+
+@dataclass(frozen=True, eq=False)
+class SceneFacts:
+    """What a scene is, for code that drives it.
+
+    Attributes:
+        name: Scene name (``qpik.scenes.load(name)``).
+        tool_frame: The end-effector frame tasks track.
+        tool_frame_type: Its MuJoCo type ("site").
+        home_keyframe: Keyframe of the start configuration.
+        shoulder_joint: The joint whose anchor the arm stretches out from: directions
+            "straight out" (e.g. ``qpik compare``'s default target) start there.
+        link_lengths: Link lengths in m of a planar arm (``None`` for the others).
+        velocity_limits: Joint speed limits, rad/s, ``(nv,)``, read-only.
+        torque_limits: Joint torque limits, N·m, ``(nv,)``, read-only.
+    """
+
+    name: str
+    tool_frame: str
+    tool_frame_type: str
+    home_keyframe: str
+    shoulder_joint: str
+    link_lengths: tuple[float, ...] | None
+    velocity_limits: np.ndarray
+    torque_limits: np.ndarray
+
+
+class _Entry(NamedTuple):
+    tool_frame: str
+    shoulder_joint: str
+    link_lengths: tuple[float, ...] | None = None
+    tool_frame_type: str = "site"
+    home_keyframe: str = "home"
+
+
+_TABLE = {
+    "ur5e": _Entry(tool_frame="attachment_site", shoulder_joint="shoulder_lift_joint"),
+    "panda": _Entry(tool_frame="tcp", shoulder_joint="joint2"),
+    # L1, L2 (m): body link2's offset and site tip's offset in two_link.xml.
+    "two_link": _Entry(tool_frame="tip", shoulder_joint="joint1", link_lengths=(1.0, 0.8)),
+}
+
+
+def facts(name_or_model: str | mujoco.MjModel) -> SceneFacts:
+    """The facts of a shipped scene, by name or by a model loaded from it.
+
+    A model is recognised by its MJCF model name (``<mujoco model="...">``); its limits
+    are read from that model.
+
+    Raises:
+        UnknownSceneError: not a shipped scene (the valid names are listed).
+        InvalidValueError: a model carries a scene's name but not its tool frame.
+    """
+    if isinstance(name_or_model, str):
+        return _facts_of_scene(name_or_model)
+    model = name_or_model
+    name = model_name(model)
+    if name not in _TABLE:
+        raise UnknownSceneError("scene (MJCF model name)", name, sorted(_TABLE))
+    entry = _TABLE[name]
+    obj = getattr(mujoco.mjtObj, f"mjOBJ_{entry.tool_frame_type.upper()}")
+    if mujoco.mj_name2id(model, obj, entry.tool_frame) < 0:
+        raise InvalidValueError(
+            f"model {name!r} is not qpik's {name!r} scene: it has no "
+            f"{entry.tool_frame_type} {entry.tool_frame!r}; load it with "
+            f"qpik.scenes.load({name!r}) or pass frames explicitly"
+        )
+    return _build(name, model)
+
+
+@functools.cache
+def _facts_of_scene(name: str) -> SceneFacts:
+    if name not in _TABLE:
+        raise UnknownSceneError("scene", name, names())
+    return _build(name, load(name))
+
+
+def _build(name: str, model: mujoco.MjModel) -> SceneFacts:
+    speed, torque = velocity_limits(model), torque_limits(model)
+    for array in (speed, torque):
+        array.setflags(write=False)
+    entry = _TABLE[name]._asdict()
+    return SceneFacts(name=name, velocity_limits=speed, torque_limits=torque, **entry)
+
+
+def model_name(model: mujoco.MjModel) -> str:
+    """The MJCF model name (``<mujoco model="...">``) of ``model``."""
+    return bytes(model.names).split(b"\0", 1)[0].decode()

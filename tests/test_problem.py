@@ -1,0 +1,127 @@
+"""build_problem: stateless, the same problem the solver solves, reusable buffers."""
+
+import numpy as np
+import pytest
+from conftest import SITE, pose_matrix, random_q
+
+import qpik
+from qpik.problem import Layout, build_problem
+from qpik.validation import all_finite
+
+
+def tool_and_posture(model, rng, cfg):
+    tool = qpik.FrameTask(SITE["panda"], position_cost=[1.0, 2.0, 1.0], gain=4.0)
+    tool.set_target(pose_matrix(rng.normal(scale=0.5, size=3)))
+    posture = qpik.PostureTask(model, 0.05, gain=2.0)
+    posture.set_target(random_q(model, rng))
+    return [tool, posture, qpik.DampingTask(model, 0.02)]
+
+
+def test_build_problem_is_what_the_solver_solves(models):
+    model, rng = models["panda"], np.random.default_rng(40)
+    cfg = qpik.Configuration(model, random_q(model, rng))
+    tasks = tool_and_posture(model, rng, cfg)
+    limits = [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+    solver = qpik.Solver(tasks, limits, damping=0.03)
+    solver.solve(cfg, 0.01)
+    P = build_problem(cfg, tasks, 0.03, limits, 0.01)
+    S = solver.problem
+    for name in ("A", "b", "diag", "lower", "upper"):
+        np.testing.assert_array_equal(getattr(P, name), getattr(S, name), err_msg=name)
+    assert P.damping == 0.03 and P.G.shape == (0, 7) and P.E.shape == (0, 7)
+    # Stacked from the tasks: A = [W J], b = [W v*], D = λ² + damping task.
+    tool, posture, _damping = tasks
+    np.testing.assert_allclose(P.A[:6], tool.weights[:, None] * tool.compute_jacobian(cfg))
+    np.testing.assert_allclose(P.A[6:], 0.05 * np.eye(7))
+    np.testing.assert_allclose(P.b[6:], 0.05 * 2.0 * posture.compute_error(cfg))
+    np.testing.assert_allclose(P.diag, 0.03**2 + 0.02**2)
+    # The box is the priority intersection of the limits' boxes.
+    lo = np.maximum(P.boxes[0].lower, P.boxes[1].lower)
+    np.testing.assert_allclose(P.lower, np.minimum(lo, P.upper))
+    assert [b.kind for b in P.boxes] == [qpik.BoxKind.VELOCITY, qpik.BoxKind.POSITION]
+
+
+def test_build_problem_changes_no_state_and_reuses_out(models):
+    model, rng = models["panda"], np.random.default_rng(41)
+    cfg = qpik.Configuration(model, random_q(model, rng))
+    q0 = cfg.q.copy()
+    tasks = tool_and_posture(model, rng, cfg)
+    limits = [qpik.AccelerationLimit(model, 5.0), qpik.VelocityLimit(model)]
+    prev = rng.normal(size=7)
+    P1 = build_problem(cfg, tasks, 0.01, limits, 0.01, prev)
+    P2 = build_problem(cfg, tasks, 0.01, limits, 0.01, prev, out=P1)
+    assert P2 is P1  # same lists, same model: written in place
+    P3 = build_problem(cfg, tasks, 0.01, limits, 0.01, prev)
+    np.testing.assert_array_equal(P3.A, P1.A)
+    np.testing.assert_array_equal(P3.lower, P1.lower)
+    np.testing.assert_array_equal(cfg.q, q0)
+    # The acceleration box sits around the previous command, inside the speed box.
+    accel = next(b for b in P1.boxes if b.kind is qpik.BoxKind.ACCELERATION)
+    np.testing.assert_allclose(accel.lower, prev - 5.0 * 0.01)
+    assert P1.boxes[0].kind is qpik.BoxKind.VELOCITY  # priority order, not given order
+    other = build_problem(cfg, tasks[:1], 0.01, limits, 0.01, out=P1)
+    assert other is not P1 and other.A.shape == (6, 7)
+
+
+def test_a_changed_row_count_lays_the_problem_out_again(models):
+    model = models["ur5e"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"], orientation_cost=0.0)
+    task.set_target_from_configuration(cfg)
+    tasks = [task]
+    P = build_problem(cfg, tasks, 0.0, [], 0.01)
+    task.set_orientation_cost(1.0)
+    Q = build_problem(cfg, tasks, 0.0, [], 0.01, out=P)
+    assert Q is not P and Q.A.shape == (6, 6)
+
+
+def test_bad_input_fails_before_anything_is_written(models):
+    model = models["ur5e"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"])
+    task.set_target_from_configuration(cfg)
+    P = build_problem(cfg, [task], 0.01, [], 0.01)
+    A = P.A.copy()
+    for dt in (0.0, -1.0, np.inf, "0.002", True, None):
+        with pytest.raises(qpik.InvalidValueError):
+            build_problem(cfg, [task], 0.01, [], dt, out=P)
+    with pytest.raises(qpik.InvalidValueError, match="not a qpik task"):
+        build_problem(cfg, [object()], 0.01, [], 0.01)
+    with pytest.raises(qpik.InvalidValueError, match="not a qpik limit"):
+        build_problem(cfg, [task], 0.01, [object()], 0.01)
+    with pytest.raises(qpik.InvalidValueError, match="nv=7"):
+        build_problem(cfg, [task], 0.01, [qpik.VelocityLimit(models["panda"])], 0.01)
+    np.testing.assert_array_equal(P.A, A)
+
+
+def test_layout_of_tasks(models):
+    model = models["panda"]
+    tool = qpik.FrameTask("tcp", orientation_cost=0.0, name="tool")
+    posture = qpik.PostureTask(model, [0.1, 0, 0, 0, 0, 0, 0.2], name="posture")
+    layout = Layout(model, [tool, qpik.DampingTask(model, 0.1), posture])
+    assert layout.m == 5 and layout.row_slices[posture] == slice(3, 5)
+    assert layout.singular_tasks == (tool,) and layout.monitored.tolist() == [0, 1, 2]
+    np.testing.assert_allclose(layout.diagonal, 0.01)
+    with pytest.raises(qpik.InvalidValueError, match="unique"):
+        Layout(model, [tool, qpik.FrameTask("tcp", name="tool")])
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
+def test_all_finite_has_the_right_meaning():
+    """A finite sum is the fast proof; an overflowing sum of finite numbers is finite."""
+    assert all_finite(np.array([1e308, 1e308]))
+    assert all_finite(np.full((3, 3), -1e308))
+    assert not all_finite(np.array([1.0, np.nan]))
+    assert not all_finite(np.array([np.inf, -np.inf]))
+    assert not all_finite(np.array([[0.0, 0.0], [np.inf, 1.0]]))
+    assert all_finite(np.zeros(0))
+    model = qpik.scenes.load("two_link")
+    cfg = qpik.Configuration(model)
+    task = qpik.PostureTask(model, 1.0)
+    task.set_target(np.zeros(2))
+    cfg.data.qpos[:] = [1e308, 1e308]  # finite, if absurd: not refused as non-finite
+    build_problem(cfg, [task], 0.0, [], 0.01)
+    cfg.data.qpos[0] = np.nan
+    with pytest.raises(qpik.InvalidValueError, match="not finite"):
+        build_problem(cfg, [task], 0.0, [], 0.01)
