@@ -64,7 +64,7 @@ def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]
 def checked_pose_reference(T: mink.SE3 | np.ndarray, name: str = "T") -> np.ndarray:
     """The same checks as :func:`checked_pose` in NumPy; returns the 4×4 matrix."""
     M = _matrix(T, name)
-    if not np.isfinite(M).all():
+    if not np.isfinite(M[:3]).all():
         raise InvalidValueError(f"{name} must be finite, got {M.tolist()}")
     if not np.array_equal(M[3], [0.0, 0.0, 0.0, 1.0]):
         raise InvalidValueError(f"{name} bottom row must be [0, 0, 0, 1], got {M[3].tolist()}")

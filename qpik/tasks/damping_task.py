@@ -38,3 +38,7 @@ class DampingTask(DiagonalTask):
 
     def diagonal(self, nv: int) -> np.ndarray:
         return self._diag
+
+    def __repr__(self) -> str:
+        name = f", name={self.name!r}" if self.name else ""
+        return f"DampingTask(cost={self.cost.tolist()}{name})"

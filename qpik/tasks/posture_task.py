@@ -106,3 +106,7 @@ class PostureTask(Task):
             np.multiply(e, self._gain_weights, out=b)
         else:
             b[:] = self._gain_weights[self._rows] * e[self._rows]
+
+    def __repr__(self) -> str:
+        name = f", name={self.name!r}" if self.name else ""
+        return f"PostureTask(cost={self.cost.tolist()}, gain={self.gain}{name})"

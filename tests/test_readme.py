@@ -1,0 +1,32 @@
+"""The README's Python blocks run as written (from the repository root) and do what the
+README says they do."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+
+
+def run(block, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    namespace: dict = {}
+    exec(compile(block, "README block", "exec"), namespace)
+    return namespace
+
+
+def test_tour_reaches_its_target(monkeypatch):
+    (tour,) = [b for b in BLOCKS if "qpik.Controller(" in b]
+    ns = run(tour, monkeypatch)
+    p = ns["cfg"].data.site_xpos[ns["model"].site("attachment_site").id]
+    assert np.linalg.norm(p - ns["T_world_target"][:3, 3]) < 1e-3  # 4 s at K = 2 /s
+    assert ns["sol"].status == "optimal" and ns["ctrl"].ticks == 2000
+
+
+def test_controllers_from_files_block(monkeypatch):
+    (block,) = [b for b in BLOCKS if "load_controller" in b]
+    ns = run("import qpik\n" + block, monkeypatch)
+    assert ns["sol"].status == "optimal" and ns["tool"] is ns["ctrl"].tasks["tool"]
+    assert ns["solver"].backend == "osqp" and ns["ctrl"].dt == 0.002
