@@ -30,31 +30,29 @@ def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
     return right_jacobian_inv_xyz(*phi.tolist())
 
 
-def right_jacobian_inv_xyz(
-    x: float, y: float, z: float, out: np.ndarray | None = None
-) -> np.ndarray:
-    """:func:`right_jacobian_inv` of the rotation vector ``(x, y, z)`` given as floats,
-    written into the 3×3 C-contiguous ``out`` when given."""
+def right_jacobian_inv_xyz(x: float, y: float, z: float) -> np.ndarray:
+    """:func:`right_jacobian_inv` of the rotation vector ``(x, y, z)`` given as floats."""
+    return np.array(right_jacobian_inv_entries(x, y, z)).reshape(3, 3)
+
+
+def right_jacobian_inv_entries(x: float, y: float, z: float) -> tuple[float, ...]:
+    """The nine entries of :math:`J_r^{-1}(\\phi)`, row by row, as Python floats (the
+    per-tick path writes them into a buffer of its own)."""
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0
     else:
         theta = math.sqrt(theta2)
         c = 1.0 / theta2 - 1.0 / (2.0 * theta * math.tan(0.5 * theta))
-    # [φ]×² = φφᵀ − θ² I, so both are (1 − cθ²) I ± ½[φ]× + c φφᵀ; built from floats
-    # because this runs every tick.
+    # [φ]×² = φφᵀ − θ² I, so both are (1 − cθ²) I ± ½[φ]× + c φφᵀ.
     d = 1.0 - c * theta2
     cxy, cxz, cyz = c * x * y, c * x * z, c * y * z
     hx, hy, hz = 0.5 * x, 0.5 * y, 0.5 * z
-    entries = (
+    return (
         *(d + c * x * x, cxy - hz, cxz + hy),
         *(cxy + hz, d + c * y * y, cyz - hx),
         *(cxz - hy, cyz + hx, d + c * z * z),
     )
-    if out is None:
-        return np.array(entries).reshape(3, 3)
-    out.reshape(-1)[:] = entries
-    return out
 
 
 def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,6 @@ _FRAME_OBJ = {
     "site": mujoco.mjtObj.mjOBJ_SITE,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
-_add_reduce = np.add.reduce
 _SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 _FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
 _JOINT_DOFS = {
@@ -146,7 +145,7 @@ class Configuration(mink.Configuration):
             type(velocity) is np.ndarray
             and velocity.dtype == np.float64
             and velocity.shape == (self.model.nv,)
-            and math.isfinite(_add_reduce(velocity))
+            and math.isfinite(sum(velocity.tolist()))
         ):
             velocity = check_vector(velocity, self.model.nv, "velocity")
         if not (type(dt) is float and 0.0 < dt < math.inf):

@@ -29,7 +29,6 @@ from .limits.handling import by_priority, intersect
 from .tasks.base import DiagonalTask, Task, _epoch, layout_epoch
 from .validation import all_finite, check_dt
 
-_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
 
 class Problem:
@@ -216,7 +215,6 @@ def build_problem(
     limits: Sequence[Limit],
     dt: float,
     previous_command: np.ndarray | None = None,
-    *,
     singular_tasks: Sequence[Task] | None = None,
     out: Problem | None = None,
 ) -> Problem:
@@ -245,7 +243,7 @@ def build_problem(
     if type(dt) is not float or not 0.0 < dt < math.inf:
         dt = check_dt(dt)
     qpos = configuration.data.qpos
-    if not (math.isfinite(_add_reduce(qpos)) or all_finite(qpos)):
+    if not (math.isfinite(sum(qpos.tolist())) or all_finite(qpos)):
         raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
     model = configuration.model
     schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)

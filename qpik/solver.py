@@ -36,7 +36,6 @@ redundant arm with a position-only task, and the closed form stays bounded at a
 singularity (gain ≤ 1/(2λ)); for σ ≥ 0.03 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
 Pass ``damping=0`` for the undamped pseudoinverse."""
 _BINDING_TOL = 1e-12
-_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
 
 
 class Solver:
@@ -192,8 +191,8 @@ class Solver:
             self.limits,
             dt,
             self._qdot_prev,
-            singular_tasks=self._singular_tasks,
-            out=self._problem,
+            self._singular_tasks,
+            self._problem,
         )
         self._problem = P
         qdot, status, used, reason = self._command(P)
@@ -223,7 +222,8 @@ class Solver:
                 )
             return self._qp(P, None)
         x = solve_unconstrained(P)
-        if not (math.isfinite(_add_reduce(x)) or all_finite(x)):  # NaN/inf in a task
+        xs = x.tolist()  # the two checks below cost less on floats than on the array
+        if not (math.isfinite(sum(xs)) or all_finite(x)):  # NaN/inf in a task
             raise InvalidValueError(
                 "the tasks produced a non-finite problem (check targets and costs): "
                 f"closed-form qdot = {x.tolist()}"
@@ -239,7 +239,7 @@ class Solver:
         if mode == "scale":
             y, changed = handling.scale(x, lo, hi)
             return y, Status.SCALED if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
-        if handling.inside(x, lo, hi):
+        if handling.inside(xs, lo, hi):
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         return self._qp(P, x)
 

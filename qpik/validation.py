@@ -18,8 +18,9 @@ def all_finite(x: np.ndarray) -> bool:
     Fast path: a finite sum proves every entry finite (one NaN or inf makes the sum
     NaN or inf) and costs one reduction; only a non-finite sum, which may also be an
     overflow of large finite entries (``[1e308, 1e308]``), is settled entry by entry.
-    Per-tick call sites write the first test inline,
-    ``math.isfinite(np.add.reduce(x)) or all_finite(x)``, to save the call.
+    Per-tick call sites on short vectors write the first test inline in floats,
+    ``math.isfinite(sum(x.tolist())) or all_finite(x)``: a Python sum over a handful of
+    floats costs a third of a NumPy reduction, and overflows to inf without a warning.
     """
     return math.isfinite(_add_reduce(x, axis=None)) or bool(np.isfinite(x).all())
 

@@ -55,9 +55,8 @@ def test_so3_inverse_jacobians_match_mink():
         Jr_inv, Jl_inv = _so3.jacobians_inv(phi)
         np.testing.assert_allclose(Jl_inv, mink.SO3.ljacinv(phi), atol=1e-10)
         np.testing.assert_allclose(Jr_inv, mink.SO3.ljacinv(-phi), atol=1e-10)
-        out = np.empty((3, 3))
-        assert _so3.right_jacobian_inv_xyz(*phi, out=out) is out
-        np.testing.assert_array_equal(out, Jr_inv)
+        entries = _so3.right_jacobian_inv_entries(*phi)
+        np.testing.assert_array_equal(np.reshape(entries, (3, 3)), Jr_inv)
     Jr, _Jl = _so3.jacobians_inv(np.array([1e-9, 0, 0]))
     np.testing.assert_allclose(Jr, np.eye(3), atol=1e-8)
 

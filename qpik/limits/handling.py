@@ -16,7 +16,7 @@ r"""How limit boxes become one box, and how a command is made to fit it.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from operator import attrgetter
+from operator import attrgetter, le
 
 import numpy as np
 
@@ -79,10 +79,12 @@ def scale(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarr
     return y, not (alpha == 1.0 and np.array_equal(y, x))
 
 
-def inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
-    """Whether ``lower ≤ x ≤ upper`` everywhere."""
+def inside(x: np.ndarray | list[float], lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether ``lower ≤ x ≤ upper`` everywhere (``x`` an array or a list of floats; a
+    NaN is never inside)."""
     # On a handful of joints, plain floats beat two numpy reductions.
-    return all(a <= v <= b for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist()))
+    xs = x.tolist() if isinstance(x, np.ndarray) else x
+    return all(map(le, lower.tolist(), xs)) and all(map(le, xs, upper.tolist()))
 
 
 def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> bool:

@@ -128,6 +128,7 @@ class FrameTask(Task):
         self._out = None
         self._quat = np.empty(4)
         self._Jr_inv = np.empty((3, 3))
+        self._Jr_inv_flat = self._Jr_inv.reshape(-1)  # a view: entries written here
         self._jac_func = _JAC_FUNC[self.frame_type]
         self._pos_attr = _POS_ATTR[self.frame_type]
         self._mat_attr = _MAT_ATTR[self.frame_type]
@@ -238,7 +239,8 @@ class FrameTask(Task):
         if rotation:
             mujoco.mju_mat2Quat(self._quat, self._xmat)
             ex, ey, ez = _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
-            Jr_inv = _so3.right_jacobian_inv_xyz(ex, ey, ez, out=self._Jr_inv)
+            self._Jr_inv_flat[:] = _so3.right_jacobian_inv_entries(ex, ey, ez)
+            Jr_inv = self._Jr_inv
             np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
             if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
                 wx, wy, wz = (Jr_inv.T @ self._velocity[3:]).tolist()
