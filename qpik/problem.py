@@ -26,9 +26,8 @@ from .damping import DampingSchedule, as_schedule
 from .exceptions import InvalidValueError
 from .limits.base import Box, Limit
 from .limits.handling import by_priority, intersect
-from .tasks.base import DiagonalTask, Task, _epoch, layout_epoch
+from .tasks.base import DiagonalTask, Task, layout_epoch
 from .validation import all_finite, check_dt
-
 
 
 class Problem:
@@ -178,7 +177,7 @@ class Layout:
             and limits is self.given_limits
             and singular_tasks is self.given_singular
             and model is self.model
-            and self.epoch == _epoch[0]
+            and self.epoch == layout_epoch()
         )
 
     def new_problem(self) -> Problem:
