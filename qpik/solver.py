@@ -33,7 +33,7 @@ DEFAULT_DAMPING = 1e-3
 """λ when none is given (task units per rad/s). λ² = 1e-6 makes ``H = AᵀA + λ²I``
 positive definite, so every QP backend (quadprog included) takes the problem of a
 redundant arm with a position-only task, and the closed form stays bounded at a
-singularity (gain ≤ 1/(2λ)); for σ ≥ 0.03 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
+singularity (gain ≤ 1/(2λ)); for σ ≥ 0.032 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
 Pass ``damping=0`` for the undamped pseudoinverse."""
 _BINDING_TOL = 1e-12
 

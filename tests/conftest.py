@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import qpik
+from qpik import backends
 from qpik.sampling import random_configuration
 
 SCENES = ("two_link", "ur5e", "panda")
@@ -45,3 +46,60 @@ def random_pose(rng, scale=1.0):
     import mink
 
     return mink.SE3.from_rotation_and_translation(random_rotation(rng), scale * rng.normal(size=3))
+
+
+def needs(*names):
+    """Skip marks for the backends of ``names`` not in ``qpik.backends.available()``."""
+    have = backends.available()
+    return [pytest.mark.skip(reason=f"{n} not installed") for n in names if n not in have]
+
+
+def installed(names):
+    """``names`` as parameters, those not installed skipped (so the ids stay the same
+    on every machine and a missing optional solver shows as a skip)."""
+    return [pytest.param(n, marks=needs(n)) for n in names]
+
+
+def kkt_residual(problem, x, tol=1e-9):
+    r"""Largest violation of the optimality conditions of
+    :math:`\min \tfrac12 x^T H x + c^T x,\ l \le x \le u` at ``x``: the box itself, the
+    gradient :math:`g = Hx + c` on free joints (zero), and its sign on bound joints
+    (:math:`g \ge 0` at a lower bound, :math:`g \le 0` at an upper one). A joint is on
+    a bound within ``tol·(1 + |x|)``."""
+    H, c = problem.hessian().copy(), problem.gradient().copy()
+    g = H @ x + c
+    lo, hi = problem.lower, problem.upper
+    near = tol * (1.0 + np.abs(x))
+    at_lo, at_hi = x - lo <= near, hi - x <= near
+    free = ~(at_lo | at_hi)
+    return max(
+        np.max(lo - x, initial=0.0),
+        np.max(x - hi, initial=0.0),
+        np.max(np.abs(g[free]), initial=0.0),
+        np.max(-g[at_lo & ~at_hi], initial=0.0),
+        np.max(g[at_hi & ~at_lo], initial=0.0),
+    )
+
+
+# A free joint (nq = 7, nv = 6), a limited hinge (±0.5 rad) and an unlimited hinge.
+FLOATING = """
+<mujoco>
+  <compiler angle="radian"/>
+  <custom><numeric name="velocity_limits" data="1 1 1 1 1 1 2 2"/></custom>
+  <worldbody>
+    <body name="base">
+      <freejoint name="root"/>
+      <geom size="0.1" mass="1"/>
+      <body name="l1" pos="0 0 0.1">
+        <joint name="j1" type="hinge" axis="0 1 0" range="-0.5 0.5" limited="true"/>
+        <geom type="capsule" fromto="0 0 0 0 0 0.5" size="0.03"/>
+        <body name="l2" pos="0 0 0.5">
+          <joint name="j2" type="hinge" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0 0 0.4" size="0.03"/>
+          <site name="tip" pos="0 0 0.4"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
