@@ -20,7 +20,8 @@ class Status(str, enum.Enum):
     """How the command of a tick was found; each value equals its string."""
 
     OPTIMAL = "optimal"
-    """The problem's minimiser, bounds met."""
+    """The problem's minimiser, bounds met, checked (finite, in the box, KKT residual
+    within the backend's tolerance)."""
     CLIPPED = "clipped"
     """Limit mode "clip" changed the unconstrained answer."""
     SCALED = "scaled"
@@ -42,8 +43,13 @@ class Solution:
     Attributes:
         qdot: Joint velocity command (rad/s; m/s for slides), shape ``(nv,)``.
         status: A :class:`Status` (compares equal to its string, e.g. ``"optimal"``).
-        reason: What the backend said when the status is not plain success, else "".
-        backend: Name of what produced ``qdot``: ``"closed_form"`` or a QP backend.
+        reason: Why the chosen backend's answer was not used (rescued by daqp, or the
+            fallback), or what it said of an inaccurate answer; "" otherwise.
+        backend: Name of what produced ``qdot``: ``"closed_form"``, the chosen QP
+            backend, or ``"daqp"`` when it rescued a failed answer.
+        kkt_residual: The checked relative KKT residual of a QP answer
+            (:func:`qpik.optimality.kkt_residual`), None on ticks without a QP (the
+            closed form inside the box is the exact minimiser by construction).
         damping: The λ used this tick.
         lower, upper: The tick's velocity box (rad/s).
 
@@ -62,6 +68,7 @@ class Solution:
         "_s",
         "backend",
         "damping",
+        "kkt_residual",
         "lower",
         "qdot",
         "reason",
@@ -82,6 +89,7 @@ class Solution:
         layout: Layout | None = None,
         singular_values: np.ndarray | None = None,
         reason: str = "",
+        kkt_residual: float | None = None,
     ):
         self.qdot = qdot
         self.status = status
@@ -94,6 +102,7 @@ class Solution:
         self._A = A
         self._layout = layout
         self._s = singular_values
+        self.kkt_residual = kkt_residual
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))

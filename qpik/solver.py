@@ -16,6 +16,7 @@ import numpy as np
 
 from . import backends as _backends
 from .backends.base import ResultStatus
+from .backends.chain import BackendChain
 from .backends.closed_form import solve_unconstrained
 from .configuration import Configuration
 from .damping import ConstantDamping, DampingSchedule, as_schedule
@@ -107,6 +108,7 @@ class Solver:
         check_tasks(tasks)
         self._schedule = as_schedule(damping)
         self._backend = _backends.make(backend, **dict(backend_settings or {}))
+        self._chain = BackendChain(self._backend, backend)
         if not self._backend.handles_bounds and limit_mode == "qp" and limits:
             raise InvalidValueError(
                 f"backend {backend!r} cannot enforce limits as constraints; use "
@@ -151,7 +153,7 @@ class Solver:
     def reset(self) -> None:
         """Forget the previous command (AccelerationLimit) and backend warm starts."""
         self._qdot_prev = None
-        self._backend.reset()
+        self._chain.reset()
         self._skip_next = self.always_qp
 
     # -- the policy -----------------------------------------------------------------
@@ -195,6 +197,7 @@ class Solver:
             self._problem,
         )
         self._problem = P
+        self._kkt = None
         qdot, status, used, reason = self._command(P)
         if self._needs_prev:
             self._qdot_prev = qdot.copy()
@@ -210,6 +213,7 @@ class Solver:
             P.layout,
             P.singular_values,
             reason,
+            self._kkt,
         )
 
     def _command(self, P: Problem) -> tuple[np.ndarray, Status, str, str]:
@@ -244,34 +248,25 @@ class Solver:
         return self._qp(P, x)
 
     def _qp(self, P: Problem, x_closed: np.ndarray | None) -> tuple[np.ndarray, Status, str, str]:
-        """The backend's answer, checked and projected onto the box; or the fallback."""
+        """The checked answer of the backend chain; or the fallback."""
         prev = np.zeros(P.nv) if self._qdot_prev is None else self._qdot_prev
-        result = self._backend.solve(P, prev)
-        x = result.x
-        if result.status is ResultStatus.FAILED or x is None or not all_finite(x):
+        answer = self._chain.solve(P, prev)
+        self._kkt = answer.kkt_residual
+        x = answer.x
+        if x is None:
             self._skip_next = self.always_qp
-            reason = result.message or f"{self.backend_name} returned a non-finite answer"
-            return self._fallback(P, x_closed, reason)
-        lo, hi = P.lower, P.upper
-        np.minimum(np.maximum(x, lo, out=x), hi, out=x)  # exact bounds, whatever the backend
-        binding = not handling.strictly_inside(x, lo, hi, _BINDING_TOL)
+            return self._fallback(P, x_closed, answer.reason)
+        binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL)
         self._skip_next = self._skip_closed_form_next(binding)
-        if result.status is ResultStatus.INACCURATE:
-            return x, Status.INACCURATE, self.backend_name, result.message
-        return x, Status.OPTIMAL, self.backend_name, ""
+        if answer.status is ResultStatus.INACCURATE:
+            return x, Status.INACCURATE, answer.backend, answer.reason
+        return x, Status.OPTIMAL, answer.backend, answer.reason
 
     def _fallback(
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
         if self.fallback is None:
-            hint = ""
-            if not np.all(P.diag > 0):  # H = AᵀA + D is singular when A has a null space
-                hint = (
-                    "; with damping 0 the QP is not strictly convex when the tasks leave "
-                    "joints free (a redundant arm): use damping > 0 (e.g. "
-                    f"{DEFAULT_DAMPING:g}) or add a PostureTask"
-                )
-            message = f"backend {self.backend_name!r} failed: {reason}{hint}"
+            message = f"backend {self.backend_name!r} failed: {reason}"
             raise SolverError(message, reason, P.copy())
         x = solve_unconstrained(P) if x_closed is None else x_closed
         return handling.clip(x, P.lower, P.upper), Status.FALLBACK, _backends.CLOSED_FORM, reason

@@ -135,22 +135,21 @@ def test_qpsolvers_osqp_matches_daqp_without_warnings():
 
 
 def test_stopped_early_is_inaccurate_or_failed_never_optimal():
+    """qpsolvers says when a solver stopped early; the chain's check decides whether the
+    answer is usable ("inaccurate") or a failure."""
+    from qpik.backends.base import APPROXIMATE_TOLERANCE
+    from qpik.backends.chain import check
+
     problem = _problems(1, seed=3)[0]
     ref = backends.make("daqp").solve(problem, np.zeros(problem.nv)).x
     tight = {"eps_abs": 1e-16, "eps_rel": 1e-16, "check_termination": 1}
     with pytest.warns(UserWarning, match="OSQP exited"):  # qpsolvers' own words
         close = backends.make("qpsolvers:osqp", max_iter=200, **tight).solve(problem, ref * 0)
         far = backends.make("qpsolvers:osqp", max_iter=1, **tight).solve(problem, ref * 0)
-    assert close.status == ResultStatus.INACCURATE and "osqp status" in close.message
+    assert close.status == ResultStatus.INACCURATE and "stopped early" in close.message
+    assert check(close, problem, APPROXIMATE_TOLERANCE)[1] == ""
     np.testing.assert_allclose(close.x, ref, atol=1e-6)
-    assert far.status == ResultStatus.FAILED and far.x is None and "KKT" in far.message
-
-
-def test_kkt_residual_sees_complementarity():
-    H, c = np.eye(2), np.array([-2.0, 0.0])  # optimum x = (1, 0) on [-1, 1]²: z = (1, 0)
-    lb, ub = -np.ones(2), np.ones(2)
-    kkt = qpsolvers_backend._kkt_residual
-    assert kkt(H, c, lb, ub, np.array([1.0, 0.0]), np.array([1.0, 0.0])) == 0.0
-    # Stationary but the multiplier sits on a bound that is not active:
-    assert kkt(H, c, lb, ub, np.array([0.5, 0.0]), np.array([1.5, 0.0])) == pytest.approx(0.75)
-    assert kkt(H, c, lb, ub, np.array([1.0, 0.0]), None) == np.inf
+    # Far from done: outside the box (a failure already) or failing the KKT check.
+    assert "stopped early" in far.message
+    residual, why = check(far, problem, APPROXIMATE_TOLERANCE)
+    assert residual > APPROXIMATE_TOLERANCE and why

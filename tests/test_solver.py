@@ -134,7 +134,7 @@ def test_status_values_equal_the_old_strings():
         ("clip", "daqp", {}, "clipped", "closed_form"),
         ("scale", "daqp", {}, "scaled", "closed_form"),
         ("clip", "closed_form", {}, "clipped", "closed_form"),
-        ("qp", "osqp", {"max_iter": 1}, "fallback", "closed_form"),
+        ("qp", "osqp", {"max_iter": 1}, "optimal", "daqp"),  # osqp fails, daqp rescues
     ],
 )
 def test_limit_modes_give_their_status(mode, backend, settings, status, used):
@@ -148,8 +148,8 @@ def test_limit_modes_give_their_status(mode, backend, settings, status, used):
     assert sol.status == status and isinstance(sol.status, qpik.Status)
     assert sol.backend == used
     assert np.all(np.abs(sol.qdot) <= 0.2 + 1e-12) and sol.active_bounds.any()
-    if status == "fallback":
-        assert "osqp" in sol.reason and sol.reason in repr(sol)
+    if used == "daqp" != backend:  # rescued: the reason says what went wrong
+        assert sol.reason.startswith("osqp: ") and sol.reason in repr(sol)
     else:
         assert sol.reason == ""
     # Without a binding bound every mode returns the closed form, "optimal" (after a
@@ -288,16 +288,19 @@ def test_default_damping_solves_redundant_arm_with_position_only_task(backend):
 
 @pytest.mark.parametrize("backend", installed(["quadprog", "qpsolvers:quadprog"]))
 def test_undamped_quadprog_failure_names_the_remedy(backend):
+    """quadprog needs H positive definite: without damping on a redundant arm it fails,
+    daqp solves the same problem, and the reason names the remedy."""
     model = qpik.scenes.load("panda")
     cfg, task = far_panda_task(model)
     lim = [qpik.VelocityLimit(model, 0.2)]
-    with pytest.raises(qpik.SolverError, match="not positive definite") as err:
-        qpik.Solver([task], lim, damping=0.0, backend=backend).solve(cfg, 0.01)
-    message = str(err.value)
-    assert "damping > 0" in message and "PostureTask" in message
-    assert err.value.problem is not None and err.value.problem.damping == 0.0
-    # Each remedy works.
-    assert qpik.Solver([task], lim, backend=backend).solve(cfg, 0.01).status == "optimal"
+    sol = qpik.Solver([task], lim, damping=0.0, backend=backend).solve(cfg, 0.01)
+    assert sol.status == "optimal" and sol.backend == "daqp"
+    assert "not positive definite" in sol.reason
+    assert "damping > 0" in sol.reason and "PostureTask" in sol.reason
+    assert sol.kkt_residual <= 1e-9
+    # Each remedy works with quadprog itself.
+    sol = qpik.Solver([task], lim, backend=backend).solve(cfg, 0.01)
+    assert sol.status == "optimal" and sol.backend == backend and not sol.reason
     posture = qpik.PostureTask(model, 1e-2)
     posture.set_target_from_configuration(cfg)
     sol = qpik.Solver([task, posture], lim, damping=0.0, backend=backend).solve(cfg, 0.01)
@@ -441,20 +444,33 @@ def test_target_not_set(ur5e):
         qpik.Solver([qpik.PostureTask(model, 1.0)]).solve(cfg, 0.01)
 
 
-def test_backend_failure_raises_or_falls_back(ur5e):
+class Failing(qpik.backends.Backend):
+    """A backend that never finds an answer (fault injection)."""
+
+    name = "failing"
+
+    def solve(self, problem, x0):
+        return qpik.backends.BackendResult(None, qpik.backends.ResultStatus.FAILED, True, "boom")
+
+
+def test_backend_failure_is_rescued_then_raises_or_falls_back(ur5e, monkeypatch):
     model, cfg, task = ur5e
     task.set_target(pose_matrix([1.5, 0, 0]))  # far: the box binds, the QP is needed
     lim = [qpik.VelocityLimit(model, 0.1)]
     broken = {"max_iter": 1, "polishing": False}
+    sol = qpik.Solver([task], lim, backend="osqp", backend_settings=broken).solve(cfg, 0.01)
+    assert sol.status == "optimal" and sol.backend == "daqp" and "osqp" in sol.reason
+    # When the rescue fails too, the configured policy decides.
+    monkeypatch.setattr(qpik.backends.chain.BackendChain, "_rescuer", lambda self: Failing())
     solver = qpik.Solver([task], lim, backend="osqp", backend_settings=broken)
     with pytest.raises(qpik.SolverError) as err:
         solver.solve(cfg, 0.01)
-    assert "osqp" in str(err.value) and err.value.problem is not None
+    assert "osqp" in str(err.value) and "daqp: boom" in str(err.value)
+    assert err.value.problem is not None
     safe = qpik.Solver([task], lim, backend="osqp", backend_settings=broken, fallback="clip")
     sol = safe.solve(cfg, 0.01)
-    assert sol.status.startswith("fallback") and np.all(np.isfinite(sol.qdot))
-    assert np.all(np.abs(sol.qdot) <= 0.1 + 1e-12)
-    assert sol.status == "fallback" and sol.backend == "closed_form" and sol.reason
+    assert np.all(np.isfinite(sol.qdot)) and np.all(np.abs(sol.qdot) <= 0.1 + 1e-12)
+    assert sol.status == "fallback" and sol.backend == "closed_form" and "boom" in sol.reason
 
 
 def test_edge_problems_without_rows():

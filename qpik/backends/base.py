@@ -13,6 +13,13 @@ from ..problem import Problem
 BIG = 1e20
 """Stand-in for an infinite bound, for solvers that want finite numbers."""
 
+EXACT_TOLERANCE = 1e-9
+"""Box violation (rad/s) and relative KKT residual (``qpik.optimality``) an exact
+backend's answer must meet (measured: ≤ 3e-12 on the soak's QPs)."""
+APPROXIMATE_TOLERANCE = 1e-6
+"""The same for first-order and interior-point backends at qpik's default settings
+(measured: osqp ≤ 4e-9, proxqp ≤ 3e-8, clarabel ≤ 8e-7)."""
+
 
 class ResultStatus(str, enum.Enum):
     """What a backend says of its answer."""
@@ -67,11 +74,21 @@ class Backend(abc.ABC):
             False for first-order or interior-point ones (osqp, proxqp, clarabel).
         handles_bounds: Whether the answer meets the problem's box (the closed form
             ignores it).
+        tolerance: What its answers are checked against (``backends.chain``).
     """
 
     name: str = ""
     exact: bool = True
     handles_bounds: bool = True
+    repeatable: bool = True
+    """Whether the same problems in the same order give bit-identical answers, in one
+    process and across processes (proxsuite's answers move at the 1e-14 level with
+    where its buffers land in memory)."""
+
+    @property
+    def tolerance(self) -> float:
+        """Box violation and relative KKT residual this backend's answers must meet."""
+        return EXACT_TOLERANCE if self.exact else APPROXIMATE_TOLERANCE
 
     def __init__(self, **settings: Any):
         self.settings = dict(settings)

@@ -13,15 +13,31 @@ from .base import Backend, BackendResult, ResultStatus, failed
 
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 _MAX_ITER = proxsuite.proxqp.QPSolverOutput.PROXQP_MAX_ITER_REACHED
-DEFAULTS: dict[str, Any] = {"eps_abs": 1e-9, "eps_rel": 0.0, "max_iter": 1000}
+DEFAULTS: dict[str, Any] = {
+    # ProxQP checks eps_abs on its preconditioned problem: at 1e-9 the answers' relative
+    # KKT residual on qpik's QPs reached 4e-5 (8e-5 rad/s from daqp); 1e-12 keeps it
+    # below 3e-8 for ~12% more time per QP.
+    "eps_abs": 1e-12,
+    "eps_rel": 0.0,
+    "max_iter": 1000,
+}
 
 
 class ProxqpBackend(Backend):
     """Persistent dense ProxQP with native box constraints, warm-started from the
-    previous result. Tolerance 1e-9 by default; the Solver projects onto the box."""
+    previous result. Tolerance 1e-12 by default (see ``DEFAULTS``).
+
+    Not bit-repeatable: the same QPs in the same order give answers that differ at the
+    1e-14 level from run to run, in one process and across processes, also from a cold
+    start and with raw proxsuite — its answers depend on where its buffers land in
+    memory (copying the inputs into 64-byte-aligned buffers made a replay of recorded
+    QPs repeatable but not a whole run). Over 5e3 Panda ticks with an acceleration limit
+    the commands of two runs differed by up to 1e-9 rad/s.
+    """
 
     name = "proxqp"
     exact = False
+    repeatable = False
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})

@@ -18,6 +18,7 @@ import qpsolvers
 from scipy import sparse
 
 from ..exceptions import InvalidValueError, UnknownNameError
+from ..optimality import box_violation
 from ..problem import Problem
 from .base import BIG, Backend, BackendResult, ResultStatus, failed
 
@@ -32,15 +33,18 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     # it); qpik reads the status instead.
     "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "polishing": False, "raise_error": False},
     # ProxQP's default eps_abs 1e-5 ends up to 0.1 rad/s from daqp on the same QPs;
-    # 1e-9 (the native backend's default) ≤ 1e-4.
-    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
+    # 1e-12, the native backend's default (see there), keeps the KKT residual ≤ 3e-8.
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
+    # Clarabel's defaults (1e-8) left relative KKT residuals up to 8e-5 (6e-4 rad/s
+    # from daqp) while it said "solved"; at 1e-12 they stay ≤ 8e-7.
+    "clarabel": {
+        "tol_gap_abs": 1e-12,
+        "tol_gap_rel": 1e-12,
+        "tol_feas": 1e-12,
+        "tol_ktratio": 1e-10,
+    },
 }
 """Settings each solver gets unless the user sets them."""
-
-INACCURATE_TOL = 1e-5
-"""Largest KKT residual (:func:`_kkt_residual`) at which an answer the solver did not
-call solved is still reported as ``"inaccurate"`` rather than failed (the native
-backends' rule on their solvers' own residuals)."""
 
 COMMON = ("verbose",)
 """Keywords qpsolvers itself takes for every solver (``initvals`` is qpik's)."""
@@ -156,51 +160,41 @@ class QpsolversBackend(Backend):
         ub = np.clip(problem.upper, -BIG, BIG)
         H = problem.hessian().copy()
         c = problem.gradient().copy()
+        # Joints whose box has zero width are fixed, not variables: quadprog, for one,
+        # fails on such a box, so they are eliminated and the rest is solved.
+        free = lb != ub  # an empty box (lb > ub) stays for the solver to refuse
+        x = lb.copy()
+        if free.all():
+            words, x_free = self._solve(H, c, lb, ub, x0)
+        else:
+            c_free = c[free] + H[np.ix_(free, ~free)] @ lb[~free]
+            H_free = H[np.ix_(free, free)]
+            words, x_free = self._solve(H_free, c_free, lb[free], ub[free], x0[free])
+        if x_free is None:
+            return failed(words, self.exact)
+        x[free] = x_free
+        if not words:
+            return BackendResult(x, ResultStatus.OPTIMAL, self.exact)
+        if box_violation(problem, x) > self.tolerance:  # e.g. declared infeasible
+            return failed(words, self.exact)
+        return BackendResult(x, ResultStatus.INACCURATE, self.exact, words)
+
+    def _solve(
+        self, H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x0: np.ndarray
+    ) -> tuple[str, np.ndarray | None]:
+        """``("", x)`` when the solver says solved, ``(its words, x)`` when it stopped
+        early with an answer (the chain's checks decide), ``(words, None)`` else."""
+        if H.shape[0] == 0:
+            return "", np.zeros(0)
         try:
             qp = qpsolvers.Problem(sparse.csc_matrix(H) if self._sparse else H, c, lb=lb, ub=ub)
             sol = qpsolvers.solve_problem(qp, solver=self.solver, initvals=x0, **self.settings)
         except Exception as exc:  # backend errors are wrapped, never leaked
-            return failed(f"{self.solver} raised {type(exc).__name__}: {exc}", self.exact)
+            return f"{self.solver} raised {type(exc).__name__}: {exc}", None
         x = None if sol.x is None else np.array(sol.x, dtype=float).reshape(-1)
-        if x is None or x.shape != (problem.nv,) or not np.isfinite(x).all():
-            return failed(f"{self.solver} found no solution ({_said(sol)})", self.exact)
-        if sol.found:
-            return BackendResult(x, ResultStatus.OPTIMAL, self.exact)
-        kkt = _kkt_residual(H, c, lb, ub, x, sol.z_box)
-        words = f"{self.solver} {_said(sol)}: KKT residual {kkt:.1e}"
-        if kkt <= INACCURATE_TOL:
-            return BackendResult(x, ResultStatus.INACCURATE, self.exact, words)
-        return failed(words, self.exact)
-
-
-def _kkt_residual(
-    H: np.ndarray,
-    c: np.ndarray,
-    lb: np.ndarray,
-    ub: np.ndarray,
-    x: np.ndarray,
-    z_box: np.ndarray | None,
-) -> float:
-    """Largest violation of the optimality conditions of ``min ½xᵀHx + cᵀx, lb ≤ x ≤ ub``
-    at ``x`` with box multipliers ``z_box`` (qpsolvers' sign: > 0 at the upper bound):
-    primal ``[lb − x]⁺, [x − ub]⁺``, stationarity ``|Hx + c + z|``, complementarity
-    ``z⁺ (ub − x)``, ``z⁻ (x − lb)`` (a multiplier on an absent bound counts itself).
-    Infinite when the solver gave no multipliers."""
-    if z_box is None or np.shape(z_box) != x.shape:
-        return np.inf
-    z = np.asarray(z_box, dtype=float)
-    up, down = np.maximum(z, 0.0), np.maximum(-z, 0.0)
-    gap_up = np.where(ub < BIG, ub - x, 1.0)
-    gap_down = np.where(lb > -BIG, x - lb, 1.0)
-    return float(
-        max(
-            np.max(lb - x, initial=0.0),
-            np.max(x - ub, initial=0.0),
-            np.max(np.abs(H @ x + c + z)),
-            np.max(up * np.abs(gap_up)),
-            np.max(down * np.abs(gap_down)),
-        )
-    )
+        if x is None or x.shape != c.shape or not np.isfinite(x).all():
+            return f"{self.solver} found no solution ({_said(sol)})", None
+        return ("" if sol.found else f"{self.solver} stopped early ({_said(sol)})"), x
 
 
 def _said(sol: qpsolvers.Solution) -> str:

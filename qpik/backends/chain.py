@@ -1,0 +1,121 @@
+"""No backend answer is trusted: each is checked, and a failure is retried by daqp.
+
+:class:`BackendChain` runs the chosen backend, then checks its answer: finite, inside
+the box to the backend's :attr:`~qpik.backends.Backend.tolerance` (then projected
+onto it exactly), and optimal to the same tolerance by the KKT residual of
+:mod:`qpik.optimality`. When the backend fails — an error, an iteration limit, a
+precondition it cannot meet (quadprog: a positive definite H, boxes of non-zero
+width) or a failed check — the same problem goes to an exact active-set solver, DAQP,
+started cold, and its answer is checked the same way. Only when both fail does the
+chain report a failure (the Solver then falls back or raises, as configured).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..optimality import box_violation, kkt_residual
+from ..problem import Problem
+from .base import Backend, BackendResult, ResultStatus
+
+RESCUE = "daqp"
+"""The backend that retries a failed problem (exact, active set, takes a semidefinite
+H and zero-width boxes)."""
+
+
+class Answer(NamedTuple):
+    """A checked answer of the chain.
+
+    Attributes:
+        x: The command, inside the box (rad/s), or None when every backend failed.
+        status: ``OPTIMAL``, ``INACCURATE`` (the backend stopped early, the checks
+            passed) or ``FAILED``.
+        backend: The name of the backend whose answer ``x`` is.
+        kkt_residual: Its relative KKT residual (``inf`` when failed).
+        reason: Why the chosen backend's answer was not used (when rescued or failed),
+            or what it said of an inaccurate answer; "" otherwise.
+    """
+
+    x: np.ndarray | None
+    status: ResultStatus
+    backend: str
+    kkt_residual: float
+    reason: str
+
+
+def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[float, str]:
+    """``(kkt_residual, why not)`` of a backend result; ``why not`` is "" when it passes.
+
+    On success ``result.x`` is projected onto the box in place (it then meets the
+    bounds exactly) and the residual is that of the projected point.
+    """
+    x = result.x
+    if result.status is ResultStatus.FAILED or x is None:
+        return float("inf"), result.message or "no answer"
+    if x.shape != (problem.nv,) or not np.isfinite(x).all():
+        return float("inf"), f"a non-finite or misshapen answer {np.asarray(x).tolist()}"
+    outside = box_violation(problem, x)
+    if outside > tolerance:
+        return float("inf"), f"an answer {outside:.1e} rad/s outside the box"
+    np.minimum(np.maximum(x, problem.lower, out=x), problem.upper, out=x)
+    residual = kkt_residual(problem, x)
+    if not residual <= tolerance:
+        return residual, f"KKT residual {residual:.1e} > {tolerance:.0e}"
+    return residual, ""
+
+
+def remedy(problem: Problem) -> str:
+    """What to change when ``H = AᵀA + D`` may be singular (D has zeros), else ""."""
+    if np.all(problem.diag > 0):
+        return ""
+    return (
+        " (with damping 0 the QP is not strictly convex when the tasks leave joints free,"
+        " e.g. a redundant arm: use damping > 0, e.g. 1e-3, or add a PostureTask)"
+    )
+
+
+class BackendChain:
+    """The chosen backend, checked, with DAQP as the rescue (see the module docstring).
+
+    Args:
+        backend: The chosen backend.
+        name: The name it was chosen by (reported in answers).
+    """
+
+    def __init__(self, backend: Backend, name: str):
+        self.backend = backend
+        self.name = name
+        self._rescue: Backend | None = None
+
+    def _rescuer(self) -> Backend:
+        if self._rescue is None:
+            from . import make  # the registry imports this module
+
+            self._rescue = make(RESCUE)
+        return self._rescue
+
+    def solve(self, problem: Problem, x0: np.ndarray) -> Answer:
+        """A checked answer for ``problem`` (warm start ``x0``)."""
+        result = self.backend.solve(problem, x0)
+        residual, why = check(result, problem, self.backend.tolerance)
+        if not why:
+            status = result.status
+            reason = result.message if status is ResultStatus.INACCURATE else ""
+            return Answer(result.x, status, self.name, residual, reason)
+        self.backend.reset()  # nothing from a failed answer is kept for the next tick
+        why = f"{self.name}: {why}{remedy(problem)}"
+        rescuer = self._rescuer()
+        rescuer.reset()  # cold: the rescue depends on this problem only
+        rescued = rescuer.solve(problem, x0)
+        residual, why_not = check(rescued, problem, rescuer.tolerance)
+        if not why_not:
+            return Answer(rescued.x, ResultStatus.OPTIMAL, RESCUE, residual, why)
+        return Answer(None, ResultStatus.FAILED, self.name, residual, f"{why}; {RESCUE}: {why_not}")
+
+    def reset(self) -> None:
+        """Forget every warm start."""
+        self.backend.reset()
+        if self._rescue is not None:
+            self._rescue.reset()
