@@ -111,19 +111,29 @@ class Controller:
         """One tick: solve, apply the command to the plant, tell the listeners."""
         if self.listeners:
             return self._step_and_tell()
-        sol = self.solver.solve(self.configuration, self.dt)
-        self.plant.apply(self.configuration, sol.qdot, self.dt)
+        sol = self._solve_and_apply()
         self.ticks += 1
+        return sol
+
+    def _solve_and_apply(self) -> Solution:
+        """Solve, then apply; if the plant fails, the solver's previous command goes
+        back to the last one carried out (a limit on the change of command reads it)."""
+        before = self.solver.previous_command
+        sol = self.solver.solve(self.configuration, self.dt)
+        try:
+            self.plant.apply(self.configuration, sol.qdot, self.dt)
+        except BaseException:
+            self.solver.previous_command = before
+            raise
         return sol
 
     def _step_and_tell(self) -> Solution:
         q = self.configuration.data.qpos.copy()
-        sol = self.solver.solve(self.configuration, self.dt)
-        self.plant.apply(self.configuration, sol.qdot, self.dt)
+        sol = self._solve_and_apply()
         tick = Tick(self.ticks, self.ticks * self.dt, q, sol, self.configuration)
+        self.ticks += 1  # the tick happened, whatever a listener does with it
         for listener in self.listeners:
             listener(tick)
-        self.ticks += 1
         return sol
 
     def run(

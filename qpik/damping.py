@@ -1,7 +1,9 @@
 r"""Damping schedules: the λ of the term ½λ²‖qdot‖², constant or adaptive.
 
-Let :math:`\sigma_1 \ge \dots \ge \sigma_r` be the singular values of the stacked,
-weighted task Jacobian :math:`A` (``r = min(rows, nv)``), :math:`\sigma_{\min} = \sigma_r`
+Let :math:`\sigma_1 \ge \dots \ge \sigma_r` (``r = min(rows, nv)``) be the singular
+values of the weighted Jacobian :math:`A` of the watched tasks — by default the tasks
+that can become singular (frame tasks), not a posture task stacked under them; see
+``Solver(singular_tasks=...)`` —, :math:`\sigma_{\min} = \sigma_r`
 and Yoshikawa's manipulability :math:`w = \prod_i \sigma_i = \sqrt{\det(A A^T)}`
 (for ``rows ≤ nv``). Per singular direction the closed-form solution has gain
 :math:`\sigma/(\sigma^2 + \lambda^2)` instead of :math:`1/\sigma`; its peak,

@@ -9,8 +9,9 @@ with :math:`A = [W_1 J_1; W_2 J_2; \dots]`, :math:`b = [W_1 v_1^*; \dots]` stack
 the row tasks, :math:`D = \lambda^2 I + \sum` (diagonal tasks) and the box from the
 limits (:func:`qpik.limits.handling.intersect`). As a QP: :math:`H = A^T A + D`,
 :math:`c = -A^T b`. The general rows ``G, h`` and ``E, f`` are empty so far (no task
-or limit writes them yet); backends that meet a problem with rows they cannot take
-say so instead of ignoring them.
+or limit writes them yet); a problem that has them is refused by every backend that
+cannot take them (``Backend.supports_rows``, checked in ``backends.chain``) rather
+than solved without them, and the Solver never accepts the closed form for it.
 """
 
 from __future__ import annotations
@@ -92,6 +93,11 @@ class Problem:
         r = self.A @ qdot - self.b
         return 0.5 * float(r @ r + qdot @ (self.diag * qdot))
 
+    @property
+    def has_rows(self) -> bool:
+        """Whether the problem has general rows (``G q̇ ≤ h`` or ``E q̇ = f``)."""
+        return self.G.shape[0] > 0 or self.E.shape[0] > 0
+
     def is_finite(self) -> bool:
         """Whether ``A``, ``b`` and ``D`` are finite (the box may hold ±inf)."""
         return all_finite(self.A) and all_finite(self.b) and all_finite(self.diag)
@@ -136,7 +142,8 @@ class Layout:
             limit.bind(model)
         nv = model.nv
         self.model = model
-        self.tasks, self.given_limits, self.given_singular = tasks, limits, singular_tasks
+        self.tasks, self.given_limits = tuple(tasks), tuple(limits)
+        self.given_singular = None if singular_tasks is None else tuple(singular_tasks)
         self.limits = by_priority(limits)
         self.zeros = np.zeros(nv)
         self.zeros.setflags(write=False)
@@ -160,6 +167,11 @@ class Layout:
                 raise InvalidValueError(f"singular_tasks: {t!r} is not one of the row tasks")
         self.singular_tasks = tuple(watched)
         rows = [i for t in watched for i in range(slices[t].start, slices[t].stop)]
+        if singular_tasks is not None and not rows:
+            raise InvalidValueError(
+                f"singular_tasks {list(singular_tasks)} have no rows to watch (give tasks "
+                "with nonzero costs, or None for the frame tasks)"
+            )
         self.monitored = None if rows == list(range(row)) else np.array(rows, dtype=int)
 
     def fits(
@@ -169,14 +181,20 @@ class Layout:
         limits: Sequence,
         singular_tasks: Sequence | None,
     ) -> bool:
-        """Whether this layout still describes these arguments: the same model and the
-        same list objects (by identity, so that the check costs nothing per tick), and
-        no task's row count changed since."""
+        """Whether this layout still describes these arguments: the same model, the
+        same tasks and limits in the same order, and no task's row count changed since.
+
+        A Solver passes the very tuples the layout keeps (one identity test each); a
+        list from elsewhere is compared item by item, so one changed in place between
+        calls is noticed."""
         return (
-            tasks is self.tasks
-            and limits is self.given_limits
-            and singular_tasks is self.given_singular
-            and model is self.model
+            model is self.model
+            and (tasks is self.tasks or tuple(tasks) == self.tasks)
+            and (limits is self.given_limits or tuple(limits) == self.given_limits)
+            and (
+                singular_tasks is self.given_singular
+                or (singular_tasks is not None and tuple(singular_tasks) == self.given_singular)
+            )
             and self.epoch == layout_epoch()
         )
 
@@ -189,11 +207,25 @@ class Layout:
         return P
 
 
+def _check_previous(previous_command: object, nv: int) -> None:
+    """The previous command: a finite float vector of shape ``(nv,)``."""
+    p = previous_command
+    if not (type(p) is np.ndarray and p.dtype == np.float64 and p.shape == (nv,)):
+        raise InvalidValueError(
+            f"previous_command must be a float array of shape ({nv},), got {p!r}"
+        )
+    if not (math.isfinite(sum(p.tolist())) or all_finite(p)):
+        raise InvalidValueError(f"previous_command must be finite, got {p.tolist()}")
+
+
 def check_tasks(tasks: Sequence[object]) -> None:
-    """Raise unless every item is a qpik task and no two tasks share a name."""
+    """Raise unless every item is a qpik task, none appears twice, and no two tasks
+    share a name."""
     for t in tasks:
         if not isinstance(t, Task | DiagonalTask):
             raise InvalidValueError(f"not a qpik task: {t!r} (wrap mink tasks in MinkTask)")
+    if len({id(t) for t in tasks}) != len(tasks):
+        raise InvalidValueError("the same task object appears twice in the task list")
     names = [t.name for t in tasks if t.name is not None]
     if len(names) != len(set(names)):
         repeated = sorted({n for n in names if names.count(n) > 1})
@@ -251,8 +283,10 @@ def build_problem(
         layout = Layout(model, tasks, limits, singular_tasks)  # checks the lists
         out = layout.new_problem()
     P = out
-    for t in tasks:
+    for t in layout.tasks:
         t.prepare(configuration)
+    if previous_command is not None:
+        _check_previous(previous_command, model.nv)
 
     # Tasks -> stacked rows of A, b.
     for t, A_rows, b_rows in P._views:

@@ -26,7 +26,7 @@ from .limits.base import Limit
 from .problem import Layout, Problem, build_problem, check_tasks
 from .solution import Solution, Status
 from .tasks.base import DiagonalTask, Task
-from .validation import all_finite
+from .validation import all_finite, check_vector
 
 LIMIT_MODES = ("qp", "clip", "scale")
 FALLBACKS = (None, "clip")
@@ -35,7 +35,9 @@ DEFAULT_DAMPING = 1e-3
 positive definite, so every QP backend (quadprog included) takes the problem of a
 redundant arm with a position-only task, and the closed form stays bounded at a
 singularity (gain ≤ 1/(2λ)); for σ ≥ 0.032 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
-Pass ``damping=0`` for the undamped pseudoinverse."""
+Pass ``damping=0`` for the undamped pseudoinverse. On a redundant arm H is still
+ill-conditioned (κ ≈ 1e6): first-order backends (osqp, clarabel) then drift in the null
+space from tick to tick — add a PostureTask, which also says where that drift goes."""
 _BINDING_TOL = 1e-12
 
 
@@ -112,16 +114,17 @@ class Solver:
         if not self._backend.handles_bounds and limit_mode == "qp" and limits:
             raise InvalidValueError(
                 f"backend {backend!r} cannot enforce limits as constraints; use "
-                f"limit_mode 'clip' or 'scale', or a QP backend from {_backends.available()}"
+                "limit_mode 'clip' or 'scale', or a QP backend from "
+                f"{[n for n in _backends.available() if n != _backends.CLOSED_FORM]}"
             )
         self.backend_name = backend
-        self.tasks = tasks
-        self.limits = list(limits)
+        self._tasks = tuple(tasks)
+        self._limits = tuple(limits)
         self.limit_mode = limit_mode
         self.fallback = fallback
         self.always_qp = bool(always_qp)
-        self._singular_tasks = None if singular_tasks is None else list(singular_tasks)
-        self._needs_prev = any(lim.uses_previous_command for lim in self.limits)
+        self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
+        self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
         self._problem: Problem | None = None
         self._skip_next = self.always_qp
@@ -129,6 +132,16 @@ class Solver:
             self._bind(model)
 
     # -- properties ---------------------------------------------------------------
+    @property
+    def tasks(self) -> tuple[Task | DiagonalTask, ...]:
+        """The tasks (fixed at construction: build a new Solver for other ones)."""
+        return self._tasks
+
+    @property
+    def limits(self) -> tuple[Limit, ...]:
+        """The limits (fixed at construction)."""
+        return self._limits
+
     @property
     def backend(self) -> str:
         """Name of the backend."""
@@ -140,15 +153,29 @@ class Solver:
         return self._schedule
 
     @property
+    def previous_command(self) -> np.ndarray | None:
+        """The command the next tick's limits read as the previous one (rad/s), or
+        None (zeros) — the last one returned. Set it when the command that was carried
+        out differs (a plant that failed to apply it: the one before)."""
+        return self._qdot_prev
+
+    @previous_command.setter
+    def previous_command(self, value: np.ndarray | None) -> None:
+        if value is not None:  # the shape is checked against the model at the next tick
+            nv = np.size(value) if self._problem is None else self._problem.nv
+            value = check_vector(value, nv, "previous_command")
+        self._qdot_prev = value
+
+    @property
     def problem(self) -> Problem | None:
         """The last tick's problem (its arrays are overwritten by the next tick)."""
         return self._problem
 
     def _bind(self, model: mujoco.MjModel) -> None:
         """Check every name and size against ``model`` (construction with a model)."""
-        for t in self.tasks:
+        for t in self._tasks:
             t.bind(model)
-        Layout(model, self.tasks, self.limits, self._singular_tasks)  # checks the lists
+        Layout(model, self._tasks, self._limits, self._singular_tasks)  # checks the lists
 
     def reset(self) -> None:
         """Forget the previous command (AccelerationLimit) and backend warm starts."""
@@ -188,9 +215,9 @@ class Solver:
         """
         P = build_problem(
             configuration,
-            self.tasks,
+            self._tasks,
             self._schedule,
-            self.limits,
+            self._limits,
             dt,
             self._qdot_prev,
             self._singular_tasks,
@@ -243,7 +270,7 @@ class Solver:
         if mode == "scale":
             y, changed = handling.scale(x, lo, hi)
             return y, Status.SCALED if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
-        if handling.inside(xs, lo, hi):
+        if handling.inside(xs, lo, hi) and not P.has_rows:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         return self._qp(P, x)
 

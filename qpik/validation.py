@@ -9,8 +9,6 @@ import numpy as np
 
 from .exceptions import InvalidValueError
 
-_add_reduce = np.add.reduce  # ndarray.sum() adds a Python wrapper per call
-
 
 def all_finite(x: np.ndarray) -> bool:
     """Whether every entry of the float array ``x`` is finite (no NaN, no ±inf).
@@ -22,7 +20,7 @@ def all_finite(x: np.ndarray) -> bool:
     ``math.isfinite(sum(x.tolist())) or all_finite(x)``: a Python sum over a handful of
     floats costs a third of a NumPy reduction, and overflows to inf without a warning.
     """
-    return math.isfinite(_add_reduce(x, axis=None)) or bool(np.isfinite(x).all())
+    return math.isfinite(np.add.reduce(x, axis=None)) or bool(np.isfinite(x).all())
 
 
 def is_real_number(value: Any) -> bool:

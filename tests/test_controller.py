@@ -155,3 +155,40 @@ def test_recorder_and_run():
             ctrl.run(bad)
     with pytest.raises(qpik.InvalidValueError, match="dt"):
         qpik.Controller(ctrl.solver, ctrl.configuration, 0.0)
+
+
+class FailingPlant(qpik.Plant):
+    """Carries out the first command, then fails (a servo that faults)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def apply(self, configuration, qdot, dt):
+        self.calls += 1
+        if self.calls > 1:
+            raise RuntimeError("servo fault")
+        configuration.integrate_inplace(qdot, dt)
+
+
+def test_a_failing_plant_or_listener_leaves_consistent_state():
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site", orientation_cost=0.0, gain=5.0)
+    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.2, 0.0, 0.0]))
+    limits = [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 10.0)]
+    ctrl = qpik.Controller(qpik.Solver([task], limits), cfg, 0.01, plant=FailingPlant())
+    first = ctrl.step()
+    np.testing.assert_array_equal(ctrl.solver.previous_command, first.qdot)
+    q = cfg.q.copy()
+    with pytest.raises(RuntimeError, match="servo fault"):
+        ctrl.step()
+    # Not carried out: the acceleration box of the next tick is still around `first`.
+    np.testing.assert_array_equal(ctrl.solver.previous_command, first.qdot)
+    np.testing.assert_array_equal(cfg.q, q)
+    assert ctrl.ticks == 1
+    # A listener that raises comes after the tick is counted.
+    ctrl.plant = qpik.KinematicPlant()
+    ctrl.listeners.append(lambda tick: 1 / 0)
+    with pytest.raises(ZeroDivisionError):
+        ctrl.step()
+    assert ctrl.ticks == 2 and not np.array_equal(cfg.q, q)

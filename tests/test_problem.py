@@ -80,18 +80,67 @@ def test_bad_input_fails_before_anything_is_written(models):
     cfg = qpik.Configuration.from_keyframe(model, "home")
     task = qpik.FrameTask(SITE["ur5e"])
     task.set_target_from_configuration(cfg)
-    P = build_problem(cfg, [task], 0.01, [], 0.01)
-    A = P.A.copy()
-    for dt in (0.0, -1.0, np.inf, "0.002", True, None):
+    tasks, limits = [task], [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 5.0)]
+    P = build_problem(cfg, tasks, 0.01, limits, 0.01)
+    sentinel = {name: np.full_like(getattr(P, name), np.nan) for name in ("A", "b", "lower")}
+    for name, value in sentinel.items():
+        getattr(P, name)[...] = value  # any write by a failed call would show
+    cases = [{"dt": dt} for dt in (0.0, -1.0, np.inf, "0.002", True, None)] + [
+        {"previous_command": prev}
+        for prev in (np.zeros(5), np.full(6, np.nan), [0.0] * 6, np.zeros(6, dtype=int))
+    ]
+    for case in cases:
+        args = {"dt": 0.01, "previous_command": None, **case}
         with pytest.raises(qpik.InvalidValueError):
-            build_problem(cfg, [task], 0.01, [], dt, out=P)
-    with pytest.raises(qpik.InvalidValueError, match="not a qpik task"):
-        build_problem(cfg, [object()], 0.01, [], 0.01)
-    with pytest.raises(qpik.InvalidValueError, match="not a qpik limit"):
-        build_problem(cfg, [task], 0.01, [object()], 0.01)
-    with pytest.raises(qpik.InvalidValueError, match="nv=7"):
-        build_problem(cfg, [task], 0.01, [qpik.VelocityLimit(models["panda"])], 0.01)
-    np.testing.assert_array_equal(P.A, A)
+            build_problem(cfg, tasks, 0.01, limits, args["dt"], args["previous_command"], out=P)
+    for bad_tasks, bad_limits, match in [
+        ([object()], limits, "not a qpik task"),
+        ([task, task], limits, "twice"),
+        (tasks, [object()], "not a qpik limit"),
+        (tasks, [qpik.VelocityLimit(models["panda"])], "nv=7"),
+    ]:
+        with pytest.raises(qpik.InvalidValueError, match=match):
+            build_problem(cfg, bad_tasks, 0.01, bad_limits, 0.01, out=P)
+    for name, value in sentinel.items():
+        np.testing.assert_array_equal(getattr(P, name), value, err_msg=name)
+
+
+def test_lists_changed_in_place_are_noticed(models):
+    """The layout cache compares the tasks and limits, not only the list objects."""
+    model = models["ur5e"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"], gain=50.0)
+    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.3, 0.0, 0.0]))
+    tasks, limits = [task], []
+    P = build_problem(cfg, tasks, 0.01, limits, 0.01)
+    assert np.all(np.isinf(P.upper))
+    limits.append(qpik.VelocityLimit(model, 0.1))
+    posture = qpik.PostureTask(model, 0.1)
+    posture.set_target_from_configuration(cfg)
+    tasks.append(posture)
+    Q = build_problem(cfg, tasks, 0.01, limits, 0.01, out=P)
+    np.testing.assert_array_equal(Q.upper, 0.1)
+    assert Q.A.shape == (12, 6) and Q is not P
+    # A Solver's lists cannot change: build a new one for other tasks or limits.
+    solver = qpik.Solver(tasks, limits)
+    assert solver.tasks == (task, posture) and isinstance(solver.limits, tuple)
+    with pytest.raises(AttributeError):
+        solver.limits.append(qpik.VelocityLimit(model, 0.2))
+
+
+def test_general_rows_are_refused_not_ignored(models):
+    model = models["ur5e"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"])
+    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.1, 0.0, 0.0]))
+    P = build_problem(cfg, [task], 0.01, [qpik.VelocityLimit(model)], 0.01)
+    assert not P.has_rows
+    P.G, P.h = np.eye(6)[:1], np.array([-0.1])  # q̇₀ ≤ −0.1: what #8's rows will look like
+    assert P.has_rows
+    for name in ("daqp", "osqp", "proxqp"):
+        chain = qpik.backends.chain.BackendChain(qpik.backends.make(name), name)
+        answer = chain.solve(P, np.zeros(6))
+        assert answer.x is None and "cannot take general rows" in answer.reason
 
 
 def test_layout_of_tasks(models):

@@ -316,7 +316,7 @@ def test_tasks_with_the_same_name_are_rejected():
     with pytest.raises(qpik.InvalidValueError, match="unique"):
         qpik.Solver([a, qpik.DampingTask(model, 0.1, name="tool")])
     c = qpik.PostureTask(model, 1e-2, name="posture")
-    assert qpik.Solver([a, c]).tasks == [a, c]
+    assert qpik.Solver([a, c]).tasks == (a, c)
     assert len(qpik.Solver([qpik.FrameTask("tcp"), qpik.FrameTask("tcp")]).tasks) == 2  # unnamed
 
 

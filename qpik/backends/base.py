@@ -80,6 +80,9 @@ class Backend(abc.ABC):
     name: str = ""
     exact: bool = True
     handles_bounds: bool = True
+    supports_rows: bool = False
+    """Whether :meth:`solve` honours the general rows ``G q̇ ≤ h``, ``E q̇ = f`` (none
+    does yet: a problem with rows is refused, not solved without them)."""
     repeatable: bool = True
     """Whether the same problems in the same order give bit-identical answers, in one
     process and across processes (proxsuite's answers move at the 1e-14 level with

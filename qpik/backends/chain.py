@@ -18,7 +18,7 @@ import numpy as np
 
 from ..optimality import box_violation, kkt_residual
 from ..problem import Problem
-from .base import Backend, BackendResult, ResultStatus
+from .base import EXACT_TOLERANCE, Backend, BackendResult, ResultStatus, failed
 
 RESCUE = "daqp"
 """The backend that retries a failed problem (exact, active set, takes a semidefinite
@@ -48,9 +48,14 @@ class Answer(NamedTuple):
 def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[float, str]:
     """``(kkt_residual, why not)`` of a backend result; ``why not`` is "" when it passes.
 
+    ``tolerance`` is the backend's; a result that says it is exact (a qpsolvers path to
+    an exact solver, say) is held to the exact tolerance.
+
     On success ``result.x`` is projected onto the box in place (it then meets the
     bounds exactly) and the residual is that of the projected point.
     """
+    if result.exact:
+        tolerance = min(tolerance, EXACT_TOLERANCE)
     x = result.x
     if result.status is ResultStatus.FAILED or x is None:
         return float("inf"), result.message or "no answer"
@@ -98,7 +103,7 @@ class BackendChain:
 
     def solve(self, problem: Problem, x0: np.ndarray) -> Answer:
         """A checked answer for ``problem`` (warm start ``x0``)."""
-        result = self.backend.solve(problem, x0)
+        result = self._solve(self.backend, problem, x0)
         residual, why = check(result, problem, self.backend.tolerance)
         if not why:
             status = result.status
@@ -108,11 +113,17 @@ class BackendChain:
         why = f"{self.name}: {why}{remedy(problem)}"
         rescuer = self._rescuer()
         rescuer.reset()  # cold: the rescue depends on this problem only
-        rescued = rescuer.solve(problem, x0)
+        rescued = self._solve(rescuer, problem, x0)
         residual, why_not = check(rescued, problem, rescuer.tolerance)
         if not why_not:
             return Answer(rescued.x, ResultStatus.OPTIMAL, RESCUE, residual, why)
         return Answer(None, ResultStatus.FAILED, self.name, residual, f"{why}; {RESCUE}: {why_not}")
+
+    @staticmethod
+    def _solve(backend: Backend, problem: Problem, x0: np.ndarray) -> BackendResult:
+        if problem.has_rows and not backend.supports_rows:
+            return failed(f"{backend.name} cannot take general rows (G, E)", backend.exact)
+        return backend.solve(problem, x0)
 
     def reset(self) -> None:
         """Forget every warm start."""

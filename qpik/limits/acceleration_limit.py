@@ -28,6 +28,7 @@ class AccelerationLimit(Limit):
     def __init__(self, model: mujoco.MjModel, limits: object):
         self.nv = model.nv
         self.limits = per_dof(model, limits, "acceleration limits")
+        self.limits.setflags(write=False)  # set at construction, like every limit's
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)

@@ -39,8 +39,8 @@ class ConfigurationLimit(Limit):
         gain = check_scalar(gain, "gain", strict=True)
         if gain > 1.0:
             raise InvalidValueError(f"gain must be in (0, 1], got {gain}")
-        self.gain = gain
-        self.margin = check_scalar(margin, "margin")
+        self.gain = gain  # read every tick
+        self._margin = check_scalar(margin, "margin")
         self.nv = model.nv
         scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         joints = [
@@ -51,8 +51,10 @@ class ConfigurationLimit(Limit):
         self.dof_indices = np.array([model.jnt_dofadr[j] for j in joints], dtype=int)
         self.qpos_indices = np.array([model.jnt_qposadr[j] for j in joints], dtype=int)
         rng = model.jnt_range[joints].reshape(-1, 2)
-        self.q_min = rng[:, 0] + self.margin
-        self.q_max = rng[:, 1] - self.margin
+        self.q_min = rng[:, 0] + self._margin
+        self.q_max = rng[:, 1] - self._margin
+        for bound in (self.q_min, self.q_max):
+            bound.setflags(write=False)
         if np.any(self.q_min > self.q_max):
             bad = [model.joint(j).name for j, ok in zip(joints, self.q_min <= self.q_max) if not ok]
             raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
@@ -65,6 +67,11 @@ class ConfigurationLimit(Limit):
             and np.array_equal(self.dof_indices, np.arange(model.nv))
             and np.array_equal(self.qpos_indices, np.arange(model.nq))
         )
+
+    @property
+    def margin(self) -> float:
+        """m, the clearance kept from each bound (fixed at construction)."""
+        return self._margin
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)

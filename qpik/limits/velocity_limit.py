@@ -35,6 +35,7 @@ class VelocityLimit(Limit):
         if limits is None:
             limits = scenes.velocity_limits(model)
         self.limits = per_dof(model, limits, "velocity limits")
+        self.limits.setflags(write=False)  # the box is built from it once
         lower, upper = -self.limits, self.limits.copy()
         for bound in (lower, upper):  # one constant box, returned every tick
             bound.setflags(write=False)

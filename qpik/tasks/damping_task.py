@@ -28,6 +28,7 @@ class DampingTask(DiagonalTask):
         self.name = None if name is None else str(name)
         self.nv = model.nv
         self.cost = check_costs(cost, model.nv, "cost")
+        self.cost.setflags(write=False)  # the problem's D is laid out from it
         self._diag = self.cost**2
 
     def bind(self, model: mujoco.MjModel) -> None:

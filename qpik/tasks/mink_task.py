@@ -27,17 +27,26 @@ class MinkTask(Task):
             and ``cost``).
         gain: K ≥ 0 in 1/s.
         name: Optional task name.
+        can_be_singular: Whether adaptive damping and the diagnostics watch it; default
+            True except for mink's ``PostureTask`` and ``DampingTask`` (J = I).
     """
 
-    can_be_singular = True
-
-    def __init__(self, task: mink.Task, gain: float = 1.0, name: str | None = None):
+    def __init__(
+        self,
+        task: mink.Task,
+        gain: float = 1.0,
+        name: str | None = None,
+        can_be_singular: bool | None = None,
+    ):
         if not (hasattr(task, "compute_error") and hasattr(task, "compute_jacobian")):
             raise InvalidValueError(
                 f"MinkTask needs a mink.Task with compute_error/compute_jacobian, got {task!r}"
             )
         super().__init__(gain, name)
         self.task = task
+        if can_be_singular is None:
+            can_be_singular = not isinstance(task, mink.PostureTask | mink.DampingTask)
+        self.can_be_singular = bool(can_be_singular)
         cost = np.atleast_1d(np.asarray(task.cost, dtype=float))
         self.dim = len(cost)
         self._cost = cost
