@@ -63,6 +63,12 @@ def _bench(args: argparse.Namespace) -> int:
     return bench.main(args)
 
 
+def _soak(args: argparse.Namespace) -> int:
+    from .experiments import soak
+
+    return soak.main(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="qpik", description="QP-based differential inverse kinematics (MuJoCo + mink)."
@@ -102,6 +108,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="per-tick time of qpik vs mink, per backend")
     add_bench(bench)
     bench.set_defaults(func=_bench)
+
+    from .experiments.soak import add_arguments as add_soak
+
+    soak = sub.add_parser(
+        "soak", help="long seeded runs checking every limit, answer and exception"
+    )
+    add_soak(soak)
+    soak.set_defaults(func=_soak)
     return parser
 
 

@@ -1,0 +1,336 @@
+"""``qpik soak``: long seeded runs that try to make a limit give way, a NaN appear, an
+exception escape, or an answer called optimal fail its check.
+
+Scenario per case (deterministic for a seed): the scene's tool follows a pose target
+that jumps every 0.2 s to a random point of a 1.2 m box in front of the arm (random
+orientation within ±0.6 rad of the start, random linear feedforward velocity up to
+0.3 m/s between jumps); the Panda also keeps a light posture task. Limits: the scene's
+speed limits, its joint ranges (``ConfigurationLimit``) and an acceleration limit of
+``ACCEL`` rad/s². dt = 2 ms, λ = 0.01. Every tick is checked:
+
+- **range**: each limited joint stays inside its range (≤ ``TOL`` outside);
+- **speed**: |q̇| ≤ the speed limit + ``TOL``;
+- **acceleration**: |q̇ − q̇_prev| ≤ a·dt + ``TOL``, except on joints where the
+  acceleration box does not meet the speed and range boxes — there those win by the
+  priority rule, and the command must sit on their nearest edge;
+- **finite**: no NaN or inf in q̇;
+- **optimal means checked**: on every QP tick, the answer's KKT residual is within the
+  tolerance of the backend that produced it (``Solution.kkt_residual``);
+- **no exception** escapes ``Controller.step``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import backends, scenes
+from ..configuration import Configuration
+from ..controller import Controller
+from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLimit
+from ..solution import Solution, Status
+from ..solver import Solver
+from ..tasks import FrameTask, PostureTask
+
+DT = 0.002
+"""Control period (s)."""
+ACCEL = 30.0
+"""Acceleration limit of every joint (rad/s²)."""
+JUMP_S = 0.2
+"""Seconds between target jumps."""
+BOX_M = 1.2
+"""Edge of the cube the targets jump in (m)."""
+TOL = 1e-9
+"""Largest limit excess counted as rounding (rad, rad/s)."""
+MODES = ("qp", "clip", "scale")
+
+
+@dataclass
+class Report:
+    """What one soak case saw; ``ok`` when nothing went wrong."""
+
+    scene: str
+    backend: str
+    mode: str
+    ticks: int = 0
+    qp_ticks: int = 0
+    rescued: int = 0
+    fallbacks: int = 0
+    inaccurate: int = 0
+    exceptions: int = 0
+    non_finite: int = 0
+    worst_range: float = 0.0
+    worst_speed: float = 0.0
+    worst_accel: float = 0.0
+    kkt_failures: int = 0
+    worst_kkt: float = 0.0
+    first_problem: str = ""
+    seconds: float = 0.0
+    counts: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def violations(self) -> int:
+        """Ticks with a limit exceeded beyond ``TOL`` (range, speed or acceleration)."""
+        return self.counts.get("violations", 0)
+
+    @property
+    def ok(self) -> bool:
+        return not (
+            self.exceptions or self.non_finite or self.violations or self.kkt_failures
+        )
+
+    def note(self, what: str) -> None:
+        if not self.first_problem:
+            self.first_problem = f"tick {self.ticks}: {what}"
+
+
+class _Targets:
+    """Seeded random pose targets with a linear feedforward between jumps."""
+
+    def __init__(self, rng: np.random.Generator, T0: np.ndarray):
+        self.rng, self.T0 = rng, T0
+        self.center = T0[:3, 3] + np.array([0.1, 0.0, 0.0])
+
+    def jump(self) -> None:
+        rng = self.rng
+        self.p = self.center + rng.uniform(-BOX_M / 2, BOX_M / 2, 3)
+        self.v = rng.uniform(-1.0, 1.0, 3) * 0.3 / np.sqrt(3.0)
+        axis = rng.normal(size=3)
+        angle = rng.uniform(-0.6, 0.6)
+        from mink import SO3
+
+        R = SO3.exp(angle * axis / np.linalg.norm(axis)).as_matrix()
+        self.R = R @ self.T0[:3, :3]
+        self.t0 = None
+
+    def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        if self.t0 is None:
+            self.t0 = t
+        T = np.eye(4)
+        T[:3, :3] = self.R
+        T[:3, 3] = self.p + self.v * (t - self.t0)
+        return T, np.r_[self.v, 0.0, 0.0, 0.0]
+
+
+def make_controller(scene: str, backend: str, mode: str) -> tuple[Controller, FrameTask]:
+    """The soak's controller for one case."""
+    model = scenes.load(scene)
+    facts = scenes.facts(scene)
+    cfg = Configuration.from_keyframe(model, facts.home_keyframe)
+    tool = FrameTask(facts.tool_frame, facts.tool_frame_type, orientation_cost=0.3, gain=10.0)
+    tasks: list = [tool]
+    if model.nv > 6:
+        posture = PostureTask(model, 1e-2, gain=1.0)
+        posture.set_target_from_configuration(cfg)
+        tasks.append(posture)
+    limits = [VelocityLimit(model), ConfigurationLimit(model), AccelerationLimit(model, ACCEL)]
+    solver = Solver(tasks, limits, damping=0.01, backend=backend, limit_mode=mode)
+    return Controller(solver, cfg, DT), tool
+
+
+def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> float:
+    """Largest |q̇ − q̇_prev| beyond a·dt on joints where the acceleration box meets
+    the higher-priority boxes (elsewhere they win by design)."""
+    lo, hi = np.full(len(prev), -np.inf), np.full(len(prev), np.inf)
+    accel = None
+    for box in sol.boxes:
+        if box.kind is BoxKind.ACCELERATION:
+            accel = box
+        else:
+            lo, hi = np.maximum(lo, box.lower), np.minimum(hi, box.upper)
+    if accel is None:
+        return 0.0
+    meets = (accel.lower <= hi) & (accel.upper >= lo)
+    step = np.abs(sol.qdot - prev) - 0.5 * (accel.upper - accel.lower)
+    return float(np.max(np.where(meets, step, 0.0), initial=0.0))
+
+
+def _excess(ctrl: Controller, sol: Solution, prev: np.ndarray) -> dict[str, float]:
+    """How far the tick's command and the new q go past each limit (0 within)."""
+    model, q = ctrl.model, ctrl.configuration.q
+    limited = model.jnt_limited.astype(bool)
+    lo, hi = model.jnt_range[limited, 0], model.jnt_range[limited, 1]
+    qpos = q[model.jnt_qposadr[limited]]
+    return {
+        "range": float(max(np.max(lo - qpos, initial=0.0), np.max(qpos - hi, initial=0.0))),
+        "speed": float(np.max(np.abs(sol.qdot) - _SPEED[id(model)], initial=0.0)),
+        "accel": _accel_excess(sol, prev, ctrl.dt),
+    }
+
+
+_SPEED: dict[int, np.ndarray] = {}
+_TOLERANCE: dict[str, float] = {}
+
+
+def _tolerance(name: str) -> float:
+    """The stated tolerance of the backend called ``name``."""
+    if name not in _TOLERANCE:
+        _TOLERANCE[name] = backends.make(name).tolerance
+    return _TOLERANCE[name]
+
+
+def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarray) -> None:
+    if not np.isfinite(sol.qdot).all():
+        report.non_finite += 1
+        report.note(f"non-finite qdot {sol.qdot.tolist()}")
+        return
+    excess = _excess(ctrl, sol, prev)
+    report.worst_range = max(report.worst_range, excess["range"])
+    report.worst_speed = max(report.worst_speed, excess["speed"])
+    report.worst_accel = max(report.worst_accel, excess["accel"])
+    over = [f"{name} limit exceeded by {v:.1e}" for name, v in excess.items() if v > TOL]
+    if over:
+        report.counts["violations"] = report.counts.get("violations", 0) + 1
+        report.note("; ".join(over))
+    if sol.kkt_residual is not None:
+        report.qp_ticks += 1
+        report.worst_kkt = max(report.worst_kkt, sol.kkt_residual)
+        if not sol.kkt_residual <= _tolerance(sol.backend):
+            report.kkt_failures += 1
+            report.note(f"{sol.backend} answer with KKT residual {sol.kkt_residual:.1e}")
+    report.rescued += sol.backend != report.backend and sol.backend != "closed_form"
+    report.fallbacks += sol.status is Status.FALLBACK
+    report.inaccurate += sol.status is Status.INACCURATE
+
+
+def run_case(
+    scene: str,
+    backend: str,
+    mode: str,
+    ticks: int,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+) -> Report:
+    """Soak one (scene, backend, limit mode) for ``ticks`` ticks; see the module docs."""
+    ctrl, tool = make_controller(scene, backend, mode)
+    _SPEED[id(ctrl.model)] = scenes.velocity_limits(ctrl.model)
+    targets = _Targets(np.random.default_rng(seed), tool_pose(ctrl, tool))
+    report = Report(scene, backend, mode)
+    jump_every = round(JUMP_S / DT)
+    prev = np.zeros(ctrl.model.nv)
+    start = time.perf_counter()
+    for k in range(ticks):
+        if k % jump_every == 0:
+            targets.jump()
+        tool.set_target(*targets.pose(ctrl.time))
+        try:
+            sol = ctrl.step()
+        except Exception as exc:  # counted, reported, and the run goes on
+            report.exceptions += 1
+            report.note(f"{type(exc).__name__}: {exc}")
+            ctrl.solver.reset()
+            prev = np.zeros(ctrl.model.nv)
+        else:
+            _check_tick(report, ctrl, sol, prev)
+            prev = sol.qdot
+        report.ticks += 1
+        if progress is not None and (k + 1) % 1000 == 0:
+            progress(1000)
+    if progress is not None:
+        progress(ticks % 1000)
+    report.seconds = time.perf_counter() - start
+    return report
+
+
+def tool_pose(ctrl: Controller, tool: FrameTask) -> np.ndarray:
+    """The tool frame's pose at the controller's configuration (4×4)."""
+    T = ctrl.configuration.get_transform_frame_to_world(tool.frame_name, tool.frame_type)
+    return T.as_matrix()
+
+
+def cases(
+    scenes_: Sequence[str], backends_: Sequence[str], modes: Sequence[str]
+) -> list[tuple[str, str, str]]:
+    """``(scene, backend, mode)`` of a soak: every backend in "qp" mode; "clip" and
+    "scale" once per scene (their command comes from the closed form, not a backend)."""
+    out = []
+    for scene in scenes_:
+        out += [(scene, b, "qp") for b in backends_ if "qp" in modes]
+        out += [(scene, "closed_form", m) for m in modes if m != "qp"]
+    return out
+
+
+def format_table(reports: Sequence[Report]) -> str:
+    """The soak summary, one row per case."""
+    head = (
+        f"{'scene':<7}{'backend':<18}{'mode':<6}{'ticks':>9}{'QP':>9}{'rescued':>8}"
+        f"{'fallb.':>7}{'inacc.':>7}{'exc.':>5}{'NaN':>5}{'range':>9}{'speed':>9}"
+        f"{'accel':>9}{'worst KKT':>11}{'s':>7}  verdict"
+    )
+    lines = [head, "-" * len(head)]
+    for r in reports:
+        verdict = "ok" if r.ok else f"FAILED ({r.first_problem})"
+        lines.append(
+            f"{r.scene:<7}{r.backend:<18}{r.mode:<6}{r.ticks:>9}{r.qp_ticks:>9}"
+            f"{r.rescued:>8}{r.fallbacks:>7}{r.inaccurate:>7}{r.exceptions:>5}"
+            f"{r.non_finite:>5}{r.worst_range:>9.1e}{r.worst_speed:>9.1e}"
+            f"{r.worst_accel:>9.1e}{r.worst_kkt:>11.1e}{r.seconds:>7.1f}  {verdict}"
+        )
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ticks", type=int, default=20000, help="ticks per case (default 2e4)")
+    p.add_argument("--scenes", nargs="+", default=["ur5e", "panda"], help="scene names")
+    p.add_argument(
+        "--backends",
+        nargs="+",
+        default=None,
+        help="QP backends (default: daqp, osqp, proxqp, quadprog, clarabel where installed)",
+    )
+    p.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+DEFAULT_BACKENDS = ("daqp", "osqp", "proxqp", "quadprog", "clarabel")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the soak; exit 1 on any violation, NaN, exception or unchecked answer."""
+    from ..exceptions import InvalidValueError, UnknownBackendError, UnknownSceneError
+
+    if args.ticks < 1:
+        raise InvalidValueError(f"--ticks must be >= 1, got {args.ticks}")
+    for scene in args.scenes:
+        if scene not in scenes.names():
+            raise UnknownSceneError("scene", scene, scenes.names())
+    have = backends.available()
+    chosen = args.backends or [b for b in DEFAULT_BACKENDS if b in have]
+    for name in chosen:
+        if name not in have or name == backends.CLOSED_FORM:
+            valid = [n for n in have if n != backends.CLOSED_FORM]
+            raise UnknownBackendError("QP backend", name, valid)
+    todo = cases(args.scenes, chosen, args.modes)
+    print(
+        f"qpik soak: {len(todo)} cases x {args.ticks} ticks, seed {args.seed}, dt {DT} s, "
+        f"targets jump every {JUMP_S} s in a {BOX_M} m box, acceleration limit {ACCEL} rad/s²"
+    )
+    reports = _run_all(todo, args.ticks, args.seed, not args.no_progress)
+    print(format_table(reports))
+    failed = [r for r in reports if not r.ok]
+    if failed:
+        print(f"FAILED: {len(failed)} of {len(reports)} cases")
+        return 1
+    print(f"all {len(reports)} cases held: 0 violations > {TOL:g}, 0 NaN, 0 exceptions")
+    return 0
+
+
+def _run_all(
+    todo: Sequence[tuple[str, str, str]], ticks: int, seed: int, progress: bool
+) -> list[Report]:
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(todo) * ticks, unit="tick", unit_scale=True, disable=not progress)
+    reports = []
+    try:
+        for scene, backend, mode in todo:
+            bar.set_description(f"{scene} {backend} {mode}")
+            reports.append(run_case(scene, backend, mode, ticks, seed, bar.update))
+    finally:
+        bar.close()
+    return reports
