@@ -8,8 +8,9 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
     damping = 0.01            # λ (task units per rad/s); default qpik.solver.DEFAULT_DAMPING
     limit_mode = "qp"         # "qp" | "clip" | "scale"; default "qp"
     dt = 0.002                # control period (s); default 0.002
-    start = "home"            # keyframe of the initial configuration; default "home"
-                              # if the model has it, else the model's qpos0
+    start = "home"            # keyframe of the initial configuration; default: a
+                              # shipped scene's home keyframe (qpik.scenes.facts),
+                              # else "home" if the model has it, else its qpos0
     fallback = "clip"         # omit to raise qpik.SolverError on a backend failure
     always_qp = false         # "qp" mode: call the backend even when not needed
     singular_tasks = ["tool"] # task names adaptive damping and diagnostics read;
@@ -27,7 +28,8 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
     type = "FrameTask"        # FrameTask | PostureTask | DampingTask
     name = "tool"             # controller.tasks["tool"]; default "<type><index>",
                               # e.g. "FrameTask0"; names must be unique
-    frame_name = "attachment_site"  # required
+    frame_name = "attachment_site"  # required (a shipped scene's tool frame:
+                              # qpik.scenes.facts(scene).tool_frame)
     frame_type = "site"       # "site" | "body" | "geom"
     position_cost = 1.0       # 1/m, a number or 3 numbers
     orientation_cost = 1.0    # 1/rad, a number or 3 numbers (0: position only)
@@ -50,17 +52,20 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
     type = "AccelerationLimit"    # limits (rad/s², required)
 
 Every mistake raises :class:`~qpik.ConfigError` whose message starts with the key
-where it is (``scene``, ``tasks[1].name``, ``damping.w0``, ``limits``,
-``backend_settings``, ...) and keeps the original reason (valid choices included).
-Nothing is built before the whole description has been read. A FrameTask starts with
-its target at the frame's current pose and a PostureTask at the start configuration.
+where it is (``scene``, ``tasks[1].name``, ``tasks[0].frame_type``, ``damping.w0``,
+``limits[0].limits``, ``backend_settings``, ...) and keeps the original reason (valid
+choices included). Nothing is built before the whole description has been checked
+(:mod:`qpik.controller_schema`); then the objects are built in the order of the file.
+A FrameTask starts with its target at the frame's current pose and a PostureTask at the
+start configuration.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -70,10 +75,16 @@ import numpy as np
 from . import backends, scenes
 from .configuration import Configuration
 from .controller import Controller
-from .damping import ConstantDamping, ManipulabilityDamping, SingularValueDamping
-from .exceptions import ConfigError, InvalidFrameError, QpikError
+from .controller_schema import Description, Entry, check, key_of
+from .damping import (
+    ConstantDamping,
+    DampingSchedule,
+    ManipulabilityDamping,
+    SingularValueDamping,
+)
+from .exceptions import ConfigError, QpikError
 from .limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
-from .solver import FALLBACKS, LIMIT_MODES, Solver
+from .solver import Solver
 from .tasks import DampingTask, FrameTask, PostureTask
 
 if sys.version_info >= (3, 11):
@@ -81,85 +92,62 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_NUM = (int, float)
-_VEC = (int, float, list)
-_TOP = {
-    "scene": (str,),
-    "backend": (str,),
-    "damping": (int, float, dict),
-    "limit_mode": (str,),
-    "dt": _NUM,
-    "start": (str,),
-    "fallback": (str,),
-    "always_qp": (bool,),
-    "singular_tasks": (list,),
-    "backend_settings": (dict,),
-    "tasks": (list,),
-    "limits": (list,),
-}
-_TASKS = {
-    "FrameTask": {
-        "frame_name": (str,),
-        "frame_type": (str,),
-        "position_cost": _VEC,
-        "orientation_cost": _VEC,
-        "gain": _NUM,
-    },
-    "PostureTask": {"cost": _VEC, "gain": _NUM, "target": (str, list)},
-    "DampingTask": {"cost": _VEC},
-}
-_LIMITS = {
-    "VelocityLimit": {"limits": (int, float, list, dict)},
-    "ConfigurationLimit": {"gain": _NUM, "margin": _NUM},
-    "AccelerationLimit": {"limits": (int, float, list, dict)},
-}
 _LIMIT_TYPES = {
     "VelocityLimit": VelocityLimit,
     "ConfigurationLimit": ConfigurationLimit,
     "AccelerationLimit": AccelerationLimit,
 }
-_DAMPING = {
-    "constant": {"lambda": _NUM},
-    "manipulability": {"lambda_max": _NUM, "w0": _NUM},
-    "sigma": {"lambda_max": _NUM, "epsilon": _NUM},
-}
-# Every key of every damping table is required: a schedule has no sensible default.
-_REQUIRED = {
-    "FrameTask": ("frame_name",),
-    "PostureTask": ("cost",),
-    "DampingTask": ("cost",),
-    "AccelerationLimit": ("limits",),
-    **{kind: tuple(schema) for kind, schema in _DAMPING.items()},
-}
+_TASK_TYPES = {"FrameTask": FrameTask, "PostureTask": PostureTask, "DampingTask": DampingTask}
 
 
-def _check(where: str, table: Mapping[str, Any], schema: Mapping[str, tuple]) -> None:
-    """Raise unless every key of ``table`` is in ``schema`` with a value of its types."""
-    for key, value in table.items():
-        if key not in schema:
-            raise ConfigError(f"unknown key '{where}{key}'; valid keys: {sorted(schema)}")
-        types = schema[key]
-        if (isinstance(value, bool) and bool not in types) or not isinstance(value, types):
-            raise ConfigError(f"key '{where}{key}' must be {_names(types)}, got {value!r}")
+def load_controller(
+    config: str | os.PathLike | Mapping[str, Any], model: mujoco.MjModel | None = None
+) -> Controller:
+    """Build model, configuration, tasks, limits and solver from a TOML file or mapping.
+
+    Args:
+        config: Path of a TOML file, or the same content as a mapping (the format is in
+            this module's docstring).
+        model: Use this model instead of loading ``scene``.
+
+    Returns:
+        A :class:`~qpik.Controller`; ``controller.tasks`` holds the tasks by name.
+
+    Raises:
+        ConfigError: unknown key, wrong type, missing required key, or a value rejected
+            by a constructor; the message starts with the key and keeps the reason.
+    """
+    cfg, base = _read(config)
+    # Every key first: nothing is built from a description with a typo.
+    desc = check(cfg, has_model=model is not None)
+    if model is None:
+        with _blamed("scene"):
+            model = _scene(desc.scene, base)
+    with _blamed("start"):
+        configuration = _start(model, desc.start)
+    tasks = {t.name: _task(t, model, configuration) for t in desc.tasks}
+    limits = _limits(desc.limits, model)
+    solver = _solver(desc, tasks, limits, model)
+    return Controller(solver, configuration, desc.dt, tasks=tasks)
 
 
-def _require(where: str, kind: str, table: Mapping[str, Any]) -> None:
-    """Raise naming the first required key of ``kind`` missing from ``table``."""
-    for key in _REQUIRED.get(kind, ()):
-        if key not in table:
-            raise ConfigError(f"key '{where}{key}' is required for {kind!r}")
+def load_solver(
+    config: str | os.PathLike | Mapping[str, Any], model: mujoco.MjModel | None = None
+) -> Solver:
+    """Only the :class:`~qpik.Solver` of :func:`load_controller` (same arguments)."""
+    return load_controller(config, model=model).solver
 
 
-def _names(types: tuple) -> str:
-    words = {
-        int: "a number",
-        float: "a number",
-        str: "a string",
-        list: "a list",
-        dict: "a table",
-        bool: "true/false",
-    }
-    return " or ".join(dict.fromkeys(words[t] for t in types))
+@contextlib.contextmanager
+def _blamed(where: str, keys: Iterable[str] = ()) -> Iterator[None]:
+    """Turn a value a constructor refuses into a ConfigError naming ``where`` — and the
+    key of ``keys`` the refusal is about, when its message says (see ``key_of``)."""
+    try:
+        yield
+    except ConfigError:
+        raise
+    except (QpikError, TypeError) as exc:  # TypeError: a value a constructor refused
+        raise ConfigError(f"{key_of(where, exc, keys)}: {exc}") from exc
 
 
 def _read(config: str | os.PathLike | Mapping[str, Any]) -> tuple[dict[str, Any], Path]:
@@ -198,194 +186,56 @@ def _scene(value: str, base: Path) -> mujoco.MjModel:
         raise ConfigError(f"key 'scene': MuJoCo cannot load {path}: {exc}") from None
 
 
-def _damping(value: Any) -> Any:
-    """A schedule from a number or a ``[damping]`` table (checked: the keys)."""
-    if not isinstance(value, dict):
-        return ConstantDamping(value)
-    kind = value.get("type")
-    if kind not in _DAMPING:
-        raise ConfigError(f"key 'damping.type' must be one of {sorted(_DAMPING)}, got {kind!r}")
-    params = {k: v for k, v in value.items() if k != "type"}
-    _check("damping.", params, _DAMPING[kind])
-    _require("damping.", kind, params)
-    if kind == "constant":
-        return ConstantDamping(params["lambda"])
-    if kind == "manipulability":
-        return ManipulabilityDamping(params["lambda_max"], params["w0"])
-    return SingularValueDamping(params["lambda_max"], params["epsilon"])
-
-
-def _item(
-    kind_table: Mapping[str, dict], where: str, item: Any, named: bool = False
-) -> tuple[str, dict]:
-    """Type and parameters of one ``[[tasks]]`` / ``[[limits]]`` table, keys checked
-    (``named``: it may have a ``name``)."""
-    if not isinstance(item, dict):
-        raise ConfigError(f"{where} must be a table, got {item!r}")
-    kind = item.get("type")
-    if kind not in kind_table:
-        raise ConfigError(f"key '{where}.type' must be one of {sorted(kind_table)}, got {kind!r}")
-    params = {k: v for k, v in item.items() if k != "type"}
-    _check(f"{where}.", params, {**kind_table[kind], "name": (str,)} if named else kind_table[kind])
-    _require(f"{where}.", kind, params)
-    return kind, params
-
-
-def _task_names(items: list) -> list[str]:
-    """Each task's name (its own, or ``"<type><index>"``); raises on a repeated one."""
-    names: list[str] = []
-    for i, item in enumerate(items):
-        name = item.get("name", f"{item['type']}{i}")
-        if not name:
-            raise ConfigError(f"key 'tasks[{i}].name' must not be empty")
-        if name in names:
-            j = names.index(name)
-            theirs = "the name" if "name" in items[j] else "the default name"
-            mine = f"tasks[{i}].name" if "name" in item else f"tasks[{i}] (default name)"
-            raise ConfigError(
-                f"key '{mine}': {name!r} is already {theirs} of tasks[{j}]; task names "
-                "must be unique"
-            )
-        names.append(name)
-    return names
-
-
-def load_controller(
-    config: str | os.PathLike | Mapping[str, Any], model: mujoco.MjModel | None = None
-) -> Controller:
-    """Build model, configuration, tasks, limits and solver from a TOML file or mapping.
-
-    Args:
-        config: Path of a TOML file, or the same content as a mapping (the format is in
-            this module's docstring).
-        model: Use this model instead of loading ``scene``.
-
-    Returns:
-        A :class:`~qpik.Controller`; ``controller.tasks`` holds the tasks by name.
-
-    Raises:
-        ConfigError: unknown key, wrong type, missing required key, or a value rejected
-            by a constructor; the message starts with the key and keeps the reason.
-    """
-    cfg, base = _read(config)
-    # Keys first, all of them: nothing is built from a description with a typo.
-    _check("", cfg, _TOP)
-    if "scene" not in cfg and model is None:
-        raise ConfigError(
-            f"key 'scene' is required (one of {scenes.names()}, or an MJCF .xml path)"
-        )
-    if "tasks" not in cfg:
-        raise ConfigError("key 'tasks' is required (a list of [[tasks]] tables)")
-    items = [_item(_TASKS, f"tasks[{i}]", it, named=True) for i, it in enumerate(cfg["tasks"])]
-    names = _task_names(cfg["tasks"])
-    limit_items = [_item(_LIMITS, f"limits[{i}]", it) for i, it in enumerate(cfg.get("limits", []))]
-    if cfg.get("limit_mode", "qp") not in LIMIT_MODES:
-        raise ConfigError(
-            f"key 'limit_mode' must be one of {list(LIMIT_MODES)}, got {cfg['limit_mode']!r}"
-        )
-    if cfg.get("fallback") not in FALLBACKS:
-        valid = [f for f in FALLBACKS if f is not None]
-        raise ConfigError(
-            f"key 'fallback' must be one of {valid} (or omitted), got {cfg['fallback']!r}"
-        )
-    backend = cfg.get("backend", "daqp")
-    if backend not in backends.available():
-        raise ConfigError(
-            f"key 'backend': unknown backend {backend!r}; valid choices: {backends.available()}"
-        )
-    dt = float(cfg.get("dt", 0.002))
-    if not np.isfinite(dt) or dt <= 0:
-        raise ConfigError(f"key 'dt' must be finite and > 0 s, got {cfg['dt']!r}")
-    for i, name in enumerate(cfg.get("singular_tasks", [])):
-        if name not in names:
-            raise ConfigError(
-                f"key 'singular_tasks[{i}]': unknown task {name!r}; valid choices: {names}"
-            )
-
-    where = "scene"
-    try:
-        if model is None:
-            model = _scene(cfg["scene"], base)
-        where = "start"
-        configuration = Configuration(model)
-        if "start" in cfg or "home" in _keys(model):
-            configuration.update_from_keyframe(cfg.get("start", "home"))
-        tasks = []
-        for i, ((kind, params), name) in enumerate(zip(items, names)):
-            where = f"tasks[{i}]"
-            tasks.append(_task(kind, params, name, model, configuration, where))
-        limits = []
-        for i, (kind, params) in enumerate(limit_items):
-            where = f"limits[{i}]"
-            limits.append(_LIMIT_TYPES[kind](model, **params))
-        if "limits" not in cfg:
-            where = "limits"
-            limits = _default_limits(model)
-        where = "damping"
-        solver_options: dict[str, Any] = {}
-        if "damping" in cfg:  # else the Solver's default λ (see DEFAULT_DAMPING)
-            solver_options["damping"] = _damping(cfg["damping"])
-        if "singular_tasks" in cfg:
-            solver_options["singular_tasks"] = [
-                tasks[names.index(n)] for n in cfg["singular_tasks"]
-            ]
-        where = "backend_settings"
-        settings = dict(cfg.get("backend_settings", {}))
-        backends.make(backend, **settings)  # the backend checks names and values
-        where = "backend"
-        solver = Solver(
-            tasks,
-            limits,
-            backend=backend,
-            limit_mode=cfg.get("limit_mode", "qp"),
-            backend_settings=settings,
-            fallback=cfg.get("fallback"),
-            always_qp=cfg.get("always_qp", False),
-            model=model,
-            **solver_options,
-        )
-    except ConfigError:
-        raise
-    except (QpikError, TypeError) as exc:  # TypeError: a value a constructor refused
-        raise ConfigError(f"{where}: {exc}") from exc
-    return Controller(solver, configuration, dt, tasks=dict(zip(names, tasks)))
+def _start(model: mujoco.MjModel, start: str | None) -> Configuration:
+    """The configuration at keyframe ``start``; omitted: the home keyframe, if any."""
+    configuration = Configuration(model)
+    if start is None:
+        try:  # a shipped scene (recognised by its MJCF model name) says which it is
+            start = scenes.facts(model).home_keyframe
+        except QpikError:
+            start = "home"
+        if start not in _keys(model):
+            return configuration  # the model's qpos0
+    configuration.update_from_keyframe(start)
+    return configuration
 
 
 def _task(
-    kind: str,
-    params: dict[str, Any],
-    name: str,
-    model: mujoco.MjModel,
-    configuration: Configuration,
-    where: str,
+    entry: Entry, model: mujoco.MjModel, configuration: Configuration
 ) -> FrameTask | PostureTask | DampingTask:
     """One task, its target at the start configuration unless the table gives one."""
-    params = {k: v for k, v in params.items() if k != "name"}
-    if kind == "FrameTask":
-        try:
-            task = FrameTask(model=model, name=name, **params)
-        except InvalidFrameError as exc:
-            raise ConfigError(f"{where}.frame_name: {exc}") from exc
-        task.set_target_from_configuration(configuration)
-        return task
-    if kind == "DampingTask":
-        return DampingTask(model, name=name, **params)
+    params = dict(entry.params)
     target = params.pop("target", None)
-    task = PostureTask(model, name=name, **params)
-    if isinstance(target, str):
+    with _blamed(entry.where, params):
+        task = _TASK_TYPES[entry.kind](model=model, name=entry.name, **params)
+    if isinstance(task, DampingTask):
+        return task
+    if target is None:
+        task.set_target_from_configuration(configuration)
+    elif isinstance(target, str):
         if target not in _keys(model):
             raise ConfigError(
-                f"{where}.target: unknown keyframe {target!r}; valid choices: {_keys(model)}"
+                f"{entry.where}.target: unknown keyframe {target!r}; valid choices: {_keys(model)}"
             )
         task.set_target(model.key_qpos[model.key(target).id])
-    elif target is not None:
+    else:
         try:
             task.set_target(np.asarray(target, dtype=float))
-        except (QpikError, ValueError) as exc:
-            raise ConfigError(f"{where}.target: {exc}") from exc
-    else:
-        task.set_target_from_configuration(configuration)
+        except (QpikError, ValueError) as exc:  # ValueError: numpy, e.g. a ragged list
+            raise ConfigError(f"{entry.where}.target: {exc}") from exc
     return task
+
+
+def _limits(entries: list[Entry] | None, model: mujoco.MjModel) -> list:
+    """The ``[[limits]]`` tables, or the defaults when they are omitted."""
+    if entries is None:
+        with _blamed("limits"):
+            return _default_limits(model)
+    limits = []
+    for entry in entries:
+        with _blamed(entry.where, entry.params):
+            limits.append(_LIMIT_TYPES[entry.kind](model, **entry.params))
+    return limits
 
 
 def _default_limits(model: mujoco.MjModel) -> list:
@@ -402,12 +252,44 @@ def _default_limits(model: mujoco.MjModel) -> list:
     return [ConfigurationLimit(model), velocity]
 
 
+def _solver(
+    desc: Description, tasks: dict[str, Any], limits: list, model: mujoco.MjModel
+) -> Solver:
+    """The Solver; the backend's settings checked by the backend itself first."""
+    options: dict[str, Any] = {}
+    if desc.damping is not None:  # else the Solver's default λ (see DEFAULT_DAMPING)
+        options["damping"] = _damping(desc.damping)
+    if desc.singular_tasks is not None:
+        options["singular_tasks"] = [tasks[n] for n in desc.singular_tasks]
+    with _blamed("backend_settings"):
+        backends.make(desc.backend, **desc.backend_settings)  # checks names and values
+    with _blamed("backend"):
+        return Solver(
+            list(tasks.values()),
+            limits,
+            backend=desc.backend,
+            limit_mode=desc.limit_mode,
+            backend_settings=desc.backend_settings,
+            fallback=desc.fallback,
+            always_qp=desc.always_qp,
+            model=model,
+            **options,
+        )
+
+
+def _damping(value: float | Entry) -> DampingSchedule:
+    """A schedule from a number or the checked ``[damping]`` table."""
+    if not isinstance(value, Entry):
+        with _blamed("damping"):
+            return ConstantDamping(value)
+    p = value.params
+    with _blamed("damping", p):
+        if value.kind == "constant":
+            return ConstantDamping(p["lambda"])
+        if value.kind == "manipulability":
+            return ManipulabilityDamping(p["lambda_max"], p["w0"])
+        return SingularValueDamping(p["lambda_max"], p["epsilon"])
+
+
 def _keys(model: mujoco.MjModel) -> list[str]:
     return [model.key(i).name for i in range(model.nkey)]
-
-
-def load_solver(
-    config: str | os.PathLike | Mapping[str, Any], model: mujoco.MjModel | None = None
-) -> Solver:
-    """Only the :class:`~qpik.Solver` of :func:`load_controller` (same arguments)."""
-    return load_controller(config, model=model).solver

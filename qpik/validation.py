@@ -68,9 +68,18 @@ def as_float_array(value: Any, name: str, what: str = "numeric") -> np.ndarray:
         raw = np.asarray(value)
     except (TypeError, ValueError):
         raise InvalidValueError(f"{name} must be {what}, got {value!r}") from None
-    if raw.dtype.kind not in "fiu":
+    # A list mixing bools with numbers converts to float silently: look inside.
+    mixed = not isinstance(value, np.ndarray) and raw.size < 10_000
+    if raw.dtype.kind not in "fiu" or (mixed and _holds_a_non_number(value)):
         raise InvalidValueError(f"{name} must be {what}, got {value!r}")
     return np.array(raw, dtype=float)
+
+
+def _holds_a_non_number(value: Any) -> bool:
+    """Whether a nested list/tuple holds anything but real numbers (bools included)."""
+    if isinstance(value, list | tuple):
+        return any(_holds_a_non_number(v) for v in value)
+    return not is_real_number(value)
 
 
 def check_vector(value: Any, size: int, name: str) -> np.ndarray:

@@ -20,6 +20,31 @@ def random_q(model, rng, shrink=0.9):
     return random_configuration(model, rng, shrink)
 
 
+@pytest.fixture
+def ur5e():
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site", model=model)
+    task.set_target_from_configuration(cfg)
+    return model, cfg, task
+
+
+def position_task_at_random(name, models, rng, gain=1.5):
+    """A random configuration of scene ``name`` (:func:`random_q`) and a position-only
+    FrameTask on its tool site with gain ``gain`` (1/s), its target 0.2 m (normal) away
+    (in the plane for the two-link arm): ``(cfg, task)``."""
+    model = models[name]
+    cfg = qpik.Configuration(model, random_q(model, rng))
+    site = SITE[name]
+    task = qpik.FrameTask(site, orientation_cost=0.0, gain=gain, model=model)
+    p = cfg.get_transform_frame_to_world(site, "site").translation()
+    target = p + rng.normal(scale=0.2, size=3)
+    if name == "two_link":
+        target[2] = 0.0
+    task.set_target(pose_matrix(target))
+    return cfg, task
+
+
 def site_pose(cfg, site):
     T = cfg.get_transform_frame_to_world(site, "site").as_matrix()
     return T

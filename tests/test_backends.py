@@ -4,7 +4,15 @@ a backend, optimality of the box QP, and names that list the valid choices."""
 import numpy as np
 import pytest
 import qpsolvers
-from conftest import SCENES, SITE, installed, kkt_residual, pose_matrix, random_q
+from conftest import (
+    SCENES,
+    SITE,
+    installed,
+    kkt_residual,
+    pose_matrix,
+    position_task_at_random,
+    random_q,
+)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -182,40 +190,23 @@ def test_kkt_residual_detects_a_wrong_answer(problems):
     assert kkt_residual(P, x + 1e-3 * (P.upper - P.lower) / 2) > 1e-6
 
 
-# -- copied from test_solver_math.py ---------------------------------------------------
+# -- every backend against the closed form where no bound binds ------------------------
 
 
-def setup(name, models, rng, gain=1.5):
-    model = models[name]
-    cfg = qpik.Configuration(model, random_q(model, rng))
-    site = SITE[name]
-    task = qpik.FrameTask(site, orientation_cost=0.0, gain=gain, model=model)
-    p = cfg.get_transform_frame_to_world(site, "site").translation()
-    target = p + rng.normal(scale=0.2, size=3)
-    if name == "two_link":
-        target[2] = 0.0
-    task.set_target(pose_matrix(target))
-    return cfg, task
-
-
-EXACT = ["daqp", "quadprog", "qpsolvers:daqp"]
-APPROX = ["osqp", "proxqp", "clarabel", "qpsolvers:osqp", "qpsolvers:proxqp"]
-
-
-@pytest.mark.parametrize("backend", installed(EXACT + APPROX))
+@pytest.mark.parametrize("backend", EXACT_QP + APPROX_QP)
 @pytest.mark.parametrize("name", SCENES)
 def test_backends_match_closed_form_without_active_limit(backend, name, models):
     rng = np.random.default_rng(13)
     # Approximate solvers agree to their tolerance; qpsolvers' generic path is given
     # tight settings (its defaults are looser).
-    tol = 1e-8 if backend in EXACT else 1e-5
+    tol = 1e-8 if backends.make(backend).exact else 1e-5
     settings = {
         "qpsolvers:osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9},
         "qpsolvers:proxqp": {"eps_abs": 1e-10},
     }.get(backend, {})
     model = models[name]
     for _ in range(8):
-        cfg, task = setup(name, models, rng)
+        cfg, task = position_task_at_random(name, models, rng)
         limits = [qpik.VelocityLimit(model, 1e3), qpik.ConfigurationLimit(model, margin=0.0)]
         ref = qpik.Solver([task], damping=0.05, backend="closed_form", limit_mode="clip").solve(
             cfg, 0.01
@@ -227,7 +218,7 @@ def test_backends_match_closed_form_without_active_limit(backend, name, models):
         np.testing.assert_allclose(sol.qdot, ref.qdot, atol=tol, rtol=0)
 
 
-# -- copied from test_closed_form_property.py (hypothesis) -----------------------------
+# -- the closed form: its DLS paths against the SVD (hypothesis) -----------------------
 
 # Entries 0 or 1e-6 ≤ |a| ≤ 10: Jacobian-like magnitudes (below ~1e-154 qpik deliberately
 # treats a singular value as zero, unlike numpy's purely relative cutoff).

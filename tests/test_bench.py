@@ -2,9 +2,14 @@
 
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
+import pytest
+from conftest import needs
 
+import qpik
+from qpik import cli
 from qpik.experiments import bench
 
 
@@ -18,23 +23,123 @@ def test_bench_smoke_and_checks():
     out = proc.stdout
     for word in ("ur5e", "panda", "daqp", "osqp", "proxqp", "speed-up", "limits held"):
         assert word in out
+    for column in ("worst KKT", "rescued qpik/qpik*"):
+        assert column in out
     assert "Polishing" not in out and "FAILED" not in out
 
 
 def test_bench_sides_follow_the_same_scenario():
     """mink and qpik run the same task on the same robot: both track the target."""
     case = bench.run_case("ur5e", "daqp", 400)["sides"]
+    facts = qpik.scenes.facts("ur5e")
     for side in case.values():
         assert np.all(side.times > 0)
         T = bench._target(side.center, side.R, 399 * bench.DT)
-        err = (
-            T[:3, 3]
-            - side.cfg.get_transform_frame_to_world("attachment_site", "site").translation()
-        )
-        assert np.linalg.norm(err) < 5e-3
+        tool = side.cfg.get_transform_frame_to_world(facts.tool_frame, facts.tool_frame_type)
+        assert np.linalg.norm(T[:3, 3] - tool.translation()) < 5e-3
     # The qpik sides time Controller.step with nothing else attached.
     for impl in ("qpik", "qpik*"):
         ctrl = case[impl].controller
         assert ctrl.ticks == 400 and ctrl.listeners == [] and ctrl.configuration is case[impl].cfg
     # qpik with and without the always-QP path agree (daqp is exact).
     np.testing.assert_allclose(case["qpik"].q, case["qpik*"].q, atol=1e-9)
+    # Every tick of qpik* is a checked QP answer; none needed a rescue.
+    assert case["qpik*"].qp_ticks == 400 and 0.0 < case["qpik*"].kkt_max < 1e-9
+    assert case["qpik"].rescued == case["qpik*"].rescued == 0
+
+
+# -- backend names ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["qpsolvers:gurobi", "closed_form", "OSQP"])
+def test_unknown_backend_is_a_cli_error_listing_the_valid_names(name, capsys):
+    assert cli.main(["bench", "--ticks", "1", "--backends", "daqp", name]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # checked before anything runs
+    assert captured.err.startswith(f"qpik: error: unknown bench backend {name!r}")
+    valid = captured.err.split("valid choices: ", 1)[1]
+    assert "'qpsolvers:osqp'" in valid and "'closed_form'" not in valid
+
+
+def test_backend_names_keep_their_order_after_the_reference():
+    with pytest.raises(qpik.UnknownBackendError) as err:
+        bench.checked_backends(["gurobi"])
+    assert "daqp" in err.value.valid and "closed_form" not in err.value.valid
+    assert bench.checked_backends(["osqp", "daqp", "osqp", "qpsolvers:osqp"]) == [
+        "daqp",
+        "osqp",
+        "qpsolvers:osqp",
+    ]
+
+
+@pytest.mark.filterwarnings("ignore:Converted matrix")
+@pytest.mark.filterwarnings("ignore:The default value of raise_error")  # osqp via mink
+def test_a_qpsolvers_name_gives_mink_the_plain_solver_name():
+    sides = bench.run_case("ur5e", "qpsolvers:osqp", 40)["sides"]
+    assert sides["mink"].mink_solver == "osqp" and sides["mink"].failures == 0
+    assert sides["qpik*"].solver.backend == "qpsolvers:osqp"
+
+
+def test_rescued_ticks_are_daqp_answers_for_a_failed_backend():
+    def sol(backend, reason="", status="optimal"):
+        return SimpleNamespace(backend=backend, reason=reason, status=status)
+
+    assert not bench.rescued(sol("closed_form"), "osqp")
+    assert not bench.rescued(sol("osqp"), "osqp")
+    assert not bench.rescued(sol("osqp", "max iterations", "inaccurate"), "osqp")
+    assert bench.rescued(sol("daqp", "osqp: not in the box"), "osqp")
+    assert not bench.rescued(sol("daqp"), "daqp")
+    assert bench.rescued(sol("daqp", "daqp: KKT residual 1e-3"), "daqp")  # a cold daqp
+
+
+# -- what --check holds ----------------------------------------------------------------
+
+
+def fake_sides(kind, q_shift=0.0, v_scale=0.0):
+    """Sides at the UR5e's home for 5 ticks; qpik's trajectory moved by ``q_shift``
+    rad and its speed at ``v_scale`` times the speed limits."""
+    model = qpik.scenes.load("ur5e")
+    home = model.key_qpos[model.key(qpik.scenes.facts("ur5e").home_keyframe).id]
+    vmax = qpik.scenes.velocity_limits(model)
+
+    def side(shift, scale):
+        return SimpleNamespace(
+            model=model,
+            kind=kind,
+            times=np.ones(5),
+            q=np.tile(home + shift, (5, 1)),
+            v=np.tile(scale * vmax, (5, 1)),
+            kkt_max=1e-12,
+            rescued=0,
+            qp_ticks=5,
+            failures=0,
+        )
+
+    ref = (np.tile(home, (5, 1)), np.tile(home, (5, 1)))
+    sides = {"mink": side(0.0, 0.0), "qpik": side(q_shift, v_scale), "qpik*": side(0.0, 0.0)}
+    return sides, ref
+
+
+@pytest.mark.parametrize(
+    "backend",
+    [
+        pytest.param("quadprog", marks=needs("quadprog"), id="exact"),
+        pytest.param("osqp", id="approximate"),
+    ],
+)
+def test_reach_trajectories_are_reported_not_checked(backend, capsys):
+    sides, ref = fake_sides("reach", q_shift=6.7e-3)
+    _, failures = bench._case_row("panda-reach", backend, sides, ref)
+    assert failures == [] and "6.7e-03" in capsys.readouterr().out
+    sides, ref = fake_sides("", q_shift=6.7e-3)
+    _, failures = bench._case_row("ur5e", backend, sides, ref)
+    assert len(failures) == 1 and "trajectory 6.7e-03 rad" in failures[0]
+
+
+@pytest.mark.parametrize("kind", ["", "reach"])
+def test_check_fails_on_any_limit_violation(kind):
+    sides, ref = fake_sides(kind, v_scale=1.0 + 1e-8)
+    _, failures = bench._case_row("ur5e", "daqp", sides, ref)
+    assert len(failures) == 1 and "qpik: limit exceeded" in failures[0]
+    sides, ref = fake_sides(kind, v_scale=1.0)
+    assert bench._case_row("ur5e", "daqp", sides, ref)[1] == []

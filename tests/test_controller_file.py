@@ -165,7 +165,7 @@ def test_damping_table_names_each_missing_key(damping, missing):
             "tasks[1].target",
         ),
         ({"limits": [{"type": "AccelerationLimit"}]}, "'limits[0].limits' is required"),
-        ({"limits": [{"type": "VelocityLimit", "limits": -1.0}]}, "limits[0]:"),
+        ({"limits": [{"type": "VelocityLimit", "limits": -1.0}]}, "limits[0].limits:"),
         ({"backend_settings": {"primal_tl": 1e-6}}, "backend_settings:"),
         ({"backend": "closed_form"}, "backend:"),  # cannot enforce "qp" limits
     ],
@@ -177,6 +177,72 @@ def test_error_names_its_key(change, key):
     assert key in message
     if "backend" not in change and "backend_settings" not in change:
         assert "backend" not in message.split(":")[0]
+
+
+POSTURE = {"type": "PostureTask", "cost": 1.0}
+VEL, ACC, POS = "VelocityLimit", "AccelerationLimit", "ConfigurationLimit"
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "reason"),
+    [
+        ({"tasks": [{**FRAME, "gain": -1}]}, "tasks[0].gain", "gain must be"),
+        ({"tasks": [{**FRAME, "position_cost": [1, 2]}]}, "tasks[0].position_cost", "shape"),
+        ({"tasks": [FRAME, {**POSTURE, "cost": -1}]}, "tasks[1].cost", ">= 0"),
+        ({"tasks": [FRAME, {**POSTURE, "gain": -1}]}, "tasks[1].gain", ">= 0"),
+        ({"tasks": [FRAME, {"type": "DampingTask", "cost": [1, 2]}]}, "tasks[1].cost", "shape"),
+        ({"limits": [{"type": VEL, "limits": {"elbow": 1}}]}, "limits[0].limits", "elbow_joint"),
+        ({"limits": [{"type": ACC, "limits": [1, 2]}]}, "limits[0].limits", "shape (6,)"),
+        ({"limits": [{"type": POS, "gain": 2.0}]}, "limits[0].gain", "(0, 1]"),
+        ({"limits": [{"type": POS, "margin": -1.0}]}, "limits[0].margin", ">= 0"),
+        ({"damping": {"type": "constant", "lambda": -1.0}}, "damping.lambda", "λ must"),
+        ({"damping": {"type": "sigma", "lambda_max": -1, "epsilon": 1}}, "damping.lambda_max", "0"),
+        ({"damping": {"type": "manipulability", "lambda_max": 1, "w0": 0}}, "damping.w0", "> 0"),
+        ({"damping": -1.0}, "damping", "λ must"),
+    ],
+)
+def test_a_value_a_constructor_refuses_names_its_key(change, key, reason):
+    with pytest.raises(qpik.ConfigError) as info:
+        _load(**change)
+    message = str(info.value)
+    assert message.startswith(f"{key}: ") and reason in message
+
+
+def test_frame_type_is_checked_against_its_valid_values():
+    with pytest.raises(qpik.ConfigError) as info:
+        _load(tasks=[{**FRAME, "frame_type": "sitee"}])
+    assert str(info.value) == (
+        "key 'tasks[0].frame_type' must be one of ['body', 'site', 'geom'], got 'sitee'"
+    )
+
+
+def test_missing_frame_name_suggests_the_scenes_tool_frame():
+    for scene in qpik.scenes.names():
+        tool = qpik.scenes.facts(scene).tool_frame
+        with pytest.raises(qpik.ConfigError) as info:
+            qpik.load_controller({"scene": scene, "tasks": [{"type": "FrameTask"}]})
+        message = str(info.value)
+        assert message.startswith("key 'tasks[0].frame_name' is required") and tool in message
+
+
+def test_nothing_is_built_before_the_damping_table_is_checked(monkeypatch):
+    """A typo in ``[damping]`` fails before the scene is loaded."""
+    from qpik import controller_file
+
+    def no_scene(*_):
+        raise AssertionError("the scene was loaded")
+
+    monkeypatch.setattr(controller_file, "_scene", no_scene)
+    with pytest.raises(qpik.ConfigError, match=r"damping\.eps"):
+        _load(damping={"type": "sigma", "lambda_max": 0.1, "eps": 0.1})
+
+
+def test_start_defaults_to_the_scenes_home_keyframe():
+    for scene in qpik.scenes.names():
+        model = qpik.scenes.load(scene)
+        home = model.key(qpik.scenes.facts(scene).home_keyframe).id
+        ctrl = qpik.load_controller({"scene": scene, "tasks": [{"type": "DampingTask", "cost": 1}]})
+        np.testing.assert_array_equal(ctrl.configuration.q, model.key_qpos[home])
 
 
 def test_limit_mode_and_fallback_typos_list_the_choices():

@@ -332,7 +332,7 @@ def test_scale_clips_joints_whose_box_excludes_zero():
         assert handling.inside(y, lo, hi)
 
 
-# -- closed loop (copied from test_behaviour.py) ---------------------------------------
+# -- closed loop -----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name", ("two_link", "ur5e", "panda"))

@@ -5,7 +5,15 @@ meets, and bad input."""
 import mujoco
 import numpy as np
 import pytest
-from conftest import FLOATING, SCENES, SITE, installed, kkt_residual, pose_matrix, random_q
+from conftest import (
+    FLOATING,
+    SCENES,
+    SITE,
+    installed,
+    kkt_residual,
+    pose_matrix,
+    position_task_at_random,
+)
 
 import qpik
 from qpik import solver as solver_module
@@ -14,15 +22,11 @@ from qpik.solver import DEFAULT_DAMPING
 
 
 def setup(name, models, rng, gain=1.5):
-    model = models[name]
-    cfg = qpik.Configuration(model, random_q(model, rng))
-    site = SITE[name]
-    task = qpik.FrameTask(site, orientation_cost=0.0, gain=gain, model=model)
+    """``position_task_at_random`` plus its Jacobian J_p and v* = K (x_d − x)."""
+    cfg, task = position_task_at_random(name, models, rng, gain)
+    model, site = models[name], SITE[name]
     p = cfg.get_transform_frame_to_world(site, "site").translation()
-    target = p + rng.normal(scale=0.2, size=3)
-    if name == "two_link":
-        target[2] = 0.0
-    task.set_target(pose_matrix(target))
+    target = task.target.translation()
     jacp = np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, cfg.data, jacp, None, model.site(site).id)
     v_star = gain * (target - p)
@@ -359,15 +363,6 @@ def test_solution_masks_and_boxes():
 
 
 # -- bad input (from test_behaviour.py) ------------------------------------------------
-
-
-@pytest.fixture
-def ur5e():
-    model = qpik.scenes.load("ur5e")
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    task = qpik.FrameTask("attachment_site", model=model)
-    task.set_target_from_configuration(cfg)
-    return model, cfg, task
 
 
 def test_bad_names_list_valid_choices(ur5e):

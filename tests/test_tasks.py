@@ -237,15 +237,6 @@ def test_frame_not_found_says_which_other_frame_type_has_the_name(models):
 # -- bad input -------------------------------------------------------------------------
 
 
-@pytest.fixture
-def ur5e():
-    model = qpik.scenes.load("ur5e")
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    task = qpik.FrameTask("attachment_site", model=model)
-    task.set_target_from_configuration(cfg)
-    return model, cfg, task
-
-
 def test_bad_targets_raise_and_change_nothing(ur5e):
     model, _cfg, task = ur5e
     before = task.target.as_matrix()

@@ -12,22 +12,31 @@ from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus, failed
 
 
+DEFAULTS: dict[str, Any] = {
+    # DAQP lets an inactive bound be violated by up to primal_tol (default 1e-6): in the
+    # soak an answer came back 1.6e-7 rad/s outside the box, which the 1e-9 check of an
+    # exact backend refuses. 1e-10 keeps its answers inside (and exact).
+    "primal_tol": 1e-10,
+}
+
+
 class DaqpBackend(Backend):
     """Persistent DAQP workspace; bounds as simple bounds; warm start from the last
-    active set (``update`` without ``sense`` keeps it). Exact (active set)."""
+    active set (``update`` without ``sense`` keeps it). Exact (active set); its
+    primal tolerance is tightened (see ``DEFAULTS``)."""
 
     name = "daqp"
     exact = True
 
     def __init__(self, **settings: Any):
-        super().__init__(**settings)
+        super().__init__(**{**DEFAULTS, **settings})
         probe = daqp.Model()
         valid = probe.settings
         for key in settings:
             if key not in valid:
                 raise UnknownNameError("daqp setting", key, valid)
         try:  # DAQP converts each value as the workspace would at setup
-            probe.settings = dict(settings)
+            probe.settings = dict(self.settings)
         except Exception as exc:
             raise InvalidValueError(
                 f"daqp rejects settings {settings}: {type(exc).__name__}: {exc}"

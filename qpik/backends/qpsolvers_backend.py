@@ -140,6 +140,7 @@ class QpsolversBackend(Backend):
         self.solver = solver
         self.name = name
         self.exact = solver not in APPROXIMATE
+        self.repeatable = solver != "proxqp"  # see ProxqpBackend
         self._sparse = solver in qpsolvers.sparse_solvers and solver not in qpsolvers.dense_solvers
         self._dry_run(settings)
 

@@ -6,21 +6,36 @@ every 0.5 s (a teleop-style step, so that the speed limits bind for a few ticks)
 2 ms. The ``panda-reach`` case holds a target 0.7 m beyond the hand, out of reach, so
 that joints run into their ranges (the range-violation column). ``ur5e``: one pose
 FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTask
-(cost 1e-2) + the same limits. Damping λ² = 1e-4 on both sides (mink's ``damping``
-is λ²). mink's gain α = 0.5 per tick is qpik's K = α/dt.
+(cost 1e-2, target the scene's home keyframe) + the same limits. Both start at the
+home keyframe (:func:`qpik.scenes.facts`). Damping λ² = 1e-4 on both sides (mink's
+``damping`` is λ²). mink's gain α = 0.5 per tick is qpik's K = α/dt.
+
+Backends are names of :func:`qpik.backends.available` except ``closed_form`` (it cannot
+hold the limits as constraints), checked before anything runs; mink gets the same
+solver by its qpsolvers name (``qpsolvers:osqp`` → ``osqp``). daqp, the reference,
+runs first.
 
 One tick = solve + ``integrate_inplace`` (qpik: ``Controller.step`` with no listeners,
-i.e. ``Solver.solve`` then the kinematic plant's ``integrate_inplace``). The
-implementations take turns in blocks of ``BLOCK`` = 20 ticks (order swapped every block,
-garbage collector off for both), so machine noise hits all alike while each runs with
-its own data warm in cache. Figures
-are medians and 95th percentiles in µs, and the ratio qpik/mink of the medians.
-``qpik`` is the default solver (the closed form when it is inside the box, the backend
-otherwise); ``qpik*`` forces the backend on every tick (``always_qp=True``). Also
-reported: the share of ticks on which the box bound (``QP %``), the worst joint-range
-and speed violations seen, and each backend's largest deviation from the daqp
-trajectory. A second table replays the QPs of the run through each backend's persistent
-native path and through qpsolvers.
+i.e. ``Solver.solve`` then the kinematic plant's ``integrate_inplace``; the timed
+region is exactly that call). The implementations take turns in blocks of ``BLOCK`` =
+20 ticks (order swapped every block, garbage collector off for both), so machine noise
+hits all alike while each runs with its own data warm in cache. Figures are medians and
+95th percentiles in µs, and the ratio qpik/mink of the medians. ``qpik`` is the default
+solver (the closed form when it is inside the box, the backend otherwise); ``qpik*``
+forces the backend on every tick (``always_qp=True``). Also reported: the share of
+ticks on which the box bound (``QP %``), the worst joint-range and speed violations
+seen, the worst checked KKT residual of qpik's QP ticks (``Solution.kkt_residual``),
+the ticks on which daqp rescued a failed answer of the chosen backend, and each
+backend's largest deviation from the daqp trajectory. A second table replays the QPs of
+the daqp run through each backend's persistent native path and through qpsolvers.
+
+What ``--check`` holds (timings never): no limit exceeded by more than ``LIMIT_TOL``;
+each replayed QP within ``EXACT_TOL`` (exact solvers) / ``APPROX_TOL`` (approximate
+ones) of daqp's answer — this per-QP replay is the gate on the answers; and the
+trajectory within the same tolerance of daqp's on the circle cases only. On the reach
+cases the trajectory deviation is reported, not checked, for every solver: at a
+stretched arm the objective is nearly flat, and differences at the level of the
+per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks.
 """
 
 from __future__ import annotations
@@ -33,10 +48,12 @@ from collections.abc import Sequence
 import mink
 import numpy as np
 
-from .. import scenes
+from .. import backends, scenes
 from ..configuration import Configuration
 from ..controller import Controller
+from ..exceptions import UnknownBackendError
 from ..limits import ConfigurationLimit, VelocityLimit
+from ..solution import Solution
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
 
@@ -46,6 +63,41 @@ ALPHA = 0.5
 LAMBDA2 = 1e-4
 BLOCK = 20
 """Ticks one side runs before the next takes over (each keeps its caches warm)."""
+REFERENCE = "daqp"
+"""The backend every trajectory and replayed QP is compared with (exact)."""
+EXACT_TOL = 1e-6
+APPROX_TOL = 1e-4
+LIMIT_TOL = 1e-9
+RATIO_TARGET = 0.40
+"""Single-tick target (issue #6): median qpik/mink with daqp, same run."""
+
+
+def checked_backends(names: Sequence[str]) -> list[str]:
+    """``names`` without repeats, the reference first.
+
+    Raises:
+        UnknownBackendError: a name not in :func:`qpik.backends.available` (or
+            ``closed_form``, which cannot hold the limits as constraints); lists the
+            valid ones.
+    """
+    valid = [n for n in backends.available() if n != backends.CLOSED_FORM]
+    for name in names:
+        if name not in valid:
+            raise UnknownBackendError("bench backend", name, valid)
+    return sorted(dict.fromkeys(names), key=lambda n: n != REFERENCE)
+
+
+def qpsolvers_name(backend: str) -> str:
+    """The solver's name in qpsolvers, as mink takes it: ``qpsolvers:osqp`` → ``osqp``."""
+    return backend.split(":", 1)[1] if backend.startswith("qpsolvers:") else backend
+
+
+def rescued(sol: Solution, backend: str) -> bool:
+    """daqp's answer was used because ``backend``'s failed its checks (for daqp itself,
+    a cold daqp's: then only ``reason`` tells)."""
+    if sol.backend == backends.CLOSED_FORM:
+        return False
+    return sol.backend != backend or (bool(sol.reason) and sol.status == "optimal")
 
 
 def _target(center: np.ndarray, R: np.ndarray, t: float, kind: str = "") -> np.ndarray:
@@ -76,54 +128,60 @@ class _Side:
         self.model = model = scenes.load(scene)
         facts = scenes.facts(scene)
         self.cfg = Configuration.from_keyframe(model, facts.home_keyframe)
-        site, site_type = facts.tool_frame, facts.tool_frame_type
-        T0 = self.cfg.get_transform_frame_to_world(site, site_type)
+        q_home = model.key_qpos[model.key(facts.home_keyframe).id]
+        frame = (facts.tool_frame, facts.tool_frame_type)
+        T0 = self.cfg.get_transform_frame_to_world(*frame)
         self.center, self.R = T0.translation(), T0.rotation().as_matrix()
-        self.impl, self.scene = impl, scene
+        self.impl, self.scene, self.backend = impl, scene, backend
         self.times = np.empty(ticks)
         self.q = np.empty((ticks, model.nq))
         self.v = np.empty((ticks, model.nv))
         self.qp_ticks = 0
-        self.failures = 0
+        self.failures = 0  # mink: NoSolutionFound
+        self.rescued = 0  # qpik: daqp rescued a failed answer of the backend
+        self.kkt_max = 0.0  # qpik: worst checked KKT residual of the QP ticks
+        posture = q_home if scene == "panda" else None
         if impl == "mink":
-            self.task = mink.FrameTask(
-                site, site_type, position_cost=1.0, orientation_cost=1.0, gain=ALPHA
-            )
-            self.tasks = [self.task]
-            if scene == "panda":
-                posture = mink.PostureTask(model, cost=1e-2)
-                posture.set_target(model.key_qpos[0])
-                self.tasks.append(posture)
-            names = [model.joint(j).name for j in range(model.njnt)]
-            vmax = scenes.velocity_limits(model)
-            self.limits = [
-                mink.ConfigurationLimit(model),
-                mink.VelocityLimit(model, dict(zip(names, vmax))),
-            ]
-            self.backend = backend
+            self._init_mink(frame, posture)
         else:
-            self.task = FrameTask(
-                site,
-                site_type,
-                position_cost=1.0,
-                orientation_cost=1.0,
-                gain=ALPHA / DT,
-                model=model,
-            )
-            tasks = [self.task]
-            if scene == "panda":
-                posture = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
-                posture.set_target(model.key_qpos[0])
-                tasks.append(posture)
-            self.solver = Solver(
-                tasks,
-                [ConfigurationLimit(model), VelocityLimit(model)],
-                damping=np.sqrt(LAMBDA2),
-                backend=backend,
-                always_qp=impl == "qpik*",
-            )
-            self.controller = Controller(self.solver, self.cfg, DT)  # no listeners
-            self.problems: list = []
+            self._init_qpik(frame, posture)
+
+    def _init_mink(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
+        model = self.model
+        self.task = mink.FrameTask(*frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA)
+        self.tasks = [self.task]
+        if posture is not None:
+            task = mink.PostureTask(model, cost=1e-2)
+            task.set_target(posture)
+            self.tasks.append(task)
+        names = [model.joint(j).name for j in range(model.njnt)]
+        vmax = scenes.velocity_limits(model)
+        self.limits = [
+            mink.ConfigurationLimit(model),
+            mink.VelocityLimit(model, dict(zip(names, vmax))),
+        ]
+        self.mink_solver = qpsolvers_name(self.backend)
+        self.mink_options = {"verbose": False} if self.mink_solver == "osqp" else {}
+
+    def _init_qpik(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
+        model = self.model
+        self.task = FrameTask(
+            *frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA / DT, model=model
+        )
+        tasks = [self.task]
+        if posture is not None:
+            task = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
+            task.set_target(posture)
+            tasks.append(task)
+        self.solver = Solver(
+            tasks,
+            [ConfigurationLimit(model), VelocityLimit(model)],
+            damping=np.sqrt(LAMBDA2),
+            backend=self.backend,
+            always_qp=self.impl == "qpik*",
+        )
+        self.controller = Controller(self.solver, self.cfg, DT)  # no listeners
+        self.problems: list = []
 
     def tick(self, k: int, record_problem: bool = False) -> None:
         T = _target(self.center, self.R, k * DT, self.kind)
@@ -136,10 +194,10 @@ class _Side:
                     cfg,
                     self.tasks,
                     DT,
-                    self.backend,
+                    self.mink_solver,
                     damping=LAMBDA2,
                     limits=self.limits,
-                    **({"verbose": False} if self.backend == "osqp" else {}),
+                    **self.mink_options,
                 )
             except mink.exceptions.NoSolutionFound:
                 self.failures += 1  # a mink user would have to stop or hold here
@@ -152,13 +210,20 @@ class _Side:
             sol = self.controller.step()  # solve + integrate_inplace
             t1 = time.perf_counter_ns()
             v = sol.qdot
-            if sol.backend != "closed_form":
-                self.qp_ticks += 1
-            if record_problem:
-                self.problems.append(self.solver.problem.copy())
+            self._record(sol, record_problem)
         self.times[k] = (t1 - t0) * 1e-3
         self.q[k] = cfg.data.qpos
         self.v[k] = v
+
+    def _record(self, sol: Solution, record_problem: bool) -> None:
+        """What a qpik tick says of its QP (outside the timed region)."""
+        if sol.backend != backends.CLOSED_FORM:
+            self.qp_ticks += 1
+        if sol.kkt_residual is not None:
+            self.kkt_max = max(self.kkt_max, sol.kkt_residual)
+        self.rescued += rescued(sol, self.backend)
+        if record_problem:
+            self.problems.append(self.solver.problem.copy())
 
 
 def run_case(case: str, backend: str, ticks: int) -> dict:
@@ -171,13 +236,12 @@ def run_case(case: str, backend: str, ticks: int) -> dict:
         for start in range(0, ticks, BLOCK):
             turn = order if (start // BLOCK) % 2 == 0 else order[::-1]
             for side in turn:
-                record = side.impl == "qpik" and backend == "daqp"
+                record = side.impl == "qpik" and backend == REFERENCE
                 for k in range(start, min(start + BLOCK, ticks)):
                     side.tick(k, record_problem=record)
     finally:
         gc.enable()
-    out = {"case": case, "backend": backend, "sides": sides}
-    return out
+    return {"case": case, "backend": backend, "sides": sides}
 
 
 def _stats(x: np.ndarray) -> tuple[float, float]:
@@ -187,11 +251,9 @@ def _stats(x: np.ndarray) -> tuple[float, float]:
 def replay(problems: Sequence, backends_: Sequence[str]) -> list[tuple[str, float, float]]:
     """Each backend on the recorded problems, interleaved with the others problem by
     problem: ``(name, median µs, max |x − x_daqp|)`` (after the box projection)."""
-    from .. import backends
-
     quiet = {"qpsolvers:osqp": {"verbose": False}}
     bes = {n: backends.make(n, **quiet.get(n, {})) for n in backends_}
-    reference = backends.make("daqp")
+    reference = backends.make(REFERENCE)
     times: dict[str, list[float]] = {n: [] for n in backends_}
     error = dict.fromkeys(backends_, 0.0)
     for i, P in enumerate(problems):
@@ -217,21 +279,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="cases: the circle scenario on a scene, or '<scene>-reach' (target out of "
         "reach: joints run into their ranges)",
     )
-    p.add_argument("--backends", nargs="+", default=["daqp", "osqp", "proxqp"])
+    p.add_argument(
+        "--backends",
+        nargs="+",
+        default=["daqp", "osqp", "proxqp"],
+        help="names of qpik.backends.available() except closed_form (mink gets the same "
+        "solver by its qpsolvers name); daqp, the reference, runs first",
+    )
     p.add_argument(
         "--check",
         action="store_true",
-        help="exit 1 if qpik exceeds a limit by > 1e-9 or a backend's trajectory leaves "
-        f"daqp's by more than {EXACT_TOL:g} rad (exact solvers) / {APPROX_TOL:g} rad "
-        "(approximate ones); timings are never checked",
+        help=f"exit 1 if qpik exceeds a limit by > {LIMIT_TOL:g}, a replayed QP of the "
+        f"daqp run is more than {EXACT_TOL:g} rad/s (exact solvers) / {APPROX_TOL:g} "
+        "rad/s (approximate ones) from daqp's answer (the gate on the answers), or a "
+        "circle case's trajectory leaves daqp's by more than the same in rad; the reach "
+        "cases' trajectory deviation is reported, not checked (a nearly flat objective "
+        "at a stretched arm lets per-QP differences drift); timings are never checked",
     )
-
-
-EXACT_TOL = 1e-6
-APPROX_TOL = 1e-4
-LIMIT_TOL = 1e-9
-RATIO_TARGET = 0.40
-"""Single-tick target (issue #6): median qpik/mink with daqp, same run."""
 
 
 def main(args: argparse.Namespace) -> int:
@@ -244,91 +308,135 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _main(args: argparse.Namespace) -> int:
+    if args.ticks < 1:
+        raise SystemExit("qpik bench: --ticks must be >= 1")
+    names = checked_backends(args.backends)
+    _print_header(args.ticks)
+    ratios, problems, failures = _case_table(args.scenes, names, args.ticks)
+    speedups: dict[str, float] = {}
+    if problems:
+        speedups, replay_failures = _replay_table(problems, names)
+        failures += replay_failures
+    print()
+    _print_targets(ratios, speedups)
+    if failures:
+        print("FAILED: " + "; ".join(failures))
+        return 1 if args.check else 0
+    print(
+        f"limits held (<= {LIMIT_TOL:g}) and answers agree with daqp's "
+        f"(<= {EXACT_TOL:g} exact, <= {APPROX_TOL:g} approximate solvers; replayed QPs, "
+        "and trajectories on the circle cases)"
+    )
+    return 0
+
+
+_HEAD = (
+    f"{'case':<12}{'backend':<16}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
+    f"{'ratio':>7}{'qpik* med/p95':>15}{'ratio*':>8}{'QP %':>6}"
+    f"{'range viol. mink/qpik/qpik*':>30}{'speed viol. mink/qpik/qpik*':>30}"
+    f"{'Δq vs daqp':>12}{'worst KKT':>11}{'rescued qpik/qpik*':>20}{'mink fails':>11}"
+)
+
+
+def _print_header(ticks: int) -> None:
     import platform
 
     import mujoco
 
-    from .. import backends
-
-    if args.ticks < 1:
-        raise SystemExit("qpik bench: --ticks must be >= 1")
     print(
         f"qpik bench: mink {_version('mink')}, mujoco {mujoco.__version__}, "
         f"{platform.python_implementation()} {platform.python_version()}, "
-        f"{platform.machine()} x{_cpus()}; {args.ticks} ticks per case, dt {DT} s"
+        f"{platform.machine()} x{_cpus()}; {ticks} ticks per case, dt {DT} s"
     )
-    head = (
-        f"{'case':<12}{'backend':<8}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
-        f"{'ratio':>7}{'qpik* med/p95':>15}{'ratio*':>8}{'QP %':>6}"
-        f"{'range viol. mink/qpik/qpik*':>30}{'speed viol. mink/qpik/qpik*':>30}"
-        f"{'Δq vs daqp':>12}{'mink fails':>11}"
-    )
-    print(head)
-    print("-" * len(head))
+    print(_HEAD)
+    print("-" * len(_HEAD))
+
+
+def _case_table(
+    cases: Sequence[str], names: Sequence[str], ticks: int
+) -> tuple[dict[tuple[str, str], float], list, list[str]]:
+    """Run and print every case × backend: ``(ratios qpik/mink, the reference run's
+    problems, failures)``."""
+    ratios: dict[tuple[str, str], float] = {}
     problems: list = []
     failures: list[str] = []
-    ratios: dict[tuple[str, str], float] = {}
-    for scene in args.scenes:
-        ref = None
-        for backend in args.backends:
-            s = run_case(scene, backend, args.ticks)["sides"]
-            m_med, m_p95 = _stats(s["mink"].times)
-            q_med, q_p95 = _stats(s["qpik"].times)
-            a_med, a_p95 = _stats(s["qpik*"].times)
-            ratios[(scene, backend)] = q_med / m_med
-            viol = {k: _limits_violation(v.model, v.q, v.v) for k, v in s.items()}
-            if backend == "daqp":
-                ref = (s["qpik"].q, s["qpik*"].q)
-                problems.extend(s["qpik"].problems)
-            dev = float("nan")
-            if ref is not None:
-                dev = max(
-                    float(np.abs(s["qpik"].q - ref[0]).max()),
-                    float(np.abs(s["qpik*"].q - ref[1]).max()),
-                )
-                exact = backends.make(backend).exact
-                # Approximate solvers are held to APPROX_TOL per QP (replay below) and
-                # on the well-conditioned circle cases; at a stretched arm the objective
-                # is nearly flat and tiny per-tick differences drift apart.
-                tol = EXACT_TOL if exact else (APPROX_TOL if "-" not in scene else np.inf)
-                if not dev <= tol:
-                    failures.append(f"{scene}/{backend}: trajectory {dev:.1e} rad from daqp's")
-            for impl in ("qpik", "qpik*"):
-                if max(viol[impl]) > LIMIT_TOL:
-                    failures.append(
-                        f"{scene}/{backend}/{impl}: limit exceeded by {max(viol[impl]):.1e}"
-                    )
-            rv = "/".join(f"{viol[k][0]:.1e}" for k in ("mink", "qpik", "qpik*"))
-            sv = "/".join(f"{viol[k][1]:.1e}" for k in ("mink", "qpik", "qpik*"))
-            print(
-                f"{scene:<12}{backend:<8}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
-                f"{q_med / m_med:>7.2f}{a_med:>7.1f}/{a_p95:<7.1f}{a_med / m_med:>8.2f}"
-                f"{100 * s['qpik'].qp_ticks / args.ticks:>6.1f}{rv:>30}{sv:>30}{dev:>12.1e}"
-                f"{s['mink'].failures:>11d}"
-            )
-    speedups = {}
-    if problems:
-        print()
-        print(
-            f"backend call only, replaying the {len(problems)} QPs of the daqp runs "
-            "(median µs; max |qdot − qdot_daqp| in rad/s after the box projection):"
-        )
-        names = [n for b in args.backends for n in (b, f"qpsolvers:{b}")]
-        rows = {n: (t, e) for n, t, e in replay(problems, names)}
-        for b in args.backends:
-            (t_n, e_n), (t_g, e_g) = rows[b], rows[f"qpsolvers:{b}"]
-            speedups[b] = t_g / t_n
-            print(
-                f"  {b:<8}{t_n:>8.1f} µs (err {e_n:.0e})   qpsolvers:{b:<8}{t_g:>8.1f} µs "
-                f"(err {e_g:.0e})   speed-up {t_g / t_n:>5.1f}x"
-            )
-            if not e_n <= (EXACT_TOL if backends.make(b).exact else APPROX_TOL):
-                failures.append(f"{b}: a replayed QP is {e_n:.1e} rad/s from daqp's answer")
+    for case in cases:
+        ref = None  # the reference's trajectories (qpik, qpik*) on this case
+        for backend in names:
+            sides = run_case(case, backend, ticks)["sides"]
+            if backend == REFERENCE:
+                ref = (sides["qpik"].q, sides["qpik*"].q)
+                problems.extend(sides["qpik"].problems)
+            ratios[(case, backend)], row_failures = _case_row(case, backend, sides, ref)
+            failures += row_failures
+    return ratios, problems, failures
+
+
+def _case_row(
+    case: str, backend: str, s: dict, ref: tuple[np.ndarray, np.ndarray] | None
+) -> tuple[float, list[str]]:
+    """Print one row; ``(ratio qpik/mink, failures)``."""
+    failures = []
+    m_med, m_p95 = _stats(s["mink"].times)
+    q_med, q_p95 = _stats(s["qpik"].times)
+    a_med, a_p95 = _stats(s["qpik*"].times)
+    viol = {k: _limits_violation(v.model, v.q, v.v) for k, v in s.items()}
+    for impl in ("qpik", "qpik*"):
+        if max(viol[impl]) > LIMIT_TOL:
+            failures.append(f"{case}/{backend}/{impl}: limit exceeded by {max(viol[impl]):.1e}")
+    dev = float("nan")
+    if ref is not None:
+        dev = max(float(np.abs(s[k].q - r).max()) for k, r in zip(("qpik", "qpik*"), ref))
+        # The reach cases are reported only (see the module docstring): the per-QP
+        # replay is the gate on the answers.
+        tol = EXACT_TOL if backends.make(backend).exact else APPROX_TOL
+        if s["qpik"].kind != "reach" and not dev <= tol:
+            failures.append(f"{case}/{backend}: trajectory {dev:.1e} rad from daqp's")
+    rv = "/".join(f"{viol[k][0]:.1e}" for k in ("mink", "qpik", "qpik*"))
+    sv = "/".join(f"{viol[k][1]:.1e}" for k in ("mink", "qpik", "qpik*"))
+    kkt = max(s["qpik"].kkt_max, s["qpik*"].kkt_max)
+    rescues = f"{s['qpik'].rescued}/{s['qpik*'].rescued}"
+    ticks = len(s["qpik"].times)
+    print(
+        f"{case:<12}{backend:<16}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
+        f"{q_med / m_med:>7.2f}{a_med:>7.1f}/{a_p95:<7.1f}{a_med / m_med:>8.2f}"
+        f"{100 * s['qpik'].qp_ticks / ticks:>6.1f}{rv:>30}{sv:>30}{dev:>12.1e}"
+        f"{kkt:>11.1e}{rescues:>20}{s['mink'].failures:>11d}"
+    )
+    return q_med / m_med, failures
+
+
+def _replay_table(problems: list, names: Sequence[str]) -> tuple[dict[str, float], list[str]]:
+    """Replay the reference run's QPs through each solver's native and qpsolvers paths;
+    print them, ``(speed-up of the persistent path, failures)``."""
     print()
-    for (scene, backend), r in ratios.items():
-        if backend == "daqp":
+    print(
+        f"backend call only, replaying the {len(problems)} QPs of the daqp runs "
+        "(median µs; max |qdot − qdot_daqp| in rad/s after the box projection):"
+    )
+    solvers = list(dict.fromkeys(qpsolvers_name(b) for b in names))
+    paths = [*solvers, *(f"qpsolvers:{b}" for b in solvers)]
+    rows = {n: (t, e) for n, t, e in replay(problems, paths)}
+    speedups, failures = {}, []
+    for b in solvers:
+        (t_n, e_n), (t_g, e_g) = rows[b], rows[f"qpsolvers:{b}"]
+        speedups[b] = t_g / t_n
+        print(
+            f"  {b:<8}{t_n:>8.1f} µs (err {e_n:.0e})   qpsolvers:{b:<8}{t_g:>8.1f} µs "
+            f"(err {e_g:.0e})   speed-up {t_g / t_n:>5.1f}x"
+        )
+    for name in names:  # the ones asked for are held to their tolerance
+        error = rows[name][1]
+        if not error <= (EXACT_TOL if backends.make(name).exact else APPROX_TOL):
+            failures.append(f"{name}: a replayed QP is {error:.1e} rad/s from daqp's answer")
+    return speedups, failures
+
+
+def _print_targets(ratios: dict[tuple[str, str], float], speedups: dict[str, float]) -> None:
+    for (case, backend), r in ratios.items():
+        if backend == REFERENCE:
             print(
-                f"target qpik/mink <= {RATIO_TARGET} with daqp on {scene}: {r:.2f} "
+                f"target qpik/mink <= {RATIO_TARGET} with daqp on {case}: {r:.2f} "
                 f"({'met' if r <= RATIO_TARGET else 'not met'})"
             )
     for name in ("osqp",):  # proxqp's target is retired: its own solve bounds it at ~4x
@@ -338,14 +446,6 @@ def _main(args: argparse.Namespace) -> int:
                 f"target persistent {name} >= 5x qpsolvers: {x:.1f}x "
                 f"({'met' if x >= 5 else 'not met'})"
             )
-    if failures:
-        print("FAILED: " + "; ".join(failures))
-        return 1 if args.check else 0
-    print(
-        f"limits held (<= {LIMIT_TOL:g}) and trajectories agree with daqp's "
-        f"(<= {EXACT_TOL:g} rad exact, <= {APPROX_TOL:g} rad approximate solvers)"
-    )
-    return 0
 
 
 def _version(dist: str) -> str:

@@ -1,0 +1,176 @@
+"""Bad input, swept: every case raises a QpikError subclass before any state changes.
+
+Numbers must be real numbers (no bools, strings, None, complex), arrays numeric (no
+strings, bools or objects, no bools hidden in lists), finite where a value is expected,
+and of the right shape."""
+
+import mink
+import numpy as np
+import pytest
+from conftest import pose_matrix
+
+import qpik
+
+BAD_NUMBERS = [np.nan, np.inf, -np.inf, "0.002", True, False, None, [0.002], 1j, object()]
+NEGATIVE = [-1.0, -1e-12]
+
+
+def bad_vectors(n):
+    """Vectors of ``n`` numbers gone wrong in every way the sweep knows."""
+    return [
+        np.full(n, np.nan),
+        np.r_[np.zeros(n - 1), np.inf],
+        np.zeros(n + 1),
+        np.zeros((n, 1)),
+        np.zeros(n).astype(str),
+        np.zeros(n, dtype=bool),
+        np.zeros(n, dtype=object),
+        [0.0] * (n - 1) + [True],
+        ["0"] * n,
+        "zeros",
+        None,
+        np.zeros(n) + 1j,
+    ]
+
+
+class World:
+    """A UR5e with a pose task, a posture task, every limit, a solver and a controller,
+    one tick in — and a snapshot of everything a failed call must not touch."""
+
+    def __init__(self):
+        model = self.model = qpik.scenes.load("ur5e")
+        self.cfg = qpik.Configuration.from_keyframe(model, "home")
+        self.tool = qpik.FrameTask("attachment_site", gain=2.0, model=model, name="tool")
+        self.tool.set_target(
+            pose_matrix(self.cfg.data.site_xpos[0] + [0.1, 0.0, 0.0]), np.full(6, 0.01)
+        )
+        self.posture = qpik.PostureTask(model, 0.1, name="posture")
+        self.posture.set_target_from_configuration(self.cfg)
+        limits = [
+            qpik.VelocityLimit(model),
+            qpik.ConfigurationLimit(model),
+            qpik.AccelerationLimit(model, 10.0),
+        ]
+        self.solver = qpik.Solver([self.tool, self.posture], limits, damping=0.01)
+        self.ctrl = qpik.Controller(self.solver, self.cfg, 0.002)
+        self.ctrl.step()
+
+    def snapshot(self):
+        P = self.solver.problem
+        return {
+            "q": self.cfg.q.copy(),
+            "tool target": self.tool.target.as_matrix().copy(),
+            "tool velocity": self.tool.target_velocity,
+            "tool gain": self.tool.gain,
+            "tool costs": (self.tool.position_cost.copy(), self.tool.orientation_cost.copy()),
+            "posture target": self.posture.target,
+            "previous command": self.solver.previous_command.copy(),
+            "problem": (P.A.copy(), P.b.copy(), P.lower.copy(), P.upper.copy()),
+            "ticks": self.ctrl.ticks,
+        }
+
+
+def calls():
+    """``(label, function of a World)`` for every bad-input case."""
+    out = []
+
+    def add(label, fn):
+        out.append(pytest.param(fn, id=label))
+
+    for v in BAD_NUMBERS + NEGATIVE + [0.0]:
+        add(f"solve dt={v!r}", lambda w, v=v: w.solver.solve(w.cfg, v))
+        add(f"integrate dt={v!r}", lambda w, v=v: w.cfg.integrate_inplace(np.zeros(6), v))
+        add(f"controller dt={v!r}", lambda w, v=v: qpik.Controller(w.solver, w.cfg, v))
+    for v in BAD_NUMBERS + NEGATIVE:
+        add(f"gain={v!r}", lambda w, v=v: setattr(w.tool, "gain", v))
+        add(f"posture gain={v!r}", lambda w, v=v: setattr(w.posture, "gain", v))
+        add(f"damping={v!r}", lambda w, v=v: qpik.Solver([w.tool], damping=v))
+        add(f"lambda_max={v!r}", lambda w, v=v: qpik.ManipulabilityDamping(v, 0.01))
+        add(f"w0={v!r}", lambda w, v=v: qpik.ManipulabilityDamping(0.05, v))
+        add(f"epsilon={v!r}", lambda w, v=v: qpik.SingularValueDamping(0.05, v))
+        if v is not np.inf and v is not None:  # inf: no limit; None: the model's
+            add(f"velocity limit={v!r}", lambda w, v=v: qpik.VelocityLimit(w.model, v))
+            add(f"acceleration limit={v!r}", lambda w, v=v: qpik.AccelerationLimit(w.model, v))
+        add(f"range gain={v!r}", lambda w, v=v: qpik.ConfigurationLimit(w.model, gain=v))
+        add(f"range margin={v!r}", lambda w, v=v: qpik.ConfigurationLimit(w.model, margin=v))
+        add(f"position cost={v!r}", lambda w, v=v: w.tool.set_position_cost(v))
+        add(f"orientation cost={v!r}", lambda w, v=v: w.tool.set_orientation_cost(v))
+        add(f"ticks={v!r}", lambda w, v=v: w.ctrl.run(v))
+    for i, v in enumerate(bad_vectors(6)):
+        add(f"integrate velocity #{i}", lambda w, v=v: w.cfg.integrate_inplace(v, 0.002))
+        if v is None:  # None means "as it is" / "resting" / "zeros" / "the model's" below
+            continue
+        add(f"update q #{i}", lambda w, v=v: w.cfg.update(v))
+        add(f"posture target #{i}", lambda w, v=v: w.posture.set_target(v))
+        add(f"feedforward #{i}", lambda w, v=v: w.tool.set_target(np.eye(4), v))
+        add(f"velocity limits #{i}", lambda w, v=v: qpik.VelocityLimit(w.model, v))
+        add(f"previous command #{i}", lambda w, v=v: setattr(w.solver, "previous_command", v))
+        add(
+            f"build_problem previous #{i}",
+            lambda w, v=v: qpik.build_problem(
+                w.cfg, w.solver.tasks, 0.01, w.solver.limits, 0.002, v, None, w.solver.problem
+            ),
+        )
+    for i, T in enumerate([*bad_vectors(16)[:3], np.eye(4).astype(str), np.eye(4) * 2]):
+        add(f"target pose #{i}", lambda w, T=T: w.tool.set_target(np.reshape(T, (-1,))[:16]))
+    for label, T in [
+        ("nan pose", pose_matrix([np.nan, 0, 0])),
+        ("reflection", pose_matrix([0, 0, 0], -np.eye(3))),
+        ("bottom row", np.eye(4) + np.eye(4)[::-1] * 0.1),
+        ("string pose", np.eye(4).astype(str)),
+        ("bool pose", np.eye(4, dtype=bool)),
+        ("3x3 pose", np.eye(3)),
+        ("list with a bool", [[True, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+    ]:
+        add(label, lambda w, T=T: w.tool.set_target(T))
+    for label, kwargs in [
+        ("unknown backend", {"backend": "gurobi"}),
+        ("unknown limit mode", {"limit_mode": "saturate"}),
+        ("unknown fallback", {"fallback": "hold"}),
+        ("daqp setting typo", {"backend": "daqp", "backend_settings": {"iters": 5}}),
+        ("osqp setting typo", {"backend": "osqp", "backend_settings": {"eps": 1e-3}}),
+        ("osqp bad value", {"backend": "osqp", "backend_settings": {"max_iter": -1}}),
+        ("proxqp setting typo", {"backend": "proxqp", "backend_settings": {"eps": 1}}),
+        ("qpsolvers typo", {"backend": "qpsolvers:osqp", "backend_settings": {"eps": 1}}),
+        ("closed form with qp limits", {"backend": "closed_form"}),
+    ]:
+        add(label, lambda w, kw=kwargs: qpik.Solver([w.tool], w.solver.limits, **kw))
+    for label, fn in [
+        ("not a task", lambda w: qpik.Solver([mink.FrameTask("tcp", "site", 1.0, 1.0)])),
+        ("not a limit", lambda w: qpik.Solver([w.tool], [object()])),
+        ("same task twice", lambda w: qpik.Solver([w.tool, w.tool])),
+        ("frame type", lambda w: qpik.FrameTask("tcp", "joint")),
+        ("unknown frame", lambda w: qpik.FrameTask("tcp", model=w.model)),
+        ("unknown keyframe", lambda w: w.cfg.update_from_keyframe("rest")),
+        ("unknown joint", lambda w: qpik.VelocityLimit(w.model, {"elbow": 1.0})),
+        ("joint value", lambda w: qpik.VelocityLimit(w.model, {"elbow_joint": "1"})),
+        (
+            "other model",
+            lambda w: qpik.Solver(
+                [w.tool], [qpik.VelocityLimit(qpik.scenes.load("panda"))], model=w.model
+            ),
+        ),
+        ("unknown scene", lambda w: qpik.scenes.load("ur10")),
+    ]:
+        add(label, fn)
+    return out
+
+
+CALLS = calls()
+
+
+def test_the_sweep_is_large():
+    assert len(CALLS) >= 172
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")
+@pytest.mark.parametrize("call", CALLS)
+def test_bad_input_raises_early_and_changes_nothing(call):
+    world = World()
+    before = world.snapshot()
+    with pytest.raises(qpik.QpikError):
+        call(world)
+    after = world.snapshot()
+    for key, value in before.items():
+        np.testing.assert_equal(after[key], value, err_msg=key)
+    world.ctrl.step()  # and the world still works

@@ -1,0 +1,81 @@
+"""The soak in the suite: ≥ 2e4 seeded ticks per installed backend (1e4 on each arm),
+jumping targets with feedforward, range, speed and acceleration limits; clip and scale
+modes too. Nothing may give: 0 violations > 1e-9, 0 NaN, 0 exceptions, every answer
+within its backend's KKT tolerance. ``qpik soak --ticks 1000000`` is the long run."""
+
+import pytest
+from conftest import installed
+
+from qpik.experiments import soak
+
+TICKS = 10_000
+BACKENDS = installed(["daqp", "osqp", "proxqp", "quadprog", "clarabel"])
+
+
+def assert_held(report: soak.Report) -> None:
+    assert report.ticks == TICKS
+    assert report.exceptions == 0, report.first_problem
+    assert report.non_finite == 0, report.first_problem
+    assert report.violations == 0, report.first_problem
+    assert report.kkt_failures == 0, report.first_problem
+    assert max(report.worst_range, report.worst_speed, report.worst_accel) <= soak.TOL
+    assert report.ok
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_soak_qp(scene, backend):
+    report = soak.run_case(scene, backend, "qp", TICKS, seed=11)
+    assert_held(report)
+    assert report.qp_ticks > TICKS // 2  # the limits bind: this soaks the QP, not the closed form
+    assert report.worst_kkt <= (1e-9 if backend in ("daqp", "quadprog") else 1e-6)
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+@pytest.mark.parametrize("mode", ["clip", "scale"])
+def test_soak_clip_and_scale(scene, mode):
+    report = soak.run_case(scene, "closed_form", mode, TICKS, seed=12)
+    assert_held(report)
+    assert report.qp_ticks == 0
+
+
+def test_soak_command_fails_on_a_violation(monkeypatch, capsys):
+    """The CLI's exit code says when something gave (here: a forced violation)."""
+    from qpik import cli
+
+    monkeypatch.setattr(soak, "TOL", -1.0)  # every tick "exceeds" a negative tolerance
+    code = cli.main(
+        [
+            "soak",
+            "--ticks",
+            "50",
+            "--scenes",
+            "two_link",
+            "--backends",
+            "daqp",
+            "--modes",
+            "qp",
+            "--no-progress",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 1 and "FAILED" in out and "limit exceeded" in out
+    monkeypatch.setattr(soak, "TOL", 1e-9)
+    code = cli.main(
+        [
+            "soak",
+            "--ticks",
+            "50",
+            "--scenes",
+            "two_link",
+            "--backends",
+            "daqp",
+            "--modes",
+            "qp",
+            "clip",
+            "--no-progress",
+        ]
+    )
+    out = capsys.readouterr().out
+    assert code == 0 and "all 2 cases held" in out
+    assert cli.main(["soak", "--backends", "gurobi"]) == 2
