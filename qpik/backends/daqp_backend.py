@@ -11,7 +11,6 @@ from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus, failed
 
-
 DEFAULTS: dict[str, Any] = {
     # DAQP lets an inactive bound be violated by up to primal_tol (default 1e-6): in the
     # soak an answer came back 1.6e-7 rad/s outside the box, which the 1e-9 check of an

@@ -79,9 +79,7 @@ class Report:
 
     @property
     def ok(self) -> bool:
-        return not (
-            self.exceptions or self.non_finite or self.violations or self.kkt_failures
-        )
+        return not (self.exceptions or self.non_finite or self.violations or self.kkt_failures)
 
     def note(self, what: str) -> None:
         if not self.first_problem:
