@@ -9,6 +9,9 @@ Names:
 - ``"qpsolvers:<name>"`` — any solver qpsolvers finds installed (``quadprog``,
   ``clarabel``, also ``daqp``/``osqp``/``proxqp`` through the generic path). A plain
   name that has no native backend (e.g. ``"quadprog"``) goes through qpsolvers too.
+
+Whatever the backend, the Solver checks its answers and retries failures with DAQP
+(``qpik.backends.chain``).
 """
 
 from __future__ import annotations
@@ -38,7 +41,12 @@ def _native_available() -> list[str]:
 
 
 def available() -> list[str]:
-    """Every backend name that works on this machine."""
+    """Every backend name that works on this machine.
+
+    All of them give bit-identical results for the same inputs, in one process and
+    across processes, except ProxQP (``"proxqp"``, ``"qpsolvers:proxqp"``), whose
+    answers move at the 1e-14 level from run to run (``Backend.repeatable``).
+    """
     qps = list(qpsolvers.available_solvers)
     native = _native_available()
     plain = [s for s in qps if s not in native]
