@@ -43,39 +43,15 @@ def test_soak_command_fails_on_a_violation(monkeypatch, capsys):
     """The CLI's exit code says when something gave (here: a forced violation)."""
     from qpik import cli
 
+    def soak_cli(*modes):
+        args = ["soak", "--ticks", "50", "--scenes", "two_link", "--backends", "daqp"]
+        code = cli.main([*args, "--modes", *modes, "--no-progress"])
+        return code, capsys.readouterr().out
+
     monkeypatch.setattr(soak, "TOL", -1.0)  # every tick "exceeds" a negative tolerance
-    code = cli.main(
-        [
-            "soak",
-            "--ticks",
-            "50",
-            "--scenes",
-            "two_link",
-            "--backends",
-            "daqp",
-            "--modes",
-            "qp",
-            "--no-progress",
-        ]
-    )
-    out = capsys.readouterr().out
+    code, out = soak_cli("qp")
     assert code == 1 and "FAILED" in out and "limit exceeded" in out
     monkeypatch.setattr(soak, "TOL", 1e-9)
-    code = cli.main(
-        [
-            "soak",
-            "--ticks",
-            "50",
-            "--scenes",
-            "two_link",
-            "--backends",
-            "daqp",
-            "--modes",
-            "qp",
-            "clip",
-            "--no-progress",
-        ]
-    )
-    out = capsys.readouterr().out
+    code, out = soak_cli("qp", "clip")
     assert code == 0 and "all 2 cases held" in out
     assert cli.main(["soak", "--backends", "gurobi"]) == 2

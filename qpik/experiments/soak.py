@@ -27,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from mink import SO3
 
 from .. import backends, scenes
 from ..configuration import Configuration
@@ -99,8 +100,6 @@ class _Targets:
         self.v = rng.uniform(-1.0, 1.0, 3) * 0.3 / np.sqrt(3.0)
         axis = rng.normal(size=3)
         angle = rng.uniform(-0.6, 0.6)
-        from mink import SO3
-
         R = SO3.exp(angle * axis / np.linalg.norm(axis)).as_matrix()
         self.R = R @ self.T0[:3, :3]
         self.t0 = None
