@@ -30,9 +30,10 @@ backend's largest deviation from the daqp trajectory. A second table replays the
 the daqp run through each backend's persistent native path and through qpsolvers.
 
 What ``--check`` holds (timings never): no limit exceeded by more than ``LIMIT_TOL``;
-each replayed QP within ``EXACT_TOL`` (exact solvers) / ``APPROX_TOL`` (approximate
-ones) of daqp's answer — this per-QP replay is the gate on the answers; and the
-trajectory within the same tolerance of daqp's on the circle cases only. On the reach
+each replayed QP's answer, where it passes the Solver's checks, within ``EXACT_TOL`` of
+daqp's (exact solvers) and within a relative objective gap of ``GAP_TOL`` (all) — this
+per-QP replay is the gate on the answers; and the trajectory within ``EXACT_TOL`` /
+``APPROX_TOL`` (exact / approximate solvers) of daqp's on the circle cases only. On the reach
 cases the trajectory deviation is reported, not checked, for every solver: at a
 stretched arm the objective is nearly flat, and differences at the level of the
 per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks.
@@ -49,6 +50,7 @@ import mink
 import numpy as np
 
 from .. import backends, scenes
+from ..backends.chain import check
 from ..configuration import Configuration
 from ..controller import Controller
 from ..exceptions import UnknownBackendError
@@ -67,6 +69,8 @@ REFERENCE = "daqp"
 """The backend every trajectory and replayed QP is compared with (exact)."""
 EXACT_TOL = 1e-6
 APPROX_TOL = 1e-4
+GAP_TOL = 1e-8
+"""Largest relative objective gap to daqp's answer of an answer the Solver would use."""
 LIMIT_TOL = 1e-9
 RATIO_TARGET = 0.40
 """Single-tick target (issue #6): median qpik/mink with daqp, same run."""
@@ -248,25 +252,39 @@ def _stats(x: np.ndarray) -> tuple[float, float]:
     return float(np.median(x)), float(np.percentile(x, 95))
 
 
-def replay(problems: Sequence, backends_: Sequence[str]) -> list[tuple[str, float, float]]:
+def replay(
+    problems: Sequence, backends_: Sequence[str]
+) -> list[tuple[str, float, float, float, int]]:
     """Each backend on the recorded problems, interleaved with the others problem by
-    problem: ``(name, median µs, max |x − x_daqp|)`` (after the box projection)."""
+    problem: ``(name, median µs, max |x − x_daqp|, max objective gap, rejected)``. An
+    answer is checked as the Solver checks it (``backends.chain.check``); the error and
+    the gap ``(f(x) − f(x_daqp)) / max(1, |f(x_daqp)|)`` are those of the answers it
+    would use, ``rejected`` counts those it would hand to daqp instead. On the Panda's
+    nearly flat QPs (λ_min(H) = λ² = 1e-4) an approximate answer can sit 1e-4 rad/s
+    from daqp's along the flat direction with a gap of 1e-9: the gap is the measure."""
     quiet = {"qpsolvers:osqp": {"verbose": False}}
     bes = {n: backends.make(n, **quiet.get(n, {})) for n in backends_}
     reference = backends.make(REFERENCE)
     times: dict[str, list[float]] = {n: [] for n in backends_}
     error = dict.fromkeys(backends_, 0.0)
+    gap = dict.fromkeys(backends_, 0.0)
+    rejected = dict.fromkeys(backends_, 0)
     for i, P in enumerate(problems):
         x0 = np.zeros(P.nv)
         ref = reference.solve(P, x0).x
         order = backends_ if i % 2 == 0 else backends_[::-1]
         for n in order:
             t0 = time.perf_counter_ns()
-            x = bes[n].solve(P, x0).x
+            result = bes[n].solve(P, x0)
             times[n].append((time.perf_counter_ns() - t0) * 1e-3)
-            x = np.clip(x, P.lower, P.upper)
-            error[n] = max(error[n], float(np.abs(x - ref).max()))
-    return [(n, float(np.median(times[n])), error[n]) for n in backends_]
+            if check(result, P, bes[n].tolerance)[1]:  # refused: daqp would answer
+                rejected[n] += 1
+                bes[n].reset()
+                continue
+            error[n] = max(error[n], float(np.abs(result.x - ref).max()))
+            f_ref = P.objective(ref)
+            gap[n] = max(gap[n], (P.objective(result.x) - f_ref) / max(1.0, abs(f_ref)))
+    return [(n, float(np.median(times[n])), error[n], gap[n], rejected[n]) for n in backends_]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -323,9 +341,9 @@ def _main(args: argparse.Namespace) -> int:
         print("FAILED: " + "; ".join(failures))
         return 1 if args.check else 0
     print(
-        f"limits held (<= {LIMIT_TOL:g}) and answers agree with daqp's "
-        f"(<= {EXACT_TOL:g} exact, <= {APPROX_TOL:g} approximate solvers; replayed QPs, "
-        "and trajectories on the circle cases)"
+        f"limits held (<= {LIMIT_TOL:g}); replayed answers agree with daqp's (<= "
+        f"{EXACT_TOL:g} rad/s exact solvers, objective gap <= {GAP_TOL:g} all), and so do "
+        f"the circle cases' trajectories (<= {EXACT_TOL:g} / {APPROX_TOL:g} rad)"
     )
     return 0
 
@@ -412,29 +430,33 @@ def _replay_table(problems: list, names: Sequence[str]) -> tuple[dict[str, float
     print()
     print(
         f"backend call only, replaying the {len(problems)} QPs of the daqp runs "
-        "(median µs; max |qdot − qdot_daqp| in rad/s after the box projection):"
+        "(median µs; max |qdot − qdot_daqp| in rad/s of the answers that pass the "
+        "Solver's checks; refused ones go to daqp):"
     )
     solvers = list(dict.fromkeys(qpsolvers_name(b) for b in names))
     paths = [*solvers, *(f"qpsolvers:{b}" for b in solvers)]
-    rows = {n: (t, e) for n, t, e in replay(problems, paths)}
+    rows = {n: (t, e, g, r) for n, t, e, g, r in replay(problems, paths)}
     speedups, failures = {}, []
     for b in solvers:
-        (t_n, e_n), (t_g, e_g) = rows[b], rows[f"qpsolvers:{b}"]
+        (t_n, e_n, g_n, r_n), (t_g, e_g, g_g, r_g) = rows[b], rows[f"qpsolvers:{b}"]
         speedups[b] = t_g / t_n
         print(
-            f"  {b:<8}{t_n:>8.1f} µs (err {e_n:.0e})   qpsolvers:{b:<8}{t_g:>8.1f} µs "
-            f"(err {e_g:.0e})   speed-up {t_g / t_n:>5.1f}x"
+            f"  {b:<8}{t_n:>8.1f} µs (err {e_n:.0e}, gap {g_n:.0e}, {r_n} refused)   "
+            f"qpsolvers:{b:<8}{t_g:>8.1f} µs (err {e_g:.0e}, gap {g_g:.0e}, {r_g} refused)"
+            f"   speed-up {t_g / t_n:>5.1f}x"
         )
     for name in names:  # the ones asked for are held to their tolerance
-        error = rows[name][1]
-        if not error <= (EXACT_TOL if backends.make(name).exact else APPROX_TOL):
+        _, error, gap, _ = rows[name]
+        if backends.make(name).exact and not error <= EXACT_TOL:
             failures.append(f"{name}: a replayed QP is {error:.1e} rad/s from daqp's answer")
+        if not gap <= GAP_TOL:
+            failures.append(f"{name}: a replayed QP's objective is {gap:.1e} above daqp's")
     return speedups, failures
 
 
 def _print_targets(ratios: dict[tuple[str, str], float], speedups: dict[str, float]) -> None:
     for (case, backend), r in ratios.items():
-        if backend == REFERENCE:
+        if backend == REFERENCE and "-" not in case:  # the target is the circle cases
             print(
                 f"target qpik/mink <= {RATIO_TARGET} with daqp on {case}: {r:.2f} "
                 f"({'met' if r <= RATIO_TARGET else 'not met'})"
