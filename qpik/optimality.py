@@ -16,10 +16,17 @@ one fixed-point condition, the projected gradient:
 
     r(x) = \| x - \Pi_{[l,u]}(x - g) \|_\infty = 0 .
 
-:func:`kkt_residual` reports :math:`r` relative to the size of the problem's data,
-:math:`r / \max(1, \|c\|_\infty)`, so one tolerance serves targets near and far.
-Per joint, :math:`r_i = \min(|g_i|, \text{distance to the bound the gradient points
+:func:`kkt_residual` reports :math:`r` relative to the size of the terms that make up
+the gradient, :math:`r / \max(\|Hx\|_\infty, \|c\|_\infty, \epsilon)` (as OSQP scales
+its dual residual): rounding in :math:`Hx` is then measured against :math:`Hx`, so a
+heavily weighted task at rest passes, and a tiny problem is not excused by a floor of
+1. Per joint, :math:`r_i = \min(|g_i|, \text{distance to the bound the gradient points
 at})`: no active-set guess and no tolerance for "on a bound" is needed.
+
+The residual bounds the distance to the optimum only up to the conditioning of H:
+along a direction where H is nearly flat (a redundant arm's null space, weighted only
+by λ²), an answer can sit :math:`\approx r \cdot \text{scale} / \lambda_{\min}(H)` away
+with the objective all but equal.
 """
 
 from __future__ import annotations
@@ -28,31 +35,37 @@ import numpy as np
 
 from .problem import Problem
 
+SCALE_FLOOR = 1e-12
+"""ε of the relative residual (task units²/(rad/s)): below it the problem is zero."""
+
 
 def box_violation(problem: Problem, x: np.ndarray) -> float:
-    """Largest amount by which ``x`` leaves the box (rad/s; 0 inside)."""
-    return max(
-        float(np.max(problem.lower - x, initial=0.0)),
-        float(np.max(x - problem.upper, initial=0.0)),
+    """Largest amount by which ``x`` leaves the box (rad/s; 0 inside, inf for NaN)."""
+    worst = max(
+        float(np.maximum.reduce(problem.lower - x, initial=0.0)),
+        float(np.maximum.reduce(x - problem.upper, initial=0.0)),
     )
-
-
-def gradient_at(problem: Problem, x: np.ndarray) -> np.ndarray:
-    r""":math:`g = A^T(Ax - b) + Dx`, the objective's gradient at ``x`` (two products,
-    no Hessian)."""
-    return (problem.A @ x - problem.b) @ problem.A + problem.diag * x
+    return worst if worst == worst else float("inf")  # NaN compares unequal
 
 
 def kkt_residual(problem: Problem, x: np.ndarray) -> float:
-    r"""Relative projected-gradient residual :math:`\|x - \Pi(x - g)\|_\infty /
-    \max(1, \|c\|_\infty)` of ``x`` (0 at the optimum; see the module docstring).
-
-    ``x`` is taken as it is; a point outside the box is first measured by
-    :func:`box_violation`. A non-finite ``x`` or problem gives ``inf``.
-    """
-    g = gradient_at(problem, x)
-    step = np.minimum(np.maximum(x - g, problem.lower), problem.upper)
-    r = float(np.max(np.abs(x - step), initial=0.0))
-    scale = max(1.0, float(np.max(np.abs(problem.b @ problem.A), initial=0.0)))
+    r"""Relative projected-gradient residual of ``x`` (0 at the optimum; see the module
+    docstring). ``x`` is taken as it is: measure a point outside the box with
+    :func:`box_violation` first. A non-finite ``x`` or problem gives ``inf``."""
+    A, b = problem.A, problem.b
+    Hx = (A @ x) @ A + problem.diag * x
+    c = b @ A
+    np.negative(c, out=c)
+    g = Hx + c
+    step = np.subtract(x, g, out=g)
+    np.maximum(step, problem.lower, out=step)
+    np.minimum(step, problem.upper, out=step)
+    np.subtract(x, step, out=step)
+    r = float(np.maximum.reduce(np.abs(step, out=step), initial=0.0))
+    scale = max(
+        float(np.maximum.reduce(np.abs(Hx, out=Hx), initial=0.0)),
+        float(np.maximum.reduce(np.abs(c, out=c), initial=0.0)),
+        SCALE_FLOOR,
+    )
     residual = r / scale
     return residual if np.isfinite(residual) else float("inf")

@@ -313,5 +313,19 @@ def build_problem(
     prev = layout.zeros if previous_command is None else previous_command
     boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
     intersect(boxes, P.lower, P.upper)
+    # A NaN bound would pass every comparison unnoticed; a lower +inf / upper −inf
+    # sums to NaN with a legitimate ∓inf, so the sums catch both (floats: cheap).
+    if math.isnan(sum(P.lower.tolist())) or math.isnan(sum(P.upper.tolist())):
+        _raise_bad_box(boxes, layout.limits)
     P.boxes = boxes
     return P
+
+
+def _raise_bad_box(boxes: Sequence[Box], limits: Sequence[Limit]) -> None:
+    for box, limit in zip(boxes, limits):
+        if np.isnan(box.lower).any() or np.isnan(box.upper).any() or np.any(box.lower > box.upper):
+            raise InvalidValueError(
+                f"{type(limit).__name__} returned a box with NaN or crossed bounds: "
+                f"lower {box.lower.tolist()}, upper {box.upper.tolist()}"
+            )
+    raise InvalidValueError("the limits' boxes give a NaN or infinite-wrong-way bound")

@@ -122,7 +122,9 @@ class Solver:
         self._limits = tuple(limits)
         self.limit_mode = limit_mode
         self.fallback = fallback
-        self.always_qp = bool(always_qp)
+        if not isinstance(always_qp, bool):
+            raise InvalidValueError(f"always_qp must be True or False, got {always_qp!r}")
+        self.always_qp = always_qp
         self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
@@ -278,11 +280,11 @@ class Solver:
         """The checked answer of the backend chain; or the fallback."""
         prev = np.zeros(P.nv) if self._qdot_prev is None else self._qdot_prev
         answer = self._chain.solve(P, prev)
-        self._kkt = answer.kkt_residual
         x = answer.x
-        if x is None:
+        if x is None:  # no checked answer: no residual to report either
             self._skip_next = self.always_qp
             return self._fallback(P, x_closed, answer.reason)
+        self._kkt = answer.kkt_residual
         binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL)
         self._skip_next = self._skip_closed_form_next(binding)
         if answer.status is ResultStatus.INACCURATE:

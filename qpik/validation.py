@@ -79,6 +79,8 @@ def _holds_a_non_number(value: Any) -> bool:
     """Whether a nested list/tuple holds anything but real numbers (bools included)."""
     if isinstance(value, list | tuple):
         return any(_holds_a_non_number(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind not in "fiu"
     return not is_real_number(value)
 
 

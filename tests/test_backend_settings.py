@@ -10,6 +10,7 @@ import qpik
 from qpik import backends
 from qpik.backends import osqp_backend, qpsolvers_backend
 from qpik.backends.base import ResultStatus
+from qpik.backends.qpsolvers_backend import QpsolversBackend
 
 # A bogus setting, and one real setting to show in the list, per backend name.
 TYPOS = {
@@ -143,9 +144,12 @@ def test_stopped_early_is_inaccurate_or_failed_never_optimal():
     problem = _problems(1, seed=3)[0]
     ref = backends.make("daqp").solve(problem, np.zeros(problem.nv)).x
     tight = {"eps_abs": 1e-16, "eps_rel": 1e-16, "check_termination": 1}
+    # Built directly: make() refuses settings that fail its test QP (max_iter=1 does).
+    with pytest.raises(qpik.InvalidValueError, match="test QP"):
+        backends.make("qpsolvers:osqp", max_iter=1, **tight)
     with pytest.warns(UserWarning, match="OSQP exited"):  # qpsolvers' own words
-        close = backends.make("qpsolvers:osqp", max_iter=200, **tight).solve(problem, ref * 0)
-        far = backends.make("qpsolvers:osqp", max_iter=1, **tight).solve(problem, ref * 0)
+        close = QpsolversBackend("osqp", max_iter=200, **tight).solve(problem, ref * 0)
+        far = QpsolversBackend("osqp", max_iter=1, **tight).solve(problem, ref * 0)
     assert close.status == ResultStatus.INACCURATE and "stopped early" in close.message
     assert check(close, problem, APPROXIMATE_TOLERANCE)[1] == ""
     np.testing.assert_allclose(close.x, ref, atol=1e-6)

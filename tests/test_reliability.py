@@ -87,7 +87,9 @@ def test_a_lying_backend_is_caught_and_rescued(liar, lie):
 def test_when_the_rescue_fails_too_nothing_bad_enters_the_state(liar, monkeypatch):
     _model, cfg, task, limits = reaching_panda()
     nan = Liar(LIES["nan"])
-    monkeypatch.setattr(qpik.backends.chain.BackendChain, "_rescuer", lambda self: nan)
+    monkeypatch.setattr(
+        qpik.backends.chain.BackendChain, "_rescuer", lambda self, proximal=False: nan
+    )
     solver = qpik.Solver([task], limits, backend="liar:nan")
     with pytest.raises(qpik.SolverError, match="daqp: a non-finite"):
         solver.solve(cfg, 0.002)  # the acceleration box binds at once: a QP tick

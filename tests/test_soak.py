@@ -8,8 +8,10 @@ from conftest import installed
 
 from qpik.experiments import soak
 
-TICKS = 10_000
+TICKS = 5_000
+"""Per (arm, scenario): 2e4 ticks per backend over both arms and both scenarios."""
 BACKENDS = installed(["daqp", "osqp", "proxqp", "quadprog", "clarabel"])
+EXACT = ("daqp", "quadprog")
 
 
 def assert_held(report: soak.Report) -> None:
@@ -18,25 +20,34 @@ def assert_held(report: soak.Report) -> None:
     assert report.non_finite == 0, report.first_problem
     assert report.violations == 0, report.first_problem
     assert report.kkt_failures == 0, report.first_problem
+    assert report.counts.get("gap_failures", 0) == 0, report.first_problem
     assert max(report.worst_range, report.worst_speed, report.worst_accel) <= soak.TOL
     assert report.ok
 
 
+@pytest.mark.parametrize("scenario", soak.SCENARIOS)
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_soak_qp(scene, backend):
-    report = soak.run_case(scene, backend, "qp", TICKS, seed=11)
+def test_soak_qp(scene, backend, scenario):
+    report = soak.run_case(scene, backend, "qp", TICKS, seed=11, scenario=scenario)
     assert_held(report)
-    assert report.qp_ticks > TICKS // 2  # the limits bind: this soaks the QP, not the closed form
-    assert report.worst_kkt <= (1e-9 if backend in ("daqp", "quadprog") else 1e-6)
+    # The limits bind: this soaks the QP path, not the closed form ...
+    assert report.qp_ticks > TICKS // 2
+    # ... every answer within its backend's tolerance, checked again independently.
+    assert report.worst_kkt <= (1e-8 if backend in EXACT else 1e-6)
+    assert report.verified >= report.qp_ticks // soak.VERIFY_EVERY - 1
+    if scenario == "stretch":  # out of reach, no damping: ranges bind, accel yields
+        assert report.range_ticks > 0 and report.yields > 0
+        if backend == "quadprog" and scene == "panda":  # singular H: daqp rescues
+            assert report.rescued > TICKS // 10
 
 
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("mode", ["clip", "scale"])
 def test_soak_clip_and_scale(scene, mode):
-    report = soak.run_case(scene, "closed_form", mode, TICKS, seed=12)
-    assert_held(report)
-    assert report.qp_ticks == 0
+    report = soak.run_case(scene, "closed_form", mode, 2 * TICKS, seed=12)
+    assert report.ticks == 2 * TICKS and report.qp_ticks == 0
+    assert report.exceptions == report.non_finite == report.violations == 0, report.first_problem
 
 
 def test_soak_command_fails_on_a_violation(monkeypatch, capsys):

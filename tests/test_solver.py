@@ -138,10 +138,10 @@ def test_status_values_equal_the_old_strings():
         ("clip", "daqp", {}, "clipped", "closed_form"),
         ("scale", "daqp", {}, "scaled", "closed_form"),
         ("clip", "closed_form", {}, "clipped", "closed_form"),
-        ("qp", "osqp", {"max_iter": 1}, "optimal", "daqp"),  # osqp fails, daqp rescues
+        ("qp", "liar", {}, "optimal", "daqp"),  # a backend that fails, daqp rescues
     ],
 )
-def test_limit_modes_give_their_status(mode, backend, settings, status, used):
+def test_limit_modes_give_their_status(mode, backend, settings, status, used, failing):
     model = qpik.scenes.load("panda")
     cfg, task = far_panda_task(model)
     lim = [qpik.VelocityLimit(model, 0.2)]
@@ -153,7 +153,7 @@ def test_limit_modes_give_their_status(mode, backend, settings, status, used):
     assert sol.backend == used
     assert np.all(np.abs(sol.qdot) <= 0.2 + 1e-12) and sol.active_bounds.any()
     if used == "daqp" != backend:  # rescued: the reason says what went wrong
-        assert sol.reason.startswith("osqp: ") and sol.reason in repr(sol)
+        assert sol.reason.startswith("liar: boom") and sol.reason in repr(sol)
     else:
         assert sol.reason == ""
     # Without a binding bound every mode returns the closed form, "optimal" (after a
@@ -442,30 +442,40 @@ def test_target_not_set(ur5e):
 class Failing(qpik.backends.Backend):
     """A backend that never finds an answer (fault injection)."""
 
-    name = "failing"
+    name = "liar"
 
     def solve(self, problem, x0):
         return qpik.backends.BackendResult(None, qpik.backends.ResultStatus.FAILED, True, "boom")
 
 
-def test_backend_failure_is_rescued_then_raises_or_falls_back(ur5e, monkeypatch):
+@pytest.fixture
+def failing(monkeypatch):
+    """``backend="liar"`` makes a backend that always fails (fault injection)."""
+    real = qpik.backends.make
+    monkeypatch.setattr(
+        qpik.backends, "make", lambda name, **kw: Failing() if name == "liar" else real(name, **kw)
+    )
+
+
+def test_backend_failure_is_rescued_then_raises_or_falls_back(ur5e, failing, monkeypatch):
     model, cfg, task = ur5e
     task.set_target(pose_matrix([1.5, 0, 0]))  # far: the box binds, the QP is needed
     lim = [qpik.VelocityLimit(model, 0.1)]
-    broken = {"max_iter": 1, "polishing": False}
-    sol = qpik.Solver([task], lim, backend="osqp", backend_settings=broken).solve(cfg, 0.01)
-    assert sol.status == "optimal" and sol.backend == "daqp" and "osqp" in sol.reason
+    sol = qpik.Solver([task], lim, backend="liar").solve(cfg, 0.01)
+    assert sol.status == "optimal" and sol.backend == "daqp" and "liar: boom" in sol.reason
     # When the rescue fails too, the configured policy decides.
-    monkeypatch.setattr(qpik.backends.chain.BackendChain, "_rescuer", lambda self: Failing())
-    solver = qpik.Solver([task], lim, backend="osqp", backend_settings=broken)
+    monkeypatch.setattr(
+        qpik.backends.chain.BackendChain, "_rescuer", lambda self, proximal=False: Failing()
+    )
+    solver = qpik.Solver([task], lim, backend="liar")
     with pytest.raises(qpik.SolverError) as err:
         solver.solve(cfg, 0.01)
-    assert "osqp" in str(err.value) and "daqp: boom" in str(err.value)
+    assert "liar: boom" in str(err.value) and "daqp: boom" in str(err.value)
     assert err.value.problem is not None
-    safe = qpik.Solver([task], lim, backend="osqp", backend_settings=broken, fallback="clip")
-    sol = safe.solve(cfg, 0.01)
+    sol = qpik.Solver([task], lim, backend="liar", fallback="clip").solve(cfg, 0.01)
     assert np.all(np.isfinite(sol.qdot)) and np.all(np.abs(sol.qdot) <= 0.1 + 1e-12)
     assert sol.status == "fallback" and sol.backend == "closed_form" and "boom" in sol.reason
+    assert sol.kkt_residual is None  # no checked QP answer behind this command
 
 
 def test_edge_problems_without_rows():

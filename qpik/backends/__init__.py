@@ -20,9 +20,10 @@ import importlib
 import importlib.util
 from typing import Any
 
+import numpy as np
 import qpsolvers
 
-from ..exceptions import UnknownBackendError, UnknownNameError
+from ..exceptions import InvalidValueError, UnknownBackendError, UnknownNameError
 from .base import Backend, BackendResult, ResultStatus
 from .closed_form import ClosedFormBackend
 from .qpsolvers_backend import QpsolversBackend
@@ -56,8 +57,15 @@ def available() -> list[str]:
 def make(name: str, **settings: Any) -> Backend:
     """The backend called ``name``, with its settings checked.
 
+    Setting names are checked against what the solver takes, values by the solver
+    itself, and then the backend must solve a small test QP with an active bound to its
+    own tolerance (:func:`test_qp`): settings that leave it unable to (``max_iter=1``,
+    a bool where a number belongs, ...) fail here, not as a silent rescue on every tick.
+
     Raises:
         UnknownBackendError: unknown or not installed; lists the available names.
+        UnknownNameError: a setting the backend does not take; lists the valid ones.
+        InvalidValueError: a setting value it rejects, or fails the test QP with.
     """
     if not isinstance(name, str) or name not in available():
         raise UnknownBackendError("backend", name, available())
@@ -67,9 +75,60 @@ def make(name: str, **settings: Any) -> Backend:
         return ClosedFormBackend()
     if name in _NATIVE:
         _, module, cls = _NATIVE[name]
-        return getattr(importlib.import_module(module), cls)(**settings)
-    solver = name.split(":", 1)[1] if name.startswith("qpsolvers:") else name
-    return QpsolversBackend(solver, **settings)
+        backend = getattr(importlib.import_module(module), cls)(**settings)
+    else:
+        solver = name.split(":", 1)[1] if name.startswith("qpsolvers:") else name
+        backend = QpsolversBackend(solver, **settings)
+    for key, value in settings.items():  # names are checked: now bools for numbers
+        if isinstance(value, bool) and key not in _BOOL_SETTINGS:
+            raise InvalidValueError(f"{name} setting {key!r} must be a number, got {value!r}")
+    if settings:
+        test_qp(backend, name)
+    return backend
+
+
+_BOOL_SETTINGS = {
+    "verbose",
+    "polishing",
+    "warm_starting",
+    "adaptive_rho",
+    "check_duality_gap",
+    "compute_preconditioner",
+    "compute_timings",
+    "update_preconditioner",
+    "primal_infeasibility_solving",
+    "raise_error",
+    "factorized",
+    "presolve_enable",
+    "equilibrate_enable",
+    "direct_kkt_solver",
+    "iterative_refinement_enable",
+    "static_regularization_enable",
+    "dynamic_regularization_enable",
+    "chordal_decomposition_enable",
+}
+"""Settings that are True/False (osqp, proxqp, quadprog, clarabel); any other setting
+given a bool is refused (``float(True)`` would pass as 1)."""
+
+
+def test_qp(backend: Backend, name: str) -> None:
+    """Solve min ½‖x − (2, 0.5)‖² + ½·1e-4‖x‖² on [−1, 1]² (x₀ ends on its bound)
+    and check the answer as the Solver would; raise if the backend cannot."""
+    from ..problem import Problem
+    from .chain import check
+
+    P = Problem(2, 2)
+    P.A[...] = np.eye(2)
+    P.b[...] = (2.0, 0.5)
+    P.diag[...] = 1e-4
+    P.lower[...], P.upper[...] = -1.0, 1.0
+    result = backend.solve(P, np.zeros(2))
+    _, why = check(result, P, backend.tolerance)
+    backend.reset()
+    if why:
+        raise InvalidValueError(
+            f"backend {name!r} with settings {backend.settings} fails a 2-joint test QP: {why}"
+        )
 
 
 __all__ = [

@@ -13,9 +13,10 @@ from ..problem import Problem
 BIG = 1e20
 """Stand-in for an infinite bound, for solvers that want finite numbers."""
 
-EXACT_TOLERANCE = 1e-9
+EXACT_TOLERANCE = 1e-8
 """Box violation (rad/s) and relative KKT residual (``qpik.optimality``) an exact
-backend's answer must meet (measured: ≤ 3e-12 on the soak's QPs)."""
+backend's answer must meet (measured on the soak's QPs: ≤ 3e-12 with damping, ≤ 1e-9
+with λ = 0 on the redundant Panda, where H is singular)."""
 APPROXIMATE_TOLERANCE = 1e-6
 """The same for first-order and interior-point backends at qpik's default settings
 (measured: osqp ≤ 4e-9, proxqp ≤ 3e-8, clarabel ≤ 8e-7)."""

@@ -4,10 +4,13 @@
 the box to the backend's :attr:`~qpik.backends.Backend.tolerance` (then projected
 onto it exactly), and optimal to the same tolerance by the KKT residual of
 :mod:`qpik.optimality`. When the backend fails — an error, an iteration limit, a
-precondition it cannot meet (quadprog: a positive definite H, boxes of non-zero
-width) or a failed check — the same problem goes to an exact active-set solver, DAQP,
-started cold, and its answer is checked the same way. Only when both fail does the
-chain report a failure (the Solver then falls back or raises, as configured).
+precondition it cannot meet (quadprog: a positive definite H) or a failed check — the
+same problem goes to an exact active-set solver, DAQP, started cold, and its answer is
+checked the same way. On a semidefinite problem (D has zeros: λ = 0) two more tries
+follow: DAQP with proximal-point iterations, then DAQP on the problem with a tiny
+regularisation μI, whose answer must meet the original problem's optimality to the
+approximate tolerance ("inaccurate"). Only then does the chain report a failure (the
+Solver then falls back or raises, as configured).
 """
 
 from __future__ import annotations
@@ -18,11 +21,28 @@ import numpy as np
 
 from ..optimality import box_violation, kkt_residual
 from ..problem import Problem
-from .base import EXACT_TOLERANCE, Backend, BackendResult, ResultStatus, failed
+from .base import (
+    APPROXIMATE_TOLERANCE,
+    EXACT_TOLERANCE,
+    Backend,
+    BackendResult,
+    ResultStatus,
+    failed,
+)
 
 RESCUE = "daqp"
-"""The backend that retries a failed problem (exact, active set, takes a semidefinite
-H and zero-width boxes)."""
+"""The backend that retries a failed problem (exact, active set, takes zero-width
+boxes)."""
+RESCUE_SETTINGS = {"eps_prox": 1e-3}
+"""DAQP's proximal-point iterations, for a semidefinite H (λ = 0 on a redundant arm or
+at a singularity): without them DAQP failed (exit flags -1, -4) on 41 such problems of
+the soak's "stretch" scenario; with ε = 1e-3 it solved all of them, and 400 ordinary
+ones, to KKT residuals below 2e-15 (ε = 1e-6 still failed one)."""
+
+
+REGULARISATION = 1e-9
+"""μ of the last resort, relative to H's largest diagonal entry: small enough that the
+answer meets the original problem's optimality to the approximate tolerance."""
 
 
 class Answer(NamedTuple):
@@ -59,7 +79,13 @@ def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[fl
     x = result.x
     if result.status is ResultStatus.FAILED or x is None:
         return float("inf"), result.message or "no answer"
-    if x.shape != (problem.nv,) or not np.isfinite(x).all():
+    if not (
+        type(x) is np.ndarray
+        and x.dtype == np.float64
+        and x.shape == (problem.nv,)
+        and x.flags.writeable
+        and np.isfinite(x).all()
+    ):
         return float("inf"), f"a non-finite or misshapen answer {np.asarray(x).tolist()}"
     outside = box_violation(problem, x)
     if outside > tolerance:
@@ -92,14 +118,19 @@ class BackendChain:
     def __init__(self, backend: Backend, name: str):
         self.backend = backend
         self.name = name
-        self._rescue: Backend | None = None
+        self._rescuers: dict[str, Backend] = {}
 
-    def _rescuer(self) -> Backend:
-        if self._rescue is None:
+    def _rescuer(self, proximal: bool = False) -> Backend:
+        """A cold DAQP: plain (exact on a positive definite H), or with proximal-point
+        iterations (``RESCUE_SETTINGS``, for a semidefinite H)."""
+        key = "proximal" if proximal else "plain"
+        if key not in self._rescuers:
             from . import make  # the registry imports this module
 
-            self._rescue = make(RESCUE)
-        return self._rescue
+            self._rescuers[key] = make(RESCUE, **(RESCUE_SETTINGS if proximal else {}))
+        rescuer = self._rescuers[key]
+        rescuer.reset()  # cold: the rescue depends on this problem only
+        return rescuer
 
     def solve(self, problem: Problem, x0: np.ndarray) -> Answer:
         """A checked answer for ``problem`` (warm start ``x0``)."""
@@ -111,22 +142,49 @@ class BackendChain:
             return Answer(result.x, status, self.name, residual, reason)
         self.backend.reset()  # nothing from a failed answer is kept for the next tick
         why = f"{self.name}: {why}{remedy(problem)}"
-        rescuer = self._rescuer()
-        rescuer.reset()  # cold: the rescue depends on this problem only
-        rescued = self._solve(rescuer, problem, x0)
-        residual, why_not = check(rescued, problem, rescuer.tolerance)
+        semidefinite = not np.all(problem.diag > 0)
+        for proximal in (False, True) if semidefinite else (False,):
+            rescuer = self._rescuer(proximal)
+            rescued = self._solve(rescuer, problem, x0)
+            residual, why_not = check(rescued, problem, rescuer.tolerance)
+            if not why_not:
+                return Answer(rescued.x, ResultStatus.OPTIMAL, RESCUE, residual, why)
+            why = f"{why}; {RESCUE}{' (proximal)' if proximal else ''}: {why_not}"
+        if semidefinite:
+            return self._regularised(problem, x0, why)
+        return Answer(None, ResultStatus.FAILED, self.name, residual, why)
+
+    def _regularised(self, problem: Problem, x0: np.ndarray, why: str) -> Answer:
+        """Last resort for a semidefinite H: DAQP on the problem with D + μI, μ =
+        ``REGULARISATION``·max(1, max diag H), and the answer checked against the
+        *original* problem to the approximate tolerance ("inaccurate" if it passes)."""
+        regularised = problem.copy()
+        mu = REGULARISATION * max(1.0, float(np.max(np.diag(problem.hessian()))))
+        regularised.diag += mu
+        result = self._solve(self._rescuer(), regularised, x0)
+        residual, why_not = check(result, problem, APPROXIMATE_TOLERANCE)
         if not why_not:
-            return Answer(rescued.x, ResultStatus.OPTIMAL, RESCUE, residual, why)
-        return Answer(None, ResultStatus.FAILED, self.name, residual, f"{why}; {RESCUE}: {why_not}")
+            words = f"{why}; solved with D + {mu:.0e}·I"
+            return Answer(result.x, ResultStatus.INACCURATE, RESCUE, residual, words)
+        return Answer(
+            None, ResultStatus.FAILED, self.name, residual, f"{why}; regularised: {why_not}"
+        )
 
     @staticmethod
     def _solve(backend: Backend, problem: Problem, x0: np.ndarray) -> BackendResult:
         if problem.has_rows and not backend.supports_rows:
             return failed(f"{backend.name} cannot take general rows (G, E)", backend.exact)
-        return backend.solve(problem, x0)
+        try:  # backends wrap their solver's errors; this catches a backend's own bugs
+            result = backend.solve(problem, x0)
+        except Exception as exc:
+            return failed(f"{backend.name} raised {type(exc).__name__}: {exc}", backend.exact)
+        if isinstance(result.x, np.ndarray) and result.x.dtype == np.float64:
+            # The answer becomes the command: a copy, so no backend keeps a view of it.
+            result = result._replace(x=result.x.copy())
+        return result
 
     def reset(self) -> None:
         """Forget every warm start."""
         self.backend.reset()
-        if self._rescue is not None:
-            self._rescue.reset()
+        for rescuer in self._rescuers.values():
+            rescuer.reset()

@@ -16,6 +16,10 @@ DEFAULTS: dict[str, Any] = {
     # soak an answer came back 1.6e-7 rad/s outside the box, which the 1e-9 check of an
     # exact backend refuses. 1e-10 keeps its answers inside (and exact).
     "primal_tol": 1e-10,
+    # With λ = 0 on a redundant arm (H singular) the default dual_tol 1e-12 left
+    # answers with KKT residuals up to 1.6e-7 (the soak's "stretch" scenario, Panda);
+    # 1e-14 brings them to 2e-15 at the same cost per QP.
+    "dual_tol": 1e-14,
 }
 
 

@@ -30,6 +30,9 @@ import numpy as np
 from mink import SO3
 
 from .. import backends, scenes
+from ..backends import Backend
+from ..backends.base import APPROXIMATE_TOLERANCE
+from ..backends.chain import RESCUE, RESCUE_SETTINGS
 from ..configuration import Configuration
 from ..controller import Controller
 from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLimit
@@ -48,6 +51,15 @@ BOX_M = 1.2
 TOL = 1e-9
 """Largest limit excess counted as rounding (rad, rad/s)."""
 MODES = ("qp", "clip", "scale")
+SCENARIOS = ("jumps", "stretch")
+"""``jumps``: the scenario above. ``stretch``: the same with targets in a cube three
+times as large (mostly out of reach: the arm stretches into its ranges), no posture
+task and no damping (λ = 0) — singular H on the redundant Panda, where quadprog fails
+and daqp rescues, and the range and acceleration limits bind."""
+VERIFY_EVERY = 10
+"""Every this many QP ticks, the tick's problem is solved again by a cold daqp and the
+command's relative objective gap to that optimum must be within the tolerance of the
+backend that produced the command (an independent check of "optimal")."""
 
 
 @dataclass
@@ -69,6 +81,11 @@ class Report:
     worst_accel: float = 0.0
     kkt_failures: int = 0
     worst_kkt: float = 0.0
+    verified: int = 0
+    worst_gap: float = 0.0
+    yields: int = 0
+    range_ticks: int = 0
+    scenario: str = "jumps"
     first_problem: str = ""
     seconds: float = 0.0
     counts: dict[str, int] = field(default_factory=dict)
@@ -80,7 +97,13 @@ class Report:
 
     @property
     def ok(self) -> bool:
-        return not (self.exceptions or self.non_finite or self.violations or self.kkt_failures)
+        return not (
+            self.exceptions
+            or self.non_finite
+            or self.violations
+            or self.kkt_failures
+            or self.counts.get("gap_failures", 0)
+        )
 
     def note(self, what: str) -> None:
         if not self.first_problem:
@@ -90,13 +113,13 @@ class Report:
 class _Targets:
     """Seeded random pose targets with a linear feedforward between jumps."""
 
-    def __init__(self, rng: np.random.Generator, T0: np.ndarray):
-        self.rng, self.T0 = rng, T0
+    def __init__(self, rng: np.random.Generator, T0: np.ndarray, box_m: float = BOX_M):
+        self.rng, self.T0, self.box_m = rng, T0, box_m
         self.center = T0[:3, 3] + np.array([0.1, 0.0, 0.0])
 
     def jump(self) -> None:
         rng = self.rng
-        self.p = self.center + rng.uniform(-BOX_M / 2, BOX_M / 2, 3)
+        self.p = self.center + rng.uniform(-self.box_m / 2, self.box_m / 2, 3)
         self.v = rng.uniform(-1.0, 1.0, 3) * 0.3 / np.sqrt(3.0)
         axis = rng.normal(size=3)
         angle = rng.uniform(-0.6, 0.6)
@@ -113,37 +136,43 @@ class _Targets:
         return T, np.r_[self.v, 0.0, 0.0, 0.0]
 
 
-def make_controller(scene: str, backend: str, mode: str) -> tuple[Controller, FrameTask]:
-    """The soak's controller for one case."""
+def make_controller(
+    scene: str, backend: str, mode: str, scenario: str = "jumps"
+) -> tuple[Controller, FrameTask]:
+    """The soak's controller for one case (see :data:`SCENARIOS`)."""
     model = scenes.load(scene)
     facts = scenes.facts(scene)
     cfg = Configuration.from_keyframe(model, facts.home_keyframe)
     tool = FrameTask(facts.tool_frame, facts.tool_frame_type, orientation_cost=0.3, gain=10.0)
     tasks: list = [tool]
-    if model.nv > 6:
+    if model.nv > 6 and scenario == "jumps":
         posture = PostureTask(model, 1e-2, gain=1.0)
         posture.set_target_from_configuration(cfg)
         tasks.append(posture)
     limits = [VelocityLimit(model), ConfigurationLimit(model), AccelerationLimit(model, ACCEL)]
-    solver = Solver(tasks, limits, damping=0.01, backend=backend, limit_mode=mode)
+    damping = 0.01 if scenario == "jumps" else 0.0
+    solver = Solver(tasks, limits, damping=damping, backend=backend, limit_mode=mode)
     return Controller(solver, cfg, DT), tool
 
 
-def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> float:
-    """Largest |q̇ − q̇_prev| beyond a·dt on joints where the acceleration box meets
-    the higher-priority boxes (elsewhere they win by design)."""
+def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> tuple[float, int]:
+    """``(excess, yields)``: the largest |q̇ − q̇_prev| beyond ``ACCEL``·dt on joints
+    where that acceleration range meets the speed and range boxes, and the number of
+    joints where it does not — there those win by the priority rule, and the command
+    must sit on their edge nearest to it (a miss counts as excess)."""
     lo, hi = np.full(len(prev), -np.inf), np.full(len(prev), np.inf)
-    accel = None
     for box in sol.boxes:
-        if box.kind is BoxKind.ACCELERATION:
-            accel = box
-        else:
+        if box.kind is not BoxKind.ACCELERATION:
             lo, hi = np.maximum(lo, box.lower), np.minimum(hi, box.upper)
-    if accel is None:
-        return 0.0
-    meets = (accel.lower <= hi) & (accel.upper >= lo)
-    step = np.abs(sol.qdot - prev) - 0.5 * (accel.upper - accel.lower)
-    return float(np.max(np.where(meets, step, 0.0), initial=0.0))
+    step = ACCEL * dt
+    a_lo, a_hi = prev - step, prev + step
+    meets = (a_lo <= hi) & (a_hi >= lo)
+    excess = np.where(meets, np.abs(sol.qdot - prev) - step, 0.0)
+    edge = np.where(a_hi < lo, lo, hi)  # the nearest edge of the winning box
+    missed = np.where(meets, 0.0, np.abs(sol.qdot - edge))
+    return float(max(np.max(excess, initial=0.0), np.max(missed, initial=0.0))), int(
+        np.count_nonzero(~meets)
+    )
 
 
 def _excess(ctrl: Controller, sol: Solution, prev: np.ndarray) -> dict[str, float]:
@@ -152,10 +181,11 @@ def _excess(ctrl: Controller, sol: Solution, prev: np.ndarray) -> dict[str, floa
     limited = model.jnt_limited.astype(bool)
     lo, hi = model.jnt_range[limited, 0], model.jnt_range[limited, 1]
     qpos = q[model.jnt_qposadr[limited]]
+    accel, _ = _accel_excess(sol, prev, ctrl.dt)
     return {
         "range": float(max(np.max(lo - qpos, initial=0.0), np.max(qpos - hi, initial=0.0))),
         "speed": float(np.max(np.abs(sol.qdot) - _SPEED[id(model)], initial=0.0)),
-        "accel": _accel_excess(sol, prev, ctrl.dt),
+        "accel": accel,
     }
 
 
@@ -163,11 +193,14 @@ _SPEED: dict[int, np.ndarray] = {}
 _TOLERANCE: dict[str, float] = {}
 
 
-def _tolerance(name: str) -> float:
-    """The stated tolerance of the backend called ``name``."""
-    if name not in _TOLERANCE:
-        _TOLERANCE[name] = backends.make(name).tolerance
-    return _TOLERANCE[name]
+def _tolerance(sol: Solution) -> float:
+    """The stated tolerance of the answer: its backend's, or the approximate one for an
+    "inaccurate" answer (stopped early, or the chain's regularised last resort)."""
+    if sol.status is Status.INACCURATE:
+        return APPROXIMATE_TOLERANCE
+    if sol.backend not in _TOLERANCE:
+        _TOLERANCE[sol.backend] = backends.make(sol.backend).tolerance
+    return _TOLERANCE[sol.backend]
 
 
 def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarray) -> None:
@@ -186,12 +219,37 @@ def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarra
     if sol.kkt_residual is not None:
         report.qp_ticks += 1
         report.worst_kkt = max(report.worst_kkt, sol.kkt_residual)
-        if not sol.kkt_residual <= _tolerance(sol.backend):
+        if not sol.kkt_residual <= _tolerance(sol):
             report.kkt_failures += 1
             report.note(f"{sol.backend} answer with KKT residual {sol.kkt_residual:.1e}")
+    report.yields += _accel_excess(sol, prev, ctrl.dt)[1]
+    position = [b for b in sol.boxes if b.kind is BoxKind.POSITION]
+    if position and np.any(np.abs(sol.qdot - position[0].upper) <= TOL) | np.any(
+        np.abs(sol.qdot - position[0].lower) <= TOL
+    ):
+        report.range_ticks += 1
     report.rescued += sol.backend != report.backend and sol.backend != "closed_form"
     report.fallbacks += sol.status is Status.FALLBACK
     report.inaccurate += sol.status is Status.INACCURATE
+
+
+def _verify(report: Report, ctrl: Controller, sol: Solution, reference: Backend) -> None:
+    """Solve the tick's problem again with a cold daqp; the command's objective must be
+    within its backend's tolerance (relative) of that optimum (independent of the
+    chain's check)."""
+    P = ctrl.solver.problem.copy()
+    reference.reset()
+    x = reference.solve(P, np.zeros(P.nv)).x
+    if x is None:
+        return
+    x = np.clip(x, P.lower, P.upper)
+    f_opt = P.objective(x)
+    gap = (P.objective(sol.qdot) - f_opt) / max(1.0, abs(f_opt))
+    report.verified += 1
+    report.worst_gap = max(report.worst_gap, gap)
+    if not gap <= _tolerance(sol):
+        report.counts["gap_failures"] = report.counts.get("gap_failures", 0) + 1
+        report.note(f"objective {gap:.1e} above a cold daqp's optimum")
 
 
 def run_case(
@@ -201,12 +259,15 @@ def run_case(
     ticks: int,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
+    scenario: str = "jumps",
 ) -> Report:
     """Soak one (scene, backend, limit mode) for ``ticks`` ticks; see the module docs."""
-    ctrl, tool = make_controller(scene, backend, mode)
+    ctrl, tool = make_controller(scene, backend, mode, scenario)
     _SPEED[id(ctrl.model)] = scenes.velocity_limits(ctrl.model)
-    targets = _Targets(np.random.default_rng(seed), tool_pose(ctrl, tool))
-    report = Report(scene, backend, mode)
+    box = BOX_M if scenario == "jumps" else 3.0 * BOX_M
+    targets = _Targets(np.random.default_rng(seed), tool_pose(ctrl, tool), box)
+    report = Report(scene, backend, mode, scenario=scenario)
+    reference = backends.make(RESCUE, **RESCUE_SETTINGS)  # takes a semidefinite H
     jump_every = round(JUMP_S / DT)
     prev = np.zeros(ctrl.model.nv)
     start = time.perf_counter()
@@ -223,6 +284,8 @@ def run_case(
             prev = np.zeros(ctrl.model.nv)
         else:
             _check_tick(report, ctrl, sol, prev)
+            if sol.kkt_residual is not None and report.qp_ticks % VERIFY_EVERY == 0:
+                _verify(report, ctrl, sol, reference)
             prev = sol.qdot
         report.ticks += 1
         if progress is not None and (k + 1) % 1000 == 0:
@@ -281,6 +344,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scenario", default="jumps", choices=SCENARIOS)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -304,10 +368,11 @@ def main(args: argparse.Namespace) -> int:
             raise UnknownBackendError("QP backend", name, valid)
     todo = cases(args.scenes, chosen, args.modes)
     print(
-        f"qpik soak: {len(todo)} cases x {args.ticks} ticks, seed {args.seed}, dt {DT} s, "
-        f"targets jump every {JUMP_S} s in a {BOX_M} m box, acceleration limit {ACCEL} rad/s²"
+        f"qpik soak ({args.scenario}): {len(todo)} cases x {args.ticks} ticks, seed "
+        f"{args.seed}, dt {DT} s, targets jump every {JUMP_S} s, acceleration limit "
+        f"{ACCEL} rad/s²"
     )
-    reports = _run_all(todo, args.ticks, args.seed, not args.no_progress)
+    reports = _run_all(todo, args.ticks, args.seed, not args.no_progress, args.scenario)
     print(format_table(reports))
     failed = [r for r in reports if not r.ok]
     if failed:
@@ -318,7 +383,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _run_all(
-    todo: Sequence[tuple[str, str, str]], ticks: int, seed: int, progress: bool
+    todo: Sequence[tuple[str, str, str]], ticks: int, seed: int, progress: bool, scenario: str
 ) -> list[Report]:
     from tqdm import tqdm
 
@@ -327,7 +392,7 @@ def _run_all(
     try:
         for scene, backend, mode in todo:
             bar.set_description(f"{scene} {backend} {mode}")
-            reports.append(run_case(scene, backend, mode, ticks, seed, bar.update))
+            reports.append(run_case(scene, backend, mode, ticks, seed, bar.update, scenario))
     finally:
         bar.close()
     return reports

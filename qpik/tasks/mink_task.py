@@ -46,7 +46,11 @@ class MinkTask(Task):
         self.task = task
         if can_be_singular is None:
             can_be_singular = not isinstance(task, mink.PostureTask | mink.DampingTask)
-        self.can_be_singular = bool(can_be_singular)
+        if not isinstance(can_be_singular, bool):
+            raise InvalidValueError(
+                f"can_be_singular must be True, False or None, got {can_be_singular!r}"
+            )
+        self.can_be_singular = can_be_singular
         cost = np.atleast_1d(np.asarray(task.cost, dtype=float))
         self.dim = len(cost)
         self._cost = cost
