@@ -188,3 +188,71 @@ def test_proxqp_is_marked_not_repeatable_and_stays_close():
     assert not backends.make("qpsolvers:proxqp").repeatable
     a, b = run_once("proxqp"), run_once("proxqp")
     assert np.abs(a - b).max() < 1e-8  # the documented spread, not bit-identical
+
+
+# -- review findings, each a test ----------------------------------------------------------
+
+
+def test_a_heavy_task_at_rest_passes_the_exact_check():
+    """The residual is relative to |Hx|: rounding there is not a failure (cost 1e4)."""
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    rng = np.random.default_rng(4)
+    for cost in (1e3, 1e4, 1e5):
+        task = qpik.FrameTask("tcp", position_cost=cost, orientation_cost=cost)
+        task.set_target_from_configuration(cfg)  # at rest: c ≈ 0
+        limits = [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 20.0)]
+        solver = qpik.Solver([task], limits)
+        for _ in range(20):
+            solver.previous_command = rng.uniform(-1.0, 1.0, 7)  # still moving
+            sol = solver.solve(cfg, 0.002)
+            assert sol.status == "optimal" and sol.backend in ("daqp", "closed_form")
+
+
+class NanBox(qpik.Limit):
+    """A user limit with a NaN bound."""
+
+    kind = qpik.BoxKind.POSITION
+
+    def compute_box(self, configuration, dt, qdot_prev):
+        lower = np.full(configuration.model.nv, -1.0)
+        lower[2] = np.nan
+        return qpik.Box(lower, np.ones(configuration.model.nv), self.kind)
+
+
+@pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
+def test_a_nan_box_is_refused_before_it_reaches_a_command(mode):
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site")
+    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.2, 0, 0]))
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), NanBox()], limit_mode=mode)
+    with pytest.raises(qpik.InvalidValueError, match="NanBox returned a box with NaN"):
+        solver.solve(cfg, 0.002)
+    assert solver.previous_command is None
+
+
+def test_settings_that_cannot_solve_a_test_qp_are_refused():
+    for name, settings in [
+        ("osqp", {"max_iter": 1}),
+        ("osqp", {"max_iter": True}),
+        ("daqp", {"primal_tol": True}),
+        ("proxqp", {"max_iter": 0}),
+    ]:
+        with pytest.raises(qpik.InvalidValueError, match=r"test QP|must be a number"):
+            qpik.Solver([], backend=name, backend_settings=settings)
+    assert qpik.Solver([], backend="osqp", backend_settings={"eps_abs": 1e-7})
+
+
+def test_flags_must_be_bools_and_lists_of_arrays_are_numbers():
+    model = qpik.scenes.load("ur5e")
+    with pytest.raises(qpik.InvalidValueError, match="always_qp"):
+        qpik.Solver([], always_qp="no")
+    import mink
+
+    mt = mink.FrameTask("attachment_site", "site", position_cost=1.0, orientation_cost=1.0)
+    with pytest.raises(qpik.InvalidValueError, match="can_be_singular"):
+        qpik.MinkTask(mt, can_be_singular="no")
+    task = qpik.FrameTask("attachment_site", model=model)
+    task.set_target([np.array(row) for row in np.eye(4)])  # rows as arrays: numbers
+    np.testing.assert_array_equal(task.target.as_matrix(), np.eye(4))

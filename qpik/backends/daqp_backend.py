@@ -16,10 +16,9 @@ DEFAULTS: dict[str, Any] = {
     # soak an answer came back 1.6e-7 rad/s outside the box, which the 1e-9 check of an
     # exact backend refuses. 1e-10 keeps its answers inside (and exact).
     "primal_tol": 1e-10,
-    # With λ = 0 on a redundant arm (H singular) the default dual_tol 1e-12 left
-    # answers with KKT residuals up to 1.6e-7 (the soak's "stretch" scenario, Panda);
-    # 1e-14 brings them to 2e-15 at the same cost per QP.
-    "dual_tol": 1e-14,
+    # dual_tol stays at DAQP's 1e-12: an absolute 1e-14 fixed λ = 0 problems (KKT 1.6e-7
+    # → 2e-15) but made DAQP stop at its iteration limit on heavily weighted tasks
+    # (costs 1e4–1e5, H ~ 1e10); the chain's proximal rescue takes λ = 0 instead.
 }
 
 
