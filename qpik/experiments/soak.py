@@ -393,6 +393,8 @@ def _run_all(
         for scene, backend, mode in todo:
             bar.set_description(f"{scene} {backend} {mode}")
             reports.append(run_case(scene, backend, mode, ticks, seed, bar.update, scenario))
+            # Each case's row as soon as it is done: a long run stopped early keeps them.
+            bar.write(format_table(reports[-1:]).splitlines()[-1])
     finally:
         bar.close()
     return reports
