@@ -167,6 +167,8 @@ def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> tuple[float, in
     step = ACCEL * dt
     a_lo, a_hi = prev - step, prev + step
     meets = (a_lo <= hi) & (a_hi >= lo)
+    if meets.all():  # the common case
+        return float(np.maximum.reduce(np.abs(sol.qdot - prev) - step)), 0
     excess = np.where(meets, np.abs(sol.qdot - prev) - step, 0.0)
     edge = np.where(a_hi < lo, lo, hi)  # the nearest edge of the winning box
     missed = np.where(meets, 0.0, np.abs(sol.qdot - edge))
@@ -175,16 +177,16 @@ def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> tuple[float, in
     )
 
 
-def _excess(ctrl: Controller, sol: Solution, prev: np.ndarray) -> dict[str, float]:
+def _excess(ctrl: Controller, sol: Solution, accel: float) -> dict[str, float]:
     """How far the tick's command and the new q go past each limit (0 within)."""
     model, q = ctrl.model, ctrl.configuration.q
     limited = model.jnt_limited.astype(bool)
     lo, hi = model.jnt_range[limited, 0], model.jnt_range[limited, 1]
     qpos = q[model.jnt_qposadr[limited]]
-    accel, _ = _accel_excess(sol, prev, ctrl.dt)
+    most = np.maximum.reduce
     return {
-        "range": float(max(np.max(lo - qpos, initial=0.0), np.max(qpos - hi, initial=0.0))),
-        "speed": float(np.max(np.abs(sol.qdot) - _SPEED[id(model)], initial=0.0)),
+        "range": float(max(most(lo - qpos, initial=0.0), most(qpos - hi, initial=0.0))),
+        "speed": float(most(np.abs(sol.qdot) - _SPEED[id(model)], initial=0.0)),
         "accel": accel,
     }
 
@@ -208,7 +210,8 @@ def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarra
         report.non_finite += 1
         report.note(f"non-finite qdot {sol.qdot.tolist()}")
         return
-    excess = _excess(ctrl, sol, prev)
+    accel, yields = _accel_excess(sol, prev, ctrl.dt)
+    excess = _excess(ctrl, sol, accel)
     report.worst_range = max(report.worst_range, excess["range"])
     report.worst_speed = max(report.worst_speed, excess["speed"])
     report.worst_accel = max(report.worst_accel, excess["accel"])
@@ -222,7 +225,7 @@ def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarra
         if not sol.kkt_residual <= _tolerance(sol):
             report.kkt_failures += 1
             report.note(f"{sol.backend} answer with KKT residual {sol.kkt_residual:.1e}")
-    report.yields += _accel_excess(sol, prev, ctrl.dt)[1]
+    report.yields += yields
     position = [b for b in sol.boxes if b.kind is BoxKind.POSITION]
     if position and np.any(np.abs(sol.qdot - position[0].upper) <= TOL) | np.any(
         np.abs(sol.qdot - position[0].lower) <= TOL
