@@ -322,7 +322,8 @@ def format_table(reports: Sequence[Report]) -> str:
     head = (
         f"{'scene':<7}{'backend':<18}{'mode':<6}{'ticks':>9}{'QP':>9}{'rescued':>8}"
         f"{'fallb.':>7}{'inacc.':>7}{'exc.':>5}{'NaN':>5}{'range':>9}{'speed':>9}"
-        f"{'accel':>9}{'worst KKT':>11}{'s':>7}  verdict"
+        f"{'accel':>9}{'worst KKT':>11}{'checked':>8}{'worst gap':>11}{'yields':>7}"
+        f"{'at range':>9}{'s':>7}  verdict"
     )
     lines = [head, "-" * len(head)]
     for r in reports:
@@ -331,7 +332,8 @@ def format_table(reports: Sequence[Report]) -> str:
             f"{r.scene:<7}{r.backend:<18}{r.mode:<6}{r.ticks:>9}{r.qp_ticks:>9}"
             f"{r.rescued:>8}{r.fallbacks:>7}{r.inaccurate:>7}{r.exceptions:>5}"
             f"{r.non_finite:>5}{r.worst_range:>9.1e}{r.worst_speed:>9.1e}"
-            f"{r.worst_accel:>9.1e}{r.worst_kkt:>11.1e}{r.seconds:>7.1f}  {verdict}"
+            f"{r.worst_accel:>9.1e}{r.worst_kkt:>11.1e}{r.verified:>8}{r.worst_gap:>11.1e}"
+            f"{r.yields:>7}{r.range_ticks:>9}{r.seconds:>7.1f}  {verdict}"
         )
     return "\n".join(lines)
 
