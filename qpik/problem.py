@@ -313,12 +313,19 @@ def build_problem(
     prev = layout.zeros if previous_command is None else previous_command
     boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
     intersect(boxes, P.lower, P.upper)
-    # A NaN bound would pass every comparison unnoticed; a lower +inf / upper −inf
-    # sums to NaN with a legitimate ∓inf, so the sums catch both (floats: cheap).
-    if math.isnan(sum(P.lower.tolist())) or math.isnan(sum(P.upper.tolist())):
-        _raise_bad_box(boxes, layout.limits)
     P.boxes = boxes
     return P
+
+
+def check_box(problem: Problem) -> None:
+    """Raise when the problem's box has a NaN bound or a lower +inf / upper −inf (a
+    limit's bad box), naming the limit. The Solver calls it where a command is made
+    from the box without a checked QP answer (clip, scale, fallback); a QP answer on
+    such a box fails the chain's check anyway."""
+    # A lower +inf or upper −inf sums to NaN with a legitimate ∓inf: the sums catch all.
+    if math.isnan(sum(problem.lower.tolist())) or math.isnan(sum(problem.upper.tolist())):
+        limits = problem.layout.limits if problem.layout is not None else ()
+        _raise_bad_box(problem.boxes, limits)
 
 
 def _raise_bad_box(boxes: Sequence[Box], limits: Sequence[Limit]) -> None:

@@ -23,7 +23,7 @@ from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
 from .limits import handling
 from .limits.base import Limit
-from .problem import Layout, Problem, build_problem, check_tasks
+from .problem import Layout, Problem, build_problem, check_box, check_tasks
 from .solution import Solution, Status
 from .tasks.base import DiagonalTask, Task
 from .validation import all_finite, check_vector
@@ -265,6 +265,8 @@ class Solver:
         lo, hi = P.lower, P.upper
         if not P.boxes:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
+        if mode != "qp":
+            check_box(P)
         if mode == "clip":
             y = handling.clip(x, lo, hi)
             status = Status.OPTIMAL if np.array_equal(x, y) else Status.CLIPPED
@@ -294,6 +296,7 @@ class Solver:
     def _fallback(
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
+        check_box(P)  # a NaN box is bad input, not a solver failure
         if self.fallback is None:
             message = f"backend {self.backend_name!r} failed: {reason}"
             raise SolverError(message, reason, P.copy())
