@@ -64,9 +64,9 @@ def _bench(args: argparse.Namespace) -> int:
 
 
 def _soak(args: argparse.Namespace) -> int:
-    from .experiments import soak
+    from .experiments import soak_cli
 
-    return soak.main(args)
+    return soak_cli.main(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -109,7 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench(bench)
     bench.set_defaults(func=_bench)
 
-    from .experiments.soak import add_arguments as add_soak
+    from .experiments.soak_cli import add_arguments as add_soak
 
     soak = sub.add_parser(
         "soak", help="long seeded runs checking every limit, answer and exception"

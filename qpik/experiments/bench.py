@@ -50,7 +50,6 @@ import mink
 import numpy as np
 
 from .. import backends, scenes
-from ..backends.chain import check
 from ..configuration import Configuration
 from ..controller import Controller
 from ..exceptions import UnknownBackendError
@@ -58,6 +57,7 @@ from ..limits import ConfigurationLimit, VelocityLimit
 from ..solution import Solution
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
+from .bench_replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table, qpsolvers_name
 
 CASES = ["ur5e", "panda", "ur5e-reach", "panda-reach"]
 DT = 0.002
@@ -65,12 +65,7 @@ ALPHA = 0.5
 LAMBDA2 = 1e-4
 BLOCK = 20
 """Ticks one side runs before the next takes over (each keeps its caches warm)."""
-REFERENCE = "daqp"
-"""The backend every trajectory and replayed QP is compared with (exact)."""
-EXACT_TOL = 1e-6
 APPROX_TOL = 1e-4
-GAP_TOL = 1e-8
-"""Largest relative objective gap to daqp's answer of an answer the Solver would use."""
 LIMIT_TOL = 1e-9
 RATIO_TARGET = 0.40
 """Single-tick target (issue #6): median qpik/mink with daqp, same run."""
@@ -89,11 +84,6 @@ def checked_backends(names: Sequence[str]) -> list[str]:
         if name not in valid:
             raise UnknownBackendError("bench backend", name, valid)
     return sorted(dict.fromkeys(names), key=lambda n: n != REFERENCE)
-
-
-def qpsolvers_name(backend: str) -> str:
-    """The solver's name in qpsolvers, as mink takes it: ``qpsolvers:osqp`` → ``osqp``."""
-    return backend.split(":", 1)[1] if backend.startswith("qpsolvers:") else backend
 
 
 def rescued(sol: Solution, backend: str) -> bool:
@@ -252,41 +242,6 @@ def _stats(x: np.ndarray) -> tuple[float, float]:
     return float(np.median(x)), float(np.percentile(x, 95))
 
 
-def replay(
-    problems: Sequence, backends_: Sequence[str]
-) -> list[tuple[str, float, float, float, int]]:
-    """Each backend on the recorded problems, interleaved with the others problem by
-    problem: ``(name, median µs, max |x − x_daqp|, max objective gap, rejected)``. An
-    answer is checked as the Solver checks it (``backends.chain.check``); the error and
-    the gap ``(f(x) − f(x_daqp)) / max(1, |f(x_daqp)|)`` are those of the answers it
-    would use, ``rejected`` counts those it would hand to daqp instead. On the Panda's
-    nearly flat QPs (λ_min(H) = λ² = 1e-4) an approximate answer can sit 1e-4 rad/s
-    from daqp's along the flat direction with a gap of 1e-9: the gap is the measure."""
-    quiet = {"qpsolvers:osqp": {"verbose": False}}
-    bes = {n: backends.make(n, **quiet.get(n, {})) for n in backends_}
-    reference = backends.make(REFERENCE)
-    times: dict[str, list[float]] = {n: [] for n in backends_}
-    error = dict.fromkeys(backends_, 0.0)
-    gap = dict.fromkeys(backends_, 0.0)
-    rejected = dict.fromkeys(backends_, 0)
-    for i, P in enumerate(problems):
-        x0 = np.zeros(P.nv)
-        ref = reference.solve(P, x0).x
-        order = backends_ if i % 2 == 0 else backends_[::-1]
-        for n in order:
-            t0 = time.perf_counter_ns()
-            result = bes[n].solve(P, x0)
-            times[n].append((time.perf_counter_ns() - t0) * 1e-3)
-            if check(result, P, bes[n].tolerance)[1]:  # refused: daqp would answer
-                rejected[n] += 1
-                bes[n].reset()
-                continue
-            error[n] = max(error[n], float(np.abs(result.x - ref).max()))
-            f_ref = P.objective(ref)
-            gap[n] = max(gap[n], (P.objective(result.x) - f_ref) / max(1.0, abs(f_ref)))
-    return [(n, float(np.median(times[n])), error[n], gap[n], rejected[n]) for n in backends_]
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ticks", type=int, default=2000, help="ticks per case (default 2000)")
     p.add_argument(
@@ -422,36 +377,6 @@ def _case_row(
         f"{kkt:>11.1e}{rescues:>20}{s['mink'].failures:>11d}"
     )
     return q_med / m_med, failures
-
-
-def _replay_table(problems: list, names: Sequence[str]) -> tuple[dict[str, float], list[str]]:
-    """Replay the reference run's QPs through each solver's native and qpsolvers paths;
-    print them, ``(speed-up of the persistent path, failures)``."""
-    print()
-    print(
-        f"backend call only, replaying the {len(problems)} QPs of the daqp runs "
-        "(median µs; max |qdot − qdot_daqp| in rad/s of the answers that pass the "
-        "Solver's checks; refused ones go to daqp):"
-    )
-    solvers = list(dict.fromkeys(qpsolvers_name(b) for b in names))
-    paths = [*solvers, *(f"qpsolvers:{b}" for b in solvers)]
-    rows = {n: (t, e, g, r) for n, t, e, g, r in replay(problems, paths)}
-    speedups, failures = {}, []
-    for b in solvers:
-        (t_n, e_n, g_n, r_n), (t_g, e_g, g_g, r_g) = rows[b], rows[f"qpsolvers:{b}"]
-        speedups[b] = t_g / t_n
-        print(
-            f"  {b:<8}{t_n:>8.1f} µs (err {e_n:.0e}, gap {g_n:.0e}, {r_n} refused)   "
-            f"qpsolvers:{b:<8}{t_g:>8.1f} µs (err {e_g:.0e}, gap {g_g:.0e}, {r_g} refused)"
-            f"   speed-up {t_g / t_n:>5.1f}x"
-        )
-    for name in names:  # the ones asked for are held to their tolerance
-        _, error, gap, _ = rows[name]
-        if backends.make(name).exact and not error <= EXACT_TOL:
-            failures.append(f"{name}: a replayed QP is {error:.1e} rad/s from daqp's answer")
-        if not gap <= GAP_TOL:
-            failures.append(f"{name}: a replayed QP's objective is {gap:.1e} above daqp's")
-    return speedups, failures
 
 
 def _print_targets(ratios: dict[tuple[str, str], float], speedups: dict[str, float]) -> None:
