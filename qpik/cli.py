@@ -52,9 +52,9 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from .experiments import compare
+    from .experiments import compare_cli
 
-    return compare.main(args)
+    return compare_cli.main(args)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--duration", type=float, default=4.0, help="s")
     demo.set_defaults(func=_demo)
 
-    from .experiments.compare import add_arguments as add_compare
+    from .experiments.compare_cli import add_arguments as add_compare
 
     cmp_ = sub.add_parser(
         "compare", help="pseudoinverse vs DLS vs QP at the workspace edge (plots, metrics)"
