@@ -23,6 +23,14 @@ heavily weighted task at rest passes, and a tiny problem is not excused by a flo
 1. Per joint, :math:`r_i = \min(|g_i|, \text{distance to the bound the gradient points
 at})`: no active-set guess and no tolerance for "on a bound" is needed.
 
+With general rows (``G x ≤ h``, ``E x = f``: row limits and constraint tasks) the
+multipliers are no longer read off the gradient's sign per joint. The check then
+estimates them: the constraints active at ``x`` (box bounds and rows within
+:data:`ACTIVE_SLACK` of their bound, each row scaled to unit norm) give the columns of
+:math:`M`, and :math:`r = \min_{\mu \ge 0} \| g + M \mu \|_\infty` (an NNLS; an
+equality row enters with both signs) is the stationarity residual, relative as above.
+Feasibility of the rows is :func:`row_violation`.
+
 The residual bounds the distance to the optimum only up to the conditioning of H:
 along a direction where H is nearly flat (a redundant arm's null space, weighted only
 by λ²), an answer can sit :math:`\approx r \cdot \text{scale} / \lambda_{\min}(H)` away
@@ -32,8 +40,14 @@ with the objective all but equal.
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import nnls
 
 from .problem import Problem
+
+ACTIVE_SLACK = 1e-6
+"""Distance to its bound (rad/s, rows scaled to unit norm) within which a constraint
+counts as active in the check with rows: above every backend's tolerance on the
+rows, far below any slack that matters (1e-6 rad/s over a 2 ms tick is 2e-9 rad)."""
 
 SCALE_FLOOR = 1e-12
 """ε of the relative residual (task units²/(rad/s)): below it the problem is zero."""
@@ -48,10 +62,31 @@ def box_violation(problem: Problem, x: np.ndarray) -> float:
     return worst if worst == worst else float("inf")  # NaN compares unequal
 
 
+def row_violation(problem: Problem, x: np.ndarray) -> float:
+    """Largest violation of ``G x ≤ h`` and ``E x = f`` (rows scaled to unit norm:
+    rad/s; 0 when met or when there are no rows, inf for NaN)."""
+    worst = 0.0
+    for M, rhs, equality in ((problem.G, problem.h, False), (problem.E, problem.f, True)):
+        if not len(rhs):
+            continue
+        norms = np.linalg.norm(M, axis=1)
+        gap = M @ x - rhs
+        gap = np.abs(gap) if equality else np.maximum(gap, 0.0)
+        on = norms > 0.0
+        scaled = gap[on] / norms[on]
+        worst = max(worst, float(np.max(scaled, initial=0.0)))
+        if np.any(gap[~on] > 0.0):  # a zero row that cannot be met (0 ≤ h < 0, 0 = f ≠ 0)
+            return float("inf")
+    return worst if worst == worst else float("inf")
+
+
 def kkt_residual(problem: Problem, x: np.ndarray) -> float:
     r"""Relative projected-gradient residual of ``x`` (0 at the optimum; see the module
     docstring). ``x`` is taken as it is: measure a point outside the box with
-    :func:`box_violation` first. A non-finite ``x`` or problem gives ``inf``."""
+    :func:`box_violation` first (and outside the rows with :func:`row_violation`). A
+    non-finite ``x`` or problem gives ``inf``."""
+    if problem.has_rows:
+        return _kkt_residual_rows(problem, x)
     A, b = problem.A, problem.b
     Hx = (A @ x) @ A + problem.diag * x
     c = b @ A
@@ -68,4 +103,43 @@ def kkt_residual(problem: Problem, x: np.ndarray) -> float:
         SCALE_FLOOR,
     )
     residual = r / scale
+    return residual if np.isfinite(residual) else float("inf")
+
+
+def _kkt_residual_rows(problem: Problem, x: np.ndarray) -> float:
+    """:func:`kkt_residual` with general rows: the NNLS multiplier estimate over the
+    active constraints (module docstring)."""
+    A, b = problem.A, problem.b
+    Hx = (A @ x) @ A + problem.diag * x
+    c = -(b @ A)
+    g = Hx + c
+    if not (np.isfinite(g).all() and np.isfinite(x).all()):
+        return float("inf")
+    n = problem.nv
+    eye = np.eye(n)
+    columns = [
+        -eye[:, x - problem.lower <= ACTIVE_SLACK],
+        eye[:, problem.upper - x <= ACTIVE_SLACK],
+    ]
+    G, h = problem.G, problem.h
+    if len(h):
+        norms = np.linalg.norm(G, axis=1)
+        on = norms > 0.0
+        slack = np.full(len(h), np.inf)
+        slack[on] = (h[on] - G[on] @ x) / norms[on]
+        active = on & (slack <= ACTIVE_SLACK)
+        columns.append((G[active] / norms[active, None]).T)
+    E = problem.E
+    if len(problem.f):
+        norms = np.linalg.norm(E, axis=1)
+        on = norms > 0.0
+        unit = (E[on] / norms[on, None]).T
+        columns += [unit, -unit]
+    M = np.hstack(columns)
+    if M.shape[1]:
+        mu, _ = nnls(M, -g)
+        g = g + M @ mu
+    r = float(np.max(np.abs(g), initial=0.0))
+    scale = max(float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(c), initial=0.0)))
+    residual = r / max(scale, SCALE_FLOOR)
     return residual if np.isfinite(residual) else float("inf")

@@ -8,10 +8,13 @@ r"""The one problem of a tick, and :func:`build_problem`, which assembles it sta
 with :math:`A = [W_1 J_1; W_2 J_2; \dots]`, :math:`b = [W_1 v_1^*; \dots]` stacked from
 the row tasks, :math:`D = \lambda^2 I + \sum` (diagonal tasks) and the box from the
 limits (:func:`qpik.limits.handling.intersect`). As a QP: :math:`H = A^T A + D`,
-:math:`c = -A^T b`. The general rows ``G, h`` and ``E, f`` are empty so far (no task
-or limit writes them yet); a problem that has them is refused by every backend that
-cannot take them (``Backend.supports_rows``, checked in ``backends.chain``) rather
-than solved without them, and the Solver never accepts the closed form for it.
+:math:`c = -A^T b`. The inequality rows ``G, h`` come from the row limits
+(:class:`~qpik.limits.rows.RowLimit`: collision avoidance, Cartesian speed), a fixed
+number per limit (inactive ones are ``0 ≤ +inf``); the equality rows ``E, f`` from the
+constraint tasks, :math:`E = W J`, :math:`f = W v^*` (the task met exactly). A problem
+with rows is refused by every backend that cannot take them
+(``Backend.supports_rows``, checked in ``backends.chain``) rather than solved without
+them, and the Solver accepts a closed form only when it meets every row.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from .damping import DampingSchedule, as_schedule
 from .exceptions import InvalidValueError
 from .limits.base import Box, Limit
 from .limits.handling import by_priority, intersect
+from .limits.rows import RowLimit
 from .tasks.base import DiagonalTask, Task, layout_epoch
 from .validation import all_finite, check_dt
 
@@ -39,8 +43,10 @@ class Problem:
         b: Stacked weighted desired task velocities, ``(m,)``.
         diag: Diagonal regularisation D, ``(nv,)`` (λ² plus diagonal tasks).
         lower, upper: The velocity box, ``(nv,)`` (rad/s; ``±inf`` = none).
-        G, h: Inequality rows ``G q̇ ≤ h``, ``(k, nv)`` and ``(k,)`` (empty so far).
-        E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)`` (empty so far).
+        G, h: Inequality rows ``G q̇ ≤ h``, ``(k, nv)`` and ``(k,)``, from the row
+            limits (``h = +inf`` on a row inactive this tick).
+        E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)``, from the constraint
+            tasks.
         damping: The λ of this tick.
         boxes: The limits' boxes of this tick, in priority order (a new list each
             tick; each box is a value, see ``Box``).
@@ -50,22 +56,24 @@ class Problem:
             monitored rows were all rows), for the closed form to reuse; else None.
     """
 
-    def __init__(self, m: int, nv: int):
+    def __init__(self, m: int, nv: int, k: int = 0, p: int = 0):
         self.A = np.zeros((m, nv))
         self.b = np.zeros(m)
         self.diag = np.zeros(nv)
         self.lower = np.full(nv, -np.inf)
         self.upper = np.full(nv, np.inf)
-        self.G = np.zeros((0, nv))
-        self.h = np.zeros(0)
-        self.E = np.zeros((0, nv))
-        self.f = np.zeros(0)
+        self.G = np.zeros((k, nv))
+        self.h = np.full(k, np.inf)
+        self.E = np.zeros((p, nv))
+        self.f = np.zeros(p)
         self.damping = 0.0
         self.boxes: list[Box] = []
         self.singular_values: np.ndarray | None = None
         self.svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.layout: Layout | None = None
         self._views: list = []
+        self._row_views: list = []
+        self._eq_views: list = []
         self._written_lam: float | None = None
         self._H = np.empty((nv, nv))
         self._H_diag = self._H.reshape(-1)[:: nv + 1]  # a view on H's diagonal
@@ -104,26 +112,30 @@ class Problem:
 
     def copy(self) -> Problem:
         """An independent copy of the arrays and the tick's scalars (no layout)."""
-        p = Problem(*self.A.shape)
-        for name in ("A", "b", "diag", "lower", "upper"):
+        p = Problem(*self.A.shape, len(self.h), len(self.f))
+        for name in ("A", "b", "diag", "lower", "upper", "G", "h", "E", "f"):
             getattr(p, name)[...] = getattr(self, name)
-        p.G, p.h, p.E, p.f = self.G.copy(), self.h.copy(), self.E.copy(), self.f.copy()
         p.damping, p.boxes = self.damping, self.boxes
         return p
 
     def __repr__(self) -> str:
-        return f"Problem(m={self.A.shape[0]}, nv={self.nv}, damping={self.damping:g})"
+        rows = f", k={len(self.h)}, p={len(self.f)}" if self.has_rows else ""
+        return f"Problem(m={self.A.shape[0]}, nv={self.nv}{rows}, damping={self.damping:g})"
 
 
 class Layout:
     """What stays fixed from tick to tick for one task list and one limit list: where
-    each task's rows sit, the diagonal tasks' sum, the limits in priority order.
+    each task's rows sit, the diagonal tasks' sum, the limits in priority order, where
+    each row limit's and constraint task's rows sit.
 
     Attributes:
-        row_slices: Each row task's rows, ``{task: slice}``, in order.
+        row_slices: Each row task's rows of ``A``, ``{task: slice}``, in order.
         diagonal: Sum of the diagonal tasks' D (``nv``).
         uniform_diagonal: No diagonal task: ``D = λ² I``.
-        limits: The limits in priority order (:func:`~qpik.limits.handling.by_priority`).
+        limits: The box limits in priority order (:func:`~qpik.limits.handling.by_priority`).
+        row_limits: The row limits, ``{limit: slice of G}``, in the order given.
+        constraints: The constraint tasks, ``{task: slice of E}``.
+        row_names: A label per row of ``G`` (from each row limit's ``row_names``).
         monitored: Row indices of the tasks whose singularity the damping schedule
             and the diagnostics watch; ``None`` when they are all rows.
     """
@@ -132,35 +144,49 @@ class Layout:
         self,
         model: mujoco.MjModel,
         tasks: Sequence[Task | DiagonalTask],
-        limits: Sequence[Limit] = (),
+        limits: Sequence[Limit | RowLimit] = (),
         singular_tasks: Sequence[Task] | None = None,
+        constraints: Sequence[Task] = (),
     ):
-        check_tasks(tasks)
+        check_tasks([*tasks, *constraints])
+        for t in constraints:
+            if not isinstance(t, Task):
+                raise InvalidValueError(f"a constraint must be a row task, got {t!r}")
         for limit in limits:
-            if not isinstance(limit, Limit):
-                raise InvalidValueError(f"not a qpik limit: {limit!r}")
+            if not isinstance(limit, Limit | RowLimit):
+                raise InvalidValueError(
+                    f"not a qpik limit: {limit!r} (wrap mink limits in qpik.MinkLimit)"
+                )
             limit.bind(model)
         nv = model.nv
         self.model = model
         self.tasks, self.given_limits = tuple(tasks), tuple(limits)
+        self.given_constraints = tuple(constraints)
         self.given_singular = None if singular_tasks is None else tuple(singular_tasks)
-        self.limits = by_priority(limits)
+        self.limits = by_priority([x for x in limits if isinstance(x, Limit)])
         self.zeros = np.zeros(nv)
         self.zeros.setflags(write=False)
         self.nv = nv
         self.epoch = layout_epoch()
-        row, slices = 0, {}
-        for t in tasks:
-            if isinstance(t, Task):
-                slices[t] = slice(row, row + t.dim)
-                row += t.dim
-        self.m = row
-        self.row_slices = slices
+        self.row_slices = _stack([t for t in tasks if isinstance(t, Task)], lambda t: t.dim)
+        self.m = sum(t.dim for t in self.row_slices)
+        self.row_limits = _stack(
+            [x for x in limits if isinstance(x, RowLimit)], lambda x: x.num_rows(model)
+        )
+        self.k = sum(sl.stop - sl.start for sl in self.row_limits.values())
+        self.row_names = tuple(_row_labels(self.row_limits))
+        self.constraints = _stack(list(constraints), lambda t: t.dim)
+        self.p = sum(t.dim for t in self.constraints)
         self.diagonal = np.zeros(nv)
         for t in tasks:
             if isinstance(t, DiagonalTask):
                 self.diagonal += t.diagonal(nv)
         self.uniform_diagonal = not np.any(self.diagonal)
+        self._watch(tasks, singular_tasks)
+
+    def _watch(self, tasks: Sequence, singular_tasks: Sequence[Task] | None) -> None:
+        """The monitored rows: those of ``singular_tasks`` (default: the frame tasks)."""
+        slices = self.row_slices
         watched = default_singular_tasks(tasks) if singular_tasks is None else singular_tasks
         for t in watched:
             if t not in slices:
@@ -172,7 +198,7 @@ class Layout:
                 f"singular_tasks {list(singular_tasks)} have no rows to watch (give tasks "
                 "with nonzero costs, or None for the frame tasks)"
             )
-        self.monitored = None if rows == list(range(row)) else np.array(rows, dtype=int)
+        self.monitored = None if rows == list(range(self.m)) else np.array(rows, dtype=int)
 
     def fits(
         self,
@@ -180,9 +206,11 @@ class Layout:
         tasks: Sequence,
         limits: Sequence,
         singular_tasks: Sequence | None,
+        constraints: Sequence = (),
     ) -> bool:
         """Whether this layout still describes these arguments: the same model, the
-        same tasks and limits in the same order, and no task's row count changed since.
+        same tasks, limits and constraints in the same order, and no task's row count
+        changed since.
 
         A Solver passes the very tuples the layout keeps (one identity test each); a
         list from elsewhere is compared item by item, so one changed in place between
@@ -192,6 +220,10 @@ class Layout:
             and (tasks is self.tasks or tuple(tasks) == self.tasks)
             and (limits is self.given_limits or tuple(limits) == self.given_limits)
             and (
+                constraints is self.given_constraints
+                or tuple(constraints) == self.given_constraints
+            )
+            and (
                 singular_tasks is self.given_singular
                 or (singular_tasks is not None and tuple(singular_tasks) == self.given_singular)
             )
@@ -200,11 +232,37 @@ class Layout:
 
     def new_problem(self) -> Problem:
         """A zeroed problem with this layout and stable views for every task's rows."""
-        P = Problem(self.m, self.nv)
+        P = Problem(self.m, self.nv, self.k, self.p)
         P.layout = self
         P._views = [(t, P.A[sl], P.b[sl]) for t, sl in self.row_slices.items()]
+        P._row_views = [(x, P.G[sl], P.h[sl]) for x, sl in self.row_limits.items()]
+        P._eq_views = [(t, P.E[sl], P.f[sl]) for t, sl in self.constraints.items()]
         P._written_lam = None
         return P
+
+
+def _stack(items: Sequence, count) -> dict:
+    """``{item: slice}`` of consecutive rows, ``count(item)`` rows each."""
+    row, slices = 0, {}
+    for item in items:
+        n = int(count(item))
+        slices[item] = slice(row, row + n)
+        row += n
+    return slices
+
+
+def _row_labels(row_limits: dict) -> list[str]:
+    """Every row limit's labels in row order (checked: one per row)."""
+    labels = []
+    for limit, sl in row_limits.items():
+        names = [str(n) for n in limit.row_names()]
+        if len(names) != sl.stop - sl.start:
+            raise InvalidValueError(
+                f"{type(limit).__name__}.row_names() gave {len(names)} labels for "
+                f"{sl.stop - sl.start} rows"
+            )
+        labels += names
+    return labels
 
 
 def _check_previous(previous_command: object, nv: int) -> None:
@@ -248,6 +306,7 @@ def build_problem(
     previous_command: np.ndarray | None = None,
     singular_tasks: Sequence[Task] | None = None,
     out: Problem | None = None,
+    constraints: Sequence[Task] = (),
 ) -> Problem:
     """Assemble the tick's problem. Stateless: reads the configuration, tasks and limits.
 
@@ -258,7 +317,8 @@ def build_problem(
         configuration: Current configuration.
         tasks: Row tasks and diagonal tasks (``qpik.tasks``).
         damping: λ ≥ 0 or a :class:`~qpik.damping.DampingSchedule`.
-        limits: Limits (``qpik.limits``); their boxes are intersected by kind.
+        limits: Limits (``qpik.limits``): boxes, intersected by kind, and row limits
+            (``G q̇ ≤ h``).
         dt: Control period (s).
         previous_command: The last tick's command (rad/s), for limits that use it;
             ``None`` means zeros.
@@ -267,6 +327,7 @@ def build_problem(
             :func:`default_singular_tasks`.
         out: A problem returned by an earlier call with the *same* task list, to be
             overwritten (no allocation); ignored when it does not fit.
+        constraints: Row tasks to be met exactly: their rows go to ``E q̇ = f``.
 
     Returns:
         The problem (``out`` when it fitted).
@@ -279,11 +340,13 @@ def build_problem(
     model = configuration.model
     schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)
     layout = None if out is None else out.layout
-    if layout is None or not layout.fits(model, tasks, limits, singular_tasks):
-        layout = Layout(model, tasks, limits, singular_tasks)  # checks the lists
+    if layout is None or not layout.fits(model, tasks, limits, singular_tasks, constraints):
+        layout = Layout(model, tasks, limits, singular_tasks, constraints)  # checks lists
         out = layout.new_problem()
     P = out
     for t in layout.tasks:
+        t.prepare(configuration)
+    for t in layout.given_constraints:
         t.prepare(configuration)
     if previous_command is not None:
         _check_previous(previous_command, model.nv)
@@ -314,7 +377,25 @@ def build_problem(
     boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
     intersect(boxes, P.lower, P.upper)
     P.boxes = boxes
+
+    # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
+    for limit, G_rows, h_rows in P._row_views:
+        limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
+    for t, E_rows, f_rows in P._eq_views:
+        t.fill(configuration, dt, E_rows, f_rows)
+    if P._row_views and not (all_finite(P.G) and bool(np.all(P.h > -np.inf))):
+        _raise_bad_rows(P)
     return P
+
+
+def _raise_bad_rows(P: Problem) -> None:
+    """Name the row limit that wrote a non-finite G or a NaN / −inf h."""
+    for limit, G_rows, h_rows in P._row_views:
+        if not (all_finite(G_rows) and bool(np.all(h_rows > -np.inf))):
+            raise InvalidValueError(
+                f"{type(limit).__name__} wrote non-finite rows: G {G_rows.tolist()}, "
+                f"h {h_rows.tolist()}"
+            )
 
 
 def check_box(problem: Problem) -> None:

@@ -52,6 +52,12 @@ class Solution:
             closed form inside the box is the exact minimiser by construction).
         damping: The λ used this tick.
         lower, upper: The tick's velocity box (rad/s).
+        speed_factor: The factor of ``Solver(speed_scaling=...)`` applied to the
+            command (1.0 when none, or none was needed).
+
+    What binds: :attr:`active_constraints` names every bound and row the command sits
+    on (``"VelocityLimit: elbow_joint upper"``, ``"collision: wrist_3–floor"``);
+    :meth:`task_residuals` says how far each task is from its desired velocity.
 
     Singular-value diagnostics — :attr:`singular_values`, :attr:`sigma_min`,
     :attr:`manipulability` — describe the *monitored* tasks (by default the frame
@@ -63,7 +69,9 @@ class Solution:
 
     __slots__ = (
         "_A",
+        "_b",
         "_boxes",
+        "_gaps",
         "_layout",
         "_s",
         "backend",
@@ -72,6 +80,7 @@ class Solution:
         "lower",
         "qdot",
         "reason",
+        "speed_factor",
         "status",
         "upper",
     )
@@ -90,6 +99,9 @@ class Solution:
         singular_values: np.ndarray | None = None,
         reason: str = "",
         kkt_residual: float | None = None,
+        b: np.ndarray | None = None,
+        row_gaps: tuple[np.ndarray, np.ndarray] | None = None,
+        speed_factor: float = 1.0,
     ):
         self.qdot = qdot
         self.status = status
@@ -103,6 +115,9 @@ class Solution:
         self._layout = layout
         self._s = singular_values
         self.kkt_residual = kkt_residual
+        self._b = b
+        self._gaps = row_gaps
+        self.speed_factor = speed_factor
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))
@@ -161,6 +176,41 @@ class Solution:
         return out
 
     @property
+    def active_constraints(self) -> list[str]:
+        """What the command sits on (to 1e-9 relative): each box bound as
+        ``"<limit>: <joint> lower|upper"`` (the bound of the limit whose box made it,
+        in priority order), each inequality row as its row limit's label. The
+        constraint tasks' equalities are always met and are not listed."""
+        out: list[str] = []
+        layout = self._layout
+        if layout is None:
+            return out
+        q = self.qdot
+        tol = AT_LIMIT_RTOL * (1.0 + np.abs(q))
+        for box, limit in zip(self._boxes, layout.limits):
+            label = getattr(limit, "name", "") or type(limit).__name__
+            for side, bound in (("lower", box.lower), ("upper", box.upper)):
+                for i in np.flatnonzero(np.abs(q - bound) <= tol):
+                    out.append(f"{label}: {_dof_name(layout.model, int(i))} {side}")
+        if self._gaps is not None:
+            slack = self._gaps[0]
+            names = layout.row_names
+            for i in np.flatnonzero(slack <= AT_LIMIT_RTOL * (1.0 + np.abs(slack))):
+                out.append(names[i])
+        return out
+
+    def task_residuals(self) -> dict[str, float]:
+        """‖W (J q̇ − v*)‖ per row task (task velocity units: m/s, rad/s), by task name
+        (as :meth:`task_singular_values`): 0 for a task met exactly this tick."""
+        if self._layout is None or self._b is None:
+            return {}
+        r = self._A @ self.qdot - self._b
+        out = {}
+        for i, (task, rows) in enumerate(self._layout.row_slices.items()):
+            out[task.name or f"{type(task).__name__}[{i}]"] = float(np.linalg.norm(r[rows]))
+        return out
+
+    @property
     def task_jacobian(self) -> np.ndarray:
         """The stacked weighted task Jacobian ``A`` of this tick (a copy)."""
         return self._A.copy()
@@ -171,3 +221,14 @@ class Solution:
             f"Solution(status={self.status.value!r}{reason}, backend={self.backend!r}, "
             f"damping={self.damping:g}, qdot={np.array2string(self.qdot, precision=4)})"
         )
+
+
+def _dof_name(model, dof: int) -> str:
+    """The joint of degree of freedom ``dof`` (with its index inside a ball/free joint)."""
+    import mujoco
+
+    joint = int(model.dof_jntid[dof])
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"joint{joint}"
+    first = int(model.jnt_dofadr[joint])
+    width = 1 if dof + 1 >= model.nv else sum(1 for d in model.dof_jntid if d == joint)
+    return name if width == 1 else f"{name}[{dof - first}]"

@@ -17,12 +17,13 @@ import numpy as np
 from . import backends as _backends
 from .backends.base import ResultStatus
 from .backends.chain import BackendChain
-from .backends.closed_form import solve_unconstrained
+from .backends.closed_form import solve_unconstrained, solve_with_equalities
 from .configuration import Configuration
 from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
 from .limits import handling
 from .limits.base import Limit
+from .limits.rows import RowLimit
 from .problem import Layout, Problem, build_problem, check_box, check_tasks
 from .solution import Solution, Status
 from .tasks.base import DiagonalTask, Task
@@ -47,7 +48,8 @@ class Solver:
     .. math::
 
         \min_{\dot q}\; \tfrac12 \sum_i \|W_i (J_i \dot q - v_i^*)\|^2
-        + \tfrac12 \lambda(q)^2 \|\dot q\|^2 \quad\text{s.t.}\quad l \le \dot q \le u
+        + \tfrac12 \lambda(q)^2 \|\dot q\|^2 \quad\text{s.t.}\quad l \le \dot q \le u,
+        \quad G \dot q \le h, \quad E \dot q = f
 
     The unconstrained minimiser has a closed form (pseudoinverse for λ = 0 — the
     minimum-norm solution —, damped least squares for λ > 0). How the box from the
@@ -61,6 +63,28 @@ class Solver:
       Cartesian direction of the motion).
     - ``"scale"``: closed form, then one common factor so every joint fits (keeps the
       direction); joints whose box excludes 0 are clipped afterwards.
+
+    Row limits (``G q̇ ≤ h``: :class:`~qpik.CollisionAvoidanceLimit`,
+    :class:`~qpik.FrameVelocityLimit`, :class:`~qpik.MinkLimit`) are constraints of
+    the QP in "qp" mode (the closed form is kept only when it meets every row too). In
+    "clip" and "scale" mode, which act joint by joint, the clipped or scaled command is
+    scaled once more by the largest common factor that meets the rows
+    (:func:`~qpik.limits.handling.scale_to_rows`); when a row excludes ``q̇ = 0`` (a
+    collision row demanding separation) no factor can, and that tick is solved as the
+    QP, which the solution's ``reason`` says.
+
+    Hard constraints and priorities ("qp" mode only):
+
+    - ``constraints``: tasks met exactly, ``W J q̇ = W v*`` (``E q̇ = f``), as
+      ``mink.solve_ik(constraints=...)``; the other tasks act only in what remains. When
+      the constraints cannot be met within the limits the QP is infeasible and the tick
+      fails (raise or fallback, as configured).
+    - ``primary``: strict priority in two levels, by a sequence of two QPs. Level 1
+      solves the ``primary`` tasks (with damping and every limit) for ``q̇₁``; level 2
+      solves ``tasks`` subject to ``A₁ q̇ = A₁ q̇₁`` (the primary tasks' velocity kept as
+      achieved) — the secondary tasks work only in the null space that level 1 leaves,
+      and level 1 never feels them. Level 1 is always feasible, and ``q̇₁`` is feasible
+      for level 2; if level 2 still fails, ``q̇₁`` is the command (``reason`` says so).
 
     Args:
         tasks: Tasks (``qpik.tasks``).
@@ -79,6 +103,11 @@ class Solver:
         singular_tasks: Row tasks whose singular values adaptive damping reads and the
             solution's diagnostics report; default: the tasks that can become singular
             (frame tasks), or all row tasks if there is none.
+        constraints: Row tasks to be met exactly (see above).
+        primary: Row tasks of the first priority level (see above).
+        speed_scaling: Optional
+            :class:`~qpik.speed_scaling.SingularitySpeedScaling`: the command is
+            multiplied by its ``factor`` (≤ 1) after the solve (``Solution.speed_factor``).
 
     Use::
 
@@ -98,16 +127,34 @@ class Solver:
         always_qp: bool = False,
         model: mujoco.MjModel | None = None,
         singular_tasks: Sequence[Task] | None = None,
+        constraints: Sequence[Task] = (),
+        primary: Sequence[Task] = (),
+        speed_scaling: Any = None,
     ):
-        tasks = list(tasks)
+        tasks, constraints, primary = list(tasks), list(constraints), list(primary)
         for lim in limits:
-            if not isinstance(lim, Limit):
-                raise InvalidValueError(f"not a qpik limit: {lim!r}")
+            if not isinstance(lim, Limit | RowLimit):
+                raise InvalidValueError(
+                    f"not a qpik limit: {lim!r} (wrap mink limits in qpik.MinkLimit)"
+                )
         if limit_mode not in LIMIT_MODES:
             raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
         if fallback not in FALLBACKS:
             raise UnknownNameError("fallback", fallback, ["clip"])
-        check_tasks(tasks)
+        if (constraints or primary) and limit_mode != "qp":
+            raise InvalidValueError(
+                f"constraints and primary tasks need limit_mode 'qp' (got {limit_mode!r}): "
+                "clipping or scaling would break the equalities"
+            )
+        check_tasks([*tasks, *constraints, *primary])
+        for t in [*constraints, *primary]:
+            if not isinstance(t, Task):
+                raise InvalidValueError(f"constraints and primary must be row tasks, got {t!r}")
+        if speed_scaling is not None and not callable(getattr(speed_scaling, "factor", None)):
+            raise InvalidValueError(
+                f"speed_scaling must have a factor(configuration, problem, qdot) method "
+                f"(e.g. qpik.SingularitySpeedScaling), got {speed_scaling!r}"
+            )
         self._schedule = as_schedule(damping)
         self._backend = _backends.make(backend, **dict(backend_settings or {}))
         self._chain = BackendChain(self._backend, backend)
@@ -120,6 +167,29 @@ class Solver:
         self.backend_name = backend
         self._tasks = tuple(tasks)
         self._limits = tuple(limits)
+        self._constraints = tuple(constraints) + tuple(primary)
+        self._held = slice(sum(t.dim for t in constraints), None)  # primary rows of E
+        if speed_scaling is not None and self._constraints:
+            raise InvalidValueError(
+                "speed_scaling scales the command, which would break the constraints' "
+                "equalities: use it without constraints and primary tasks"
+            )
+        self._speed_scaling = speed_scaling
+        self._held_qdot: np.ndarray | None = None
+        self._level1: Solver | None = None
+        if primary:
+            self._level1 = Solver(
+                primary,
+                limits,
+                damping,
+                backend,
+                "qp",
+                backend_settings,
+                fallback,
+                always_qp,
+                model,
+                constraints=constraints,
+            )
         self.limit_mode = limit_mode
         self.fallback = fallback
         if not isinstance(always_qp, bool):
@@ -143,6 +213,11 @@ class Solver:
     def limits(self) -> tuple[Limit, ...]:
         """The limits (fixed at construction)."""
         return self._limits
+
+    @property
+    def constraints(self) -> tuple[Task, ...]:
+        """The tasks met exactly: the ``constraints``, then the ``primary`` tasks."""
+        return self._constraints
 
     @property
     def backend(self) -> str:
@@ -175,15 +250,18 @@ class Solver:
 
     def _bind(self, model: mujoco.MjModel) -> None:
         """Check every name and size against ``model`` (construction with a model)."""
-        for t in self._tasks:
+        for t in (*self._tasks, *self._constraints):
             t.bind(model)
-        Layout(model, self._tasks, self._limits, self._singular_tasks)  # checks the lists
+        # checks the lists
+        Layout(model, self._tasks, self._limits, self._singular_tasks, self._constraints)
 
     def reset(self) -> None:
         """Forget the previous command (AccelerationLimit) and backend warm starts."""
         self._qdot_prev = None
         self._chain.reset()
         self._skip_next = self.always_qp
+        if self._level1 is not None:
+            self._level1.reset()
 
     # -- the policy -----------------------------------------------------------------
     def _skip_closed_form_next(self, binding: bool) -> bool:
@@ -215,6 +293,9 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
+        held = None
+        if self._level1 is not None:  # strict priority: level 1 first, on its own
+            held = self._level1.solve(configuration, dt).qdot
         P = build_problem(
             configuration,
             self._tasks,
@@ -224,12 +305,21 @@ class Solver:
             self._qdot_prev,
             self._singular_tasks,
             self._problem,
+            self._constraints,
         )
+        if held is not None:  # keep the primary tasks' velocity as level 1 achieved it
+            np.dot(P.E[self._held], held, out=P.f[self._held])
         self._problem = P
         self._kkt = None
+        self._held_qdot = held
         qdot, status, used, reason = self._command(P)
+        factor = 1.0
+        if self._speed_scaling is not None:
+            qdot, factor = self._scale_speed(configuration, P, qdot)
         if self._needs_prev:
             self._qdot_prev = qdot.copy()
+            if self._level1 is not None:
+                self._level1.previous_command = self._qdot_prev.copy()
         return Solution(
             qdot,
             status,
@@ -243,18 +333,24 @@ class Solver:
             P.singular_values,
             reason,
             self._kkt,
+            P.b.copy(),
+            (P.h - P.G @ qdot, P.E @ qdot - P.f) if P.has_rows else None,
+            factor,
         )
 
     def _command(self, P: Problem) -> tuple[np.ndarray, Status, str, str]:
         """``(qdot, status, backend used, reason)`` by the limit mode."""
         mode = self.limit_mode
         if mode == "qp" and self._skip_next:
-            if not P.is_finite():
-                raise InvalidValueError(
-                    "the tasks produced a non-finite problem (check targets and costs)"
-                )
+            self._check_finite(P)
             return self._qp(P, None)
-        x = solve_unconstrained(P)
+        if len(P.f):  # constraint tasks: the KKT system, when it is regular
+            x = solve_with_equalities(P)
+            if x is None:
+                self._check_finite(P)
+                return self._qp(P, None)
+        else:
+            x = solve_unconstrained(P)
         xs = x.tolist()  # the two checks below cost less on floats than on the array
         if not (math.isfinite(sum(xs)) or all_finite(x)):  # NaN/inf in a task
             raise InvalidValueError(
@@ -263,20 +359,41 @@ class Solver:
             )
         self._skip_next = self.always_qp
         lo, hi = P.lower, P.upper
-        if not P.boxes:
+        if not P.boxes and not P.has_rows:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         if mode != "qp":
-            check_box(P)
-        if mode == "clip":
-            y = handling.clip(x, lo, hi)
-            status = Status.OPTIMAL if np.array_equal(x, y) else Status.CLIPPED
-            return y, status, _backends.CLOSED_FORM, ""
-        if mode == "scale":
-            y, changed = handling.scale(x, lo, hi)
-            return y, Status.SCALED if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
-        if handling.inside(xs, lo, hi) and not P.has_rows:
+            return self._clip_or_scale(P, x)
+        if handling.inside(xs, lo, hi) and not (P.has_rows and not handling.rows_met(x, P.G, P.h)):
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         return self._qp(P, x)
+
+    @staticmethod
+    def _check_finite(P: Problem) -> None:
+        if not P.is_finite():
+            raise InvalidValueError(
+                "the tasks produced a non-finite problem (check targets and costs)"
+            )
+
+    def _clip_or_scale(self, P: Problem, x: np.ndarray) -> tuple[np.ndarray, Status, str, str]:
+        """Limit modes "clip" and "scale": the closed form made to fit the box joint by
+        joint, then the rows by one common factor (or, when a row excludes the origin,
+        the QP)."""
+        check_box(P)
+        if self.limit_mode == "clip":
+            y = handling.clip(x, P.lower, P.upper)
+            changed, status = not np.array_equal(x, y), Status.CLIPPED
+        else:
+            y, changed = handling.scale(x, P.lower, P.upper)
+            status = Status.SCALED
+        if P.has_rows:
+            fitted = handling.scale_to_rows(y, P.G, P.h)
+            if fitted is None:
+                qdot, qp_status, used, reason = self._qp(P, x)
+                why = f"a row excludes qdot = 0, solved as the QP{'; ' if reason else ''}"
+                return qdot, qp_status, used, why + reason
+            y, scaled = fitted
+            changed = changed or scaled
+        return y, status if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
 
     def _qp(self, P: Problem, x_closed: np.ndarray | None) -> tuple[np.ndarray, Status, str, str]:
         """The checked answer of the backend chain; or the fallback."""
@@ -287,7 +404,9 @@ class Solver:
             self._skip_next = self.always_qp
             return self._fallback(P, x_closed, answer.reason)
         self._kkt = answer.kkt_residual
-        binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL)
+        binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL) or (
+            len(P.h) > 0 and bool(np.any(P.G @ x >= P.h - _BINDING_TOL * (1.0 + np.abs(P.h))))
+        )
         self._skip_next = self._skip_closed_form_next(binding)
         if answer.status is ResultStatus.INACCURATE:
             return x, Status.INACCURATE, answer.backend, answer.reason
@@ -296,12 +415,43 @@ class Solver:
     def _fallback(
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
+        """After a failed chain: level 1's command (strict priority); else raise, or the
+        clipped closed form ("clip" fallback), scaled to meet the rows — or, when a row
+        excludes the origin, zero velocity clipped into the box (hold still)."""
         check_box(P)  # a NaN box is bad input, not a solver failure
+        if self._held_qdot is not None:
+            why = f"level 2 failed ({reason}); the primary level's command"
+            return self._held_qdot.copy(), Status.FALLBACK, self.backend_name, why
         if self.fallback is None:
             message = f"backend {self.backend_name!r} failed: {reason}"
             raise SolverError(message, reason, P.copy())
         x = solve_unconstrained(P) if x_closed is None else x_closed
-        return handling.clip(x, P.lower, P.upper), Status.FALLBACK, _backends.CLOSED_FORM, reason
+        y = handling.clip(x, P.lower, P.upper)
+        if P.has_rows:
+            fitted = handling.scale_to_rows(y, P.G, P.h)
+            if fitted is None:
+                hold = handling.clip(np.zeros(P.nv), P.lower, P.upper)
+                return hold, Status.FALLBACK, _backends.CLOSED_FORM, f"{reason}; holding still"
+            y = fitted[0]
+        return y, Status.FALLBACK, _backends.CLOSED_FORM, reason
+
+    def _scale_speed(
+        self, configuration: Configuration, P: Problem, qdot: np.ndarray
+    ) -> tuple[np.ndarray, float]:
+        """The command times the speed scaling's factor (kept inside the box; a factor
+        that would break a row that excludes the origin is not applied)."""
+        factor = self._speed_scaling.factor(configuration, P, qdot)
+        if isinstance(factor, bool) or not 0.0 <= factor <= 1.0:
+            raise InvalidValueError(
+                f"{type(self._speed_scaling).__name__}.factor returned {factor!r}, "
+                "not a number in [0, 1]"
+            )
+        if factor == 1.0:
+            return qdot, 1.0
+        y = handling.clip(factor * qdot, P.lower, P.upper)
+        if P.has_rows and not handling.rows_met(y, P.G, P.h):
+            return qdot, 1.0
+        return y, float(factor)
 
     def __repr__(self) -> str:
         return (

@@ -128,19 +128,25 @@ def test_lists_changed_in_place_are_noticed(models):
         solver.limits.append(qpik.VelocityLimit(model, 0.2))
 
 
-def test_general_rows_are_refused_not_ignored(models):
+def test_general_rows_are_honoured_or_refused_never_ignored(models):
     model = models["ur5e"]
     cfg = qpik.Configuration.from_keyframe(model, "home")
     task = qpik.FrameTask(SITE["ur5e"])
     task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.1, 0.0, 0.0]))
     P = build_problem(cfg, [task], 0.01, [qpik.VelocityLimit(model)], 0.01)
     assert not P.has_rows
-    P.G, P.h = np.eye(6)[:1], np.array([-0.1])  # q̇₀ ≤ −0.1: what #8's rows will look like
+    P.G, P.h = np.eye(6)[:1], np.array([-0.1])  # q̇₀ ≤ −0.1
     assert P.has_rows
-    for name in ("daqp", "osqp", "proxqp"):
+    for name in ("daqp", "osqp", "proxqp", "qpsolvers:daqp"):
         chain = qpik.backends.chain.BackendChain(qpik.backends.make(name), name)
         answer = chain.solve(P, np.zeros(6))
-        assert answer.x is None and "cannot take general rows" in answer.reason
+        assert answer.backend == name and answer.x[0] <= -0.1 + 1e-8
+    # A backend that cannot take rows is refused, and daqp answers instead.
+    closed = qpik.backends.make("closed_form")
+    closed.handles_bounds = True  # as a QP backend without rows would be
+    answer = qpik.backends.chain.BackendChain(closed, "closed_form").solve(P, np.zeros(6))
+    assert answer.backend == "daqp" and "cannot take general rows" in answer.reason
+    assert answer.x[0] <= -0.1 + 1e-12
 
 
 def test_layout_of_tasks(models):

@@ -2,9 +2,10 @@
 
 :class:`BackendChain` runs the chosen backend, then checks its answer: finite, inside
 the box to the backend's :attr:`~qpik.backends.Backend.tolerance` (then projected
-onto it exactly), and optimal to the same tolerance by the KKT residual of
-:mod:`qpik.optimality`. When the backend fails — an error, an iteration limit, a
-precondition it cannot meet (quadprog: a positive definite H) or a failed check — the
+onto it exactly), on its rows ``G x ≤ h``, ``E x = f`` to the same tolerance, and
+optimal to the same tolerance by the KKT residual of :mod:`qpik.optimality`. When
+the backend fails — an error, an iteration limit, a precondition it cannot meet
+(quadprog: a positive definite H), rows it cannot take, or a failed check — the
 same problem goes to an exact active-set solver, DAQP, started cold, and its answer is
 checked the same way. On a semidefinite problem (D has zeros: λ = 0) two more tries
 follow: DAQP with proximal-point iterations, then DAQP on the problem with a tiny
@@ -19,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..optimality import box_violation, kkt_residual
+from ..optimality import box_violation, kkt_residual, row_violation
 from ..problem import Problem
 from .base import (
     APPROXIMATE_TOLERANCE,
@@ -92,6 +93,10 @@ def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[fl
     outside = box_violation(problem, x)
     if outside > tolerance:
         return float("inf"), f"an answer {outside:.1e} rad/s outside the box"
+    if problem.has_rows:
+        off = row_violation(problem, x)
+        if off > tolerance:
+            return float("inf"), f"an answer {off:.1e} rad/s off its rows (G, E)"
     np.minimum(np.maximum(x, problem.lower, out=x), problem.upper, out=x)
     residual = kkt_residual(problem, x)
     if not residual <= tolerance:

@@ -16,6 +16,10 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   (LAPACK ``dposv``).
 - general diagonal :math:`D \ge 0`: minimum-norm solution of
   :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
+- with equality rows :math:`E \dot q = f` (constraint tasks): the KKT system
+  :math:`\begin{bmatrix} H & E^T \\ E & 0 \end{bmatrix}
+  \begin{bmatrix} \dot q \\ \nu \end{bmatrix} = \begin{bmatrix} -c \\ f
+  \end{bmatrix}` (:func:`solve_with_equalities`).
 """
 
 from __future__ import annotations
@@ -117,6 +121,28 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
     rhs = np.concatenate([b, np.zeros(n)])
     U, s, Vt = svd(aug)
     return dls_from_svd(U, s, Vt, rhs, 0.0)
+
+
+def solve_with_equalities(problem: Problem) -> np.ndarray | None:
+    """The minimiser subject to ``E q̇ = f`` alone (box and ``G`` rows ignored), from the
+    KKT system (module docstring); None when that system is singular or its answer
+    misses the equalities by more than 1e-9 (dependent rows, or H singular on the null
+    space of E): then only a QP backend can say."""
+    E, f = problem.E, problem.f
+    n, p = problem.nv, len(f)
+    K = np.zeros((n + p, n + p))
+    K[:n, :n] = problem.hessian()
+    K[:n, n:] = E.T
+    K[n:, :n] = E
+    rhs = np.concatenate([-problem.gradient(), f])
+    try:
+        x = np.linalg.solve(K, rhs)[:n]
+    except np.linalg.LinAlgError:
+        return None
+    miss = np.abs(E @ x - f)
+    if not (np.isfinite(x).all() and np.all(miss <= 1e-9 * (1.0 + np.abs(f)))):
+        return None
+    return x
 
 
 def _spd_solve(G: np.ndarray, r: np.ndarray) -> np.ndarray:

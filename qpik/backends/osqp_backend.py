@@ -10,7 +10,7 @@ from scipy import sparse
 
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..problem import Problem
-from .base import Backend, BackendResult, ResultStatus, failed, finite_box
+from .base import BIG, Backend, BackendResult, ResultStatus, failed, finite_box
 
 DEFAULTS: dict[str, Any] = {
     # Tight tolerances without polishing: on qpik's problems this is both faster and
@@ -65,46 +65,75 @@ def check_settings(settings: dict[str, Any], kind: str = "osqp setting") -> None
 
 
 class OsqpBackend(Backend):
-    """Persistent OSQP workspace with a dense upper-triangular P and A = I (bounds).
+    """Persistent OSQP workspace with a dense upper-triangular P and A = [I; G; E]
+    (the box, the inequality rows, the equality rows as ``l = u``).
 
-    Only the numeric values change between ticks (``update(Px=..., q=..., l=...,
-    u=...)``) and the last primal/dual solution warm-starts the next solve.
+    Only the numeric values change between ticks (``update(Px=..., Ax=..., q=...,
+    l=..., u=...)``: G and E are stored with every entry, zeros included, so their
+    pattern never changes) and the last primal/dual solution warm-starts the next solve.
     Tolerances default to 1e-9 (see ``DEFAULTS``), so that answers agree with the exact
     solvers to ~1e-8; the Solver then projects onto the box.
     """
 
     name = "osqp"
     exact = False
+    supports_rows = True
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
         check_settings(self.settings)
         self._solver: osqp.OSQP | None = None
-        self._n = -1
+        self._shape = (-1, -1, -1)
 
     def reset(self) -> None:
         self._solver = None
 
+    def _allocate(self, n: int, k: int, p: int) -> None:
+        self._shape = (n, k, p)
+        self._lo, self._hi = np.empty(n + k + p), np.empty(n + k + p)
+        self._lo[n : n + k] = -BIG
+        self._Ax = np.ones((n, 1 + k + p))  # per column: I's 1, then G's and E's entries
+
+    def _bounds(self, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+        """``l, u`` of ``[I; G; E]``: the finite box, ``−BIG ≤ G q̇ ≤ min(h, BIG)``,
+        ``f ≤ E q̇ ≤ f``."""
+        n, k = problem.nv, len(problem.h)
+        finite_box(problem, self._lo[:n], self._hi[:n])  # writes the box's part
+        if problem.has_rows:
+            np.minimum(problem.h, BIG, out=self._hi[n : n + k])
+            self._lo[n + k :] = self._hi[n + k :] = problem.f
+            self._Ax[:, 1 : 1 + k] = problem.G.T
+            self._Ax[:, 1 + k :] = problem.E.T
+        return self._lo, self._hi
+
     def _setup(self, H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
-        n = H.shape[0]
+        n, k, p = self._shape
         # Upper triangle, column by column: (row j, col i) for j <= i.
         cols, rows = np.tril_indices(n)
         self._rows, self._cols = rows, cols
         indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
         P = sparse.csc_matrix((H[rows, cols], rows, indptr), shape=(n, n))
-        A = sparse.identity(n, format="csc")
+        r = 1 + k + p  # entries per column of A: row j of I, then all k + p rows
+        a_rows = np.column_stack([np.arange(n), np.tile(np.arange(n, n + k + p), (n, 1))])
+        A = sparse.csc_matrix(
+            (self._Ax.ravel(), a_rows.ravel(), np.arange(0, n * r + 1, r)), shape=(n + k + p, n)
+        )
         self._solver = osqp.OSQP()
         self._solver.setup(P=P, q=c, A=A, l=lo, u=hi, **self.settings)
-        self._n = n
 
     def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         H, c = problem.hessian(), problem.gradient()
-        if self._n != problem.nv:
-            self._lo, self._hi = np.empty(problem.nv), np.empty(problem.nv)
-        lo, hi = finite_box(problem, self._lo, self._hi)
+        shape = (problem.nv, len(problem.h), len(problem.f))
+        if self._shape != shape:
+            self._allocate(*shape)
+            self._solver = None
+        lo, hi = self._bounds(problem)
         try:
-            if self._solver is None or self._n != problem.nv:
+            if self._solver is None:
                 self._setup(H, c, lo, hi)
+            elif problem.has_rows:
+                Px = H[self._rows, self._cols]
+                self._solver.update(Px=Px, Ax=self._Ax.ravel(), q=c, l=lo, u=hi)
             else:
                 self._solver.update(Px=H[self._rows, self._cols], q=c, l=lo, u=hi)
             res = self._solver.solve(raise_error=False)

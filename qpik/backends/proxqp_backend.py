@@ -24,7 +24,8 @@ DEFAULTS: dict[str, Any] = {
 
 
 class ProxqpBackend(Backend):
-    """Persistent dense ProxQP with native box constraints, warm-started from the
+    """Persistent dense ProxQP with native box constraints (and the rows as its own
+    equalities ``A x = b`` and inequalities ``l ≤ C x ≤ u``), warm-started from the
     previous result. Tolerance 1e-12 by default (see ``DEFAULTS``).
 
     Not bit-repeatable: the same QPs in the same order give answers that differ at the
@@ -38,6 +39,7 @@ class ProxqpBackend(Backend):
     name = "proxqp"
     exact = False
     repeatable = False
+    supports_rows = True
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
@@ -53,34 +55,45 @@ class ProxqpBackend(Backend):
                     f"proxqp setting {key!r} = {settings[key]!r}: {type(exc).__name__}: {exc}"
                 ) from None
         self._qp: Any = None
-        self._n = -1
+        self._shape = (-1, -1, -1)
 
     def reset(self) -> None:
         self._qp = None
 
-    def _setup(self, H: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
-        n = H.shape[0]
-        qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+    def _setup(self, problem: Problem, H: np.ndarray, c: np.ndarray) -> None:
+        n, k, p = self._shape
+        qp = proxsuite.proxqp.dense.QP(n, p, k, True)
         for key, value in self.settings.items():
             setattr(qp.settings, key, value)
         # Warm start from the previous primal solution (the duals re-initialised): on the
         # benchmark's QPs as fast as WARM_START_WITH_PREVIOUS_RESULT and 1000x closer to
         # the exact solvers (2e-9 vs 3e-6 rad).
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
-        qp.init(H, c, None, None, None, None, None, lo, hi)
-        self._qp, self._n = qp, n
+        qp.init(H, c, *self._rows(problem), problem.lower, problem.upper)
+        self._qp = qp
+
+    def _rows(self, problem: Problem) -> tuple:
+        """``A, b, C, l, u`` of ProxQP (None without rows; ±inf means no bound)."""
+        if not problem.has_rows:
+            return None, None, None, None, None
+        return problem.E, problem.f, problem.G, self._minus_inf, problem.h
 
     def solve(self, problem: Problem, x0: np.ndarray) -> BackendResult:
         H, c = problem.hessian(), problem.gradient()
-        lo, hi = problem.lower, problem.upper  # ProxQP takes ±inf as "no bound"
+        shape = (problem.nv, len(problem.h), len(problem.f))
         qp = self._qp
         try:
-            if qp is None or self._n != problem.nv:
-                self._setup(H, c, lo, hi)
+            if qp is None or self._shape != shape:
+                self._shape = shape
+                self._minus_inf = np.full(shape[1], -np.inf)
+                self._setup(problem, H, c)
                 qp = self._qp
                 qp.solve()
             else:
-                qp.update(H=H, g=c, l_box=lo, u_box=hi)
+                A, b, C, lo, up = self._rows(problem)
+                qp.update(
+                    H=H, g=c, A=A, b=b, C=C, l=lo, u=up, l_box=problem.lower, u_box=problem.upper
+                )
                 qp.solve(self._x_prev, None, None)
             res = qp.results
             x, status = res.x.copy(), res.info.status  # results.x is ProxQP's own memory

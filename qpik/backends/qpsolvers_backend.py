@@ -117,7 +117,8 @@ def setting_names(solver: str) -> list[str] | None:
 
 
 class QpsolversBackend(Backend):
-    """``qpsolvers.solve_problem`` on ``½ xᵀHx + cᵀx, l ≤ x ≤ u``; errors are wrapped.
+    """``qpsolvers.solve_problem`` on ``½ xᵀHx + cᵀx, l ≤ x ≤ u, G x ≤ h, E x = f``
+    (inactive rows, ``h = +inf``, are left out); errors are wrapped.
 
     Status: ``"optimal"`` when the solver says solved (qpsolvers' ``Solution.found``);
     ``"inaccurate"`` when it does not (an iteration limit, say) but returned an answer
@@ -128,6 +129,8 @@ class QpsolversBackend(Backend):
         UnknownNameError: a setting the solver does not take (lists the valid ones).
         InvalidValueError: a setting value the solver rejects on a one-variable QP.
     """
+
+    supports_rows = True
 
     def __init__(self, solver: str, **settings: Any):
         name = f"qpsolvers:{solver}"
@@ -161,16 +164,23 @@ class QpsolversBackend(Backend):
         ub = np.clip(problem.upper, -BIG, BIG)
         H = problem.hessian().copy()
         c = problem.gradient().copy()
+        live = problem.h < np.inf
+        G, h, E, f = problem.G[live], problem.h[live], problem.E, problem.f
         # Joints whose box has zero width are fixed, not variables: quadprog, for one,
         # fails on such a box, so they are eliminated and the rest is solved.
         free = lb != ub  # an empty box (lb > ub) stays for the solver to refuse
         x = lb.copy()
         if free.all():
-            words, x_free = self._solve(H, c, lb, ub, x0)
+            words, x_free = self._solve(H, c, lb, ub, x0, G, h, E, f)
         else:
-            c_free = c[free] + H[np.ix_(free, ~free)] @ lb[~free]
+            fixed = lb[~free]
+            c_free = c[free] + H[np.ix_(free, ~free)] @ fixed
             H_free = H[np.ix_(free, free)]
-            words, x_free = self._solve(H_free, c_free, lb[free], ub[free], x0[free])
+            G_free, h_free = G[:, free], h - G[:, ~free] @ fixed
+            E_free, f_free = E[:, free], f - E[:, ~free] @ fixed
+            words, x_free = self._solve(
+                H_free, c_free, lb[free], ub[free], x0[free], G_free, h_free, E_free, f_free
+            )
         if x_free is None:
             return failed(words, self.exact)
         x[free] = x_free
@@ -181,14 +191,28 @@ class QpsolversBackend(Backend):
         return BackendResult(x, ResultStatus.INACCURATE, self.exact, words)
 
     def _solve(
-        self, H: np.ndarray, c: np.ndarray, lb: np.ndarray, ub: np.ndarray, x0: np.ndarray
+        self,
+        H: np.ndarray,
+        c: np.ndarray,
+        lb: np.ndarray,
+        ub: np.ndarray,
+        x0: np.ndarray,
+        G: np.ndarray,
+        h: np.ndarray,
+        E: np.ndarray,
+        f: np.ndarray,
     ) -> tuple[str, np.ndarray | None]:
         """``("", x)`` when the solver says solved, ``(its words, x)`` when it stopped
         early with an answer (the chain's checks decide), ``(words, None)`` else."""
         if H.shape[0] == 0:
             return "", np.zeros(0)
+        rows: dict[str, Any] = {}
+        if len(h):
+            rows.update(G=self._matrix(G), h=h)
+        if len(f):
+            rows.update(A=self._matrix(E), b=f)
         try:
-            qp = qpsolvers.Problem(sparse.csc_matrix(H) if self._sparse else H, c, lb=lb, ub=ub)
+            qp = qpsolvers.Problem(self._matrix(H), c, lb=lb, ub=ub, **rows)
             sol = qpsolvers.solve_problem(qp, solver=self.solver, initvals=x0, **self.settings)
         except Exception as exc:  # backend errors are wrapped, never leaked
             return f"{self.solver} raised {type(exc).__name__}: {exc}", None
@@ -196,6 +220,9 @@ class QpsolversBackend(Backend):
         if x is None or x.shape != c.shape or not np.isfinite(x).all():
             return f"{self.solver} found no solution ({_said(sol)})", None
         return ("" if sol.found else f"{self.solver} stopped early ({_said(sol)})"), x
+
+    def _matrix(self, M: np.ndarray) -> np.ndarray | sparse.csc_matrix:
+        return sparse.csc_matrix(M) if self._sparse else M
 
 
 def _said(sol: qpsolvers.Solution) -> str:

@@ -11,6 +11,9 @@ r"""How limit boxes become one box, and how a command is made to fit it.
   direction of the motion).
 - :func:`scale` — one common factor α ∈ [0, 1] for all joints (limit mode
   ``"scale"``: keeps the direction).
+- :func:`scale_to_rows` — the rows ``G q̇ ≤ h`` of row limits, which no per-joint
+  operation can express, met in "clip" and "scale" mode by one more common factor
+  (possible when ``q̇ = 0`` meets them; otherwise the Solver solves the QP).
 """
 
 from __future__ import annotations
@@ -90,3 +93,27 @@ def inside(x: np.ndarray | list[float], lower: np.ndarray, upper: np.ndarray) ->
 def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: float) -> bool:
     """Whether every entry of ``x`` is more than ``tol`` away from both bounds."""
     return all(a + tol < v < b - tol for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist()))
+
+
+def rows_met(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> bool:
+    """Whether ``G x ≤ h`` on every row (exactly; a NaN never meets a row)."""
+    return bool(np.all(G @ x <= h))
+
+
+def scale_to_rows(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, bool] | None:
+    r"""The largest :math:`\beta \in [0, 1]` with :math:`G (\beta x) \le h`, applied.
+
+    Every row :math:`g_i^T x > h_i` needs :math:`\beta \le h_i / g_i^T x`, which works
+    when :math:`h_i \ge 0` (the origin meets the row). Returns ``(β x, changed)``, or
+    None when no β does (a row excludes the origin, e.g. a collision row that demands
+    separation: only the QP can find a command then).
+    """
+    Gx = G @ x
+    over = Gx > h
+    if not over.any():
+        return x, False
+    if np.any(h[over] < 0.0):
+        return None
+    beta = float(np.min(h[over] / Gx[over]))
+    y = beta * x
+    return (y, True) if rows_met(y, G, h) else None
