@@ -195,7 +195,8 @@ class Solution:
         if self._gaps is not None:
             slack = self._gaps[0]
             names = layout.row_names
-            for i in np.flatnonzero(slack <= AT_LIMIT_RTOL * (1.0 + np.abs(slack))):
+            on = np.isfinite(slack) & (slack <= AT_LIMIT_RTOL * (1.0 + np.abs(slack)))
+            for i in np.flatnonzero(on):
                 out.append(names[i])
         return out
 

@@ -42,6 +42,12 @@ space from tick to tick — add a PostureTask, which also says where that drift 
 _BINDING_TOL = 1e-12
 
 
+def _on_a_row(x: np.ndarray, P: Problem) -> bool:
+    """Whether ``x`` sits on an active inequality row (within 1e-12 relative)."""
+    h = P.h
+    return bool(np.any((h < np.inf) & (h - P.G @ x <= _BINDING_TOL * (1.0 + np.abs(h)))))
+
+
 class Solver:
     r"""Differential IK: one constrained least-squares problem per tick.
 
@@ -405,7 +411,7 @@ class Solver:
             return self._fallback(P, x_closed, answer.reason)
         self._kkt = answer.kkt_residual
         binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL) or (
-            len(P.h) > 0 and bool(np.any(P.G @ x >= P.h - _BINDING_TOL * (1.0 + np.abs(P.h))))
+            len(P.h) > 0 and _on_a_row(x, P)
         )
         self._skip_next = self._skip_closed_form_next(binding)
         if answer.status is ResultStatus.INACCURATE:

@@ -1,0 +1,312 @@
+"""General rows in the one problem: G q̇ ≤ h (row limits), E q̇ = f (constraint tasks),
+strict priorities, and what the clip/scale modes do with rows."""
+
+import numpy as np
+import pytest
+from conftest import SITE
+
+import qpik
+from qpik import backends
+from qpik.backends.chain import BackendChain, check
+from qpik.backends.closed_form import solve_with_equalities
+from qpik.limits import handling
+from qpik.limits.rows import RowLimit, write_inactive
+from qpik.optimality import kkt_residual, row_violation
+from qpik.problem import Problem
+
+QP_BACKENDS = [n for n in backends.available() if n != backends.CLOSED_FORM]
+
+
+def random_problem(rng, n=6, m=4, k=3, p=2, inactive=True):
+    P = Problem(m, n, k, p)
+    P.A[:] = rng.normal(size=(m, n))
+    P.b[:] = 3 * rng.normal(size=m)
+    P.diag[:] = 1e-3
+    P.lower[:], P.upper[:] = -1.0, 1.0
+    P.G[:] = rng.normal(size=(k, n))
+    P.h[:] = rng.uniform(0.0, 0.5, k)
+    if inactive and k > 1:
+        P.G[1], P.h[1] = 0.0, np.inf
+    P.E[:] = rng.normal(size=(p, n))
+    P.f[:] = 0.1 * rng.normal(size=p)
+    return P
+
+
+@pytest.mark.parametrize("name", QP_BACKENDS)
+def test_every_backend_meets_rows_and_agrees_with_daqp(name):
+    rng = np.random.default_rng(3)
+    backend, reference = backends.make(name), backends.make("daqp")
+    for _ in range(40):
+        P = random_problem(rng)
+        x_ref = reference.solve(P, np.zeros(6)).x
+        result = backend.solve(P, np.zeros(6))
+        _, why = check(result, P, backend.tolerance)
+        assert not why, why
+        assert row_violation(P, result.x) <= backend.tolerance
+        # The objective is strictly convex: one minimiser.
+        np.testing.assert_allclose(result.x, x_ref, atol=1e-5)
+
+
+def test_zero_width_box_with_rows_through_qpsolvers():
+    """qpsolvers' path eliminates fixed joints: their columns move to h and f."""
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        P = random_problem(rng)
+        P.lower[2] = P.upper[2] = 0.3
+        z = np.clip(rng.normal(size=6), -0.2, 0.2)
+        z[2] = 0.3  # a feasible point: the problem has a solution
+        P.f[:] = P.E @ z
+        P.h[:] = np.maximum(P.h, P.G @ z)
+        x_ref = backends.make("daqp").solve(P, np.zeros(6)).x
+        for name in ("qpsolvers:daqp", "qpsolvers:quadprog"):
+            if name == "qpsolvers:quadprog" and "quadprog" not in backends.available():
+                continue
+            x = backends.make(name).solve(P, np.zeros(6)).x
+            assert x is not None and x[2] == 0.3
+            np.testing.assert_allclose(x, x_ref, atol=1e-7)
+
+
+def test_the_check_with_rows_is_not_vacuous():
+    """The NNLS residual is ~0 at the optimum and large off it; a point that breaks a
+    row or an equality is refused."""
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        P = random_problem(rng)
+        x = backends.make("daqp").solve(P, np.zeros(6)).x
+        assert kkt_residual(P, x) < 1e-10 and row_violation(P, x) < 1e-10
+        # Along the equalities' null space, off the optimum: feasible, not optimal.
+        N = np.linalg.svd(P.E)[2][2:].T
+        y = x + 1e-3 * N @ rng.normal(size=4)
+        if row_violation(P, y) == 0 and handling.inside(y, P.lower, P.upper):
+            assert kkt_residual(P, y) > 1e-6
+        step = P.E[0] * ((x > P.lower + 1e-3) & (x < P.upper - 1e-3))  # stays in the box
+        if step @ P.E[0] > 1e-3:
+            off = backends.base.BackendResult(
+                x + 1e-3 * step, backends.base.ResultStatus.OPTIMAL, True
+            )
+            assert "off its rows" in check(off, P, 1e-8)[1]
+
+
+def test_closed_form_with_equalities_is_the_kkt_solution():
+    rng = np.random.default_rng(6)
+    P = random_problem(rng, k=0)
+    x = solve_with_equalities(P)
+    np.testing.assert_allclose(P.E @ x, P.f, atol=1e-12)
+    # Stationary: H x + c lies in the row space of E.
+    g = P.hessian() @ x + P.gradient()
+    nu = np.linalg.lstsq(P.E.T, -g, rcond=None)[0]
+    np.testing.assert_allclose(P.E.T @ nu + g, 0.0, atol=1e-10)
+    # Dependent equality rows: no closed form (the QP decides).
+    P.E[1] = P.E[0]
+    P.f[1] = P.f[0] + 1.0
+    assert solve_with_equalities(P) is None
+
+
+def test_scale_to_rows():
+    G, h = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]), np.array([0.5, 2.0, np.inf])
+    y, changed = handling.scale_to_rows(np.array([1.0, 1.0]), G, h)
+    np.testing.assert_allclose(y, [0.5, 0.5])
+    assert changed
+    assert handling.scale_to_rows(np.array([0.1, 0.1]), G, h)[1] is False
+    # A row that excludes the origin cannot be met by a factor.
+    assert handling.scale_to_rows(np.array([1.0, 0.0]), G, np.array([-0.1, 1.0, 1.0])) is None
+
+
+class _Plane(RowLimit):
+    """Test row limit: ``n·q̇ ≤ h`` (one row) and one always-inactive row."""
+
+    name = "plane"
+
+    def __init__(self, n, h):
+        self.n, self.h = np.asarray(n, float), float(h)
+
+    def num_rows(self, model):
+        return 2
+
+    def compute_rows(self, configuration, dt, qdot_prev, G, h):
+        write_inactive(G, h)
+        G[0], h[0] = self.n, self.h
+
+    def row_names(self):
+        return ["plane: test", "plane: never"]
+
+
+def _reach(model, scene, offset):
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE[scene], orientation_cost=0.0, gain=5.0, name="tool")
+    p = cfg.get_transform_frame_to_world(SITE[scene], "site").translation()
+    T = np.eye(4)
+    T[:3, 3] = p + offset
+    task.set_target(T)
+    return cfg, task
+
+
+def test_a_row_limit_in_every_mode(models):
+    """Each mode meets the row; "scale" keeps the direction; "qp" is the best
+    feasible command (the smallest task residual of the three)."""
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.05, 0.02, -0.05])  # no speed limit binds
+    free = qpik.Solver([task], [qpik.VelocityLimit(model)]).solve(cfg, 0.01)
+    row = np.zeros(6)
+    row[1] = np.sign(free.qdot[1])  # q̇₁ limited to half of what it wants
+    bound = 0.5 * abs(free.qdot[1])
+    limits = [qpik.VelocityLimit(model), _Plane(row, bound)]
+    sols = {m: qpik.Solver([task], limits, limit_mode=m).solve(cfg, 0.01) for m in qpik.LIMIT_MODES}
+    for sol in sols.values():
+        assert row @ sol.qdot <= bound + 1e-9
+        assert sol.active_constraints == ["plane: test"]
+    np.testing.assert_allclose(sols["scale"].qdot, 0.5 * free.qdot, rtol=1e-9)
+    assert sols["scale"].status == "scaled" and sols["clip"].status == "clipped"
+    residual = {m: sol.task_residuals()["tool"] for m, sol in sols.items()}
+    assert residual["qp"] < min(residual["clip"], residual["scale"])
+    assert sols["qp"].kkt_residual < 1e-8 and sols["qp"].backend == "daqp"
+
+
+def test_clip_and_scale_solve_the_qp_when_a_row_excludes_the_origin(models):
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.2, 0.1, -0.2])
+    row = np.zeros(6)
+    row[0] = 1.0  # q̇₀ ≤ −0.2 (the closed form has q̇₀ = +0.93): q̇ = 0 breaks it too
+    for mode in ("clip", "scale"):
+        sol = qpik.Solver([task], [_Plane(row, -0.2)], limit_mode=mode).solve(cfg, 0.01)
+        assert sol.qdot[0] <= -0.2 + 1e-9
+        assert "excludes qdot = 0" in sol.reason and sol.backend == "daqp"
+
+
+def test_fallback_with_rows_holds_still_when_nothing_else_is_safe(models):
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.2, 0.1, -0.2])
+    a, b = np.zeros(6), np.zeros(6)
+    a[0], b[0] = 1.0, -1.0  # q̇₀ ≤ −0.3 and q̇₀ ≥ 0.3: infeasible
+    limits = [_Plane(a, -0.3), _Plane(b, -0.3)]
+    with pytest.raises(qpik.SolverError):
+        qpik.Solver([task], limits).solve(cfg, 0.01)
+    sol = qpik.Solver([task], limits, fallback="clip").solve(cfg, 0.01)
+    assert sol.status == "fallback" and "holding still" in sol.reason
+    np.testing.assert_array_equal(sol.qdot, 0.0)
+
+
+def test_bad_rows_are_refused_naming_the_limit(models):
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.1, 0.0, 0.0])
+    for h in (np.nan, -np.inf):
+        with pytest.raises(qpik.InvalidValueError, match="_Plane wrote non-finite rows"):
+            qpik.Solver([task], [_Plane(np.ones(6), h)]).solve(cfg, 0.01)
+
+    class Miscounted(_Plane):
+        def row_names(self):
+            return ["one"]
+
+    with pytest.raises(qpik.InvalidValueError, match="1 labels for 2 rows"):
+        qpik.Solver([task], [Miscounted(np.ones(6), 1.0)]).solve(cfg, 0.01)
+    with pytest.raises(qpik.InvalidValueError, match="MinkLimit"):
+        qpik.Solver([task], [object()])
+
+
+def _panda_hold(constraint_mode, backend="daqp", dt=0.002, seconds=5.0, gain=50.0):
+    """The Panda's tool pose held (FrameTask, gain 1/s) while a posture task pulls
+    toward a target partly outside the null space: (worst tool drift m, final q, the
+    posture target, final solution)."""
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    cfg.update(cfg.q + np.array([0.2, 0.3, 0.5, 0.3, 0.4, -0.2, 0.1]))  # generic: no aligned axes
+    site = SITE["panda"]
+    tool = qpik.FrameTask(site, gain=gain, name="tool")
+    tool.set_target_from_configuration(cfg)
+    p0 = cfg.get_transform_frame_to_world(site, "site").translation()
+    q_d = cfg.q + np.array([0.6, 0.3, 0.0, 0.4, 0.0, -0.3, 0.0])
+    posture = qpik.PostureTask(model, 0.05, gain=2.0, name="posture")
+    posture.set_target(q_d)
+    limits = [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+    if constraint_mode == "weighted":
+        solver = qpik.Solver([tool, posture], limits, backend=backend)
+    else:
+        solver = qpik.Solver([posture], limits, backend=backend, **{constraint_mode: [tool]})
+    worst = 0.0
+    for _ in range(round(seconds / dt)):
+        sol = solver.solve(cfg, dt)
+        cfg.integrate_inplace(sol.qdot, dt)
+        p = cfg.get_transform_frame_to_world(site, "site").translation()
+        worst = max(worst, float(np.linalg.norm(p - p0)))
+    return worst, cfg, q_d, sol
+
+
+@pytest.mark.parametrize("backend", ["daqp", "osqp", "proxqp"])
+@pytest.mark.parametrize("kind", ["constraints", "primary"])
+def test_a_held_tool_pose_stays_while_the_posture_uses_the_null_space(kind, backend):
+    """Issue #8, item 4: as a constraint (or the primary level) the tool stays within
+    1e-6 m — what is left is the first-order integration's drift, O(dt·|q̇|²/K) — and
+    the posture converges as far as the null space allows; as a weighted task with the
+    same gains the tool drifts by half a millimetre (2.6 mm at gain 10)."""
+    worst, cfg, q_d, sol = _panda_hold(kind, backend)
+    assert worst < 1e-6
+    start = np.linalg.norm([0.6, 0.3, 0.0, 0.4, 0.0, -0.3, 0.0])
+    assert np.linalg.norm(q_d - cfg.q) < start - 0.05  # it moved
+    # Converged: what is left of the posture error is orthogonal to the null space.
+    J = np.vstack([cfg.get_frame_jacobian(SITE["panda"], "site")])
+    null = np.linalg.svd(J)[2][-1]
+    assert abs(null @ (q_d - cfg.q)) < 1e-3
+    assert "tool" not in sol.task_residuals() and sol.status == "optimal"
+
+
+def test_the_same_pose_as_a_weighted_task_drifts():
+    worst, *_ = _panda_hold("weighted")
+    assert worst > 1e-4
+
+
+def test_primary_level_is_feasible_when_constraints_are_not(models):
+    """A target far away: as a hard constraint the tool's v* = K e exceeds the speed
+    limits (infeasible: the tick fails); as the primary level it is the best feasible
+    motion, and the secondary task keeps out of its way."""
+    model = models["panda"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    tool = qpik.FrameTask(SITE["panda"], orientation_cost=0.0, gain=50.0, name="tool")
+    p = cfg.get_transform_frame_to_world(SITE["panda"], "site").translation()
+    T = np.eye(4)
+    T[:3, 3] = p + np.array([0.3, 0.2, -0.2])
+    tool.set_target(T)
+    posture = qpik.PostureTask(model, 0.1, name="posture")
+    posture.set_target(cfg.q + 0.3)
+    limits = [qpik.VelocityLimit(model)]
+    with pytest.raises(qpik.SolverError):
+        qpik.Solver([posture], limits, constraints=[tool]).solve(cfg, 0.01)
+    level1 = qpik.Solver([tool], limits).solve(cfg, 0.01)
+    sol = qpik.Solver([posture], limits, primary=[tool]).solve(cfg, 0.01)
+    J = level1.task_jacobian
+    np.testing.assert_allclose(J @ sol.qdot, J @ level1.qdot, atol=1e-9)
+    assert np.any(sol.at_velocity_limit)
+
+
+def test_constraints_refuse_clip_and_scale_and_speed_scaling(models):
+    model = models["ur5e"]
+    task = qpik.FrameTask(SITE["ur5e"])
+    posture = qpik.PostureTask(model, 0.1)
+    with pytest.raises(qpik.InvalidValueError, match="limit_mode 'qp'"):
+        qpik.Solver([posture], limit_mode="clip", constraints=[task])
+    with pytest.raises(qpik.InvalidValueError, match="row tasks"):
+        qpik.Solver([task], constraints=[qpik.DampingTask(model, 0.1)])
+    with pytest.raises(qpik.InvalidValueError, match="same task"):
+        qpik.Solver([task], constraints=[task])
+
+
+@pytest.mark.parametrize("name", QP_BACKENDS)
+def test_constraints_through_every_backend(models, name):
+    """One tick with a constraint task on each backend equals daqp's (and meets it)."""
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.01, 0.0, 0.0])  # 0.05 m/s: feasible
+    posture = qpik.PostureTask(model, 0.1)
+    posture.set_target(cfg.q + 0.5)
+    limits = [qpik.VelocityLimit(model, 0.3)]
+    ref = qpik.Solver([posture], limits, constraints=[task]).solve(cfg, 0.01)
+    sol = qpik.Solver([posture], limits, backend=name, constraints=[task], always_qp=True).solve(
+        cfg, 0.01
+    )
+    np.testing.assert_allclose(sol.qdot, ref.qdot, atol=1e-5)
+    assert ref.active_constraints and sol.backend == name  # a bound binds; no rescue
+
+
+def test_chain_rescues_a_backend_without_rows():
+    P = random_problem(np.random.default_rng(8))
+    closed = backends.make("closed_form")
+    answer = BackendChain(closed, "closed_form").solve(P, np.zeros(6))
+    assert answer.backend == "daqp" and row_violation(P, answer.x) < 1e-10
