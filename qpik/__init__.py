@@ -36,10 +36,22 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
-from .limits import AccelerationLimit, Box, BoxKind, ConfigurationLimit, Limit, VelocityLimit
+from .limits import (
+    AccelerationLimit,
+    Box,
+    BoxKind,
+    CollisionAvoidanceLimit,
+    ConfigurationLimit,
+    FrameVelocityLimit,
+    Limit,
+    MinkLimit,
+    RowLimit,
+    VelocityLimit,
+)
 from .problem import Problem, build_problem
 from .solution import Solution, Status
 from .solver import LIMIT_MODES, Solver
+from .speed_scaling import SingularitySpeedScaling
 from .tasks import DampingTask, FrameTask, MinkTask, PostureTask, Task
 
 __all__ = [
@@ -47,6 +59,7 @@ __all__ = [
     "AccelerationLimit",
     "Box",
     "BoxKind",
+    "CollisionAvoidanceLimit",
     "ConfigError",
     "Configuration",
     "ConfigurationLimit",
@@ -55,19 +68,23 @@ __all__ = [
     "DampingSchedule",
     "DampingTask",
     "FrameTask",
+    "FrameVelocityLimit",
     "InvalidFrameError",
     "InvalidJointError",
     "InvalidValueError",
     "KinematicPlant",
     "Limit",
     "ManipulabilityDamping",
+    "MinkLimit",
     "MinkTask",
     "Plant",
     "PostureTask",
     "Problem",
     "QpikError",
     "Recorder",
+    "RowLimit",
     "SingularValueDamping",
+    "SingularitySpeedScaling",
     "Solution",
     "Solver",
     "SolverError",

@@ -68,6 +68,16 @@ def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
     return fid
 
 
+def dof_name(model: mujoco.MjModel, dof: int) -> str:
+    """The joint of degree of freedom ``dof``, with the index inside it for a ball or
+    free joint (``"root[3]"``); ``"joint <id>"`` for an unnamed joint."""
+    joint = int(model.dof_jntid[dof])
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"joint {joint}"
+    if int(model.jnt_type[joint]) in _SCALAR:
+        return name
+    return f"{name}[{dof - int(model.jnt_dofadr[joint])}]"
+
+
 def joint_dof_spans(model: mujoco.MjModel, joint_names: Sequence[str]) -> list[tuple[int, int]]:
     """``(dofadr, number of dofs)`` of each named joint: 1 for hinge/slide, 3 for a ball,
     6 for a free joint.

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .configuration import dof_name
 from .limits.base import Box, BoxKind
 
 if TYPE_CHECKING:
@@ -191,7 +192,7 @@ class Solution:
             label = getattr(limit, "name", "") or type(limit).__name__
             for side, bound in (("lower", box.lower), ("upper", box.upper)):
                 for i in np.flatnonzero(np.abs(q - bound) <= tol):
-                    out.append(f"{label}: {_dof_name(layout.model, int(i))} {side}")
+                    out.append(f"{label}: {dof_name(layout.model, int(i))} {side}")
         if self._gaps is not None:
             slack = self._gaps[0]
             names = layout.row_names
@@ -222,14 +223,3 @@ class Solution:
             f"Solution(status={self.status.value!r}{reason}, backend={self.backend!r}, "
             f"damping={self.damping:g}, qdot={np.array2string(self.qdot, precision=4)})"
         )
-
-
-def _dof_name(model, dof: int) -> str:
-    """The joint of degree of freedom ``dof`` (with its index inside a ball/free joint)."""
-    import mujoco
-
-    joint = int(model.dof_jntid[dof])
-    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"joint{joint}"
-    first = int(model.jnt_dofadr[joint])
-    width = 1 if dof + 1 >= model.nv else sum(1 for d in model.dof_jntid if d == joint)
-    return name if width == 1 else f"{name}[{dof - first}]"

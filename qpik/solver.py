@@ -26,6 +26,7 @@ from .limits.base import Limit
 from .limits.rows import RowLimit
 from .problem import Layout, Problem, build_problem, check_box, check_tasks
 from .solution import Solution, Status
+from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
 from .validation import all_finite, check_vector
 
@@ -135,7 +136,7 @@ class Solver:
         singular_tasks: Sequence[Task] | None = None,
         constraints: Sequence[Task] = (),
         primary: Sequence[Task] = (),
-        speed_scaling: Any = None,
+        speed_scaling: SingularitySpeedScaling | None = None,
     ):
         tasks, constraints, primary = list(tasks), list(constraints), list(primary)
         for lim in limits:
@@ -154,8 +155,10 @@ class Solver:
             )
         check_tasks([*tasks, *constraints, *primary])
         for t in [*constraints, *primary]:
-            if not isinstance(t, Task):
-                raise InvalidValueError(f"constraints and primary must be row tasks, got {t!r}")
+            if not isinstance(t, Task) or getattr(t, "objective_only", False):
+                raise InvalidValueError(
+                    f"constraints and primary must be row tasks with an error to meet, got {t!r}"
+                )
         if speed_scaling is not None and not callable(getattr(speed_scaling, "factor", None)):
             raise InvalidValueError(
                 f"speed_scaling must have a factor(configuration, problem, qdot) method "

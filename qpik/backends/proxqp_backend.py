@@ -21,6 +21,12 @@ DEFAULTS: dict[str, Any] = {
     "eps_rel": 0.0,
     "max_iter": 1000,
 }
+ROWS_EPS_ABS = 1e-10
+"""``eps_abs`` on a problem with general rows, unless set by the user: at 1e-12 the
+nearly parallel rows of a FrameVelocityLimit (and collision rows at contact) took
+ProxQP 600+ iterations on some ticks (tens of ms; seconds on a few collision ticks);
+at 1e-10 at most 23, ~1 ms, with answers that pass the 1e-6 checks (when one does
+not, daqp rescues it)."""
 
 
 class ProxqpBackend(Backend):
@@ -43,6 +49,9 @@ class ProxqpBackend(Backend):
 
     def __init__(self, **settings: Any):
         super().__init__(**{**DEFAULTS, **settings})
+        self._rows_settings = dict(self.settings)
+        if "eps_abs" not in settings:
+            self._rows_settings["eps_abs"] = ROWS_EPS_ABS
         probe = proxsuite.proxqp.dense.QP(1, 0, 0, True).settings
         for key in settings:
             if key.startswith("_") or not hasattr(probe, key):
@@ -63,7 +72,7 @@ class ProxqpBackend(Backend):
     def _setup(self, problem: Problem, H: np.ndarray, c: np.ndarray) -> None:
         n, k, p = self._shape
         qp = proxsuite.proxqp.dense.QP(n, p, k, True)
-        for key, value in self.settings.items():
+        for key, value in (self._rows_settings if k + p else self.settings).items():
             setattr(qp.settings, key, value)
         # Warm start from the previous primal solution (the duals re-initialised): on the
         # benchmark's QPs as fast as WARM_START_WITH_PREVIOUS_RESULT and 1000x closer to

@@ -4,7 +4,9 @@ Scenario (deterministic): the tool frame tracks a target moving on a circle (rad
 0.1 m, period 2 s, 0.31 m/s) with fixed orientation, which also jumps 3 cm up or down
 every 0.5 s (a teleop-style step, so that the speed limits bind for a few ticks), dt =
 2 ms. The ``panda-reach`` case holds a target 0.7 m beyond the hand, out of reach, so
-that joints run into their ranges (the range-violation column). ``ur5e``: one pose
+that joints run into their ranges (the range-violation column); ``ur5e-collide`` adds
+a collision-avoidance limit on ten geom pairs to both sides and lowers the circle
+toward the floor (:mod:`qpik.experiments.bench_cases`). ``ur5e``: one pose
 FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTask
 (cost 1e-2, target the scene's home keyframe) + the same limits. Both start at the
 home keyframe (:func:`qpik.scenes.facts`). Damping λ² = 1e-4 on both sides (mink's
@@ -33,8 +35,9 @@ What ``--check`` holds (timings never): no limit exceeded by more than ``LIMIT_T
 each replayed QP's answer, where it passes the Solver's checks, within ``EXACT_TOL`` of
 daqp's (exact solvers) and within a relative objective gap of ``GAP_TOL`` (all) — this
 per-QP replay is the gate on the answers; and the trajectory within ``EXACT_TOL`` /
-``APPROX_TOL`` (exact / approximate solvers) of daqp's on the circle cases only. On the reach
-cases the trajectory deviation is reported, not checked, for every solver: at a
+``APPROX_TOL`` (exact / approximate solvers) of daqp's on the circle cases only. On the
+reach and collide cases the trajectory deviation is reported, not checked, for every
+solver: at a
 stretched arm the objective is nearly flat, and differences at the level of the
 per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks.
 """
@@ -42,33 +45,30 @@ per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks.
 from __future__ import annotations
 
 import argparse
-import gc
-import time
 from collections.abc import Sequence
 
-import mink
 import numpy as np
 
-from .. import backends, scenes
-from ..configuration import Configuration
-from ..controller import Controller
+from .. import backends
 from ..exceptions import UnknownBackendError
-from ..limits import ConfigurationLimit, VelocityLimit
-from ..solution import Solution
-from ..solver import Solver
-from ..tasks import FrameTask, PostureTask
-from .bench_replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table, qpsolvers_name
+from .bench_cases import (  # noqa: F401 - the scenario's names, read by tests as bench.X
+    BLOCK,
+    CASES,
+    DT,
+    _limits_violation,
+    _Side,
+    _target,
+    rescued,
+    run_case,
+)
+from .bench_replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table
 
-CASES = ["ur5e", "panda", "ur5e-reach", "panda-reach"]
-DT = 0.002
-ALPHA = 0.5
-LAMBDA2 = 1e-4
-BLOCK = 20
-"""Ticks one side runs before the next takes over (each keeps its caches warm)."""
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
 RATIO_TARGET = 0.40
 """Single-tick target (issue #6): median qpik/mink with daqp, same run."""
+RATIO_TARGET_COLLISION = 0.5
+"""The same with a collision-avoidance limit on 10 geom pairs on both sides (issue #8)."""
 
 
 def checked_backends(names: Sequence[str]) -> list[str]:
@@ -86,158 +86,6 @@ def checked_backends(names: Sequence[str]) -> list[str]:
     return sorted(dict.fromkeys(names), key=lambda n: n != REFERENCE)
 
 
-def rescued(sol: Solution, backend: str) -> bool:
-    """daqp's answer was used because ``backend``'s failed its checks (for daqp itself,
-    a cold daqp's: then only ``reason`` tells)."""
-    if sol.backend == backends.CLOSED_FORM:
-        return False
-    return sol.backend != backend or (bool(sol.reason) and sol.status == "optimal")
-
-
-def _target(center: np.ndarray, R: np.ndarray, t: float, kind: str = "") -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    if kind == "reach":  # 0.7 m ahead: out of reach, the arm stretches into its ranges
-        T[:3, 3] = center + np.array([0.7, 0.0, -0.1])
-        return T
-    w = np.pi  # rad/s: one turn in 2 s
-    step = 0.03 if int(t / 0.5) % 2 else 0.0  # teleop-like 3 cm jumps: limits bind
-    T[:3, 3] = center + np.array([0.1 * (np.cos(w * t) - 1.0), 0.1 * np.sin(w * t), step])
-    return T
-
-
-def _limits_violation(model, q_hist: np.ndarray, v_hist: np.ndarray) -> tuple[float, float]:
-    lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
-    vmax = scenes.velocity_limits(model)
-    dq = max(float(np.max(lo - q_hist)), float(np.max(q_hist - hi)), 0.0)
-    dv = max(float(np.max(np.abs(v_hist) - vmax)), 0.0)
-    return dq, dv
-
-
-class _Side:
-    """One implementation running the scenario: its configuration, tick, records."""
-
-    def __init__(self, case: str, impl: str, backend: str, ticks: int):
-        scene, _, self.kind = case.partition("-")
-        self.model = model = scenes.load(scene)
-        facts = scenes.facts(scene)
-        self.cfg = Configuration.from_keyframe(model, facts.home_keyframe)
-        q_home = model.key_qpos[model.key(facts.home_keyframe).id]
-        frame = (facts.tool_frame, facts.tool_frame_type)
-        T0 = self.cfg.get_transform_frame_to_world(*frame)
-        self.center, self.R = T0.translation(), T0.rotation().as_matrix()
-        self.impl, self.scene, self.backend = impl, scene, backend
-        self.times = np.empty(ticks)
-        self.q = np.empty((ticks, model.nq))
-        self.v = np.empty((ticks, model.nv))
-        self.qp_ticks = 0
-        self.failures = 0  # mink: NoSolutionFound
-        self.rescued = 0  # qpik: daqp rescued a failed answer of the backend
-        self.kkt_max = 0.0  # qpik: worst checked KKT residual of the QP ticks
-        posture = q_home if scene == "panda" else None
-        if impl == "mink":
-            self._init_mink(frame, posture)
-        else:
-            self._init_qpik(frame, posture)
-
-    def _init_mink(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
-        model = self.model
-        self.task = mink.FrameTask(*frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA)
-        self.tasks = [self.task]
-        if posture is not None:
-            task = mink.PostureTask(model, cost=1e-2)
-            task.set_target(posture)
-            self.tasks.append(task)
-        names = [model.joint(j).name for j in range(model.njnt)]
-        vmax = scenes.velocity_limits(model)
-        self.limits = [
-            mink.ConfigurationLimit(model),
-            mink.VelocityLimit(model, dict(zip(names, vmax))),
-        ]
-        self.mink_solver = qpsolvers_name(self.backend)
-        self.mink_options = {"verbose": False} if self.mink_solver == "osqp" else {}
-
-    def _init_qpik(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
-        model = self.model
-        self.task = FrameTask(
-            *frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA / DT, model=model
-        )
-        tasks = [self.task]
-        if posture is not None:
-            task = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
-            task.set_target(posture)
-            tasks.append(task)
-        self.solver = Solver(
-            tasks,
-            [ConfigurationLimit(model), VelocityLimit(model)],
-            damping=np.sqrt(LAMBDA2),
-            backend=self.backend,
-            always_qp=self.impl == "qpik*",
-        )
-        self.controller = Controller(self.solver, self.cfg, DT)  # no listeners
-        self.problems: list = []
-
-    def tick(self, k: int, record_problem: bool = False) -> None:
-        T = _target(self.center, self.R, k * DT, self.kind)
-        cfg = self.cfg
-        if self.impl == "mink":
-            self.task.set_target(mink.SE3.from_matrix(T))
-            t0 = time.perf_counter_ns()
-            try:
-                v = mink.solve_ik(
-                    cfg,
-                    self.tasks,
-                    DT,
-                    self.mink_solver,
-                    damping=LAMBDA2,
-                    limits=self.limits,
-                    **self.mink_options,
-                )
-            except mink.exceptions.NoSolutionFound:
-                self.failures += 1  # a mink user would have to stop or hold here
-                v = np.zeros(self.model.nv)
-            cfg.integrate_inplace(v, DT)
-            t1 = time.perf_counter_ns()
-        else:
-            self.task.set_target(T)
-            t0 = time.perf_counter_ns()
-            sol = self.controller.step()  # solve + integrate_inplace
-            t1 = time.perf_counter_ns()
-            v = sol.qdot
-            self._record(sol, record_problem)
-        self.times[k] = (t1 - t0) * 1e-3
-        self.q[k] = cfg.data.qpos
-        self.v[k] = v
-
-    def _record(self, sol: Solution, record_problem: bool) -> None:
-        """What a qpik tick says of its QP (outside the timed region)."""
-        if sol.backend != backends.CLOSED_FORM:
-            self.qp_ticks += 1
-        if sol.kkt_residual is not None:
-            self.kkt_max = max(self.kkt_max, sol.kkt_residual)
-        self.rescued += rescued(sol, self.backend)
-        if record_problem:
-            self.problems.append(self.solver.problem.copy())
-
-
-def run_case(case: str, backend: str, ticks: int) -> dict:
-    """Run ``case`` ("ur5e", "panda", or "<scene>-reach") on every implementation."""
-    sides = {impl: _Side(case, impl, backend, ticks) for impl in ("mink", "qpik", "qpik*")}
-    order = list(sides.values())
-    gc.collect()
-    gc.disable()  # for every side alike: no collector pauses inside a timed tick
-    try:
-        for start in range(0, ticks, BLOCK):
-            turn = order if (start // BLOCK) % 2 == 0 else order[::-1]
-            for side in turn:
-                record = side.impl == "qpik" and backend == REFERENCE
-                for k in range(start, min(start + BLOCK, ticks)):
-                    side.tick(k, record_problem=record)
-    finally:
-        gc.enable()
-    return {"case": case, "backend": backend, "sides": sides}
-
-
 def _stats(x: np.ndarray) -> tuple[float, float]:
     return float(np.median(x)), float(np.percentile(x, 95))
 
@@ -247,7 +95,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scenes",
         nargs="+",
-        default=["ur5e", "panda", "panda-reach"],
+        default=["ur5e", "panda", "panda-reach", "ur5e-collide"],
         choices=CASES,
         help="cases: the circle scenario on a scene, or '<scene>-reach' (target out of "
         "reach: joints run into their ranges)",
@@ -363,7 +211,7 @@ def _case_row(
         # The reach cases are reported only (see the module docstring): the per-QP
         # replay is the gate on the answers.
         tol = EXACT_TOL if backends.make(backend).exact else APPROX_TOL
-        if s["qpik"].kind != "reach" and not dev <= tol:
+        if not s["qpik"].kind and not dev <= tol:
             failures.append(f"{case}/{backend}: trajectory {dev:.1e} rad from daqp's")
     rv = "/".join(f"{viol[k][0]:.1e}" for k in ("mink", "qpik", "qpik*"))
     sv = "/".join(f"{viol[k][1]:.1e}" for k in ("mink", "qpik", "qpik*"))
@@ -381,11 +229,14 @@ def _case_row(
 
 def _print_targets(ratios: dict[tuple[str, str], float], speedups: dict[str, float]) -> None:
     for (case, backend), r in ratios.items():
-        if backend == REFERENCE and "-" not in case:  # the target is the circle cases
-            print(
-                f"target qpik/mink <= {RATIO_TARGET} with daqp on {case}: {r:.2f} "
-                f"({'met' if r <= RATIO_TARGET else 'not met'})"
-            )
+        kind = case.partition("-")[2]
+        if backend != REFERENCE or kind == "reach":  # the targets: circle and collide
+            continue
+        target = RATIO_TARGET_COLLISION if kind == "collide" else RATIO_TARGET
+        print(
+            f"target qpik/mink <= {target} with daqp on {case}: {r:.2f} "
+            f"({'met' if r <= target else 'not met'})"
+        )
     for name in ("osqp",):  # proxqp's target is retired: its own solve bounds it at ~4x
         if name in speedups:
             x = speedups[name]

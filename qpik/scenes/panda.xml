@@ -2,7 +2,11 @@
      published facts). Kinematics follow the convention of MuJoCo Menagerie's Panda
      (equivalent to Franka's published modified-DH parameters). Masses and centres of
      mass are the published identified values (Gaz et al., RA-L 2019); inertias use
-     the diagonal of the published tensors. Geometry is primitive. -->
+     the diagonal of the published tensors. Geometry is primitive.
+     Collision: every geom of the arm, link0 and the floor collides (contype="1"
+     conaffinity="1", the default below); the mocap `target` marker does not (0, 0).
+     link0 and the floor are both fixed to the world, so MuJoCo never pairs them;
+     link0 is kept collidable so the hand can be kept off it. -->
 <mujoco model="panda">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" gravity="0 0 -9.81"/>
@@ -14,7 +18,7 @@
        87 N·m on joints 1-4, 12 N·m on joints 5-7) -->
   <default>
     <joint type="hinge" axis="0 0 1" damping="1" armature="0.1"/>
-    <geom contype="0" conaffinity="0" rgba="0.92 0.92 0.92 1"/>
+    <geom contype="1" conaffinity="1" rgba="0.92 0.92 0.92 1"/>
     <default class="joint_cap">
       <geom type="cylinder" size="0.06 0.06" rgba="0.25 0.25 0.28 1"/>
     </default>
@@ -91,9 +95,22 @@
       </body>
     </body>
     <body name="target" mocap="true" pos="0.5 0 0.5">
-      <geom name="target" type="sphere" size="0.025" rgba="0 0.8 0 0.5"/>
+      <geom name="target" type="sphere" size="0.025" rgba="0 0.8 0 0.5" contype="0"
+            conaffinity="0"/>
     </body>
   </worldbody>
+  <contact>
+    <!-- Adjacent bodies. MuJoCo's parent-child filter spares the children of bodies
+         fixed to the world, so it would pair link0 with link1 (the joint1 capsule
+         sits in the link0 cylinder: 57 mm deep at every configuration); qpik's
+         collision pairs (like mink's) drop every parent-child pair anyway. -->
+    <exclude body1="link0" body2="link1"/>
+    <!-- Not adjacent, but the primitive link2 capsule and the link4 geoms overlap by
+         9.3 mm around the elbow at every configuration (joint3 turns link4 about
+         link2's own axis, joint4 about an axis through the overlap): a contact that
+         no motion can change, so neither MuJoCo nor qpik pairs them. -->
+    <exclude body1="link2" body2="link4"/>
+  </contact>
   <keyframe>
     <key name="home" qpos="0 0 0 -1.57079 0 1.57079 -0.7853"/>
   </keyframe>

@@ -1,6 +1,10 @@
 <!-- qpik scene: planar two-link arm of the tutorial (written for qpik).
      Hinge axes along world z; L1 = 1.0 m, L2 = 0.8 m; the site `tip` is at
-     f(q) = [L1 cos q1 + L2 cos(q1+q2), L1 sin q1 + L2 sin(q1+q2), 0]. -->
+     f(q) = [L1 cos q1 + L2 cos(q1+q2), L1 sin q1 + L2 sin(q1+q2), 0].
+     Collision: both links and the floor collide (contype="1" conaffinity="1", the
+     default below). The pedestal and the mocap `target` marker do not (0, 0): link1
+     turns about the centre of the pedestal's top face, so the two always overlap,
+     and link2 (tip at least L1 - L2 = 0.2 m from the axis) cannot reach it. -->
 <mujoco model="two_link">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" gravity="0 0 -9.81"/>
@@ -15,7 +19,7 @@
   <default>
     <joint type="hinge" axis="0 0 1" range="-3.141592653589793 3.141592653589793"
            damping="0.5" armature="0.01"/>
-    <geom contype="0" conaffinity="0" density="500"/>
+    <geom contype="1" conaffinity="1" density="500"/>
   </default>
   <visual>
     <global offwidth="1280" offheight="720"/>
@@ -29,7 +33,7 @@
     <light name="top" pos="0 0 4" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="3 3 0.05" pos="0 0 -0.1" material="grid"/>
     <geom name="pedestal" type="cylinder" size="0.08 0.05" pos="0 0 -0.05"
-          rgba="0.3 0.3 0.3 1"/>
+          rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>
     <body name="link1">
       <joint name="joint1" actuatorfrcrange="-30 30"/>
       <geom name="link1" type="capsule" fromto="0 0 0 1.0 0 0" size="0.04"
@@ -42,7 +46,8 @@
       </body>
     </body>
     <body name="target" mocap="true" pos="1.2 0.8 0">
-      <geom name="target" type="sphere" size="0.03" rgba="0 0.8 0 0.5"/>
+      <geom name="target" type="sphere" size="0.03" rgba="0 0.8 0 0.5" contype="0"
+            conaffinity="0"/>
     </body>
   </worldbody>
   <keyframe>

@@ -1,7 +1,11 @@
 <!-- qpik scene: Universal Robots UR5e (written for qpik from published facts).
      Kinematics follow the convention of MuJoCo Menagerie's UR5e model (positions in m,
      quaternions w x y z, relative to the parent body); masses and inertias are the
-     published UR5e link parameters. Geometry is primitive (capsules, cylinders). -->
+     published UR5e link parameters. Geometry is primitive (capsules, cylinders).
+     Collision: every geom of the arm, the base and the floor collides (contype="1"
+     conaffinity="1", the default below); the mocap `target` marker does not (0, 0).
+     The base and the floor are both fixed to the world, so MuJoCo never pairs them;
+     the base is kept collidable so the wrist can be kept off it. -->
 <mujoco model="ur5e">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" gravity="0 0 -9.81"/>
@@ -16,7 +20,7 @@
   <default>
     <joint type="hinge" axis="0 1 0" range="-6.283185307179586 6.283185307179586"
            damping="1" armature="0.1"/>
-    <geom contype="0" conaffinity="0" rgba="0.7 0.72 0.75 1"/>
+    <geom contype="1" conaffinity="1" rgba="0.7 0.72 0.75 1"/>
     <default class="joint_cap">
       <geom type="cylinder" rgba="0.25 0.45 0.75 1"/>
     </default>
@@ -79,9 +83,17 @@
       </body>
     </body>
     <body name="target" mocap="true" pos="0.4 0.2 0.5">
-      <geom name="target" type="sphere" size="0.025" rgba="0 0.8 0 0.5"/>
+      <geom name="target" type="sphere" size="0.025" rgba="0 0.8 0 0.5" contype="0"
+            conaffinity="0"/>
     </body>
   </worldbody>
+  <contact>
+    <!-- Adjacent bodies. MuJoCo's parent-child filter spares the children of bodies
+         fixed to the world, so it would pair the base with the shoulder; qpik's
+         collision pairs (like mink's) drop every parent-child pair. Excluding it
+         here makes MuJoCo's contacts and qpik's pairs agree. -->
+    <exclude body1="base" body2="shoulder_link"/>
+  </contact>
   <keyframe>
     <key name="home" qpos="-1.5707963267948966 -1.5707963267948966 1.5707963267948966
                            -1.5707963267948966 -1.5707963267948966 0"/>
