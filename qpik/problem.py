@@ -383,9 +383,23 @@ def build_problem(
         limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
-    if P._row_views and not (all_finite(P.G) and bool(np.all(P.h > -np.inf))):
+    if P._row_views and not _rows_ok(P.G, P.h):
         _raise_bad_rows(P)
     return P
+
+
+def _rows_ok(G: np.ndarray, h: np.ndarray) -> bool:
+    """Whether ``G`` is finite and ``h`` has no NaN or −inf (+inf marks an inactive row).
+
+    Fast path on floats: a finite sum settles G (else :func:`all_finite` decides, as an
+    overflow of finite entries is no error); the sum of ``h`` is NaN for a NaN (or +inf
+    with −inf) and −inf for a −inf alone."""
+    if not (math.isfinite(sum(G.ravel().tolist())) or all_finite(G)):
+        return False
+    total = sum(h.tolist())
+    if total == total and total != -math.inf:
+        return True
+    return bool(np.all(h > -np.inf))  # a NaN fails the comparison
 
 
 def _raise_bad_rows(P: Problem) -> None:

@@ -72,8 +72,8 @@ class Solution:
         "_A",
         "_b",
         "_boxes",
-        "_gaps",
         "_layout",
+        "_rows",
         "_s",
         "backend",
         "damping",
@@ -101,7 +101,7 @@ class Solution:
         reason: str = "",
         kkt_residual: float | None = None,
         b: np.ndarray | None = None,
-        row_gaps: tuple[np.ndarray, np.ndarray] | None = None,
+        rows: tuple[np.ndarray, np.ndarray] | None = None,
         speed_factor: float = 1.0,
     ):
         self.qdot = qdot
@@ -117,7 +117,7 @@ class Solution:
         self._s = singular_values
         self.kkt_residual = kkt_residual
         self._b = b
-        self._gaps = row_gaps
+        self._rows = rows
         self.speed_factor = speed_factor
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -193,8 +193,9 @@ class Solution:
             for side, bound in (("lower", box.lower), ("upper", box.upper)):
                 for i in np.flatnonzero(np.abs(q - bound) <= tol):
                     out.append(f"{label}: {dof_name(layout.model, int(i))} {side}")
-        if self._gaps is not None:
-            slack = self._gaps[0]
+        if self._rows is not None:
+            G, h = self._rows
+            slack = h - G @ q
             names = layout.row_names
             on = np.isfinite(slack) & (slack <= AT_LIMIT_RTOL * (1.0 + np.abs(slack)))
             for i in np.flatnonzero(on):

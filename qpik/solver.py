@@ -343,7 +343,7 @@ class Solver:
             reason,
             self._kkt,
             P.b.copy(),
-            (P.h - P.G @ qdot, P.E @ qdot - P.f) if P.has_rows else None,
+            (P.G.copy(), P.h.copy()) if len(P.h) else None,
             factor,
         )
 

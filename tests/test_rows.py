@@ -310,3 +310,21 @@ def test_chain_rescues_a_backend_without_rows():
     closed = backends.make("closed_form")
     answer = BackendChain(closed, "closed_form").solve(P, np.zeros(6))
     assert answer.backend == "daqp" and row_violation(P, answer.x) < 1e-10
+
+
+def test_fast_row_checks_equal_the_plain_ones():
+    """``problem._rows_ok`` and ``handling.rows_met`` run on floats; the plain NumPy
+    versions decide the same on NaN, ±inf and overflowing entries."""
+    from qpik.problem import _rows_ok
+
+    rng = np.random.default_rng(9)
+    specials = [np.nan, np.inf, -np.inf, 1e308, -1e308]
+    for _ in range(400):
+        G, h, x = rng.normal(size=(4, 3)), rng.normal(size=4), rng.normal(size=3)
+        for M in (G, h):
+            if rng.random() < 0.5:
+                M.flat[rng.integers(M.size)] = specials[rng.integers(len(specials))]
+        plain_ok = bool(np.isfinite(G).all() and np.all(h > -np.inf))
+        assert _rows_ok(G, h) == plain_ok
+        if np.isfinite(G).all():
+            assert handling.rows_met(x, G, h) == bool(np.all(G @ x <= h))

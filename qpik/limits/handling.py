@@ -97,7 +97,8 @@ def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: fl
 
 def rows_met(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> bool:
     """Whether ``G x ≤ h`` on every row (exactly; a NaN never meets a row)."""
-    return bool(np.all(G @ x <= h))
+    # On a few rows, plain floats beat a numpy reduction (as in ``inside``).
+    return all(map(le, (G @ x).tolist(), h.tolist()))
 
 
 def scale_to_rows(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, bool] | None:
