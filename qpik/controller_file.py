@@ -15,6 +15,8 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
     always_qp = false         # "qp" mode: call the backend even when not needed
     singular_tasks = ["tool"] # task names adaptive damping and diagnostics read;
                               # default: the frame tasks
+    constraints = ["tool"]    # task names met exactly (Solver(constraints=...))
+    primary = ["tool"]        # or: the first priority level (Solver(primary=...))
 
     [damping]                 # instead of a number, one of:
     type = "manipulability"   # lambda_max (required), w0 (required)
@@ -50,6 +52,15 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
     type = "ConfigurationLimit"   # gain, margin
     [[limits]]
     type = "AccelerationLimit"    # limits (rad/s², required)
+    [[limits]]
+    type = "CollisionAvoidanceLimit"  # geom_pairs (required): "all" (every pair of
+                              # qpik.limits.collision_pairs) or [[["a", "b"], ["floor"]]]
+                              # (pairs of geom-name groups); gain, minimum_distance_from_
+                              # collisions, collision_detection_distance (m),
+                              # bound_relaxation, max_separation_speed (m/s)
+    [[limits]]
+    type = "FrameVelocityLimit"   # frame_name (required), frame_type, max_linear (m/s),
+                              # max_angular (rad/s)
 
 Every mistake raises :class:`~qpik.ConfigError` whose message starts with the key
 where it is (``scene``, ``tasks[1].name``, ``tasks[0].frame_type``, ``damping.w0``,
@@ -82,8 +93,15 @@ from .damping import (
     ManipulabilityDamping,
     SingularValueDamping,
 )
-from .exceptions import ConfigError, QpikError
-from .limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
+from .exceptions import ConfigError, InvalidValueError, QpikError
+from .limits import (
+    AccelerationLimit,
+    CollisionAvoidanceLimit,
+    ConfigurationLimit,
+    FrameVelocityLimit,
+    VelocityLimit,
+    collision_pairs,
+)
 from .solver import Solver
 from .tasks import DampingTask, FrameTask, PostureTask
 
@@ -92,10 +110,23 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+
+def _collision_limit(model: mujoco.MjModel, geom_pairs: Any, **params: Any) -> Any:
+    if geom_pairs == "all":
+        geom_pairs = [([a], [b]) for a, b in collision_pairs(model)]
+    elif isinstance(geom_pairs, str):
+        raise InvalidValueError(
+            f'geom_pairs must be "all" or a list of [group_a, group_b], got {geom_pairs!r}'
+        )
+    return CollisionAvoidanceLimit(model, geom_pairs, **params)
+
+
 _LIMIT_TYPES = {
     "VelocityLimit": VelocityLimit,
     "ConfigurationLimit": ConfigurationLimit,
     "AccelerationLimit": AccelerationLimit,
+    "CollisionAvoidanceLimit": _collision_limit,
+    "FrameVelocityLimit": lambda model, **params: FrameVelocityLimit(model=model, **params),
 }
 _TASK_TYPES = {"FrameTask": FrameTask, "PostureTask": PostureTask, "DampingTask": DampingTask}
 
@@ -261,11 +292,15 @@ def _solver(
         options["damping"] = _damping(desc.damping)
     if desc.singular_tasks is not None:
         options["singular_tasks"] = [tasks[n] for n in desc.singular_tasks]
+    held = {*desc.constraints, *desc.primary}
+    for key in ("constraints", "primary"):
+        if getattr(desc, key):
+            options[key] = [tasks[n] for n in getattr(desc, key)]
     with _blamed("backend_settings"):
         backends.make(desc.backend, **desc.backend_settings)  # checks names and values
     with _blamed("backend"):
         return Solver(
-            list(tasks.values()),
+            [t for n, t in tasks.items() if n not in held],
             limits,
             backend=desc.backend,
             limit_mode=desc.limit_mode,

@@ -32,6 +32,8 @@ TOP = {
     "fallback": (str,),
     "always_qp": (bool,),
     "singular_tasks": (list,),
+    "constraints": (list,),
+    "primary": (list,),
     "backend_settings": (dict,),
     "tasks": (list,),
     "limits": (list,),
@@ -51,6 +53,20 @@ LIMITS = {
     "VelocityLimit": {"limits": (int, float, list, dict)},
     "ConfigurationLimit": {"gain": _NUM, "margin": _NUM},
     "AccelerationLimit": {"limits": (int, float, list, dict)},
+    "CollisionAvoidanceLimit": {
+        "geom_pairs": (str, list),
+        "gain": _NUM,
+        "minimum_distance_from_collisions": _NUM,
+        "collision_detection_distance": _NUM,
+        "bound_relaxation": _NUM,
+        "max_separation_speed": _NUM,
+    },
+    "FrameVelocityLimit": {
+        "frame_name": (str,),
+        "frame_type": (str,),
+        "max_linear": _NUM,
+        "max_angular": _NUM,
+    },
 }
 DAMPING = {
     "constant": {"lambda": _NUM},
@@ -63,6 +79,8 @@ _REQUIRED = {
     "PostureTask": ("cost",),
     "DampingTask": ("cost",),
     "AccelerationLimit": ("limits",),
+    "CollisionAvoidanceLimit": ("geom_pairs",),
+    "FrameVelocityLimit": ("frame_name",),
     **{kind: tuple(schema) for kind, schema in DAMPING.items()},
 }
 _CHOICES = {"frame_type": FRAME_TYPES}
@@ -99,6 +117,8 @@ class Description:
     limits: list[Entry] | None  # None: the defaults, ConfigurationLimit + VelocityLimit
     damping: float | Entry | None  # None: the Solver's default λ
     singular_tasks: list[str] | None
+    constraints: list[str]
+    primary: list[str]
     backend: str
     backend_settings: dict[str, Any]
     limit_mode: str
@@ -127,11 +147,15 @@ def check(cfg: Mapping[str, Any], has_model: bool = False) -> Description:
         limits = [_entry(LIMITS, f"limits[{i}]", it) for i, it in enumerate(cfg["limits"])]
     _check_choices(cfg)
     names = [t.name for t in tasks]
-    for i, name in enumerate(cfg.get("singular_tasks", [])):
-        if name not in names:
-            raise ConfigError(
-                f"key 'singular_tasks[{i}]': unknown task {name!r}; valid choices: {names}"
-            )
+    for key in ("singular_tasks", "constraints", "primary"):
+        for i, name in enumerate(cfg.get(key, [])):
+            if name not in names:
+                raise ConfigError(
+                    f"key '{key}[{i}]': unknown task {name!r}; valid choices: {names}"
+                )
+    for i, name in enumerate(cfg.get("primary", [])):
+        if name in cfg.get("constraints", []):
+            raise ConfigError(f"key 'primary[{i}]': task {name!r} is also a constraint")
     return Description(
         scene=cfg.get("scene"),
         start=cfg.get("start"),
@@ -139,6 +163,8 @@ def check(cfg: Mapping[str, Any], has_model: bool = False) -> Description:
         limits=limits,
         damping=_damping(cfg["damping"]) if "damping" in cfg else None,
         singular_tasks=cfg.get("singular_tasks"),
+        constraints=list(cfg.get("constraints", [])),
+        primary=list(cfg.get("primary", [])),
         backend=cfg.get("backend", DEFAULT_BACKEND),
         backend_settings=dict(cfg.get("backend_settings", {})),
         limit_mode=cfg.get("limit_mode", "qp"),

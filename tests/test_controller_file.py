@@ -1,5 +1,6 @@
 """Controllers from TOML files and mappings."""
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -401,3 +402,43 @@ def test_singular_tasks_by_name_and_default_damping():
     )
     assert ctrl.solver.damping.lam == qpik.Solver([]).damping.lam  # the Solver's default
     ctrl.step()
+
+
+def test_rows_constraints_and_priorities_from_a_file():
+    """Row limits and the constraint / primary task lists by name (issue #8)."""
+    desc = {
+        "scene": "panda",
+        "tasks": [
+            {"type": "FrameTask", "name": "tool", "frame_name": "tcp"},
+            {"type": "PostureTask", "name": "posture", "cost": 0.1},
+        ],
+        "limits": [
+            {"type": "VelocityLimit"},
+            {"type": "CollisionAvoidanceLimit", "geom_pairs": "all", "gain": 0.5},
+            {"type": "CollisionAvoidanceLimit", "geom_pairs": [[["hand"], ["floor"]]]},
+            {"type": "FrameVelocityLimit", "frame_name": "tcp", "max_linear": 0.5},
+        ],
+    }
+    for key in ("constraints", "primary"):
+        ctrl = qpik.load_controller({**desc, key: ["tool"]})
+        solver = ctrl.solver
+        assert [t.name for t in solver.tasks] == ["posture"]
+        assert [t.name for t in solver.constraints] == ["tool"]
+        collision = solver.limits[1]
+        assert collision.gain == 0.5
+        assert len(collision.geom_id_pairs) == len(qpik.limits.collision_pairs(ctrl.model))
+        assert solver.limits[2].row_names() == ["collision: hand–floor"]
+        assert ctrl.step().status == "optimal"
+    bad = [
+        ({"constraints": ["nope"]}, "constraints[0]"),
+        ({"constraints": ["tool"], "primary": ["tool"]}, "primary[0]"),
+        ({"limits": [{"type": "CollisionAvoidanceLimit", "geom_pairs": "some"}]}, "geom_pairs"),
+        ({"limits": [{"type": "CollisionAvoidanceLimit"}]}, "geom_pairs"),
+        (
+            {"limits": [{"type": "FrameVelocityLimit", "frame_name": "tcp", "max_linear": -1}]},
+            "max_linear",
+        ),
+    ]
+    for change, key in bad:
+        with pytest.raises(qpik.ConfigError, match=re.escape(key)):
+            qpik.load_controller({**desc, **change})  # the message names the key
