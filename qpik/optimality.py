@@ -27,9 +27,13 @@ With general rows (``G x ≤ h``, ``E x = f``: row limits and constraint tasks) 
 multipliers are no longer read off the gradient's sign per joint. The check then
 estimates them: the constraints active at ``x`` (box bounds and rows within
 :data:`ACTIVE_SLACK` of their bound, each row scaled to unit norm) give the columns of
-:math:`M`, and :math:`r = \min_{\mu \ge 0} \| g + M \mu \|_\infty` (an NNLS; an
-equality row enters with both signs) is the stationarity residual, relative as above.
-Feasibility of the rows is :func:`row_violation`.
+:math:`M`; :math:`\mu^\star = \arg\min_{\mu \ge 0} \| g + M \mu \|_2` (an NNLS; an
+equality row enters with both signs), and the residual is the larger of the
+stationarity :math:`\| g + M \mu^\star \|_\infty` and the complementarity
+:math:`\max_j \mu^\star_j s_j` (:math:`s_j` the constraint's slack: a multiplier on a
+constraint that is not quite active costs), relative as above. Rows with
+:math:`h = +\infty` (inactive this tick) leave the box check exact. Feasibility of the
+rows is :func:`row_violation`.
 
 The residual bounds the distance to the optimum only up to the conditioning of H:
 along a direction where H is nearly flat (a redundant arm's null space, weighted only
@@ -85,7 +89,7 @@ def kkt_residual(problem: Problem, x: np.ndarray) -> float:
     docstring). ``x`` is taken as it is: measure a point outside the box with
     :func:`box_violation` first (and outside the rows with :func:`row_violation`). A
     non-finite ``x`` or problem gives ``inf``."""
-    if problem.has_rows:
+    if len(problem.f) or bool(np.any(problem.h < np.inf)):  # an active row this tick
         return _kkt_residual_rows(problem, x)
     A, b = problem.A, problem.b
     Hx = (A @ x) @ A + problem.diag * x
@@ -117,29 +121,33 @@ def _kkt_residual_rows(problem: Problem, x: np.ndarray) -> float:
         return float("inf")
     n = problem.nv
     eye = np.eye(n)
-    columns = [
-        -eye[:, x - problem.lower <= ACTIVE_SLACK],
-        eye[:, problem.upper - x <= ACTIVE_SLACK],
-    ]
+    at_lower = x - problem.lower <= ACTIVE_SLACK
+    at_upper = problem.upper - x <= ACTIVE_SLACK
+    columns = [-eye[:, at_lower], eye[:, at_upper]]
+    slacks = [(x - problem.lower)[at_lower], (problem.upper - x)[at_upper]]
     G, h = problem.G, problem.h
     if len(h):
         norms = np.linalg.norm(G, axis=1)
-        on = norms > 0.0
+        on = (norms > 0.0) & (h < np.inf)
         slack = np.full(len(h), np.inf)
         slack[on] = (h[on] - G[on] @ x) / norms[on]
         active = on & (slack <= ACTIVE_SLACK)
         columns.append((G[active] / norms[active, None]).T)
+        slacks.append(slack[active])
     E = problem.E
     if len(problem.f):
         norms = np.linalg.norm(E, axis=1)
         on = norms > 0.0
         unit = (E[on] / norms[on, None]).T
         columns += [unit, -unit]
+        slacks += [np.zeros(unit.shape[1])] * 2
     M = np.hstack(columns)
+    complementarity = 0.0
     if M.shape[1]:
         mu, _ = nnls(M, -g)
         g = g + M @ mu
-    r = float(np.max(np.abs(g), initial=0.0))
+        complementarity = float(np.max(mu * np.maximum(np.concatenate(slacks), 0.0)))
+    r = max(float(np.max(np.abs(g), initial=0.0)), complementarity)
     scale = max(float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(c), initial=0.0)))
     residual = r / max(scale, SCALE_FLOOR)
     return residual if np.isfinite(residual) else float("inf")

@@ -203,8 +203,10 @@ class Solution:
         return out
 
     def task_residuals(self) -> dict[str, float]:
-        """‖W (J q̇ − v*)‖ per row task (task velocity units: m/s, rad/s), by task name
-        (as :meth:`task_singular_values`): 0 for a task met exactly this tick."""
+        """‖W (J q̇ − v*)‖ per row task of the objective (task velocity units: m/s,
+        rad/s), by task name (as :meth:`task_singular_values`): 0 for a task met exactly
+        this tick. Constraint and primary tasks are not listed: they are met exactly
+        (rows ``E q̇ = f``)."""
         if self._layout is None or self._b is None:
             return {}
         r = self._A @ self.qdot - self._b

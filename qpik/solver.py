@@ -76,9 +76,9 @@ class Solver:
     the QP in "qp" mode (the closed form is kept only when it meets every row too). In
     "clip" and "scale" mode, which act joint by joint, the clipped or scaled command is
     scaled once more by the largest common factor that meets the rows
-    (:func:`~qpik.limits.handling.scale_to_rows`); when a row excludes ``q̇ = 0`` (a
-    collision row demanding separation) no factor can, and that tick is solved as the
-    QP, which the solution's ``reason`` says.
+    (:func:`~qpik.limits.handling.scale_to_rows`); when no factor can — a row excludes
+    ``q̇ = 0`` (a collision row demanding separation), or the factor would leave a box
+    that excludes it — that tick is solved as the QP, which ``reason`` says.
 
     Hard constraints and priorities ("qp" mode only):
 
@@ -90,8 +90,10 @@ class Solver:
       solves the ``primary`` tasks (with damping and every limit) for ``q̇₁``; level 2
       solves ``tasks`` subject to ``A₁ q̇ = A₁ q̇₁`` (the primary tasks' velocity kept as
       achieved) — the secondary tasks work only in the null space that level 1 leaves,
-      and level 1 never feels them. Level 1 is always feasible, and ``q̇₁`` is feasible
-      for level 2; if level 2 still fails, ``q̇₁`` is the command (``reason`` says so).
+      and level 1 never feels them. ``q̇₁`` is feasible for level 2 (level 1 has the same
+      box, rows and constraints), so level 2 fails only numerically; then ``q̇₁`` is the
+      command (``reason`` says so). A level-1 status other than "optimal" (fallback,
+      inaccurate) is the tick's status, with its reason.
 
     Args:
         tasks: Tasks (``qpik.tasks``).
@@ -177,7 +179,7 @@ class Solver:
         self._tasks = tuple(tasks)
         self._limits = tuple(limits)
         self._constraints = tuple(constraints) + tuple(primary)
-        self._held = slice(sum(t.dim for t in constraints), None)  # primary rows of E
+        self._first_primary = primary[0] if primary else None  # its rows of E start level 2's
         if speed_scaling is not None and self._constraints:
             raise InvalidValueError(
                 "speed_scaling scales the command, which would break the constraints' "
@@ -302,9 +304,10 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
-        held = None
+        level1 = None
         if self._level1 is not None:  # strict priority: level 1 first, on its own
-            held = self._level1.solve(configuration, dt).qdot
+            self._level1._qdot_prev = self._qdot_prev  # the same previous command
+            level1 = self._level1.solve(configuration, dt)
         P = build_problem(
             configuration,
             self._tasks,
@@ -316,19 +319,23 @@ class Solver:
             self._problem,
             self._constraints,
         )
-        if held is not None:  # keep the primary tasks' velocity as level 1 achieved it
-            np.dot(P.E[self._held], held, out=P.f[self._held])
+        if level1 is not None:  # keep the primary tasks' velocity as level 1 achieved it
+            held = slice(P.layout.constraints[self._first_primary].start, None)
+            np.dot(P.E[held], level1.qdot, out=P.f[held])
         self._problem = P
         self._kkt = None
-        self._held_qdot = held
+        self._held_qdot = None if level1 is None else level1.qdot
         qdot, status, used, reason = self._command(P)
+        if level1 is not None and level1.status != Status.OPTIMAL and status == Status.OPTIMAL:
+            status, reason = level1.status, f"primary level: {level1.reason}"
         factor = 1.0
         if self._speed_scaling is not None:
             qdot, factor = self._scale_speed(configuration, P, qdot)
+            if factor < 1.0:
+                reason = f"{reason}; " if reason else ""
+                reason += f"speed scaled by {factor:.3g} near a singularity"
         if self._needs_prev:
             self._qdot_prev = qdot.copy()
-            if self._level1 is not None:
-                self._level1.previous_command = self._qdot_prev.copy()
         return Solution(
             qdot,
             status,
@@ -372,7 +379,7 @@ class Solver:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         if mode != "qp":
             return self._clip_or_scale(P, x)
-        if handling.inside(xs, lo, hi) and not (P.has_rows and not handling.rows_met(x, P.G, P.h)):
+        if handling.inside(xs, lo, hi) and handling.rows_met(x, P.G, P.h):
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         return self._qp(P, x)
 
@@ -396,10 +403,13 @@ class Solver:
             status = Status.SCALED
         if P.has_rows:
             fitted = handling.scale_to_rows(y, P.G, P.h)
-            if fitted is None:
+            if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
+                # A row excludes q̇ = 0, or the box does (a joint outside its range)
+                # and the factor left it: only the QP meets both.
                 qdot, qp_status, used, reason = self._qp(P, x)
-                why = f"a row excludes qdot = 0, solved as the QP{'; ' if reason else ''}"
-                return qdot, qp_status, used, why + reason
+                why = "no common factor meets the rows inside the box: solved as the QP"
+                why += f"; {reason}" if reason else ""
+                return qdot, qp_status, used, why
             y, scaled = fitted
             changed = changed or scaled
         return y, status if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
@@ -424,13 +434,20 @@ class Solver:
     def _fallback(
         self, P: Problem, x_closed: np.ndarray | None, reason: str
     ) -> tuple[np.ndarray, Status, str, str]:
-        """After a failed chain: level 1's command (strict priority); else raise, or the
-        clipped closed form ("clip" fallback), scaled to meet the rows — or, when a row
-        excludes the origin, zero velocity clipped into the box (hold still)."""
+        """After a failed chain: level 1's command (strict priority) if it meets this
+        tick's box and rows; else raise, or the clipped closed form ("clip" fallback),
+        scaled to meet the inequality rows — or, when no factor can, zero velocity
+        clipped into the box (hold still). The equality rows of constraint tasks are
+        not met by a fallback."""
         check_box(P)  # a NaN box is bad input, not a solver failure
-        if self._held_qdot is not None:
+        held = self._held_qdot
+        if (
+            held is not None
+            and handling.inside(held, P.lower, P.upper)
+            and (handling.rows_met(held, P.G, P.h))
+        ):
             why = f"level 2 failed ({reason}); the primary level's command"
-            return self._held_qdot.copy(), Status.FALLBACK, self.backend_name, why
+            return held.copy(), Status.FALLBACK, self.backend_name, why
         if self.fallback is None:
             message = f"backend {self.backend_name!r} failed: {reason}"
             raise SolverError(message, reason, P.copy())
@@ -438,7 +455,7 @@ class Solver:
         y = handling.clip(x, P.lower, P.upper)
         if P.has_rows:
             fitted = handling.scale_to_rows(y, P.G, P.h)
-            if fitted is None:
+            if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
                 hold = handling.clip(np.zeros(P.nv), P.lower, P.upper)
                 return hold, Status.FALLBACK, _backends.CLOSED_FORM, f"{reason}; holding still"
             y = fitted[0]

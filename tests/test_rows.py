@@ -170,7 +170,7 @@ def test_clip_and_scale_solve_the_qp_when_a_row_excludes_the_origin(models):
     for mode in ("clip", "scale"):
         sol = qpik.Solver([task], [_Plane(row, -0.2)], limit_mode=mode).solve(cfg, 0.01)
         assert sol.qdot[0] <= -0.2 + 1e-9
-        assert "excludes qdot = 0" in sol.reason and sol.backend == "daqp"
+        assert "solved as the QP" in sol.reason and sol.backend == "daqp"
 
 
 def test_fallback_with_rows_holds_still_when_nothing_else_is_safe(models):
@@ -274,7 +274,7 @@ def test_primary_level_is_feasible_when_constraints_are_not(models):
     sol = qpik.Solver([posture], limits, primary=[tool]).solve(cfg, 0.01)
     J = level1.task_jacobian
     np.testing.assert_allclose(J @ sol.qdot, J @ level1.qdot, atol=1e-9)
-    assert np.any(sol.at_velocity_limit)
+    assert np.any(sol.at_velocity_limit) and sol.status == "optimal" and not sol.reason
 
 
 def test_constraints_refuse_clip_and_scale_and_speed_scaling(models):
@@ -328,3 +328,83 @@ def test_fast_row_checks_equal_the_plain_ones():
         assert _rows_ok(G, h) == plain_ok
         if np.isfinite(G).all():
             assert handling.rows_met(x, G, h) == bool(np.all(G @ x <= h))
+
+
+class _Push(qpik.Limit):
+    """Test box: joint 0 must move at ≥ 0.1 rad/s (as from outside its range)."""
+
+    kind = qpik.BoxKind.POSITION
+
+    def compute_box(self, configuration, dt, qdot_prev):
+        lo, hi = np.full(configuration.model.nv, -np.inf), np.full(configuration.model.nv, np.inf)
+        lo[0] = 0.1
+        return qpik.Box(lo, hi, self.kind)
+
+
+def test_clip_and_scale_never_leave_a_box_that_excludes_the_origin(models):
+    """The rows' common factor would pull joint 0 below its lower bound 0.1: the QP
+    answers instead (review finding)."""
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.3, 0.3, 0.0])
+    for mode in ("clip", "scale"):
+        sol = qpik.Solver([task], [_Push(), _Plane(np.ones(6), 0.05)], limit_mode=mode).solve(
+            cfg, 0.01
+        )
+        assert handling.inside(sol.qdot, sol.lower, sol.upper)
+        assert sol.qdot.sum() <= 0.05 + 1e-9 and "solved as the QP" in sol.reason
+
+
+def test_primary_levels_share_the_previous_command(models):
+    """Setting ``previous_command`` reaches level 1 too: with an acceleration limit the
+    next command stays within a·dt of it (review finding)."""
+    model = models["panda"]
+    cfg, tool = _reach(model, "panda", [0.1, 0.0, 0.0])
+    posture = qpik.PostureTask(model, 1e-2)
+    posture.set_target(cfg.q)
+    solver = qpik.Solver([posture], [qpik.AccelerationLimit(model, 1.0)], primary=[tool])
+    for _ in range(5):
+        solver.solve(cfg, 0.01)
+    solver.previous_command = np.zeros(model.nv)  # the plant did not move
+    sol = solver.solve(cfg, 0.01)
+    assert np.abs(sol.qdot).max() <= 0.01 + 1e-12 and sol.status == "optimal"
+
+
+def test_primary_rows_follow_a_constraint_that_changes_its_row_count(models):
+    model = models["panda"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    hold = qpik.FrameTask("tcp", model=model, name="hold")
+    hold.set_target_from_configuration(cfg)
+    elbow = qpik.FrameTask("link4", "body", model=model, orientation_cost=0.0, gain=50.0)
+    T = cfg.get_transform_frame_to_world("link4", "body").as_matrix()
+    T[:3, 3] += [0.0, 0.05, 0.0]
+    elbow.set_target(T)
+    posture = qpik.PostureTask(model, 1e-2)
+    posture.set_target(cfg.q)
+    solver = qpik.Solver(
+        [posture], [qpik.VelocityLimit(model, 0.5)], constraints=[hold], primary=[elbow]
+    )
+    hold.set_orientation_cost(0.0)  # 6 rows → 3: the primary rows move up in E
+    sol = solver.solve(cfg, 0.01)
+    P = solver.problem
+    level1 = solver._held_qdot
+    np.testing.assert_allclose(P.E[3:] @ sol.qdot, P.E[3:] @ level1, atol=1e-9)
+    assert sol.status == "optimal" and not sol.reason
+
+
+@pytest.mark.parametrize("row", ["inactive", "active"])
+def test_the_check_with_rows_catches_a_point_just_short_of_its_bound(row):
+    """0.9e-6 rad/s short of a binding bound is not optimal to 1e-8, whether the rows
+    are inactive this tick (the exact box check) or active (the NNLS check, where the
+    complementarity term catches it)."""
+    P = Problem(2, 2, 1, 0)
+    P.A[:] = np.eye(2)
+    P.b[:] = [5.0, 0.3]
+    P.diag[:] = 1e-6
+    P.lower[:], P.upper[:] = -1.0, 1.0
+    if row == "active":  # x₁ ≤ 0.3: binding at the optimum (1, 0.3)
+        P.G[0], P.h[0] = [0.0, 1.0], 0.3
+    x = backends.make("daqp").solve(P, np.zeros(2)).x
+    assert kkt_residual(P, x) < 1e-12
+    y = x.copy()
+    y[0] -= 9e-7
+    assert kkt_residual(P, y) > 1e-8

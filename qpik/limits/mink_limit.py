@@ -23,6 +23,7 @@ import numpy as np
 
 from ..configuration import Configuration, dof_name
 from ..exceptions import InvalidValueError, QpikError
+from .collision_avoidance_limit import _geom_name
 from .rows import RowLimit, write_inactive
 
 _ACCEPTED = (
@@ -165,10 +166,6 @@ class MinkLimit(RowLimit):
 
     def __repr__(self) -> str:
         return f"MinkLimit({self.limit!r}, name={self.name!r})"
-
-
-def _geom_name(model: mujoco.MjModel, geom: int) -> str:
-    return model.geom(int(geom)).name or f"geom {int(geom)}"
 
 
 def _row_details(limit: object, model: mujoco.MjModel, rows: int) -> list[str] | None:
