@@ -48,6 +48,9 @@ from scipy.optimize import nnls
 
 from .problem import Problem
 
+TIGHT_SLACK = 1e-12
+"""Slack (rad/s, unit rows) within which a constraint is active to rounding; also the
+relative residual below which the tight estimate is taken as it is."""
 ACTIVE_SLACK = 1e-6
 """Distance to its bound (rad/s, rows scaled to unit norm) within which a constraint
 counts as active in the check with rows: above every backend's tolerance on the
@@ -112,28 +115,43 @@ def kkt_residual(problem: Problem, x: np.ndarray) -> float:
 
 def _kkt_residual_rows(problem: Problem, x: np.ndarray) -> float:
     """:func:`kkt_residual` with general rows: the NNLS multiplier estimate over the
-    active constraints (module docstring)."""
+    active constraints (module docstring), first over those within
+    :data:`TIGHT_SLACK` of their bound (complementarity then holds to rounding); only
+    if that leaves a residual, over those within :data:`ACTIVE_SLACK` with the
+    complementarity term — the smaller of the two (each a valid measure)."""
     A, b = problem.A, problem.b
     Hx = (A @ x) @ A + problem.diag * x
     c = -(b @ A)
     g = Hx + c
     if not (np.isfinite(g).all() and np.isfinite(x).all()):
         return float("inf")
+    scale = max(float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(c), initial=0.0)))
+    scale = max(scale, SCALE_FLOOR)
+    normals, slacks = _constraints(problem, x)
+    tight = slacks <= TIGHT_SLACK
+    residual = _stationarity(normals[:, tight], g) / scale
+    if residual > TIGHT_SLACK:
+        near = slacks <= ACTIVE_SLACK
+        r, mu = _stationarity(normals[:, near], g, multipliers=True)
+        complementarity = float(np.max(mu * np.maximum(slacks[near], 0.0), initial=0.0))
+        residual = min(residual, max(r, complementarity) / scale)
+    return residual if np.isfinite(residual) else float("inf")
+
+
+def _constraints(problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every constraint as ``aᵀx ≤ β`` with a unit normal: ``(normals as columns,
+    slacks β − aᵀx)`` — the box bounds, the active rows of ``G`` (``h < inf``, G_i ≠ 0),
+    and each row of ``E`` twice (both signs, slack 0)."""
     n = problem.nv
     eye = np.eye(n)
-    at_lower = x - problem.lower <= ACTIVE_SLACK
-    at_upper = problem.upper - x <= ACTIVE_SLACK
-    columns = [-eye[:, at_lower], eye[:, at_upper]]
-    slacks = [(x - problem.lower)[at_lower], (problem.upper - x)[at_upper]]
+    columns = [-eye, eye]
+    slacks = [x - problem.lower, problem.upper - x]
     G, h = problem.G, problem.h
     if len(h):
         norms = np.linalg.norm(G, axis=1)
         on = (norms > 0.0) & (h < np.inf)
-        slack = np.full(len(h), np.inf)
-        slack[on] = (h[on] - G[on] @ x) / norms[on]
-        active = on & (slack <= ACTIVE_SLACK)
-        columns.append((G[active] / norms[active, None]).T)
-        slacks.append(slack[active])
+        columns.append((G[on] / norms[on, None]).T)
+        slacks.append((h[on] - G[on] @ x) / norms[on])
     E = problem.E
     if len(problem.f):
         norms = np.linalg.norm(E, axis=1)
@@ -141,13 +159,15 @@ def _kkt_residual_rows(problem: Problem, x: np.ndarray) -> float:
         unit = (E[on] / norms[on, None]).T
         columns += [unit, -unit]
         slacks += [np.zeros(unit.shape[1])] * 2
-    M = np.hstack(columns)
-    complementarity = 0.0
+    return np.hstack(columns), np.concatenate(slacks)
+
+
+def _stationarity(M: np.ndarray, g: np.ndarray, multipliers: bool = False):
+    """``‖g + M μ‖∞`` at the NNLS ``μ = argmin_{μ ≥ 0} ‖g + M μ‖₂`` (and ``μ``)."""
     if M.shape[1]:
         mu, _ = nnls(M, -g)
         g = g + M @ mu
-        complementarity = float(np.max(mu * np.maximum(np.concatenate(slacks), 0.0)))
-    r = max(float(np.max(np.abs(g), initial=0.0)), complementarity)
-    scale = max(float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(c), initial=0.0)))
-    residual = r / max(scale, SCALE_FLOOR)
-    return residual if np.isfinite(residual) else float("inf")
+    else:
+        mu = np.zeros(0)
+    r = float(np.max(np.abs(g), initial=0.0))
+    return (r, mu) if multipliers else r
