@@ -127,39 +127,52 @@ def _kkt_residual_rows(problem: Problem, x: np.ndarray) -> float:
         return float("inf")
     scale = max(float(np.max(np.abs(Hx), initial=0.0)), float(np.max(np.abs(c), initial=0.0)))
     scale = max(scale, SCALE_FLOOR)
-    normals, slacks = _constraints(problem, x)
+    normals, slacks = _constraints(problem, x)  # those within ACTIVE_SLACK
     tight = slacks <= TIGHT_SLACK
     residual = _stationarity(normals[:, tight], g) / scale
-    if residual > TIGHT_SLACK:
-        near = slacks <= ACTIVE_SLACK
-        r, mu = _stationarity(normals[:, near], g, multipliers=True)
-        complementarity = float(np.max(mu * np.maximum(slacks[near], 0.0), initial=0.0))
+    if residual > TIGHT_SLACK and not tight.all():
+        r, mu = _stationarity(normals, g, multipliers=True)
+        complementarity = float(np.max(mu * np.maximum(slacks, 0.0), initial=0.0))
         residual = min(residual, max(r, complementarity) / scale)
     return residual if np.isfinite(residual) else float("inf")
 
 
 def _constraints(problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Every constraint as ``aᵀx ≤ β`` with a unit normal: ``(normals as columns,
-    slacks β − aᵀx)`` — the box bounds, the active rows of ``G`` (``h < inf``, G_i ≠ 0),
-    and each row of ``E`` twice (both signs, slack 0)."""
+    """The constraints within :data:`ACTIVE_SLACK` of their bound, as ``aᵀx ≤ β`` with
+    unit normals: ``(normals as columns, slacks β − aᵀx)`` — box bounds, rows of ``G``
+    (``h < inf``, G_i ≠ 0), and each row of ``E`` twice (both signs, slack 0)."""
+    lower_slack, upper_slack = x - problem.lower, problem.upper - x
+    lo = np.flatnonzero(lower_slack <= ACTIVE_SLACK)
+    up = np.flatnonzero(upper_slack <= ACTIVE_SLACK)
     n = problem.nv
-    eye = np.eye(n)
-    columns = [-eye, eye]
-    slacks = [x - problem.lower, problem.upper - x]
+    blocks = []
+    if lo.size or up.size:
+        box = np.zeros((n, lo.size + up.size))
+        box[lo, np.arange(lo.size)] = -1.0
+        box[up, lo.size + np.arange(up.size)] = 1.0
+        blocks.append(box)
+    slacks = [lower_slack[lo], upper_slack[up]]
     G, h = problem.G, problem.h
-    if len(h):
-        norms = np.linalg.norm(G, axis=1)
-        on = (norms > 0.0) & (h < np.inf)
-        columns.append((G[on] / norms[on, None]).T)
-        slacks.append((h[on] - G[on] @ x) / norms[on])
+    live = np.flatnonzero(h < np.inf)
+    if live.size:
+        Gl = G[live]
+        norms = np.sqrt(np.einsum("ij,ij->i", Gl, Gl))
+        slack = np.full(live.size, np.inf)
+        on = norms > 0.0
+        slack[on] = (h[live][on] - Gl[on] @ x) / norms[on]
+        near = np.flatnonzero(slack <= ACTIVE_SLACK)
+        blocks.append((Gl[near] / norms[near, None]).T)
+        slacks.append(slack[near])
     E = problem.E
     if len(problem.f):
-        norms = np.linalg.norm(E, axis=1)
+        norms = np.sqrt(np.einsum("ij,ij->i", E, E))
         on = norms > 0.0
         unit = (E[on] / norms[on, None]).T
-        columns += [unit, -unit]
+        blocks += [unit, -unit]
         slacks += [np.zeros(unit.shape[1])] * 2
-    return np.hstack(columns), np.concatenate(slacks)
+    if not blocks:
+        return np.zeros((n, 0)), np.zeros(0)
+    return np.hstack(blocks), np.concatenate(slacks)
 
 
 def _stationarity(M: np.ndarray, g: np.ndarray, multipliers: bool = False):

@@ -152,7 +152,7 @@ def _main(args: argparse.Namespace) -> int:
 
 
 _HEAD = (
-    f"{'case':<12}{'backend':<16}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
+    f"{'case':<14}{'backend':<16}{'mink µs med/p95':>17}{'qpik med/p95':>15}"
     f"{'ratio':>7}{'qpik* med/p95':>15}{'ratio*':>8}{'QP %':>6}"
     f"{'range viol. mink/qpik/qpik*':>30}{'speed viol. mink/qpik/qpik*':>30}"
     f"{'Δq vs daqp':>12}{'worst KKT':>11}{'rescued qpik/qpik*':>20}{'mink fails':>11}"
@@ -219,7 +219,7 @@ def _case_row(
     rescues = f"{s['qpik'].rescued}/{s['qpik*'].rescued}"
     ticks = len(s["qpik"].times)
     print(
-        f"{case:<12}{backend:<16}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
+        f"{case:<14}{backend:<16}{m_med:>9.1f}/{m_p95:<7.1f}{q_med:>7.1f}/{q_p95:<7.1f}"
         f"{q_med / m_med:>7.2f}{a_med:>7.1f}/{a_p95:<7.1f}{a_med / m_med:>8.2f}"
         f"{100 * s['qpik'].qp_ticks / ticks:>6.1f}{rv:>30}{sv:>30}{dev:>12.1e}"
         f"{kkt:>11.1e}{rescues:>20}{s['mink'].failures:>11d}"
