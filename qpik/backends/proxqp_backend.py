@@ -21,6 +21,10 @@ DEFAULTS: dict[str, Any] = {
     "eps_rel": 0.0,
     "max_iter": 1000,
 }
+ROWS_COLD = True
+"""On a problem with general rows every solve starts cold (a new workspace): the 2e3-tick
+obstacle soak on the Panda (53 collision pairs) took 38 s warm-started from the last
+answer and 4.4 s cold — after a jump the last active set of the rows misleads ProxQP."""
 ROWS_EPS_ABS = 1e-10
 """``eps_abs`` on a problem with general rows, unless set by the user: at 1e-12 the
 nearly parallel rows of a FrameVelocityLimit (and collision rows at contact) took
@@ -92,7 +96,7 @@ class ProxqpBackend(Backend):
         shape = (problem.nv, len(problem.h), len(problem.f))
         qp = self._qp
         try:
-            if qp is None or self._shape != shape:
+            if qp is None or self._shape != shape or (ROWS_COLD and problem.has_rows):
                 self._shape = shape
                 self._minus_inf = np.full(shape[1], -np.inf)
                 self._setup(problem, H, c)
