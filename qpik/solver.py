@@ -43,6 +43,51 @@ space from tick to tick — add a PostureTask, which also says where that drift 
 _BINDING_TOL = 1e-12
 
 
+def _check_options(
+    tasks: list,
+    limits: Sequence,
+    limit_mode: str,
+    fallback: str | None,
+    constraints: list,
+    primary: list,
+    speed_scaling: object,
+) -> None:
+    """Raise unless the Solver's lists and options fit together (before anything is
+    built)."""
+    for lim in limits:
+        if not isinstance(lim, Limit | RowLimit):
+            raise InvalidValueError(
+                f"not a qpik limit: {lim!r} (wrap mink limits in qpik.MinkLimit)"
+            )
+    if limit_mode not in LIMIT_MODES:
+        raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
+    if fallback not in FALLBACKS:
+        raise UnknownNameError("fallback", fallback, ["clip"])
+    if (constraints or primary) and limit_mode != "qp":
+        raise InvalidValueError(
+            f"constraints and primary tasks need limit_mode 'qp' (got {limit_mode!r}): "
+            "clipping or scaling would break the equalities"
+        )
+    check_tasks([*tasks, *constraints, *primary])
+    for t in [*constraints, *primary]:
+        if not isinstance(t, Task) or getattr(t, "objective_only", False):
+            raise InvalidValueError(
+                f"constraints and primary must be row tasks with an error to meet, got {t!r}"
+            )
+    if speed_scaling is None:
+        return
+    if not callable(getattr(speed_scaling, "factor", None)):
+        raise InvalidValueError(
+            f"speed_scaling must have a factor(configuration, problem, qdot) method "
+            f"(e.g. qpik.SingularitySpeedScaling), got {speed_scaling!r}"
+        )
+    if constraints or primary:
+        raise InvalidValueError(
+            "speed_scaling scales the command, which would break the constraints' "
+            "equalities: use it without constraints and primary tasks"
+        )
+
+
 def _on_a_row(x: np.ndarray, P: Problem) -> bool:
     """Whether ``x`` sits on an active inequality row (within 1e-12 relative)."""
     h = P.h
@@ -141,31 +186,7 @@ class Solver:
         speed_scaling: SingularitySpeedScaling | None = None,
     ):
         tasks, constraints, primary = list(tasks), list(constraints), list(primary)
-        for lim in limits:
-            if not isinstance(lim, Limit | RowLimit):
-                raise InvalidValueError(
-                    f"not a qpik limit: {lim!r} (wrap mink limits in qpik.MinkLimit)"
-                )
-        if limit_mode not in LIMIT_MODES:
-            raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
-        if fallback not in FALLBACKS:
-            raise UnknownNameError("fallback", fallback, ["clip"])
-        if (constraints or primary) and limit_mode != "qp":
-            raise InvalidValueError(
-                f"constraints and primary tasks need limit_mode 'qp' (got {limit_mode!r}): "
-                "clipping or scaling would break the equalities"
-            )
-        check_tasks([*tasks, *constraints, *primary])
-        for t in [*constraints, *primary]:
-            if not isinstance(t, Task) or getattr(t, "objective_only", False):
-                raise InvalidValueError(
-                    f"constraints and primary must be row tasks with an error to meet, got {t!r}"
-                )
-        if speed_scaling is not None and not callable(getattr(speed_scaling, "factor", None)):
-            raise InvalidValueError(
-                f"speed_scaling must have a factor(configuration, problem, qdot) method "
-                f"(e.g. qpik.SingularitySpeedScaling), got {speed_scaling!r}"
-            )
+        _check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
         self._schedule = as_schedule(damping)
         self._backend = _backends.make(backend, **dict(backend_settings or {}))
         self._chain = BackendChain(self._backend, backend)
@@ -180,11 +201,6 @@ class Solver:
         self._limits = tuple(limits)
         self._constraints = tuple(constraints) + tuple(primary)
         self._first_primary = primary[0] if primary else None  # its rows of E start level 2's
-        if speed_scaling is not None and self._constraints:
-            raise InvalidValueError(
-                "speed_scaling scales the command, which would break the constraints' "
-                "equalities: use it without constraints and primary tasks"
-            )
         self._speed_scaling = speed_scaling
         self._held_qdot: np.ndarray | None = None
         self._level1: Solver | None = None
