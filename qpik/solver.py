@@ -283,10 +283,14 @@ class Solver:
         Layout(model, self._tasks, self._limits, self._singular_tasks, self._constraints)
 
     def reset(self) -> None:
-        """Forget the previous command (AccelerationLimit) and backend warm starts."""
+        """Forget the previous command (AccelerationLimit), backend warm starts and what
+        row limits keep between ticks."""
         self._qdot_prev = None
         self._chain.reset()
         self._skip_next = self.always_qp
+        for limit in self._limits:
+            if isinstance(limit, RowLimit):
+                limit.reset()
         if self._level1 is not None:
             self._level1.reset()
 

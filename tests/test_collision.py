@@ -648,3 +648,17 @@ def test_soak_through_obstacles_never_penetrates(backend, scene):
     closest = drive(model, cfg, solver, ticks, pairs, every=move_target)
     assert closest.min() >= -1e-4, (closest.min(), int(np.argmin(closest)))
     assert (closest < D_I).sum() > ticks // 20  # the obstacles were met
+
+
+def test_solver_reset_forgets_the_limits_memory():
+    """``Solver.reset`` reaches the row limits: the pairs' last normals and distances."""
+    model = load("ur5e")
+    limit = CollisionAvoidanceLimit(model, collision_pairs(model))
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(qpik.scenes.facts("ur5e").tool_frame, model=model)
+    task.set_target_from_configuration(cfg)
+    solver = qpik.Solver([task], [limit])
+    limit._last_normals[0] = (0.0, 0.0, 1.0)
+    limit.distances[0] = 0.1
+    solver.reset()
+    assert limit._last_normals[0] is None and np.isinf(limit.distances).all()

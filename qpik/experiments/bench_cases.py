@@ -2,10 +2,10 @@
 path, and one implementation (mink, qpik, qpik*) running it tick by tick, timed.
 
 The ``-collide`` cases add a collision-avoidance limit on the same ``COLLISION_PAIRS``
-(10 geom pairs: five links against the floor, the wrist against the base, the
-shoulder and the upper arm) to both sides — mink's ``CollisionAvoidanceLimit`` and qpik's, with the same
-constructor arguments — and lower the circle to ``COLLISION_HEIGHT`` above the floor,
-so that the floor rows bind while the tool circles.
+(10 geom pairs: five links against the floor, the wrist against the base, the shoulder
+and the upper arm) to both sides — mink's ``CollisionAvoidanceLimit`` and qpik's, with
+the same constructor arguments — and lower the circle to ``COLLISION_HEIGHT`` above the
+floor, so that the floor rows bind while the tool circles.
 """
 
 from __future__ import annotations

@@ -327,6 +327,12 @@ class CollisionAvoidanceLimit(RowLimit):
                 f"the model has ngeom={model.ngeom}"
             )
 
+    def reset(self) -> None:
+        """Forget the pairs' last normals (used only while two geoms touch, |d| < 1e-10
+        m) and distances."""
+        self._last_normals = [None] * len(self._pairs)
+        self.distances.fill(np.inf)
+
     def num_rows(self, model: mujoco.MjModel) -> int:
         """One row per geom pair."""
         return len(self._pairs)

@@ -35,6 +35,9 @@ class RowLimit(abc.ABC):
     def bind(self, model: mujoco.MjModel) -> None:  # noqa: B027 - optional hook
         """Resolve names against ``model``; raise a QpikError if one is unknown."""
 
+    def reset(self) -> None:  # noqa: B027 - optional hook
+        """Forget anything kept from earlier ticks (``Solver.reset`` calls it)."""
+
     @abc.abstractmethod
     def num_rows(self, model: mujoco.MjModel) -> int:
         """How many rows this limit writes every tick for ``model`` (fixed)."""
