@@ -175,6 +175,7 @@ class Layout:
         )
         self.k = sum(sl.stop - sl.start for sl in self.row_limits.values())
         self.row_names = tuple(_row_labels(self.row_limits))
+        self.check_G = not all(x.finite_rows for x in self.row_limits)
         self.constraints = _stack(list(constraints), lambda t: t.dim)
         self.p = sum(t.dim for t in self.constraints)
         self.diagonal = np.zeros(nv)
@@ -383,18 +384,19 @@ def build_problem(
         limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
-    if P._row_views and not _rows_ok(P.G, P.h):
+    if P._row_views and not _rows_ok(P.G if layout.check_G else None, P.h):
         _raise_bad_rows(P)
     return P
 
 
-def _rows_ok(G: np.ndarray, h: np.ndarray) -> bool:
-    """Whether ``G`` is finite and ``h`` has no NaN or −inf (+inf marks an inactive row).
+def _rows_ok(G: np.ndarray | None, h: np.ndarray) -> bool:
+    """Whether ``G`` is finite (None: not checked, every row limit has ``finite_rows``)
+    and ``h`` has no NaN or −inf (+inf marks an inactive row).
 
     Fast path on floats: a finite sum settles G (else :func:`all_finite` decides, as an
     overflow of finite entries is no error); the sum of ``h`` is NaN for a NaN (or +inf
     with −inf) and −inf for a −inf alone."""
-    if not (math.isfinite(sum(G.ravel().tolist())) or all_finite(G)):
+    if G is not None and not (math.isfinite(sum(G.ravel().tolist())) or all_finite(G)):
         return False
     total = sum(h.tolist())
     if total == total and total != -math.inf:

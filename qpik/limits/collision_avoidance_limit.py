@@ -258,6 +258,8 @@ class CollisionAvoidanceLimit(RowLimit):
         InvalidValueError: a bad number, a bad geom id, or no pair left after filtering.
     """
 
+    finite_rows = True  # unit normals times MuJoCo Jacobians
+
     def __init__(
         self,
         model: mujoco.MjModel,

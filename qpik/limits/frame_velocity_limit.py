@@ -197,6 +197,8 @@ class FrameVelocityLimit(RowLimit):
 
     uses_previous_command = True
 
+    finite_rows = True  # unit normals times MuJoCo Jacobians
+
     def __init__(
         self,
         frame_name: str,

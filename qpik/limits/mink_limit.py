@@ -58,6 +58,8 @@ class MinkLimit(RowLimit):
         QpikError: mink raised (its message is kept).
     """
 
+    finite_rows = True  # checks mink's G itself
+
     def __init__(self, limit: mink.Limit, name: str | None = None):
         if not callable(getattr(limit, "compute_qp_inequalities", None)):
             hint = ""

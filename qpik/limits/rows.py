@@ -27,10 +27,14 @@ class RowLimit(abc.ABC):
     Attributes:
         name: Label of the limit in diagnostics (``Solution.active_constraints``).
         uses_previous_command: Whether :meth:`compute_rows` reads ``qdot_prev``.
+        finite_rows: See below.
     """
 
     name: str = ""
     uses_previous_command: bool = False
+    finite_rows: bool = False
+    """True for a limit whose ``G`` is finite whenever the configuration is (qpik's own:
+    Jacobians times unit directions); ``build_problem`` then checks only its ``h``."""
 
     def bind(self, model: mujoco.MjModel) -> None:  # noqa: B027 - optional hook
         """Resolve names against ``model``; raise a QpikError if one is unknown."""
