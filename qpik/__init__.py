@@ -14,7 +14,7 @@ One tick::
 
 __version__ = "0.1.0"
 
-from . import backends, damping, limits, sampling, scenes, tasks, workspace
+from . import analytic, backends, damping, limits, sampling, scenes, tasks, workspace
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -97,6 +97,7 @@ __all__ = [
     "UnknownSceneError",
     "VelocityLimit",
     "__version__",
+    "analytic",
     "backends",
     "build_problem",
     "damping",
