@@ -36,6 +36,7 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
+from .ik import IKResult, solve_ik
 from .limits import (
     AccelerationLimit,
     Box,
@@ -69,6 +70,7 @@ __all__ = [
     "DampingTask",
     "FrameTask",
     "FrameVelocityLimit",
+    "IKResult",
     "InvalidFrameError",
     "InvalidJointError",
     "InvalidValueError",
@@ -107,6 +109,7 @@ __all__ = [
     "load_solver",
     "sampling",
     "scenes",
+    "solve_ik",
     "tasks",
     "workspace",
 ]
