@@ -11,9 +11,11 @@ r"""Batch IK: a whole configuration :math:`q` with :math:`f(q) = x_d`, for plann
     \dot q_k = \arg\min \tfrac12 \|W (J \dot q - e(q_k))\|^2 + \tfrac12 \lambda_k^2
     \|\dot q\|^2 \quad \text{s.t. } q_k \oplus \dot q_k \text{ inside the ranges}.
 
-The damping adapts to the error, Levenberg–Marquardt style (as Chan & Lawrence's
-method, Sugihara's): :math:`\lambda_k^2 = \tfrac12 \|W e(q_k)\|^2 + \lambda_0^2`, large
-far from the target (short, safe steps) and vanishing near it (quadratic convergence).
+The damping adapts to the error, Levenberg–Marquardt style (as in Chan & Lawrence's
+and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_{k-1})\|^2 + \lambda_0^2`
+(:data:`LM_WEIGHT`; the error of the iterate before, as each solve evaluates the error
+at its own iterate; :math:`q_{-1} = q_0`), large far from the target (short, safe steps)
+and vanishing near it (fast final convergence).
 Every iterate stays inside the joint ranges (the ConfigurationLimit at gain 0.95 lets
 a step use 95% of the room left).
 
@@ -59,8 +61,14 @@ from .solver import Solver
 from .tasks import FrameTask
 from .validation import as_float_array, check_scalar
 
-STALL_WINDOW = 8
-"""Iterations over which the weighted error must fall by 1% (else the attempt stalls)."""
+STALL_WINDOW = 5
+"""Iterations over which the weighted error must fall by 1% (else the attempt stalls;
+5 gave the Panda a p95 of 6.8 ms against 9.9 ms with 8, on 200 random poses)."""
+LM_WEIGHT = 0.02
+r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. On 200 random
+reachable poses per arm (all solved for every c from 0.005 to 2): c = 0.02 gave UR5e
+median 0.82 ms / p95 4.4 ms and Panda 0.94 / 5.0 ms; Chan & Lawrence's ½ gave 1.12 / 8.1
+and 0.96 / 6.6 ms (short steps far from the target)."""
 BASE_DAMPING = 1e-4
 """λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
 singularity even at zero error."""
@@ -224,7 +232,7 @@ class _Search:
         self.solver.reset()
         ew = float(np.linalg.norm(self.task.compute_error(cfg) * self.task.weights))
         for step in range(max_iterations + 1):
-            self.damping.lam = math.sqrt(0.5 * ew * ew + BASE_DAMPING * BASE_DAMPING)
+            self.damping.lam = math.sqrt(LM_WEIGHT * ew * ew + BASE_DAMPING * BASE_DAMPING)
             sol = self.solver.solve(cfg, 1.0)
             ep, er, ew = self.errors(self.solver.problem.b)  # at this iterate
             if ep <= self.tol_p and er <= self.tol_r:
