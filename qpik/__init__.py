@@ -36,7 +36,7 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
-from .ik import IKResult, solve_ik
+from .ik import IKResult, solve_ik, solve_ik_all
 from .limits import (
     AccelerationLimit,
     Box,
@@ -110,6 +110,7 @@ __all__ = [
     "sampling",
     "scenes",
     "solve_ik",
+    "solve_ik_all",
     "tasks",
     "workspace",
 ]

@@ -142,3 +142,29 @@ def test_bad_input(models, kwargs, match):
         solve_ik(models["ur5e"], args.pop("frame_name"), args.pop("target"), **args)
     with pytest.raises(qpik.InvalidValueError):
         solve_ik("ur5e", SITE["ur5e"], np.zeros(3))
+
+
+def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
+    from qpik.ik import _joint_distance, _wrapping_joints, solve_ik_all
+
+    model, site = models["ur5e"], SITE["ur5e"]
+    wraps = _wrapping_joints(model)
+    assert wraps.tolist() == [True, True, False, True, True, True]  # elbow: ±π
+    home = model.key("home").qpos
+    rng = np.random.default_rng(3)
+    counts = []
+    for i in range(3):
+        T = pose_of(model, random_configuration(model, rng), site)
+        branches = solve_ik_all(model, site, T, seed=i)
+        counts.append(len(branches))
+        for r in branches:
+            assert r.success
+            check(model, site, T, r)
+        for a in range(len(branches)):
+            for b in range(a):
+                assert _joint_distance(branches[a].q, branches[b].q, wraps) > 0.05
+        d = [_joint_distance(r.q, home, wraps) for r in branches]
+        assert d == sorted(d)
+    assert counts == [7, 8, 8]  # measured (the first pose: one branch missed or out of range)
+    (r,) = solve_ik_all(model, site, np.array([3.0, 0.0, 0.5]), attempts=4)
+    assert not r.success and r.position_error > 1.0
