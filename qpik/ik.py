@@ -28,8 +28,8 @@ from a configuration drawn uniformly within the ranges (``numpy`` generator seed
 the same arguments give the same answer. Unreachable targets end with
 ``success=False`` and the closest configuration found.
 
-**Which solution.** The first attempt starts at ``q0`` (else ``posture``, else the
-model's ``home`` keyframe, else ``qpos0``); each step is the damped minimum-norm one,
+**Which solution.** The first attempt starts at ``q0`` (else the given configuration's
+``q``, else ``posture``, else the model's ``home`` keyframe, else ``qpos0``); each step is the damped minimum-norm one,
 so the iteration ends on the solution branch it reaches from there — for a start near
 the posture, normally the nearest one. A ``q0`` outside the ranges (a real robot's
 reading) is first clipped into them.
@@ -157,7 +157,8 @@ def solve_ik(
         target: A 4×4 pose ``T_world_frame`` (m), a ``mink.SE3``, or a 3-vector
             (position only, m).
         q0: Start configuration (``nq``), clipped into the ranges.
-        posture: Preferred configuration (``nq``): the start when ``q0`` is not given.
+        posture: Preferred configuration (``nq``): the start when neither ``q0`` nor a
+            configuration is given.
         position_tolerance: m, > 0.
         orientation_tolerance: rad, > 0 (unused for a position-only target).
         max_iterations: Per attempt, ≥ 1.
@@ -310,7 +311,7 @@ def _start(model, q0, posture, start) -> np.ndarray:
                 raise InvalidValueError(
                     f"{name} must be {model.nq} finite numbers (nq), got {shown}"
                 )
-    q = q0 if q0 is not None else posture if posture is not None else start
+    q = q0 if q0 is not None else start if start is not None else posture
     if q is None:
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         q = model.key_qpos[key] if key >= 0 else model.qpos0
