@@ -29,10 +29,10 @@ the same arguments give the same answer. Unreachable targets end with
 ``success=False`` and the closest configuration found.
 
 **Which solution.** The first attempt starts at ``q0`` (else the given configuration's
-``q``, else ``posture``, else the model's ``home`` keyframe, else ``qpos0``); each step is the damped minimum-norm one,
-so the iteration ends on the solution branch it reaches from there — for a start near
-the posture, normally the nearest one. A ``q0`` outside the ranges (a real robot's
-reading) is first clipped into them.
+``q``, else ``posture``, else the model's ``home`` keyframe, else ``qpos0``); each step
+is the damped minimum-norm one, so the iteration ends on the solution branch it reaches
+from there — for a start near the posture, normally the nearest one. A ``q0`` outside
+the ranges (a real robot's reading) is first clipped into them.
 
 **Collisions** (``check_collisions=True``): a converged configuration is tested with
 MuJoCo's collision detection on the pairs of :func:`~qpik.limits.collision_pairs`
