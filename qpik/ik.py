@@ -55,7 +55,7 @@ from .configuration import Configuration
 from .damping import DampingSchedule
 from .exceptions import InvalidValueError
 from .limits import ConfigurationLimit
-from .limits.collision_avoidance_limit import _geom_name, collision_pairs
+from .limits.collision_pairs import _geom_name, collision_pairs
 from .sampling import random_configuration
 from .solver import Solver
 from .tasks import FrameTask

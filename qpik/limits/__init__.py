@@ -3,7 +3,8 @@ and how boxes are combined (``handling``)."""
 
 from .acceleration_limit import AccelerationLimit
 from .base import Box, BoxKind, Limit
-from .collision_avoidance_limit import CollisionAvoidanceLimit, collision_pairs
+from .collision_avoidance_limit import CollisionAvoidanceLimit
+from .collision_pairs import collision_pairs
 from .configuration_limit import ConfigurationLimit
 from .frame_velocity_limit import FrameVelocityLimit
 from .mink_limit import MinkLimit

@@ -63,10 +63,9 @@ import numpy as np
 
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import InvalidValueError, UnknownNameError
+from ..tasks.frame_task import _JAC_FUNC
 from ..validation import check_scalar
 from .rows import RowLimit
-
-_JAC_FUNC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
 
 
 def _cube_axes() -> list[tuple[int, int, int]]:

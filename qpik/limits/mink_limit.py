@@ -23,7 +23,7 @@ import numpy as np
 
 from ..configuration import Configuration, dof_name
 from ..exceptions import InvalidValueError, QpikError
-from .collision_avoidance_limit import _geom_name
+from .collision_pairs import _geom_name
 from .rows import RowLimit, write_inactive
 
 _ACCEPTED = (
