@@ -148,15 +148,8 @@ class Layout:
         singular_tasks: Sequence[Task] | None = None,
         constraints: Sequence[Task] = (),
     ):
-        check_tasks([*tasks, *constraints])
-        for t in constraints:
-            if not isinstance(t, Task):
-                raise InvalidValueError(f"a constraint must be a row task, got {t!r}")
+        check_lists(tasks, limits, constraints)
         for limit in limits:
-            if not isinstance(limit, Limit | RowLimit):
-                raise InvalidValueError(
-                    f"not a qpik limit: {limit!r} (wrap mink limits in qpik.MinkLimit)"
-                )
             limit.bind(model)
         nv = model.nv
         self.model = model
@@ -275,6 +268,25 @@ def _check_previous(previous_command: object, nv: int) -> None:
         )
     if not (math.isfinite(sum(p.tolist())) or all_finite(p)):
         raise InvalidValueError(f"previous_command must be finite, got {p.tolist()}")
+
+
+def check_lists(
+    tasks: Sequence[object], limits: Sequence[object], constraints: Sequence[object] = ()
+) -> None:
+    """Raise unless ``tasks`` and ``constraints`` are qpik tasks (none twice, names
+    unique), every constraint is a row task with an error to meet, and every limit is
+    a qpik box or row limit."""
+    check_tasks([*tasks, *constraints])
+    for t in constraints:
+        if not isinstance(t, Task) or getattr(t, "objective_only", False):
+            raise InvalidValueError(
+                f"constraints and primary tasks must be row tasks with an error to meet, got {t!r}"
+            )
+    for limit in limits:
+        if not isinstance(limit, Limit | RowLimit):
+            raise InvalidValueError(
+                f"not a qpik limit: {limit!r} (wrap mink limits in qpik.MinkLimit)"
+            )
 
 
 def check_tasks(tasks: Sequence[object]) -> None:

@@ -24,7 +24,7 @@ from .exceptions import InvalidValueError, SolverError, UnknownNameError
 from .limits import handling
 from .limits.base import Limit
 from .limits.rows import RowLimit
-from .problem import Layout, Problem, build_problem, check_box, check_tasks
+from .problem import Layout, Problem, build_problem, check_box, check_lists
 from .solution import Solution, Status
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
@@ -54,11 +54,6 @@ def _check_options(
 ) -> None:
     """Raise unless the Solver's lists and options fit together (before anything is
     built)."""
-    for lim in limits:
-        if not isinstance(lim, Limit | RowLimit):
-            raise InvalidValueError(
-                f"not a qpik limit: {lim!r} (wrap mink limits in qpik.MinkLimit)"
-            )
     if limit_mode not in LIMIT_MODES:
         raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
     if fallback not in FALLBACKS:
@@ -68,12 +63,7 @@ def _check_options(
             f"constraints and primary tasks need limit_mode 'qp' (got {limit_mode!r}): "
             "clipping or scaling would break the equalities"
         )
-    check_tasks([*tasks, *constraints, *primary])
-    for t in [*constraints, *primary]:
-        if not isinstance(t, Task) or getattr(t, "objective_only", False):
-            raise InvalidValueError(
-                f"constraints and primary must be row tasks with an error to meet, got {t!r}"
-            )
+    check_lists(tasks, limits, [*constraints, *primary])
     if speed_scaling is None:
         return
     if not callable(getattr(speed_scaling, "factor", None)):
