@@ -369,6 +369,23 @@ def build_problem(
         t.fill(configuration, dt, A_rows, b_rows)
 
     # Damping -> D = λ² I + diagonal tasks.
+    _write_damping(P, layout, schedule)
+
+    # Limits -> one box, by the priority of their kinds.
+    prev = layout.zeros if previous_command is None else previous_command
+    boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
+    intersect(boxes, P.lower, P.upper)
+    P.boxes = boxes
+
+    # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
+    if P._row_views or P._eq_views:
+        _write_rows(P, configuration, dt, prev)
+    return P
+
+
+def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule) -> None:
+    """λ from the schedule (with the watched rows' singular values when it reads them)
+    and ``D = λ² I +`` the diagonal tasks, rewritten only when λ changed."""
     if schedule.needs_singular_values:
         if layout.monitored is None:
             P.svd = np.linalg.svd(P.A, full_matrices=False)
@@ -385,20 +402,16 @@ def build_problem(
         P._written_lam = lam
     P.damping = lam
 
-    # Limits -> one box, by the priority of their kinds.
-    prev = layout.zeros if previous_command is None else previous_command
-    boxes = [limit.compute_box(configuration, dt, prev) for limit in layout.limits]
-    intersect(boxes, P.lower, P.upper)
-    P.boxes = boxes
 
-    # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
+def _write_rows(P: Problem, configuration: Configuration, dt: float, prev: np.ndarray) -> None:
+    """The row limits' ``G, h`` and the constraint tasks' ``E, f``, then a check that no
+    row limit wrote a non-finite G or a NaN / −inf h."""
     for limit, G_rows, h_rows in P._row_views:
         limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
-    if P._row_views and not _rows_ok(P.G if layout.check_G else None, P.h):
+    if P._row_views and not _rows_ok(P.G if P.layout.check_G else None, P.h):
         _raise_bad_rows(P)
-    return P
 
 
 def _rows_ok(G: np.ndarray | None, h: np.ndarray) -> bool:
