@@ -36,7 +36,8 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
-from .ik import IKResult, solve_ik, solve_ik_all
+from .ik import IKResult, solve_ik
+from .ik_branches import solve_ik_all
 from .limits import (
     AccelerationLimit,
     Box,

@@ -145,7 +145,7 @@ def test_bad_input(models, kwargs, match):
 
 
 def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
-    from qpik.ik import _joint_distance, _wrapping_joints, solve_ik_all
+    from qpik.ik_branches import _joint_distance, _wrapping_joints, solve_ik_all
 
     model, site = models["ur5e"], SITE["ur5e"]
     wraps = _wrapping_joints(model)
