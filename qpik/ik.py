@@ -2,37 +2,47 @@ r"""Batch IK: a whole configuration :math:`q` with :math:`f(q) = x_d`, for plann
 
 :func:`solve_ik` iterates qpik's own tick — a :class:`~qpik.FrameTask` with gain
 1 (so that :math:`v^* = e`, a full Gauss–Newton step), the
-:class:`~qpik.ConfigurationLimit` and a :class:`~qpik.Solver` — with an *iteration step*
-:math:`\Delta t = 1` instead of a control period:
+:class:`~qpik.ConfigurationLimit` and the damped least-squares problem — with an
+*iteration step* :math:`\Delta t = 1` instead of a control period
+(:mod:`qpik.ik_iteration`: the plain version through :class:`~qpik.Solver`, and its
+fast path for arms of hinges and slides):
 
 .. math::
 
-    q_{k+1} = q_k \oplus \dot q_k, \qquad
-    \dot q_k = \arg\min \tfrac12 \|W (J \dot q - e(q_k))\|^2 + \tfrac12 \lambda_k^2
-    \|\dot q\|^2 \quad \text{s.t. } q_k \oplus \dot q_k \text{ inside the ranges}.
+    q_{k+1} = q_k \oplus \Delta q_k, \qquad
+    \Delta q_k = \arg\min \tfrac12 \|W (J \Delta q - e(q_k))\|^2 + \tfrac12 \lambda_k^2
+    \|\Delta q\|^2 \quad \text{s.t. } q_k \oplus \Delta q_k \text{ inside the ranges}.
 
 The damping adapts to the error, Levenberg–Marquardt style (as in Chan & Lawrence's
-and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_{k-1})\|^2 + \lambda_0^2`
-(:data:`LM_WEIGHT`; the error of the iterate before, as each solve evaluates the error
-at its own iterate; :math:`q_{-1} = q_0`), large far from the target (short, safe steps)
-and vanishing near it (fast final convergence).
-Every iterate stays inside the joint ranges (the ConfigurationLimit at gain 0.95 lets
-a step use 95% of the room left).
+and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_k)\|^2 + \lambda_0^2`
+(:data:`LM_WEIGHT`, :data:`BASE_DAMPING`), large far from the target (short, safe steps)
+and vanishing near it (fast final convergence). Every iterate stays inside the joint
+ranges (the ConfigurationLimit at gain 0.95 lets a step use 95% of the room left).
+Hinges whose range spans 2π or more are kept within π of their range's centre
+(:class:`~qpik.ik_iteration.Wrap`: the same pose), so the iteration never sticks at
+such a limit — on the UR5e this halved the failed attempts.
 
 **Termination rule.** An attempt stops when both errors are within their tolerances
 (success), after ``max_iterations`` iterations, or when it stalls: the weighted error
 fell by less than 1% over :data:`STALL_WINDOW` iterations. A failed attempt restarts
-from a configuration drawn uniformly within the ranges (``numpy`` generator seeded by
-``seed``), at most ``restarts`` times. So a call runs at most
-``(restarts + 1) · max_iterations`` iterations — bounded, whatever the target — and
-the same arguments give the same answer. Unreachable targets end with
-``success=False`` and the closest configuration found.
+from a random configuration within the ranges (``numpy`` generator seeded by ``seed``;
+the first restarts from the middle of the ranges, :data:`RESTART_SPREAD`), at most
+``restarts`` times. So a call runs at most ``(restarts + 1) · max_iterations``
+iterations — bounded, whatever the target — and the same arguments give the same
+answer. Unreachable targets end with ``success=False`` and the closest configuration
+found (both errors within their tolerances first, then the smaller error relative to
+its tolerance).
 
 **Which solution.** The first attempt starts at ``q0`` (else the given configuration's
 ``q``, else ``posture``, else the model's ``home`` keyframe, else ``qpos0``); each step
 is the damped minimum-norm one, so the iteration ends on the solution branch it reaches
-from there — for a start near the posture, normally the nearest one. A ``q0`` outside
-the ranges (a real robot's reading) is first clipped into them.
+from there — for a start at the posture, normally the nearest one. With
+``candidates = n > 1`` the search goes on (restarts) until ``n`` successes and returns
+the one nearest the posture (largest joint difference, modulo 2π on wrapping hinges) —
+TRAC-IK's "Distance" mode to the default's "Speed". The wrapping hinges of the answer
+take the angle (± 2πk, inside the range) nearest the posture's. A ``q0`` or
+``posture`` outside the ranges (a real robot's reading) is first clipped into them.
+For every branch, :func:`~qpik.solve_ik_all`.
 
 **Collisions** (``check_collisions=True``): a converged configuration is tested with
 MuJoCo's collision detection on the pairs of :func:`~qpik.limits.collision_pairs`
@@ -52,12 +62,10 @@ import mujoco
 import numpy as np
 
 from .configuration import Configuration
-from .damping import DampingSchedule
 from .exceptions import InvalidValueError
-from .limits import ConfigurationLimit
+from .ik_iteration import Wrap, lm_damping, make_iteration, ranges
 from .limits.collision_pairs import _geom_name, collision_pairs
 from .sampling import random_configuration
-from .solver import Solver
 from .tasks import FrameTask
 from .validation import as_float_array, check_scalar
 
@@ -72,28 +80,68 @@ and 0.96 / 6.6 ms (short steps far from the target)."""
 BASE_DAMPING = 1e-4
 """λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
 singularity even at zero error."""
-RANGE_GAIN = 0.95
-"""The ConfigurationLimit's gain per iteration: a step uses at most 95% of the room left."""
+RESTART_SPREAD = (0.4, 0.2)
+"""``(s₁, Δs)``: restart k draws each joint from the middle ``min(1, s₁ + (k − 1) Δs)``
+of its range (:func:`~qpik.sampling.random_configuration`'s ``shrink``) — the first
+restarts away from the limits, where an attempt fails less often, and from the fourth on
+the whole range. On 300 random reachable poses from random starts this cut the p95
+iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts; a fixed
+0.2–0.3 lost some poses."""
+
+
+def _spread(attempt: int) -> float:
+    first, growth = RESTART_SPREAD
+    return min(1.0, first + (attempt - 1) * growth)
+
+
 _SCRATCH = threading.local()
-"""Per thread, the last few models' scratch configurations (an MjData costs ~0.5 ms to
-make, a whole solve ~1 ms): ``_SCRATCH.cache = {id(model): (model, Configuration)}``."""
+"""Per thread, the last few models' workspaces (an MjData costs ~0.5 ms to make, a
+whole solve well under that): ``_SCRATCH.cache = {id(model): _Workspace}``."""
 _SCRATCH_SIZE = 4
 
 
-def _scratch(model: mujoco.MjModel, q: np.ndarray) -> Configuration:
-    """This thread's scratch configuration of ``model``, set to ``q`` (the caller's own
-    configuration is never used)."""
+class _Workspace:
+    """One model's scratch configuration (the caller's is never used) and, per frame
+    and kind of target, its FrameTask and iteration, made once per thread."""
+
+    def __init__(self, model: mujoco.MjModel):
+        self.model = model
+        self.cfg = Configuration(model)
+        self.ranges = ranges(model)
+        self.wrap = Wrap(model)
+        self._iterations: dict[tuple[str, str, bool], tuple[FrameTask, object]] = {}
+
+    def iteration(self, frame_name: str, frame_type: str, T: np.ndarray, position_only: bool):
+        """``(task, iteration)`` of this frame and kind of target, the task's target set to
+        ``T`` (checked; an unknown frame raises as FrameTask does)."""
+        key = (frame_name, frame_type, position_only)
+        entry = self._iterations.get(key)
+        if entry is None:
+            task = FrameTask(
+                frame_name,
+                frame_type,
+                orientation_cost=0.0 if position_only else 1.0,
+                gain=1.0,
+                model=self.model,
+            )
+            task.set_target(T)
+            entry = self._iterations[key] = (task, make_iteration(self.cfg, task))
+        else:
+            entry[0].set_target(T)
+        return entry
+
+
+def _workspace(model: mujoco.MjModel) -> _Workspace:
+    """This thread's workspace of ``model``."""
     cache = getattr(_SCRATCH, "cache", None)
     if cache is None:
         cache = _SCRATCH.cache = {}
-    entry = cache.get(id(model))
-    if entry is None or entry[0] is not model:
+    ws = cache.get(id(model))
+    if ws is None or ws.model is not model:
         if len(cache) >= _SCRATCH_SIZE:
             cache.pop(next(iter(cache)))
-        entry = cache[id(model)] = (model, Configuration(model))
-    cfg = entry[1]
-    cfg.update(q)
-    return cfg
+        ws = cache[id(model)] = _Workspace(model)
+    return ws
 
 
 @dataclass(frozen=True)
@@ -121,18 +169,6 @@ class IKResult:
     collisions: tuple[str, ...] = field(default=())
 
 
-class _ErrorDamping(DampingSchedule):
-    """λ set by the iteration from the error (module docstring)."""
-
-    needs_singular_values = False
-
-    def __init__(self) -> None:
-        self.lam = BASE_DAMPING
-
-    def __call__(self, singular_values: np.ndarray | None) -> float:
-        return self.lam
-
-
 def solve_ik(
     model_or_configuration: mujoco.MjModel | Configuration,
     frame_name: str,
@@ -147,6 +183,7 @@ def solve_ik(
     restarts: int = 20,
     seed: int = 0,
     check_collisions: bool = False,
+    candidates: int = 1,
 ) -> IKResult:
     """A configuration that puts frame ``frame_name`` at ``target`` (module docstring).
 
@@ -165,6 +202,9 @@ def solve_ik(
         restarts: Attempts from random configurations after the first, ≥ 0.
         seed: Seed of the restarts' random configurations.
         check_collisions: Refuse configurations with penetrating contacts.
+        candidates: Successes to collect (within the attempts) before returning the one
+            nearest the posture; 1 returns the first (fastest), more trade time for a
+            nearer branch (module docstring, "Which solution").
 
     Raises:
         InvalidValueError, InvalidFrameError, UnknownNameError: bad input (the message
@@ -186,70 +226,82 @@ def solve_ik(
     seed = _count(seed, "seed", 0)
     if not isinstance(check_collisions, bool):
         raise InvalidValueError(f"check_collisions must be True or False, got {check_collisions!r}")
-    task, position_only = _frame_task(model, frame_name, frame_type, target)
-    start = _start(model, q0, posture, start)
-    damping = _ErrorDamping()
-    solver = Solver([task], [ConfigurationLimit(model, gain=RANGE_GAIN)], damping=damping)
-    cfg = _scratch(model, start)
-    search = _Search(cfg, task, solver, damping, position_only, (tol_p, tol_r), check_collisions)
-    rng = np.random.default_rng(seed)
+    T, position_only = _target_pose(target)
+    ws = _workspace(model)
+    task, iteration = ws.iteration(frame_name, frame_type, T, position_only)
+    candidates = _count(candidates, "candidates", 1)
+    start, reference = _start(model, q0, posture, start, ws.ranges)
+    search = _Search(iteration, task, position_only, (tol_p, tol_r), check_collisions)
     best: IKResult | None = None
+    found: list[IKResult] = []
     for attempt in range(restarts + 1):
-        if attempt:
-            cfg.update(random_configuration(model, rng))
-        result = search.attempt(max_iterations)
+        if attempt == 1:
+            rng = np.random.default_rng(seed)  # made only when needed (~15 µs)
+        q = start if attempt == 0 else random_configuration(model, rng, _spread(attempt))
+        result = search.attempt(q, max_iterations)
         if result.success:
-            return replace(result, iterations=search.iterations, restarts=attempt)
-        if best is None or search.key(result) < search.key(best):
+            found.append(result)
+            if len(found) == candidates:
+                break
+        elif best is None or search.key(result) < search.key(best):
             best = result
+    if found:  # the nearest success, its wrapping joints' angles nearest the posture's
+        best = min(found, key=lambda r: ws.wrap.distance(r.q, reference))
+        best = replace(best, q=ws.wrap.nearest(best.q, reference))
     assert best is not None
-    return replace(best, iterations=search.iterations, restarts=restarts)
+    return replace(best, iterations=search.iterations, restarts=attempt)
 
 
 class _Search:
     """One attempt's iteration, and how results compare."""
 
-    def __init__(self, cfg, task, solver, damping, position_only, tolerances, collisions):
-        self.cfg, self.task, self.solver, self.damping = cfg, task, solver, damping
+    def __init__(self, iteration, task, position_only, tolerances, collisions):
+        self.iteration, self.cfg = iteration, iteration.configuration
+        self.weights = task.weights
+        self.unit_weights = bool(np.all(self.weights == 1.0))
         self.position_only = position_only
         self.tol_p, self.tol_r = tolerances
-        self.pairs = collision_pairs(cfg.model) if collisions else None
+        self.pairs = collision_pairs(self.cfg.model) if collisions else None
         self.iterations = 0
-        self._data = mujoco.MjData(cfg.model) if collisions else None
+        self._data = mujoco.MjData(self.cfg.model) if collisions else None
 
     def errors(self, weighted: np.ndarray) -> tuple[float, float, float]:
         """(position error m, orientation error rad, weighted error) from the weighted
         task error ``W e`` (with gain 1 and a resting target, the problem's ``b``)."""
-        e = weighted / self.task.weights
-        ep = float(np.linalg.norm(e[:3]))
-        er = 0.0 if self.position_only else float(np.linalg.norm(e[3:]))
-        return ep, er, float(np.linalg.norm(weighted))
+        e = weighted.tolist()  # floats: a handful of entries
+        if self.unit_weights:
+            p2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+            r2 = 0.0 if self.position_only else e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
+            return math.sqrt(p2), math.sqrt(r2), math.sqrt(p2 + r2)
+        u = (weighted / self.weights).tolist()
+        ep = math.sqrt(sum(v * v for v in u[:3]))
+        er = 0.0 if self.position_only else math.sqrt(sum(v * v for v in u[3:]))
+        return ep, er, math.sqrt(sum(v * v for v in e))
 
-    def attempt(self, max_iterations: int) -> IKResult:
-        """Iterate from the configuration's ``q``. Each solve at an iterate also gives
-        its error (the task's rows ``b = W e``), so the damping of a step is set from
-        the error of the iterate before it (for the first step, the start's)."""
-        cfg, history = self.cfg, []
-        self.solver.reset()
-        ew = float(np.linalg.norm(self.task.compute_error(cfg) * self.task.weights))
+    def attempt(self, q: np.ndarray, max_iterations: int) -> IKResult:
+        """Iterate from ``q``; the damping of each step is set from the error at its
+        iterate. A failed attempt reports its iterate of least weighted error (far
+        from the target, undamped Gauss–Newton steps need not decrease it)."""
+        iteration, history = self.iteration, []
+        iteration.restart(q)
+        best = (math.inf, q, 0.0, 0.0)  # the attempt's lowest weighted error: (ew, q, ep, er)
         for step in range(max_iterations + 1):
-            self.damping.lam = math.sqrt(LM_WEIGHT * ew * ew + BASE_DAMPING * BASE_DAMPING)
-            sol = self.solver.solve(cfg, 1.0)
-            ep, er, ew = self.errors(self.solver.problem.b)  # at this iterate
+            ep, er, ew = self.errors(iteration.error())
             if ep <= self.tol_p and er <= self.tol_r:
-                return self._result(ep, er, converged=True)
+                return self._result(self.cfg.q.copy(), ep, er, converged=True)
+            if ew < best[0]:
+                best = (ew, self.cfg.data.qpos.copy(), ep, er)
             history.append(ew)
             stalled = len(history) > STALL_WINDOW and ew > 0.99 * history[-1 - STALL_WINDOW]
             if step == max_iterations or stalled:
-                return self._result(ep, er, converged=False)
-            cfg.integrate_inplace(sol.qdot, 1.0)
+                return self._result(best[1], best[2], best[3], converged=False)
+            iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING))
             self.iterations += 1
         raise AssertionError("unreachable")  # the loop returns on its last step
 
-    def _result(self, ep: float, er: float, converged: bool) -> IKResult:
-        """The attempt's result (``iterations`` and ``restarts`` are filled in by
-        :func:`solve_ik`)."""
-        q = self.cfg.q.copy()
+    def _result(self, q: np.ndarray, ep: float, er: float, converged: bool) -> IKResult:
+        """The attempt's result: ``q`` and its errors (``iterations`` and ``restarts``
+        are filled in by :func:`solve_ik`)."""
         hits = self._collisions(q) if (converged and self.pairs is not None) else ()
         return IKResult(converged and not hits, q, ep, er, 0, 0, hits)
 
@@ -274,35 +326,29 @@ class _Search:
         return (ratio > 1.0, bool(r.collisions), ratio)
 
 
-def _frame_task(model, frame_name, frame_type, target) -> tuple[FrameTask, bool]:
-    """The FrameTask toward ``target`` (gain 1), and whether it is position only."""
+def _target_pose(target: object) -> tuple[np.ndarray, bool]:
+    """``(T, position_only)``: the target as a 4×4 pose (identity rotation for a
+    3-vector); FrameTask's ``set_target`` checks it (finite, a rotation)."""
     if isinstance(target, mink.SE3):
-        T, position_only = target.as_matrix(), False
-    else:
-        T = as_float_array(target, "target")
-        if T.shape == (3,):
-            p, T = T, np.eye(4)
-            T[:3, 3] = p
-            position_only = True
-        elif T.shape == (4, 4):
-            position_only = False
-        else:
-            raise InvalidValueError(
-                f"target must be a 4x4 pose, a mink.SE3 or a 3-vector (m), got shape {T.shape}"
-            )
-    task = FrameTask(
-        frame_name,
-        frame_type,
-        orientation_cost=0.0 if position_only else 1.0,
-        gain=1.0,
-        model=model,
+        return target.as_matrix(), False
+    T = as_float_array(target, "target")
+    if T.shape == (3,):
+        p, T = T, np.eye(4)
+        T[:3, 3] = p
+        return T, True
+    if T.shape == (4, 4):
+        return T, False
+    raise InvalidValueError(
+        f"target must be a 4x4 pose, a mink.SE3 or a 3-vector (m), got shape {T.shape}"
     )
-    task.set_target(T)  # checks it: finite, a rotation
-    return task, position_only
 
 
-def _start(model, q0, posture, start) -> np.ndarray:
-    """The first attempt's configuration, clipped into the limited joints' ranges."""
+def _start(model, q0, posture, start, bounds=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(start, reference)``: the first attempt's configuration (``q0``, else the
+    configuration's ``start``, else ``posture``, else the ``home`` keyframe, else
+    ``qpos0``) and the one solutions are chosen near (``posture``, else the start), both
+    clipped into the limited joints' ranges (``bounds``:
+    :func:`~qpik.ik_iteration.ranges` of the model, if at hand)."""
     for name, value in (("q0", q0), ("posture", posture)):
         if value is not None:
             q = as_float_array(value, name)
@@ -315,15 +361,9 @@ def _start(model, q0, posture, start) -> np.ndarray:
     if q is None:
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         q = model.key_qpos[key] if key >= 0 else model.qpos0
-    q = np.array(q, dtype=float)
-    limit = ConfigurationLimit(model, gain=RANGE_GAIN)
-    idx = limit.qpos_indices
-    q[idx] = np.clip(
-        q[idx],
-        model.jnt_range[model.dof_jntid[limit.dof_indices], 0],
-        model.jnt_range[model.dof_jntid[limit.dof_indices], 1],
-    )
-    return q
+    lo, hi = ranges(model) if bounds is None else bounds
+    q = np.minimum(np.maximum(np.asarray(q, dtype=float), lo), hi)
+    return q, q if posture is None else np.minimum(np.maximum(posture, lo), hi)
 
 
 def _count(value: object, name: str, minimum: int) -> int:

@@ -3,12 +3,11 @@ starts of :func:`qpik.solve_ik`."""
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
 from .ik import IKResult, _count, _start, solve_ik
+from .ik_iteration import Wrap
 from .sampling import random_configuration
 from .validation import check_scalar
 
@@ -47,8 +46,8 @@ def solve_ik_all(
     """
     attempts = _count(attempts, "attempts", 1)
     distinct = check_scalar(distinct, "distinct", strict=True)
-    reference = _start(model, None, posture, None)
-    wraps = _wrapping_joints(model)
+    _, reference = _start(model, None, posture, None)
+    wrap = Wrap(model)
     rng = np.random.default_rng(_count(seed, "seed", 0))
     found: list[IKResult] = []
     closest: IKResult | None = None
@@ -59,28 +58,9 @@ def solve_ik_all(
             if closest is None or r.position_error < closest.position_error:
                 closest = r
             continue
-        if all(_joint_distance(r.q, other.q, wraps) > distinct for other in found):
+        if all(wrap.distance(r.q, other.q) > distinct for other in found):
             found.append(r)
     if not found:
         assert closest is not None
         return [closest]
-    return sorted(found, key=lambda r: _joint_distance(r.q, reference, wraps))
-
-
-def _wrapping_joints(model: mujoco.MjModel) -> np.ndarray:
-    """Mask over ``qpos`` of the hinges whose range spans more than 2π (or that are
-    unlimited): their angles are compared modulo 2π."""
-    mask = np.zeros(model.nq, dtype=bool)
-    for j in range(model.njnt):
-        if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE):
-            lo, hi = model.jnt_range[j]
-            if not model.jnt_limited[j] or hi - lo > 2.0 * math.pi:
-                mask[model.jnt_qposadr[j]] = True
-    return mask
-
-
-def _joint_distance(a: np.ndarray, b: np.ndarray, wraps: np.ndarray) -> float:
-    """Largest joint difference (rad/m), modulo 2π on the wrapping hinges."""
-    d = a - b
-    d[wraps] = np.remainder(d[wraps] + math.pi, 2.0 * math.pi) - math.pi
-    return float(np.max(np.abs(d), initial=0.0))
+    return sorted(found, key=lambda r: wrap.distance(r.q, reference))

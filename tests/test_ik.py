@@ -134,6 +134,7 @@ def test_collisions_are_searched_around_and_reported(models):
         ({"max_iterations": 0}, "max_iterations"),
         ({"restarts": True}, "restarts"),
         ({"check_collisions": 1}, "check_collisions"),
+        ({"candidates": 0}, "candidates"),
     ],
 )
 def test_bad_input(models, kwargs, match):
@@ -145,11 +146,12 @@ def test_bad_input(models, kwargs, match):
 
 
 def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
-    from qpik.ik_branches import _joint_distance, _wrapping_joints, solve_ik_all
+    from qpik.ik_branches import solve_ik_all
+    from qpik.ik_iteration import Wrap
 
     model, site = models["ur5e"], SITE["ur5e"]
-    wraps = _wrapping_joints(model)
-    assert wraps.tolist() == [True, True, False, True, True, True]  # elbow: ±π
+    wrap = Wrap(model)
+    assert wrap.mask.all()  # ±2π, the elbow ±π: every angle of each joint in range
     home = model.key("home").qpos
     rng = np.random.default_rng(3)
     counts = []
@@ -162,9 +164,86 @@ def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
             check(model, site, T, r)
         for a in range(len(branches)):
             for b in range(a):
-                assert _joint_distance(branches[a].q, branches[b].q, wraps) > 0.05
-        d = [_joint_distance(r.q, home, wraps) for r in branches]
+                assert wrap.distance(branches[a].q, branches[b].q) > 0.05
+        d = [wrap.distance(r.q, home) for r in branches]
         assert d == sorted(d)
-    assert counts == [7, 8, 8]  # measured (the first pose: one branch missed or out of range)
+    assert counts == [8, 8, 8]
     (r,) = solve_ik_all(model, site, np.array([3.0, 0.0, 0.5]), attempts=4)
     assert not r.success and r.position_error > 1.0
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene):
+    """From the same iterate and damping, FastIteration's step equals SolverIteration's
+    (qpik's Solver: FrameTask + ConfigurationLimit) to 1e-9 rad — with the box binding on
+    some (random far targets, small damping) and not on others."""
+    from qpik.ik_iteration import FastIteration, SolverIteration
+
+    model, site = models[scene], SITE[scene]
+    rng = np.random.default_rng(8)
+    binding = 0
+    for i in range(40):
+        T = pose_of(model, random_configuration(model, rng), site)
+        q = random_configuration(model, rng)
+        lam = [1e-4, 0.05, 0.5][i % 3]
+        ends = []
+        for kind in (SolverIteration, FastIteration):
+            task = qpik.FrameTask(site, gain=1.0, model=model)
+            task.set_target(T)
+            it = kind(qpik.Configuration(model), task)
+            it.restart(q)
+            e = it.error().copy()
+            it.step(lam)
+            ends.append((e, it.configuration.q.copy()))
+        np.testing.assert_allclose(ends[0][0], ends[1][0], atol=1e-12)
+        np.testing.assert_allclose(ends[0][1], ends[1][1], atol=1e-9)
+        lo, hi = model.jnt_range.T
+        binding += bool(np.any(np.isclose(ends[1][1], lo + 0.05 * (q - lo), atol=1e-9)))
+        binding += bool(np.any(np.isclose(ends[1][1], hi - 0.05 * (hi - q), atol=1e-9)))
+    assert binding >= 5  # the QP path was exercised
+
+
+def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):
+    """Angles ± 2π on the wrapping hinges are the same pose; the iteration keeps them in
+    c ± π, and an answer takes the representative nearest the posture, in range."""
+    from qpik.ik_iteration import Wrap
+
+    model, site = models["ur5e"], SITE["ur5e"]
+    wrap = Wrap(model)
+    q = model.key("home").qpos.copy()
+    shifted = q + 2 * math.pi * np.array([1, 0, 0, 1, 0, -1])  # still inside ±2π
+    np.testing.assert_allclose(pose_of(model, shifted, site), pose_of(model, q, site), atol=1e-12)
+    c = shifted.copy()
+    wrap.central(c)
+    np.testing.assert_allclose(c, q, atol=1e-12)
+    assert wrap.distance(shifted, q) < 1e-12
+    near = wrap.nearest(q, shifted)  # the posture's representatives, within the range
+    np.testing.assert_allclose(near, shifted, atol=1e-12)
+    posture = q.copy()
+    posture[0] = 1.9 * math.pi  # near the top of the ±2π range
+    T = pose_of(model, q, site)
+    r = solve_ik(model, site, T, posture=posture)
+    assert r.success and r.q[0] > math.pi  # base angle taken as q₀ + 2π, nearer 1.9π
+    check(model, site, T, r)
+
+
+def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
+    """With candidates > 1 the answer is the nearest of several successes to the posture:
+    never farther than the first success, and the search costs more iterations."""
+    from qpik.ik_iteration import Wrap
+
+    model, site = models["ur5e"], SITE["ur5e"]
+    wrap, home = Wrap(model), model.key("home").qpos
+    rng = np.random.default_rng(12)
+    nearer = 0
+    for i in range(10):
+        T = pose_of(model, random_configuration(model, rng), site)
+        far = random_configuration(model, rng)
+        one = solve_ik(model, site, T, q0=far, posture=home, seed=i)
+        four = solve_ik(model, site, T, q0=far, posture=home, seed=i, candidates=4)
+        assert one.success and four.success
+        check(model, site, T, four)
+        d1, d4 = wrap.distance(one.q, home), wrap.distance(four.q, home)
+        assert d4 <= d1 + 1e-9 and four.iterations >= one.iterations
+        nearer += d4 < d1 - 1e-3
+    assert nearer >= 3

@@ -180,3 +180,39 @@ def test_all_finite_has_the_right_meaning():
     cfg.data.qpos[0] = np.nan
     with pytest.raises(qpik.InvalidValueError, match="not finite"):
         build_problem(cfg, [task], 0.0, [], 0.01)
+
+
+@pytest.mark.parametrize("n", [2, 6, 7])
+def test_the_clamped_closed_form_is_the_box_qp_answer_whenever_it_answers(n):
+    """solve_clamped returns only the box QP's minimiser (equal to DAQP's to 1e-9, KKT
+    residual at rounding); on these random problems, many bounds binding at once, it
+    answers 10–30% (on batch IK's steps most: measured UR5e all, Panda ~60%)."""
+    from qpik.backends import make
+    from qpik.backends.closed_form import solve_clamped, solve_unconstrained
+    from qpik.optimality import kkt_residual
+    from qpik.problem import Problem
+
+    rng = np.random.default_rng(n)
+    daqp = make("daqp")
+    answered = refused = 0
+    for _ in range(300):
+        P = Problem(6, n)
+        P.A[:] = rng.normal(size=(6, n)) * rng.uniform(0.01, 1.0, size=n)
+        P.b[:] = rng.normal(size=6) * rng.uniform(0.1, 3.0)
+        P.diag[:] = rng.choice([1e-8, 1e-4, 0.1])
+        P.lower[:] = -rng.uniform(0.0, 1.0, size=n)
+        P.upper[:] = rng.uniform(0.0, 1.0, size=n)
+        x = solve_unconstrained(P)
+        if np.all((P.lower <= x) & (x <= P.upper)):
+            continue
+        y = solve_clamped(P, x)
+        if y is None:
+            refused += 1
+            continue
+        answered += 1
+        daqp.reset()
+        ref = daqp.solve(P, x).x
+        np.testing.assert_allclose(y, ref, atol=1e-9)
+        assert np.all(P.lower <= y) and np.all(y <= P.upper)
+        assert kkt_residual(P, y) <= 1e-12
+    assert answered >= 20 and refused > 0  # both ways exercised

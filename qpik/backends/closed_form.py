@@ -20,6 +20,9 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   :math:`\begin{bmatrix} H & E^T \\ E & 0 \end{bmatrix}
   \begin{bmatrix} \dot q \\ \nu \end{bmatrix} = \begin{bmatrix} -c \\ f
   \end{bmatrix}` (:func:`solve_with_equalities`).
+- with the box, when its active set is the set of bounds the unconstrained minimiser
+  leaves (:func:`solve_clamped`): those joints held at their bounds, the others from the
+  normal equations restricted to them, and the answer certified by the KKT conditions.
 """
 
 from __future__ import annotations
@@ -114,13 +117,54 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
             return dls_from_svd(U, s, Vt, b, lam2)
         return dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
     if np.all(d > 1e-10):
-        G = np.dot(A.T, A)
-        G.ravel()[:: n + 1] += d
-        return _spd_solve(G, np.dot(b, A))
+        return solve_normal(problem)
     aug = np.vstack([A, np.diag(np.sqrt(d))])
     rhs = np.concatenate([b, np.zeros(n)])
     U, s, Vt = svd(aug)
     return dls_from_svd(U, s, Vt, rhs, 0.0)
+
+
+def solve_normal(problem: Problem) -> np.ndarray:
+    """:math:`(A^T A + D)^{-1} A^T b` from the nv × nv normal equations, for D > 1e-10
+    everywhere (positive definite); ``H`` is formed in the problem's own buffer
+    (:meth:`Problem.hessian`), so nothing is allocated but the answer."""
+    return _spd_solve(problem.hessian(), np.dot(problem.b, problem.A))
+
+
+CLAMPED_TOL = 1e-12
+"""Relative tolerance of :func:`solve_clamped`'s multiplier signs (rounding only)."""
+
+
+def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
+    r"""The box QP's minimiser if its active set is the bounds that the unconstrained
+    minimiser ``x`` leaves, else None (then ask a QP backend). No rows; D > 1e-10.
+
+    With :math:`C` the joints where ``x`` leaves the box, held at the bound it passes
+    (:math:`y_C`), and :math:`F` the rest: :math:`H_{FF} y_F = -c_F - H_{FC} y_C`.
+    :math:`y` is then the optimum exactly when the KKT conditions hold, which are
+    checked: :math:`l_F \le y_F \le u_F`, and the gradient :math:`g = Hy + c` is
+    :math:`\ge 0` on the joints held at a lower bound and :math:`\le 0` at an upper one
+    (non-negative multipliers; :data:`CLAMPED_TOL` relative to :math:`\max(|c|, |Hy|)`).
+    One factorisation: this is the first step of a primal active-set method, stopped
+    where it would need a second.
+    """
+    lo, hi = problem.lower, problem.upper
+    below, above = x < lo, x > hi
+    held = below | above
+    free = ~held
+    y = np.where(below, lo, np.where(above, hi, x))
+    H, c = problem.hessian(), problem.gradient()
+    if free.any():
+        r = -c[free] - H[np.ix_(free, held)] @ y[held]
+        y[free] = yf = _spd_solve(H[np.ix_(free, free)], r)
+        if not (np.all(yf >= lo[free]) and np.all(yf <= hi[free])):
+            return None
+    Hy = H @ y
+    g = Hy + c
+    tol = CLAMPED_TOL * max(float(np.max(np.abs(Hy))), float(np.max(np.abs(c))), 1e-300)
+    if np.any(g[below] < -tol) or np.any(g[above] > tol) or not np.isfinite(g).all():
+        return None
+    return y
 
 
 def solve_with_equalities(problem: Problem) -> np.ndarray | None:
