@@ -63,6 +63,12 @@ def _bench(args: argparse.Namespace) -> int:
     return bench.main(args)
 
 
+def _bench_ik(args: argparse.Namespace) -> int:
+    from .experiments import bench_ik
+
+    return bench_ik.main(args)
+
+
 def _soak(args: argparse.Namespace) -> int:
     from .experiments import soak_cli
 
@@ -105,9 +111,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .experiments.bench import add_arguments as add_bench
 
-    bench = sub.add_parser("bench", help="per-tick time of qpik vs mink, per backend")
+    bench = sub.add_parser(
+        "bench",
+        help="per-tick time of qpik vs mink, per backend; 'bench ik': whole IK vs its peers",
+    )
     add_bench(bench)
     bench.set_defaults(func=_bench)
+    # `qpik bench ik [options]`; without it, `qpik bench [options]` is the tick bench.
+    from .experiments.bench_ik import add_arguments as add_bench_ik
+
+    bench_sub = bench.add_subparsers(dest="bench_command", metavar="{ik}")
+    bench_ik = bench_sub.add_parser(
+        "ik", help="whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM"
+    )
+    add_bench_ik(bench_ik)
+    bench_ik.set_defaults(func=_bench_ik)
 
     from .experiments.soak_cli import add_arguments as add_soak
 

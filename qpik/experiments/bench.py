@@ -160,15 +160,7 @@ _HEAD = (
 
 
 def _print_header(ticks: int) -> None:
-    import platform
-
-    import mujoco
-
-    print(
-        f"qpik bench: mink {_version('mink')}, mujoco {mujoco.__version__}, "
-        f"{platform.python_implementation()} {platform.python_version()}, "
-        f"{platform.machine()} x{_cpus()}; {ticks} ticks per case, dt {DT} s"
-    )
+    print(f"qpik bench: {run_environment(['mink'])}; {ticks} ticks per case, dt {DT} s")
     print(_HEAD)
     print("-" * len(_HEAD))
 
@@ -246,16 +238,24 @@ def _print_targets(ratios: dict[tuple[str, str], float], speedups: dict[str, flo
             )
 
 
-def _version(dist: str) -> str:
+def run_environment(dists: Sequence[str]) -> str:
+    """What a benchmark ran on, for its header: the versions of ``dists`` (distribution
+    names) and MuJoCo, the Python, the machine and its usable CPUs."""
+    import os
+    import platform
     from importlib import metadata
 
-    try:
-        return metadata.version(dist)
-    except metadata.PackageNotFoundError:
-        return "?"
+    import mujoco
 
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "?"
 
-def _cpus() -> int:
-    import os
-
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (
+        ", ".join(f"{d} {version(d)}" for d in dists)
+        + f", mujoco {mujoco.__version__}, {platform.python_implementation()} "
+        f"{platform.python_version()}, {platform.machine()} x{cpus}"
+    )

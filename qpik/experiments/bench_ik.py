@@ -1,0 +1,324 @@
+"""``qpik bench ik``: whole-configuration IK of qpik against its peers, in the same run.
+
+Poses (seeded, the same for every solver): per scene, ``--poses`` N configurations
+``q_target`` drawn by :func:`qpik.sampling.random_configuration` (uniform in the ranges)
+and the tool site's pose at each by MuJoCo's FK — reachable by construction — each with
+a start ``q_start`` drawn the same way and a restart seed; every solver gets the same
+target, start and seed. Solvers (:mod:`qpik.experiments.bench_ik_peers`): ``qpik``
+(:func:`qpik.solve_ik`, its defaults) and the peers of ``--peers``: ``mink`` (a plain
+mink loop with qpik's damping law and iteration budget), ``tracik`` (TRAC-IK through
+``pytracik``), ``rtb`` (the Robotics Toolbox's C++ ``ik_LM``, Chan's damping); the
+last two read the URDF of :func:`qpik.urdf.to_urdf` and are skipped, with the reason on
+one line, when their package is not installed (``pip install 'qpik[bench]'``).
+
+Timing: one solve is the adapter's ``solve`` call, measured with ``time.perf_counter``
+with the garbage collector off; the solvers take turns pose by pose (the order rotated
+every pose), so machine noise hits all alike. Figures over all N solves, failures
+included: the median and 95th percentile in ms, the median iteration count (``–``:
+TRAC-IK does not report it), the median over the solves of time / iterations in µs
+(each solve's set-up included), and the ratio of
+qpik's median to each solver's (< 1: qpik faster).
+
+Success, for every solver alike, is judged here and not taken from the solver: the
+returned ``q`` is inside the joint ranges (exactly) and MuJoCo's FK of it puts the site
+within :data:`POSITION_TOL` m and :data:`ORIENTATION_TOL` rad of the target (``‖p_d −
+p‖``, ``‖log(R_d Rᵀ)‖``). Reported: the success rate, the worst position / orientation
+errors among the successes, and ``claimed, wrong``: answers the solver called a success
+that fail this judgement. Then target lines: qpik's success ≥ :data:`SUCCESS_TARGET`,
+median ≤ :data:`MEDIAN_TARGET_MS`, p95 ≤ :data:`P95_TARGET_MS`, and success ≥ and
+median ≤ TRAC-IK's in the same run.
+
+What ``--check`` holds (correctness, timings never): no qpik answer that claimed
+success fails the judgement (outside the ranges or beyond the tolerances), and qpik's
+success rate is at least :data:`SUCCESS_TARGET` on every scene.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import sys
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .. import scenes
+from ..sampling import random_configuration
+from . import bench_ik_peers as peers
+from .bench import run_environment
+
+POSITION_TOL = 1e-4
+"""m: the tolerance every solver is judged by (``qpik.solve_ik``'s default)."""
+ORIENTATION_TOL = 1e-3
+"""rad: the same for the orientation."""
+SUCCESS_TARGET = 0.999
+"""qpik's success rate target (issue "batch IK", item 5)."""
+MEDIAN_TARGET_MS = 1.0
+"""ms: qpik's median time per solve, target."""
+P95_TARGET_MS = 3.0
+"""ms: qpik's 95th percentile, target."""
+NAMES = {"qpik": "qpik", "mink": "mink loop", "tracik": "TRAC-IK", "rtb": "RTB ik_LM"}
+
+
+@dataclass
+class Runs:
+    """One solver's N solves on one scene."""
+
+    times_s: list[float] = field(default_factory=list)
+    iterations: list[int] = field(default_factory=list)
+    ok: list[bool] = field(default_factory=list)
+    claimed: list[bool] = field(default_factory=list)
+    errors: list[tuple[float, float]] = field(default_factory=list)
+    """(position m, orientation rad) of each answer; NaN when none came back."""
+
+    def add(self, t: float, answer: peers.Answer, ok: bool, errors: tuple[float, float]) -> None:
+        self.times_s.append(t)
+        self.iterations.append(answer.iterations)
+        self.ok.append(ok)
+        self.claimed.append(answer.claimed)
+        self.errors.append(errors)
+
+    def success(self) -> float:
+        return float(np.mean(self.ok))
+
+    def ms(self) -> tuple[float, float]:
+        """(median, p95) of the solve times, ms."""
+        t = 1e3 * np.asarray(self.times_s)
+        return float(np.median(t)), float(np.percentile(t, 95))
+
+    def claimed_wrong(self) -> int:
+        return sum(c and not o for c, o in zip(self.claimed, self.ok))
+
+
+def _int_at_least(minimum: int):
+    """An argparse type: an integer ≥ ``minimum``."""
+
+    def parse(text: str) -> int:
+        value = int(text)
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--poses", type=_int_at_least(1), default=300, help="random poses per scene (default 300)"
+    )
+    p.add_argument(
+        "--scenes", nargs="+", default=["ur5e", "panda"], choices=scenes.names(), help="scenes"
+    )
+    p.add_argument(
+        "--seed", type=_int_at_least(0), default=0, help="seed of the poses, starts and restarts"
+    )
+    p.add_argument(
+        "--peers",
+        nargs="*",
+        default=list(peers.PEERS),
+        choices=peers.PEERS,
+        help="peers to run beside qpik (default: all; those not installed are skipped)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help=f"exit 1 if a qpik answer claimed success but misses {POSITION_TOL:g} m / "
+        f"{ORIENTATION_TOL:g} rad by MuJoCo's FK or lies outside the ranges, or qpik solves "
+        f"fewer than {100 * SUCCESS_TARGET:g} %% of the poses; timings are never checked",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    names = ["qpik", *_available(dict.fromkeys(args.peers))]
+    _print_header(args.poses, args.seed, names)
+    failures: list[str] = []
+    bar = _progress(args.poses * len(args.scenes))
+    for scene in args.scenes:
+        runs = run_scene(scene, names, args.poses, args.seed, bar.update)
+        print()
+        _print_table(scene, runs)
+        _print_targets(scene, runs)
+        failures += _failures(scene, runs["qpik"])
+    bar.close()
+    print()
+    if failures:
+        print("FAILED: " + "; ".join(failures))
+        return 1 if args.check else 0
+    print(
+        f"checked: every qpik answer claiming success is inside the ranges and within "
+        f"{POSITION_TOL:g} m / {ORIENTATION_TOL:g} rad by MuJoCo's FK; success >= "
+        f"{100 * SUCCESS_TARGET:g} % on every scene"
+    )
+    return 0
+
+
+def _available(names: dict[str, None]) -> list[str]:
+    """The peers of ``names`` that can run; one line per skipped one."""
+    out = []
+    for name in names:
+        reason = peers.unavailable(name)
+        if reason is None:
+            out.append(name)
+        else:
+            print(f"peer {name} skipped: {reason}")
+    return out
+
+
+def poses(scene: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, int]]:
+    """N ``(T target 4×4, q_start, restart seed)`` of ``scene`` (module docstring)."""
+    model, site = scenes.load(scene), scenes.facts(scene).tool_frame
+    data, sid = mujoco.MjData(model), _site_id(model, site)
+    rng, out = np.random.default_rng(seed), []
+    for _ in range(n):
+        data.qpos[:] = random_configuration(model, rng)
+        mujoco.mj_kinematics(model, data)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = data.site_xmat[sid].reshape(3, 3), data.site_xpos[sid]
+        out.append((T, random_configuration(model, rng), int(rng.integers(2**31))))
+    return out
+
+
+def run_scene(scene: str, names: list[str], n: int, seed: int, tick=None) -> dict[str, Runs]:
+    """Every solver of ``names`` on the poses of ``scene``, taking turns pose by pose."""
+    model, site = scenes.load(scene), scenes.facts(scene).tool_frame
+    tol = peers.Tolerances(POSITION_TOL, ORIENTATION_TOL)
+    solvers = [peers.make(name, model, site, tol) for name in names]
+    judge = _Judge(model, site)
+    runs = {name: Runs() for name in names}
+    for i, (T, q_start, pose_seed) in enumerate(poses(scene, n, seed)):
+        k = i % len(solvers)
+        for solver in solvers[k:] + solvers[:k]:
+            t, answer = _timed(solver, T, q_start, pose_seed)
+            runs[solver.name].add(t, answer, *judge(answer.q, T))
+        if tick is not None:
+            tick(1)
+    return runs
+
+
+def _timed(solver: peers.Solver, T: np.ndarray, q: np.ndarray, seed: int):
+    """(s, answer) of one solve, the garbage collector off."""
+    gc.disable()
+    try:
+        t0 = time.perf_counter()
+        answer = solver.solve(T, q.copy(), seed)
+        return time.perf_counter() - t0, answer
+    finally:
+        gc.enable()
+
+
+class _Judge:
+    """Success by MuJoCo's FK and the ranges (module docstring)."""
+
+    def __init__(self, model: mujoco.MjModel, site: str) -> None:
+        self.model, self.data, self.site = model, mujoco.MjData(model), _site_id(model, site)
+        limited = model.jnt_limited.astype(bool)
+        self.adr = model.jnt_qposadr[limited]
+        self.lo, self.hi = model.jnt_range[limited].T
+
+    def __call__(self, q: np.ndarray | None, T: np.ndarray) -> tuple[bool, tuple[float, float]]:
+        """(success, (position error m, orientation error rad))."""
+        nan = (float("nan"), float("nan"))
+        if q is None or np.shape(q) != (self.model.nq,) or not np.isfinite(q).all():
+            return False, nan
+        self.data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, self.data)
+        ep, er = peers.pose_errors(self.data, self.site, T)
+        inside = bool(np.all((self.lo <= q[self.adr]) & (q[self.adr] <= self.hi)))
+        return inside and ep <= POSITION_TOL and er <= ORIENTATION_TOL, (ep, er)
+
+
+_HEAD = (
+    f"{'solver':<11}{'success %':>10}{'median ms':>11}{'p95 ms':>9}{'med iters':>11}"
+    f"{'µs/iter':>9}{'worst pos m':>13}{'worst ori rad':>15}{'claimed, wrong':>16}"
+    f"{'qpik/row median':>17}"
+)
+
+
+def _print_header(n: int, seed: int, names: list[str]) -> None:
+    dists = {"mink": "mink", "tracik": "pytracik", "rtb": "roboticstoolbox-python"}
+    print(
+        f"qpik bench ik: {run_environment(['qpik', *(dists[k] for k in names if k in dists)])}"
+        f"; {n} poses per scene, seed {seed}, success: MuJoCo FK within {POSITION_TOL:g} m "
+        f"/ {ORIENTATION_TOL:g} rad, inside the ranges"
+    )
+
+
+def _print_table(scene: str, runs: dict[str, Runs]) -> None:
+    print(f"{scene}:")
+    print(_HEAD)
+    print("-" * len(_HEAD))
+    q_med = runs["qpik"].ms()[0]
+    for name, r in runs.items():
+        med, p95 = r.ms()
+        its = np.asarray(r.iterations)
+        reported = its.min() >= 0
+        per_it = 1e6 * np.asarray(r.times_s)[its > 0] / its[its > 0]
+        ok = np.asarray(r.errors)[np.asarray(r.ok)]
+        worst = ok.max(axis=0) if len(ok) else (float("nan"),) * 2
+        print(
+            f"{NAMES[name]:<11}{100 * r.success():>10.1f}{med:>11.3f}{p95:>9.3f}"
+            f"{_num(np.median(its), reported, '.0f'):>11}"
+            f"{_num(np.median(per_it) if len(per_it) else 0.0, reported, '.1f'):>9}"
+            f"{worst[0]:>13.1e}{worst[1]:>15.1e}{r.claimed_wrong():>16d}{q_med / med:>17.2f}"
+        )
+
+
+def _num(value: float, reported: bool, fmt: str) -> str:
+    return format(value, fmt) if reported else "–"
+
+
+def _print_targets(scene: str, runs: dict[str, Runs]) -> None:
+    q = runs["qpik"]
+    (med, p95), s = q.ms(), 100 * q.success()
+    lines = [
+        (f"qpik success >= {100 * SUCCESS_TARGET:g} %", f"{s:.1f} %", s >= 100 * SUCCESS_TARGET),
+        (f"qpik median <= {MEDIAN_TARGET_MS:g} ms", f"{med:.3f} ms", med <= MEDIAN_TARGET_MS),
+        (f"qpik p95 <= {P95_TARGET_MS:g} ms", f"{p95:.3f} ms", p95 <= P95_TARGET_MS),
+    ]
+    t = runs.get("tracik")
+    if t is not None:
+        ts, tm = 100 * t.success(), t.ms()[0]
+        lines.append(("qpik success >= TRAC-IK's", f"{s:.1f} % vs {ts:.1f} %", s >= ts))
+        lines.append(("qpik median <= TRAC-IK's", f"{med:.3f} vs {tm:.3f} ms", med <= tm))
+    for what, value, met in lines:
+        print(f"target {what} on {scene}: {value} ({'met' if met else 'not met'})")
+    if t is None:
+        print(f"target qpik vs TRAC-IK on {scene}: not evaluated (TRAC-IK not run)")
+
+
+def _failures(scene: str, q: Runs) -> list[str]:
+    """What ``--check`` fails on (module docstring)."""
+    out = []
+    wrong = [i for i, (c, o) in enumerate(zip(q.claimed, q.ok)) if c and not o]
+    if wrong:
+        ep, er = q.errors[wrong[0]]
+        out.append(
+            f"{scene}: {len(wrong)} qpik answers claimed success but fail MuJoCo's FK or the "
+            f"ranges (first: pose {wrong[0]}, {ep:.1e} m / {er:.1e} rad)"
+        )
+    if q.success() < SUCCESS_TARGET:
+        out.append(f"{scene}: qpik solved {100 * q.success():.1f} % < {100 * SUCCESS_TARGET:g} %")
+    return out
+
+
+def _site_id(model: mujoco.MjModel, site: str) -> int:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+
+
+class _NoBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int):
+    """A tqdm bar on stderr when it is a terminal, else nothing."""
+    if not sys.stderr.isatty():
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="pose", file=sys.stderr, leave=False)

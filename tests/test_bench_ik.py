@@ -1,0 +1,180 @@
+"""``qpik bench ik``: the table, the target lines, the ``--check`` gate, the judge, the
+peers' adapters, and the CLI wiring beside ``qpik bench``. No timing is asserted."""
+
+import inspect
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik import cli
+from qpik.experiments import bench_ik
+from qpik.experiments import bench_ik_peers as peers
+from qpik.urdf import to_urdf
+
+TOL = peers.Tolerances(bench_ik.POSITION_TOL, bench_ik.ORIENTATION_TOL)
+
+
+def installed_peers():
+    """Every peer as a parameter, those whose package is missing skipped."""
+    return [
+        pytest.param(n, marks=pytest.mark.skip(reason=peers.unavailable(n)))
+        if peers.unavailable(n)
+        else n
+        for n in peers.PEERS
+    ]
+
+
+def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
+    assert cli.main(["bench", "ik", "--poses", "5", "--scenes", "ur5e", "--check"]) == 0
+    out = capsys.readouterr().out
+    assert "qpik bench ik:" in out and "5 poses per scene" in out
+    assert "success %" in out and "median ms" in out and "qpik/row median" in out
+    rows = {line.split()[0] for line in out.splitlines() if line[:1].isalpha()}
+    assert {"qpik", "mink"} <= rows
+    for name, label in (("tracik", "TRAC-IK"), ("rtb", "RTB")):
+        if peers.unavailable(name):
+            assert f"peer {name} skipped: " in out
+        else:
+            assert label in rows
+    assert "target qpik success >= 99.9 % on ur5e: 100.0 % (met)" in out
+    for what in ("median <= 1 ms", "p95 <= 3 ms"):
+        assert f"target qpik {what} on ur5e: " in out
+    if not peers.unavailable("tracik"):
+        assert "target qpik success >= TRAC-IK's on ur5e" in out
+        assert "target qpik median <= TRAC-IK's on ur5e" in out
+    assert "checked: every qpik answer" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--poses", "0"], "argument --poses: must be >= 1, got 0"),
+        (["--peers", "matlab"], "argument --peers: invalid choice: 'matlab'"),
+        (["--scenes", "ur10"], "argument --scenes: invalid choice: 'ur10'"),
+        (["--seed", "-1"], "argument --seed: must be >= 0, got -1"),
+    ],
+)
+def test_bad_options_are_cli_errors(argv, message, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["bench", "ik", *argv])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_bench_without_ik_is_still_the_tick_bench():
+    parser = cli.build_parser()
+    tick = parser.parse_args(["bench", "--ticks", "3", "--check"])
+    assert tick.func is cli._bench and tick.ticks == 3 and tick.check
+    ik = parser.parse_args(["bench", "ik", "--poses", "7", "--peers"])
+    assert ik.func is cli._bench_ik and ik.poses == 7 and ik.peers == []
+    assert not ik.check
+
+
+def _bad_qpik(monkeypatch, claimed):
+    """qpik's adapter answering a configuration 0.1 rad off the target's."""
+    real = peers.QpikSolver.solve
+
+    def solve(self, T, q_start, seed):
+        answer = real(self, T, q_start, seed)
+        return peers.Answer(answer.q + 0.1, answer.iterations, claimed)
+
+    monkeypatch.setattr(peers.QpikSolver, "solve", solve)
+
+
+@pytest.mark.parametrize("claimed", [True, False])
+def test_check_fails_on_a_wrong_answer_claimed_or_on_the_success_rate(monkeypatch, capsys, claimed):
+    _bad_qpik(monkeypatch, claimed)
+    argv = ["bench", "ik", "--poses", "2", "--scenes", "ur5e", "--peers"]
+    assert cli.main(argv) == 0  # reported, not checked
+    assert cli.main([*argv, "--check"]) == 1
+    out = capsys.readouterr().out
+    assert "FAILED: ur5e: " in out
+    assert ("claimed success but fail" in out) == claimed
+    assert "qpik solved 0.0 % < 99.9 %" in out
+
+
+def _target(scene, seed=3):
+    T, _, _ = bench_ik.poses(scene, 1, seed)[0]
+    model = qpik.scenes.load(scene)
+    q_target = qpik.sampling.random_configuration(model, np.random.default_rng(seed))
+    return model, T, q_target
+
+
+def fk(judge, q):
+    """The site's pose (4×4) at ``q``, by the judge's MuJoCo data."""
+    judge(q, np.eye(4))
+    T = np.eye(4)
+    T[:3, :3] = judge.data.site_xmat[judge.site].reshape(3, 3)
+    T[:3, 3] = judge.data.site_xpos[judge.site]
+    return T
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_judge_wants_mujoco_fk_within_tolerances_and_inside_the_ranges(scene):
+    model, T, q = _target(scene)  # T is the FK of q (the first draw of the same seed)
+    judge = bench_ik._Judge(model, qpik.scenes.facts(scene).tool_frame)
+    ok, (ep, er) = judge(q, T)
+    assert ok and ep < 1e-12 and er < 1e-7
+    assert judge(None, T)[0] is False
+    assert judge(q[:-1], T)[0] is False
+    for bound, step in ((1, 1e-9), (0, -1e-9)):  # a hair outside a range: refused
+        outside = q.copy()
+        outside[0] = model.jnt_range[0, bound] + step
+        T_outside = fk(judge, outside)
+        assert max(judge(outside, T_outside)[1]) < 1e-12  # at its own FK
+        assert judge(outside, T_outside)[0] is False
+    off = q.copy()
+    off[-2] += 2e-3  # the wrist: orientation (and position) off by ~2e-3
+    assert judge(off, T)[0] is False
+
+
+@pytest.mark.parametrize("name", ["qpik", *installed_peers()])
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_each_adapter_solves_from_near_the_answer(name, scene):
+    """Same target convention for every solver (pose, quaternion order, joint order):
+    started 0.05 rad from a solution, each converges, by the bench's own judge."""
+    model, T, q = _target(scene)
+    site = qpik.scenes.facts(scene).tool_frame
+    solver = peers.make(name, model, site, TOL)
+    lo, hi = model.jnt_range.T
+    start = np.clip(q + 0.05 * np.random.default_rng(1).choice([-1, 1], model.nq), lo, hi)
+    answer = solver.solve(T, start, 0)
+    ok, errors = bench_ik._Judge(model, site)(answer.q, T)
+    assert ok, (answer, errors)
+    assert answer.claimed
+
+
+def test_mink_loop_budget_is_qpiks_default():
+    params = inspect.signature(qpik.solve_ik).parameters
+    assert params["max_iterations"].default == peers.MAX_ITERATIONS
+    assert params["restarts"].default == peers.RESTARTS
+
+
+def test_pose_errors_are_distance_and_angle():
+    model = qpik.scenes.load("ur5e")
+    site = qpik.scenes.facts("ur5e").tool_frame
+    judge = bench_ik._Judge(model, site)
+    q = model.key_qpos[0]
+    R = fk(judge, q)[:3, :3]
+    for angle in (0.0, 1e-6, 0.3, np.pi - 1e-6):
+        c, s = np.cos(angle), np.sin(angle)
+        T = np.eye(4)
+        T[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ R
+        T[:3, 3] = judge.data.site_xpos[judge.site] + [0.0, 0.3, 0.4]
+        ep, er = peers.pose_errors(judge.data, judge.site, T)
+        assert ep == pytest.approx(0.5, abs=1e-15)
+        assert er == pytest.approx(angle, abs=1e-12)
+
+
+def test_tracik_limits_are_float32_numbers_inside_the_ranges():
+    model = qpik.scenes.load("panda")
+    text = peers.float32_limits_inside(to_urdf(model, "tcp"))
+    limits = [e for e in ET.fromstring(text).iter("limit")]
+    assert len(limits) == model.njnt
+    for limit, (lo, hi) in zip(limits, model.jnt_range):
+        for value, inside in ((float(limit.get("lower")), lo), (float(limit.get("upper")), hi)):
+            assert float(np.float32(value)) == value
+            assert abs(value - inside) <= 2.5e-7
+        assert lo <= float(limit.get("lower")) and float(limit.get("upper")) <= hi
