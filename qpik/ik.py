@@ -70,13 +70,13 @@ from .tasks import FrameTask
 from .validation import as_float_array, check_scalar
 
 STALL_WINDOW = 5
-"""Iterations over which the weighted error must fall by 1% (else the attempt stalls;
-5 gave the Panda a p95 of 6.8 ms against 9.9 ms with 8, on 200 random poses)."""
+"""Iterations over which the weighted error must fall by 1% (else the attempt stalls)."""
 LM_WEIGHT = 0.02
-r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. On 200 random
-reachable poses per arm (all solved for every c from 0.005 to 2): c = 0.02 gave UR5e
-median 0.82 ms / p95 4.4 ms and Panda 0.94 / 5.0 ms; Chan & Lawrence's ½ gave 1.12 / 8.1
-and 0.96 / 6.6 ms (short steps far from the target)."""
+r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. Iterations per solve
+on 300 random reachable poses from random starts (every pose solved in each case),
+mean / p95, UR5e | Panda: c = 0.005 → 13.5 / 30 | 16.7 / 43; c = 0.02 → 12.0 / 25 |
+15.3 / 36; c = 0.05 → 13.1 / 34 | 15.8 / 36 (stall window 4 and 6 no better). Chan &
+Lawrence's c = ½ takes short steps far from the target and was slower still."""
 BASE_DAMPING = 1e-4
 """λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
 singularity even at zero error."""
@@ -180,7 +180,7 @@ def solve_ik(
     position_tolerance: float = 1e-4,
     orientation_tolerance: float = 1e-3,
     max_iterations: int = 100,
-    restarts: int = 20,
+    restarts: int = 50,
     seed: int = 0,
     check_collisions: bool = False,
     candidates: int = 1,
@@ -199,7 +199,10 @@ def solve_ik(
         position_tolerance: m, > 0.
         orientation_tolerance: rad, > 0 (unused for a position-only target).
         max_iterations: Per attempt, ≥ 1.
-        restarts: Attempts from random configurations after the first, ≥ 0.
+        restarts: Attempts from random configurations after the first, ≥ 0. The
+            default 50 costs time only on targets that are hard or out of reach (~10
+            iterations an attempt): a pose of the bench with a small basin needed up to
+            9 restarts over 30 seeds and missed once in 21 attempts.
         seed: Seed of the restarts' random configurations.
         check_collisions: Refuse configurations with penetrating contacts.
         candidates: Successes to collect (within the attempts) before returning the one

@@ -91,6 +91,11 @@ class Wrap:
     def __bool__(self) -> bool:
         return bool(self.mask.any())
 
+    @property
+    def windows(self) -> list[tuple[int, float]]:
+        """``(qpos index, centre c)`` of each wrapping hinge (rad)."""
+        return list(zip(self._idx.tolist(), self._centre.tolist()))
+
     def central(self, q: np.ndarray) -> None:
         """Move the wrapping joints of ``q`` (in place) into their windows ``c ± π``."""
         i, c = self._idx, self._centre
@@ -195,6 +200,10 @@ class FastIteration:
         wrap = Wrap(model)
         self._wrap = wrap if wrap else None
         self._gq = np.empty(model.nq)
+        # The same bounds as floats, for the per-step checks.
+        self._glo_f, self._ghi_f = self._glo.tolist(), self._ghi.tolist()
+        self._lo_f, self._hi_f = lo.tolist(), hi.tolist()
+        self._windows = wrap.windows
 
     def restart(self, q: np.ndarray) -> None:
         """As :meth:`SolverIteration.restart`."""
@@ -222,19 +231,38 @@ class FastIteration:
         P.diag.fill(lam * lam)
         x = solve_normal(P)  # λ ≥ BASE_DAMPING > 0
         q = self.configuration.data.qpos
-        # The box g (q_min − q), g (q_max − q) of the ConfigurationLimit at dt = 1.
+        qs, xs, g = q.tolist(), x.tolist(), RANGE_GAIN  # a handful of joints: floats
+        # The box g (q_min − q) ≤ Δq ≤ g (q_max − q) of the ConfigurationLimit at dt = 1.
+        if not all(
+            a - g * v <= d <= b - g * v for v, d, a, b in zip(qs, xs, self._glo_f, self._ghi_f)
+        ):
+            xs = self._box_qp(x, q).tolist()
+        q[:] = self._next(qs, xs)
+        cfg = self.configuration
+        mujoco.mj_kinematics(cfg.model, cfg.data)
+        mujoco.mj_comPos(cfg.model, cfg.data)
+
+    def _box_qp(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The box QP's answer when the closed form ``x`` leaves the box (see
+        :meth:`step`)."""
+        P = self._P
         gq = np.multiply(q, RANGE_GAIN, out=self._gq)
         np.subtract(self._glo, gq, out=P.lower)
         np.subtract(self._ghi, gq, out=P.upper)
-        if not handling.inside(x, P.lower, P.upper):
-            y = solve_clamped(P, x)
-            if y is None:
-                answer = self._chain.solve(P, x)
-                y = answer.x if answer.x is not None else handling.clip(x, P.lower, P.upper)
-            x = y
-        np.add(q, x, out=q)
-        np.minimum(np.maximum(q, self._lo, out=q), self._hi, out=q)
-        self._kinematics()
+        y = solve_clamped(P, x)
+        if y is None:
+            answer = self._chain.solve(P, x)
+            y = answer.x if answer.x is not None else handling.clip(x, P.lower, P.upper)
+        return y
+
+    def _next(self, qs: list[float], xs: list[float]) -> list[float]:
+        """``q + Δq`` kept inside the ranges (against rounding), the wrapping joints
+        moved into their windows (:meth:`Wrap.central`, here in floats)."""
+        q = [min(max(v + d, a), b) for v, d, a, b in zip(qs, xs, self._lo_f, self._hi_f)]
+        for i, c in self._windows:
+            if not c - math.pi <= q[i] < c + math.pi:
+                q[i] = c + math.remainder(q[i] - c, 2.0 * math.pi)
+        return q
 
     def _kinematics(self) -> None:
         """The wrapping joints into their windows, then MuJoCo's kinematics as mink's

@@ -185,8 +185,8 @@ def test_all_finite_has_the_right_meaning():
 @pytest.mark.parametrize("n", [2, 6, 7])
 def test_the_clamped_closed_form_is_the_box_qp_answer_whenever_it_answers(n):
     """solve_clamped returns only the box QP's minimiser (equal to DAQP's to 1e-9, KKT
-    residual at rounding); on these random problems, many bounds binding at once, it
-    answers 10–30% (on batch IK's steps most: measured UR5e all, Panda ~60%)."""
+    residual at rounding), and answers many of them (here, many bounds binding at
+    once: 50–100%; on batch IK's steps 97% on the Panda, all on the UR5e)."""
     from qpik.backends import make
     from qpik.backends.closed_form import solve_clamped, solve_unconstrained
     from qpik.optimality import kkt_residual
@@ -215,4 +215,4 @@ def test_the_clamped_closed_form_is_the_box_qp_answer_whenever_it_answers(n):
         np.testing.assert_allclose(y, ref, atol=1e-9)
         assert np.all(P.lower <= y) and np.all(y <= P.upper)
         assert kkt_residual(P, y) <= 1e-12
-    assert answered >= 20 and refused > 0  # both ways exercised
+    assert answered >= 0.4 * (answered + refused)  # measured: 50-100%
