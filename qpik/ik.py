@@ -65,7 +65,7 @@ from .configuration import Configuration
 from .exceptions import InvalidValueError
 from .ik_iteration import Wrap, lm_damping, make_iteration, ranges
 from .limits.collision_pairs import _geom_name, collision_pairs
-from .sampling import random_configuration
+from .sampling import ConfigurationSampler
 from .tasks import FrameTask
 from .validation import as_float_array, check_scalar
 
@@ -109,6 +109,7 @@ class _Workspace:
         self.cfg = Configuration(model)
         self.ranges = ranges(model)
         self.wrap = Wrap(model)
+        self.sampler = ConfigurationSampler(model)
         self._iterations: dict[tuple[str, str, bool], tuple[FrameTask, object]] = {}
 
     def iteration(self, frame_name: str, frame_type: str, T: np.ndarray, position_only: bool):
@@ -240,7 +241,7 @@ def solve_ik(
     for attempt in range(restarts + 1):
         if attempt == 1:
             rng = np.random.default_rng(seed)  # made only when needed (~15 µs)
-        q = start if attempt == 0 else random_configuration(model, rng, _spread(attempt))
+        q = start if attempt == 0 else ws.sampler.draw(rng, _spread(attempt))
         result = search.attempt(q, max_iterations)
         if result.success:
             found.append(result)

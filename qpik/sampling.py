@@ -51,27 +51,51 @@ def random_configuration(
         half_width: Half-width of the position box of free joints and unlimited slides
             (m), > 0.
     """
-    if not 0.0 < shrink <= 1.0:
-        raise InvalidValueError(f"shrink must be in (0, 1], got {shrink!r}")
-    if not 0.0 < half_width < np.inf:
-        raise InvalidValueError(f"half_width must be finite and > 0 m, got {half_width!r}")
-    rng = _generator(rng)
-    types = model.jnt_type.astype(int)
-    scalar = [j for j in range(model.njnt) if types[j] not in (_FREE, _BALL)]
-    q = model.qpos0.copy()
-    adr = model.jnt_qposadr[scalar]
-    mid, half = _scalar_mid_half(model, scalar, half_width, shrink)
-    q[adr] = mid + half * rng.uniform(-1, 1, len(scalar))
-    for j in range(model.njnt):
-        a = model.jnt_qposadr[j]
-        if types[j] == _FREE:
-            q[a : a + 3] = model.qpos0[a : a + 3] + rng.uniform(-half_width, half_width, 3)
-            q[a + 3 : a + 7] = random_quaternion(rng)
-        elif types[j] == _BALL:
-            limited = model.jnt_limited[j]
-            max_angle = shrink * model.jnt_range[j, 1] if limited else None
-            q[a : a + 4] = random_quaternion(rng, max_angle)
-    return q
+    return ConfigurationSampler(model, half_width).draw(rng, shrink)
+
+
+class ConfigurationSampler:
+    """:func:`random_configuration` with the model's sampling intervals worked out once,
+    for loops that draw many (batch IK's restarts): ``draw(rng, shrink)`` gives the
+    same ``q`` as ``random_configuration(model, rng, shrink, half_width)``.
+
+    Args:
+        model: MuJoCo model.
+        half_width: As in :func:`random_configuration` (m), > 0.
+    """
+
+    def __init__(self, model: mujoco.MjModel, half_width: float = FREE_POSITION_HALF_WIDTH):
+        if not 0.0 < half_width < np.inf:
+            raise InvalidValueError(f"half_width must be finite and > 0 m, got {half_width!r}")
+        self._model, self._half_width = model, half_width
+        types = model.jnt_type.astype(int)
+        scalar = [j for j in range(model.njnt) if types[j] not in (_FREE, _BALL)]
+        self._adr = model.jnt_qposadr[scalar]
+        self._limited = model.jnt_limited[scalar].astype(bool)
+        self._mid, self._half = _scalar_mid_half(model, scalar, half_width, 1.0)
+        self._others = [j for j in range(model.njnt) if types[j] in (_FREE, _BALL)]
+
+    def draw(self, rng: np.random.Generator | int, shrink: float = 1.0) -> np.ndarray:
+        """A random configuration (``nq``) from ``rng`` (see :func:`random_configuration`)."""
+        if not 0.0 < shrink <= 1.0:
+            raise InvalidValueError(f"shrink must be in (0, 1], got {shrink!r}")
+        rng = _generator(rng)
+        model = self._model
+        q = model.qpos0.copy()
+        half = self._half
+        if shrink != 1.0:
+            half = np.where(self._limited, shrink * half, half)
+        q[self._adr] = self._mid + half * rng.uniform(-1, 1, len(self._adr))
+        for j in self._others:
+            a = model.jnt_qposadr[j]
+            if int(model.jnt_type[j]) == _FREE:
+                w = self._half_width
+                q[a : a + 3] = model.qpos0[a : a + 3] + rng.uniform(-w, w, 3)
+                q[a + 3 : a + 7] = random_quaternion(rng)
+            else:
+                max_angle = shrink * model.jnt_range[j, 1] if model.jnt_limited[j] else None
+                q[a : a + 4] = random_quaternion(rng, max_angle)
+        return q
 
 
 def _scalar_mid_half(

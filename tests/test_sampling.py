@@ -130,3 +130,16 @@ def test_bad_arguments_raise(mixed, bad):
         random_configuration(mixed, np.random.default_rng(0), **bad)
     with pytest.raises(qpik.InvalidValueError, match="Generator"):
         random_configuration(mixed, "seed")
+
+
+@pytest.mark.parametrize("shrink", [1.0, 0.4])
+def test_the_sampler_draws_what_random_configuration_draws(mixed, models, shrink):
+    from qpik.sampling import ConfigurationSampler
+
+    for model in (mixed, models["panda"], models["ur5e"]):
+        sampler = ConfigurationSampler(model)
+        a, b = np.random.default_rng(9), np.random.default_rng(9)
+        for _ in range(20):
+            np.testing.assert_array_equal(
+                sampler.draw(a, shrink), random_configuration(model, b, shrink)
+            )
