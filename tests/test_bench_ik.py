@@ -27,7 +27,8 @@ def installed_peers():
 
 
 def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
-    assert cli.main(["bench", "ik", "--poses", "5", "--scenes", "ur5e", "--check"]) == 0
+    argv = ["bench", "ik", "--poses", "5", "--scenes", "ur5e", "--branches", "2", "--check"]
+    assert cli.main(argv) == 0
     out = capsys.readouterr().out
     assert "qpik bench ik:" in out and "5 poses per scene" in out
     assert "success %" in out and "median ms" in out and "qpik/row median" in out
@@ -45,6 +46,8 @@ def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
         assert "target qpik success >= TRAC-IK's on ur5e" in out
         assert "target qpik median <= TRAC-IK's on ur5e" in out
     assert "checked: every qpik answer" in out
+    assert "solve_ik_all on 2 ur5e poses (64 attempts" in out
+    assert "target solve_ik_all finds every branch on >= 95 % of the poses: " in out
 
 
 @pytest.mark.parametrize(
@@ -54,6 +57,7 @@ def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
         (["--peers", "matlab"], "argument --peers: invalid choice: 'matlab'"),
         (["--scenes", "ur10"], "argument --scenes: invalid choice: 'ur10'"),
         (["--seed", "-1"], "argument --seed: must be >= 0, got -1"),
+        (["--branches", "-2"], "argument --branches: must be >= 0, got -2"),
     ],
 )
 def test_bad_options_are_cli_errors(argv, message, capsys):
@@ -86,7 +90,7 @@ def _bad_qpik(monkeypatch, claimed):
 @pytest.mark.parametrize("claimed", [True, False])
 def test_check_fails_on_a_wrong_answer_claimed_or_on_the_success_rate(monkeypatch, capsys, claimed):
     _bad_qpik(monkeypatch, claimed)
-    argv = ["bench", "ik", "--poses", "2", "--scenes", "ur5e", "--peers"]
+    argv = ["bench", "ik", "--poses", "2", "--scenes", "ur5e", "--peers", "--branches", "0"]
     assert cli.main(argv) == 0  # reported, not checked
     assert cli.main([*argv, "--check"]) == 1
     out = capsys.readouterr().out

@@ -247,3 +247,26 @@ def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
         assert d4 <= d1 + 1e-9 and four.iterations >= one.iterations
         nearer += d4 < d1 - 1e-3
     assert nearer >= 3
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch):
+    """Not only the answer: each step of every attempt lands inside the joint ranges."""
+    from qpik.ik_iteration import FastIteration
+
+    model, site = models[scene], SITE[scene]
+    lo, hi = model.jnt_range.T
+    seen = []
+    step = FastIteration.step
+
+    def checked_step(self, lam):
+        step(self, lam)
+        q = self.configuration.data.qpos
+        seen.append(bool(np.all((lo <= q) & (q <= hi))))
+
+    monkeypatch.setattr(FastIteration, "step", checked_step)
+    rng = np.random.default_rng(21)
+    for i in range(30):
+        T = pose_of(model, random_configuration(model, rng), site)
+        solve_ik(model, site, T, q0=random_configuration(model, rng), seed=i)
+    assert len(seen) > 200 and all(seen)

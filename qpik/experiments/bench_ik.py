@@ -122,6 +122,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="peers to run beside qpik (default: all; those not installed are skipped)",
     )
     p.add_argument(
+        "--branches",
+        type=_int_at_least(0),
+        default=50,
+        metavar="N",
+        help="also count solve_ik_all's branches on N UR5e poses against a 10x search "
+        "(default 50, ~1 min; 0: skip)",
+    )
+    p.add_argument(
         "--check",
         action="store_true",
         help=f"exit 1 if a qpik answer claimed success but misses {POSITION_TOL:g} m / "
@@ -142,6 +150,11 @@ def main(args: argparse.Namespace) -> int:
         _print_targets(scene, runs)
         failures += _failures(scene, runs["qpik"])
     bar.close()
+    if args.branches:
+        from .bench_branches import branch_lines
+
+        print()
+        print("\n".join(branch_lines(args.branches, args.seed)))
     print()
     if failures:
         print("FAILED: " + "; ".join(failures))
