@@ -24,7 +24,8 @@ such a limit — on the UR5e this halved the failed attempts.
 
 **Termination rule.** An attempt stops when both errors are within their tolerances
 (success), after ``max_iterations`` iterations, or when it stalls: the weighted error
-fell by less than 1% over :data:`STALL_WINDOW` iterations. A failed attempt restarts
+fell by less than 5% over the last 3 iterations (:data:`STALL_WINDOW`,
+:data:`STALL_DECREASE`). A failed attempt restarts
 from a random configuration within the ranges (``numpy`` generator seeded by ``seed``;
 the first restarts from the middle of the ranges, :data:`RESTART_SPREAD`), at most
 ``restarts`` times. So a call runs at most ``(restarts + 1) · max_iterations``
@@ -69,13 +70,20 @@ from .sampling import ConfigurationSampler
 from .tasks import FrameTask
 from .validation import as_float_array, check_scalar
 
-STALL_WINDOW = 5
-"""Iterations over which the weighted error must fall by 1% (else the attempt stalls)."""
+STALL_WINDOW = 3
+"""Iterations over which the weighted error must fall by :data:`STALL_DECREASE` (else
+the attempt stalls)."""
+STALL_DECREASE = 0.05
+"""The fraction by which the weighted error must fall over :data:`STALL_WINDOW`
+iterations. Iterations per solve on 1000 random reachable poses from random starts
+(every pose solved either way), mean / p95, UR5e | Panda: 3 and 5% → 12.4 / 29 | 15.5 /
+42; 5 and 1% → 12.0 / 28 | 17.2 / 47 (on 300 other poses: 12.1 / 25 | 13.7 / 30 against
+12.0 / 25 | 15.3 / 36; 3 and 10% lost on the UR5e, 2 on both)."""
 LM_WEIGHT = 0.02
 r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. Iterations per solve
 on 300 random reachable poses from random starts (every pose solved in each case),
 mean / p95, UR5e | Panda: c = 0.005 → 13.5 / 30 | 16.7 / 43; c = 0.02 → 12.0 / 25 |
-15.3 / 36; c = 0.05 → 13.1 / 34 | 15.8 / 36 (stall window 4 and 6 no better). Chan &
+15.3 / 36; c = 0.05 → 13.1 / 34 | 15.8 / 36 (with the earlier stall rule, 1% over 5). Chan &
 Lawrence's c = ½ takes short steps far from the target and was slower still."""
 BASE_DAMPING = 1e-4
 """λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
@@ -85,8 +93,8 @@ RESTART_SPREAD = (0.4, 0.2)
 of its range (:func:`~qpik.sampling.random_configuration`'s ``shrink``) — the first
 restarts away from the limits, where an attempt fails less often, and from the fourth on
 the whole range. On 300 random reachable poses from random starts this cut the p95
-iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts; a fixed
-0.2–0.3 lost some poses."""
+iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts (with the
+earlier stall rule); a fixed 0.2–0.3 lost some poses."""
 
 
 def _spread(attempt: int) -> float:
@@ -286,7 +294,7 @@ class _Search:
         """Iterate from ``q``; the damping of each step is set from the error at its
         iterate. A failed attempt reports its iterate of least weighted error (far
         from the target, undamped Gauss–Newton steps need not decrease it)."""
-        iteration, history = self.iteration, []
+        iteration, history, keep = self.iteration, [], 1.0 - STALL_DECREASE
         iteration.restart(q)
         best = (math.inf, q, 0.0, 0.0)  # the attempt's lowest weighted error: (ew, q, ep, er)
         for step in range(max_iterations + 1):
@@ -296,7 +304,7 @@ class _Search:
             if ew < best[0]:
                 best = (ew, self.cfg.data.qpos.copy(), ep, er)
             history.append(ew)
-            stalled = len(history) > STALL_WINDOW and ew > 0.99 * history[-1 - STALL_WINDOW]
+            stalled = len(history) > STALL_WINDOW and ew > keep * history[-1 - STALL_WINDOW]
             if step == max_iterations or stalled:
                 return self._result(best[1], best[2], best[3], converged=False)
             iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING))
