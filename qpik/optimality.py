@@ -43,8 +43,6 @@ with the objective all but equal.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.optimize import nnls
 
@@ -64,16 +62,6 @@ SCALE_FLOOR = 1e-12
 
 def box_violation(problem: Problem, x: np.ndarray) -> float:
     """Largest amount by which ``x`` leaves the box (rad/s; 0 inside, inf for NaN)."""
-    # Fast path on floats (a handful of joints); a NaN anywhere goes to the plain one.
-    xs = x.tolist()
-    if not math.isfinite(sum(xs)):
-        return _box_violation_plain(problem, x)
-    lo, hi = problem.lower.tolist(), problem.upper.tolist()
-    return max([0.0, *(a - v for a, v in zip(lo, xs)), *(v - b for v, b in zip(xs, hi))])
-
-
-def _box_violation_plain(problem: Problem, x: np.ndarray) -> float:
-    """The reference version of :func:`box_violation` (numpy reductions)."""
     worst = max(
         float(np.maximum.reduce(problem.lower - x, initial=0.0)),
         float(np.maximum.reduce(x - problem.upper, initial=0.0)),
@@ -106,24 +94,6 @@ def kkt_residual(problem: Problem, x: np.ndarray) -> float:
     non-finite ``x`` or problem gives ``inf``."""
     if len(problem.f) or bool(np.any(problem.h < np.inf)):  # an active row this tick
         return _kkt_residual_rows(problem, x)
-    # Fast path: the per-joint terms on floats (a handful of joints); NaN/inf anywhere in
-    # x, Hx or c goes to the plain version.
-    A = problem.A
-    Hx = ((A @ x) @ A + problem.diag * x).tolist()
-    atb = (problem.b @ A).tolist()  # −c
-    xs = x.tolist()
-    if not math.isfinite(sum(Hx) + sum(atb) + sum(xs)):
-        return _kkt_residual_box_plain(problem, x)
-    r, scale = 0.0, SCALE_FLOOR
-    for v, hx, cb, a, b in zip(xs, Hx, atb, problem.lower.tolist(), problem.upper.tolist()):
-        step = min(max(v - (hx - cb), a), b)  # Π(x − g), g = Hx + c
-        r = max(r, abs(v - step))
-        scale = max(scale, abs(hx), abs(cb))
-    return r / scale
-
-
-def _kkt_residual_box_plain(problem: Problem, x: np.ndarray) -> float:
-    """The reference version of :func:`kkt_residual` without rows (numpy)."""
     A, b = problem.A, problem.b
     Hx = (A @ x) @ A + problem.diag * x
     c = b @ A

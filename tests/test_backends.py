@@ -190,31 +190,6 @@ def test_kkt_residual_detects_a_wrong_answer(problems):
     assert kkt_residual(P, x + 1e-3 * (P.upper - P.lower) / 2) > 1e-6
 
 
-def test_the_float_paths_of_the_checks_equal_their_numpy_versions(problems):
-    """box_violation and the box-only kkt_residual on floats give the numpy versions'
-    figures (to rounding), at the answer, off it, outside the box, with NaN, and nv = 0."""
-    from qpik.optimality import (
-        _box_violation_plain,
-        _kkt_residual_box_plain,
-        box_violation,
-    )
-    from qpik.optimality import kkt_residual as relative_kkt
-    from qpik.problem import Problem
-
-    rng = np.random.default_rng(2)
-    for P in problems["panda"][:20] + problems["ur5e"][:20]:
-        x0 = backends.make("daqp").solve(P, np.zeros(P.nv)).x
-        for x in (x0, x0 + rng.normal(size=P.nv) * 1e-3, 2.0 * P.upper, P.lower - 1.0):
-            assert box_violation(P, x) == _box_violation_plain(P, x)
-            k, ref = relative_kkt(P, x), _kkt_residual_box_plain(P, x)
-            assert k == pytest.approx(ref, rel=1e-12, abs=1e-300)
-        bad = x0.copy()
-        bad[0] = np.nan
-        assert box_violation(P, bad) == relative_kkt(P, bad) == np.inf
-    empty = Problem(3, 0)
-    assert box_violation(empty, np.zeros(0)) == 0.0 == relative_kkt(empty, np.zeros(0))
-
-
 # -- every backend against the closed form where no bound binds ------------------------
 
 

@@ -16,7 +16,6 @@ Solver then falls back or raises, as configured).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -88,7 +87,7 @@ def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[fl
         and x.dtype == np.float64
         and x.shape == (problem.nv,)
         and x.flags.writeable
-        and (math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all()))
+        and np.isfinite(x).all()
     ):
         return float("inf"), f"a non-finite or misshapen answer {np.asarray(x).tolist()}"
     outside = box_violation(problem, x)
