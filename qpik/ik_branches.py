@@ -11,6 +11,9 @@ from .ik_iteration import Wrap
 from .sampling import random_configuration
 from .validation import check_scalar
 
+ATTEMPTS = 128
+"""Default starts of :func:`solve_ik_all` (see its docstring for what they find)."""
+
 
 def solve_ik_all(
     model: mujoco.MjModel,
@@ -19,7 +22,7 @@ def solve_ik_all(
     frame_type: str = "site",
     *,
     posture: np.ndarray | None = None,
-    attempts: int = 64,
+    attempts: int = ATTEMPTS,
     distinct: float = 0.05,
     seed: int = 0,
     **options: object,
@@ -30,15 +33,17 @@ def solve_ik_all(
     (seeded; no restarts each, ``options`` passed on: tolerances, ``max_iterations``,
     ``check_collisions``) and keeps the successes that differ from every kept one by more
     than ``distinct`` rad on some joint — differences taken modulo 2π on joints whose
-    range spans more than 2π (the same pose of the joint). Sorted by that distance to
+    range spans 2π or more (the same pose of the joint). Sorted by that distance to
     ``posture`` (default: the model's ``home`` keyframe, else ``qpos0``). Bounded:
     ``attempts · max_iterations`` iterations at most. ``distinct`` (rad) must exceed how
     far two answers of one branch can lie apart within the tolerances (near a
     singularity, ~tolerance/σ): 1e-3 split branches there, 0.05 did not.
 
-    Measured on 20 random reachable UR5e poses: 8 branches on 12 (64 attempts, ~80 ms)
-    and on 15 (200 attempts); three poses gave 4 and one 6 either way — fewer branches
-    inside the ranges, or a search that misses them (not settled yet).
+    Measured (``qpik bench ik --branches 50``: 50 random reachable UR5e poses, against a
+    search with 10× the attempts): with 128 attempts every branch found on 48 of 50
+    poses, all 8 on each of the 37 poses that have 8 (the others have 4 or 2: poses near
+    the workspace's limits, where the search with 1280 attempts finds no more); 64
+    attempts found every branch on 44 of 50.
 
     Returns:
         The branches; when none succeeds, a list of one: the closest failure

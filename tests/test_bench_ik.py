@@ -46,7 +46,7 @@ def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
         assert "target qpik success >= TRAC-IK's on ur5e" in out
         assert "target qpik median <= TRAC-IK's on ur5e" in out
     assert "checked: every qpik answer" in out
-    assert "solve_ik_all on 2 ur5e poses (64 attempts" in out
+    assert "solve_ik_all on 2 ur5e poses (128 attempts" in out
     assert "target solve_ik_all finds every branch on >= 95 % of the poses: " in out
 
 

@@ -2,7 +2,7 @@
 
 N seeded random reachable UR5e poses (FK of random configurations, as the IK bench
 draws them). Each is solved twice: with ``solve_ik_all``'s default budget
-(``attempts`` = 64) and with :data:`REFERENCE_FACTOR` times as many attempts, the
+(``attempts`` = 128) and with :data:`REFERENCE_FACTOR` times as many attempts, the
 reference for "every branch" (a generic UR5e pose has 8 solutions, but poses near the
 workspace's inner and outer limits have fewer — 4 or 2 — and no closed form of the UR5e
 ships here to count them). Reported: how many poses have 8 branches, and on how many
@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from .. import scenes
-from ..ik_branches import solve_ik_all
+from ..ik_branches import ATTEMPTS, solve_ik_all
 
 REFERENCE_FACTOR = 10
 """The reference search runs this many times the default attempts."""
@@ -27,7 +27,7 @@ COMPLETE_TARGET = 0.95
 SCENE = "ur5e"
 
 
-def branch_lines(n: int, seed: int, attempts: int = 64) -> list[str]:
+def branch_lines(n: int, seed: int, attempts: int = ATTEMPTS) -> list[str]:
     """The report's lines (module docstring) on ``n`` poses from ``seed``."""
     from .bench_ik import poses
 
