@@ -61,7 +61,7 @@ def dh_modified(q, d, a, alpha):
 
 
 def test_names_and_sizes(models):
-    assert qpik.scenes.names() == sorted(SCENES)
+    assert qpik.scenes.names() == sorted((*SCENES, "two_link_vertical"))
     assert [models[n].nq for n in ("two_link", "ur5e", "panda")] == [2, 6, 7]
     for model in models.values():
         assert model.nmocap == 1 and model.body("target").mocapid[0] == 0
@@ -179,13 +179,13 @@ def test_scenes_load_from_installed_package(tmp_path):
         check=True,
     )
     info = json.loads(out.stdout)
-    assert info["nq"] == [7, 2, 6]  # panda, two_link, ur5e
+    assert info["nq"] == [7, 2, 2, 6]  # panda, two_link, two_link_vertical, ur5e
     assert str(tmp_path) not in info["file"]
 
 
 def test_facts_table_matches_the_mjcf(models):
     for name in qpik.scenes.names():
-        model, facts = models[name], qpik.scenes.facts(name)
+        model, facts = models.get(name) or qpik.scenes.load(name), qpik.scenes.facts(name)
         assert facts.name == name and facts.tool_frame_type == "site"
         qpik.frame_id(model, facts.tool_frame, facts.tool_frame_type)
         assert model.key(facts.home_keyframe).id >= 0
@@ -303,3 +303,79 @@ def test_own_robot_partial_or_position_actuators_do_not_count():
     assert np.all(np.isinf(qpik.scenes.actuator_velocity_limits(position)))
     with pytest.raises(qpik.InvalidValueError, match="any degree of freedom"):
         qpik.scenes.velocity_limits(position)
+
+
+# -- scenes that can be simulated (issue #12) ------------------------------------------
+
+
+def test_every_joint_has_a_torque_motor_at_its_published_limit():
+    """One <motor> per joint, in joint order, gear 1, ctrlrange = the joint's
+    actuatorfrcrange; motors are not velocity actuators, so the speed limits still
+    come from the numeric alone."""
+    for name in qpik.scenes.names():
+        model = qpik.scenes.load(name)
+        assert model.nu == model.nv == model.njnt
+        np.testing.assert_array_equal(model.actuator_trnid[:, 0], np.arange(model.njnt))
+        np.testing.assert_array_equal(model.actuator_gear[:, 0], 1.0)
+        assert np.all(model.actuator_biastype == mujoco.mjtBias.mjBIAS_NONE)
+        assert model.actuator_ctrllimited.all() and model.jnt_actfrclimited.all()
+        np.testing.assert_array_equal(model.actuator_ctrlrange, model.jnt_actfrcrange)
+        assert np.all(np.isinf(qpik.scenes.actuator_velocity_limits(model)))
+        np.testing.assert_array_equal(
+            qpik.scenes.velocity_limits(model), qpik.scenes.facts(name).velocity_limits
+        )
+
+
+def test_two_link_vertical_fk_is_the_tutorials_f_in_the_xz_plane():
+    """[x, z] of the tip = f(q), y = 0; J's x and z rows are the closed-form Jacobian."""
+    model, rng = qpik.scenes.load("two_link_vertical"), np.random.default_rng(3)
+    assert qpik.scenes.facts("two_link_vertical").link_lengths == (L1, L2)
+    for _ in range(200):
+        q1, q2 = rng.uniform(-np.pi, np.pi, 2)
+        T, J = fk(model, [q1, q2], "tip")
+        f = [L1 * np.cos(q1) + L2 * np.cos(q1 + q2), L1 * np.sin(q1) + L2 * np.sin(q1 + q2)]
+        J_ref = [
+            [-L1 * np.sin(q1) - L2 * np.sin(q1 + q2), -L2 * np.sin(q1 + q2)],
+            [L1 * np.cos(q1) + L2 * np.cos(q1 + q2), L2 * np.cos(q1 + q2)],
+        ]
+        np.testing.assert_allclose(T[[0, 2], 3], f, atol=1e-12)
+        assert abs(T[1, 3]) < 1e-12
+        np.testing.assert_allclose(J[[0, 2]], J_ref, atol=1e-12)
+        np.testing.assert_allclose(J[1], 0.0, atol=1e-12)
+
+
+def test_two_link_vertical_is_the_two_link_arm_turned_upright():
+    """Same links, masses, damping and armature as two_link; the torque limits hold the
+    arm stretched out with more than twice the margin (documented in its file)."""
+    flat, upright = qpik.scenes.load("two_link"), qpik.scenes.load("two_link_vertical")
+    for body in ("link1", "link2"):
+        for field in ("mass", "inertia", "pos", "ipos"):
+            a, b = getattr(upright.body(body), field), getattr(flat.body(body), field)
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    for field in ("dof_damping", "dof_armature"):
+        np.testing.assert_array_equal(getattr(upright, field), getattr(flat, field))
+    np.testing.assert_array_equal(qpik.scenes.torque_limits(upright), [80, 20])
+    data = mujoco.MjData(upright)  # q = 0: stretched out horizontally
+    mujoco.mj_forward(upright, data)
+    np.testing.assert_allclose(data.qfrc_bias, [35.36, 6.39], atol=0.01)  # N·m
+    assert np.all(qpik.scenes.torque_limits(upright) > 2 * data.qfrc_bias)
+    M = np.zeros((2, 2))
+    mujoco.mj_fullM(upright, data, M)
+    spare = qpik.scenes.torque_limits(upright) - data.qfrc_bias
+    assert np.all(spare / np.diag(M) >= qpik.scenes.velocity_limits(upright) / 0.5)
+
+
+def test_the_unpowered_arms_fall_without_blowing_up_at_1_and_2_ms():
+    """Zero torque from home for 2 s: gravity, joint damping, contacts; every state
+    stays finite and bounded (measured max |q̇| ≤ 9.5 rad/s, the vertical two-link)."""
+    for name in qpik.scenes.names():
+        for h in (0.001, 0.002):
+            model = qpik.scenes.load(name)
+            model.opt.timestep = h
+            data = mujoco.MjData(model)
+            mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+            fastest = 0.0
+            for _ in range(round(2.0 / h)):
+                mujoco.mj_step(model, data)
+                fastest = max(fastest, np.abs(data.qvel).max())
+            assert np.all(np.isfinite(data.qpos)) and fastest < 15.0

@@ -66,6 +66,8 @@ _TABLE = {
     "panda": _Entry(tool_frame="tcp", shoulder_joint="joint2"),
     # L1, L2 (m): body link2's offset and site tip's offset in two_link.xml.
     "two_link": _Entry(tool_frame="tip", shoulder_joint="joint1", link_lengths=(1.0, 0.8)),
+    # The same arm in the vertical x-z plane (two_link_vertical.xml), loaded by gravity.
+    "two_link_vertical": _Entry(tool_frame="tip", shoulder_joint="joint1", link_lengths=(1.0, 0.8)),
 }
 
 

@@ -111,6 +111,17 @@
          no motion can change, so neither MuJoCo nor qpik pairs them. -->
     <exclude body1="link2" body2="link4"/>
   </contact>
+  <actuator>
+    <!-- torque motors (N·m, gear 1), one per joint, ctrlrange = the joint's
+         actuatorfrcrange: qpik.servo writes joint torques into data.ctrl -->
+    <motor name="actuator1" joint="joint1" ctrlrange="-87 87"/>
+    <motor name="actuator2" joint="joint2" ctrlrange="-87 87"/>
+    <motor name="actuator3" joint="joint3" ctrlrange="-87 87"/>
+    <motor name="actuator4" joint="joint4" ctrlrange="-87 87"/>
+    <motor name="actuator5" joint="joint5" ctrlrange="-12 12"/>
+    <motor name="actuator6" joint="joint6" ctrlrange="-12 12"/>
+    <motor name="actuator7" joint="joint7" ctrlrange="-12 12"/>
+  </actuator>
   <keyframe>
     <key name="home" qpos="0 0 0 -1.57079 0 1.57079 -0.7853"/>
   </keyframe>

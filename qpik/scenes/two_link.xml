@@ -50,6 +50,12 @@
             conaffinity="0"/>
     </body>
   </worldbody>
+  <actuator>
+    <!-- torque motors (N·m, gear 1), one per joint, ctrlrange = the joint's
+         actuatorfrcrange: qpik.servo writes joint torques into data.ctrl -->
+    <motor name="motor1" joint="joint1" ctrlrange="-30 30"/>
+    <motor name="motor2" joint="joint2" ctrlrange="-10 10"/>
+  </actuator>
   <keyframe>
     <key name="home" qpos="0.0 1.2"/>
   </keyframe>

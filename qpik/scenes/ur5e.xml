@@ -94,6 +94,16 @@
          here makes MuJoCo's contacts and qpik's pairs agree. -->
     <exclude body1="base" body2="shoulder_link"/>
   </contact>
+  <actuator>
+    <!-- torque motors (N·m, gear 1), one per joint, ctrlrange = the joint's
+         actuatorfrcrange: qpik.servo writes joint torques into data.ctrl -->
+    <motor name="shoulder_pan" joint="shoulder_pan_joint" ctrlrange="-150 150"/>
+    <motor name="shoulder_lift" joint="shoulder_lift_joint" ctrlrange="-150 150"/>
+    <motor name="elbow" joint="elbow_joint" ctrlrange="-150 150"/>
+    <motor name="wrist_1" joint="wrist_1_joint" ctrlrange="-28 28"/>
+    <motor name="wrist_2" joint="wrist_2_joint" ctrlrange="-28 28"/>
+    <motor name="wrist_3" joint="wrist_3_joint" ctrlrange="-28 28"/>
+  </actuator>
   <keyframe>
     <key name="home" qpos="-1.5707963267948966 -1.5707963267948966 1.5707963267948966
                            -1.5707963267948966 -1.5707963267948966 0"/>

@@ -1,0 +1,202 @@
+r"""A :class:`~qpik.Plant` that is a simulated arm: MuJoCo physics under the joint servo.
+
+The control loop and the physics run at their own rates: each control period ``dt``
+(the :class:`~qpik.Controller`'s, e.g. 2 ms = 500 Hz) is ``n = dt / h`` physics steps
+of the model's ``opt.timestep`` ``h`` (e.g. 0.5 ms = 2 kHz; ``dt`` must be a whole
+multiple of it). Within a period the reference is a zero-order hold of the commanded
+velocity and its integral:
+
+.. math::
+
+    \dot q_d(t) = \dot q_k, \qquad q_d(t_k + i h) = q_{d,k} + i\,h\,\dot q_k,
+    \qquad i = 0 \dots n - 1,
+
+and before each physics step the servo writes
+:math:`\tau = \operatorname{sat}(K_p (q_d - q) + K_d (\dot q_d - \dot q) + g(q))` into
+``data.ctrl`` (:class:`~qpik.servo.JointServo`). After the period the controller's
+configuration is the *measured* ``q`` (the solver closes its task loop on the simulated
+arm), while :math:`q_d` keeps integrating its own commands.
+
+- **velocity mode**: :meth:`apply`, the Plant seam — a differential-IK command
+  :math:`\dot q_k` each tick (``Controller(solver, cfg, dt, plant=PhysicsPlant(...))``);
+- **position mode**: :meth:`track` with :math:`\dot q_k = 0` — drive to a fixed
+  :math:`q_d` (e.g. from :func:`qpik.solve_ik`).
+
+Both are the one loop of :meth:`track`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+from ..configuration import Configuration
+from ..controller import Plant
+from ..exceptions import InvalidValueError
+from ..validation import check_dt, check_vector
+from .gains import largest_stable_step
+from .joint_servo import JointServo
+
+
+class ServoTick(NamedTuple):
+    """The state at the end of one control period, as plant listeners see it.
+
+    Attributes:
+        time: Simulated time at the end of the period (s).
+        q, qdot: Measured joint positions (rad) and velocities (rad/s) (copies).
+        q_d, qdot_d: The reference at the end of the period and the period's held
+            velocity command (copies).
+        tau: The torque of the period's last physics step (N·m, copy).
+        saturated: Per joint, whether any physics step of the period clipped τ.
+        configuration: The controller's configuration, at the measured ``q`` (live).
+    """
+
+    time: float
+    q: np.ndarray
+    qdot: np.ndarray
+    q_d: np.ndarray
+    qdot_d: np.ndarray
+    tau: np.ndarray
+    saturated: np.ndarray
+    configuration: Configuration
+
+
+class PhysicsPlant(Plant):
+    """MuJoCo physics of ``servo.model`` driven by ``servo`` (module docstring).
+
+    Args:
+        servo: The joint servo; its model is the one simulated.
+        data: The simulation's data, its state the start (the reference at its
+            ``qpos``). Default: a new ``MjData``, put at rest at the configuration of
+            the first control period (or by :meth:`reset`).
+
+    Raises:
+        InvalidValueError: the physics step is too long for the servo's damping (at
+            the home keyframe, :func:`~qpik.servo.gains.largest_stable_step`).
+
+    Attributes:
+        data: The simulation state (``time``, ``qpos``, ``qvel``, ``ctrl``).
+        q_d, qdot_d: The servo's reference (rad, rad/s).
+        tau: The torque of the last physics step (N·m).
+        listeners: Called with a :class:`ServoTick` after every control period.
+    """
+
+    def __init__(self, servo: JointServo, data: mujoco.MjData | None = None):
+        if not isinstance(servo, JointServo):
+            raise InvalidValueError(f"servo must be a qpik.servo.JointServo, got {servo!r}")
+        self.servo = servo
+        self.model = servo.model
+        _check_step(self.model, servo)
+        self.data = mujoco.MjData(self.model) if data is None else data
+        self.q_d = self.data.qpos.copy()
+        self.qdot_d = np.zeros(self.model.nv)
+        self.tau = np.zeros(self.model.nv)
+        self.listeners: list[Callable[[ServoTick], None]] = []
+        self._started = data is not None
+
+    @property
+    def physics_dt(self) -> float:
+        """The physics step ``h`` (s): the model's ``opt.timestep``."""
+        return float(self.model.opt.timestep)
+
+    def steps_per_period(self, dt: float) -> int:
+        """``n = dt / h``, the physics steps of one control period of ``dt`` s.
+
+        Raises:
+            InvalidValueError: ``dt`` is not a whole multiple of the physics step.
+        """
+        dt, h = check_dt(dt), self.physics_dt
+        n = round(dt / h)
+        if n < 1 or abs(n * h - dt) > 1e-9 * dt:
+            raise InvalidValueError(
+                f"the control period dt={dt} s must be a whole multiple of the physics "
+                f"step {h} s (model.opt.timestep), e.g. {max(n, 1) * h} s"
+            )
+        return n
+
+    def reset(self, configuration: Configuration) -> None:
+        """The arm at rest at ``configuration.q``, the reference there, time 0."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = configuration.q
+        mujoco.mj_forward(self.model, self.data)
+        self.q_d[:] = configuration.q
+        self.qdot_d[:] = 0.0
+        self._started = True
+
+    def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
+        """Velocity mode: hold ``qdot`` (rad/s) for ``dt`` s, the reference integrating
+        it from where it is (at the first call, from ``configuration.q`` at rest)."""
+        if not self._started:
+            self.reset(configuration)
+        self.track(configuration, self.q_d, qdot, dt)
+
+    def track(
+        self,
+        configuration: Configuration,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray | None,
+        dt: float,
+    ) -> ServoTick:
+        """One control period of ``dt`` s: the reference starts at ``q_d`` (rad) and
+        moves at ``qdot_d`` (rad/s; ``None``: 0, position mode); physics under the
+        servo; then ``configuration`` at the measured ``q``. Returns the period's
+        :class:`ServoTick` (also given to the listeners)."""
+        n = self.steps_per_period(dt)
+        nv = self.model.nv
+        q_d = check_vector(q_d, nv, "q_d")
+        qdot_d = np.zeros(nv) if qdot_d is None else check_vector(qdot_d, nv, "qdot_d")
+        if not self._started:
+            self.reset(configuration)
+        saturated = self._run(q_d, qdot_d, n)
+        self.q_d, self.qdot_d = q_d, qdot_d
+        configuration.update(self.data.qpos)
+        tick = self._tick(saturated, configuration)
+        for listener in self.listeners:
+            listener(tick)
+        return tick
+
+    def _run(self, q_d: np.ndarray, qdot_d: np.ndarray, steps: int) -> np.ndarray:
+        """``steps`` physics steps, the servo before each; ``q_d`` advances in place by
+        ``qdot_d·h`` per step. Returns which joints saturated at any step."""
+        model, data, servo, h = self.model, self.data, self.servo, self.physics_dt
+        saturated = np.zeros(model.nv, dtype=bool)
+        moving = bool(np.any(qdot_d))
+        for _ in range(steps):
+            self.tau = servo.apply(data, q_d, qdot_d)
+            if servo.any_saturated:
+                saturated |= servo.saturated
+            mujoco.mj_step(model, data)
+            if moving:
+                q_d += h * qdot_d
+        if not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel)):
+            raise InvalidValueError(
+                f"the simulation diverged (q = {data.qpos.tolist()}): lower the gains or "
+                f"the physics step {h} s"
+            )
+        return saturated
+
+    def _tick(self, saturated: np.ndarray, configuration: Configuration) -> ServoTick:
+        d = self.data
+        return ServoTick(
+            time=float(d.time),
+            q=d.qpos.copy(),
+            qdot=d.qvel.copy(),
+            q_d=self.q_d.copy(),
+            qdot_d=self.qdot_d.copy(),
+            tau=self.tau.copy(),
+            saturated=saturated,
+            configuration=configuration,
+        )
+
+
+def _check_step(model: mujoco.MjModel, servo: JointServo) -> None:
+    h, h_max = float(model.opt.timestep), largest_stable_step(model, servo.kd)
+    if h >= h_max:
+        raise InvalidValueError(
+            f"physics step {h} s (model.opt.timestep) is too long for kd={servo.kd.tolist()}:"
+            f" the explicit damping diverges above {h_max:.3g} s (at the home keyframe); "
+            "lower model.opt.timestep or kd"
+        )
