@@ -14,7 +14,18 @@ One tick::
 
 __version__ = "0.1.0"
 
-from . import analytic, backends, damping, limits, sampling, scenes, tasks, workspace
+from . import (
+    analytic,
+    backends,
+    damping,
+    limits,
+    sampling,
+    scenes,
+    servo,
+    tasks,
+    urdf,
+    workspace,
+)
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -110,8 +121,10 @@ __all__ = [
     "load_solver",
     "sampling",
     "scenes",
+    "servo",
     "solve_ik",
     "solve_ik_all",
     "tasks",
+    "urdf",
     "workspace",
 ]
