@@ -17,6 +17,7 @@ __version__ = "0.1.0"
 from . import (
     analytic,
     backends,
+    batch,
     damping,
     limits,
     sampling,
@@ -113,6 +114,7 @@ __all__ = [
     "__version__",
     "analytic",
     "backends",
+    "batch",
     "build_problem",
     "damping",
     "frame_id",

@@ -1,0 +1,56 @@
+"""MuJoCo's kinematics of one frame for N configurations of one model, stacked.
+
+Per member, on one scratch ``MjData``: ``qpos`` set, ``mj_kinematics`` + ``mj_comPos``
+(what mink's ``Configuration.update`` runs), the frame's Jacobians (``mj_jacSite`` /
+``mj_jacBody`` / ``mj_jacGeom``) written straight into the stacked array, and the
+frame's orientation as a unit quaternion (``mju_mat2Quat``). Everything after this is
+array arithmetic over all members at once (:mod:`qpik.batch.rows`).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..configuration import frame_id
+
+_JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
+_POS = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
+_MAT = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
+
+
+class FrameKinematics:
+    """Stacked pose and Jacobian of one frame.
+
+    Args:
+        model: MuJoCo model.
+        frame_name, frame_type: The frame ("site", "body" or "geom"; an unknown name
+            raises InvalidFrameError listing the model's).
+    """
+
+    def __init__(self, model: mujoco.MjModel, frame_name: str, frame_type: str = "site"):
+        self.model = model
+        self.frame = (frame_name, frame_type)
+        self._id = frame_id(model, frame_name, frame_type)
+        self._data = mujoco.MjData(model)
+        self._jac = _JAC[frame_type]
+        self._pos = getattr(self._data, _POS[frame_type])[self._id]
+        self._mat = getattr(self._data, _MAT[frame_type])[self._id]
+
+    def compute(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(p (N, 3) m, quat (N, 4) w x y z, J (N, 6, nv))`` at the configurations
+        ``Q`` (N × nq): the frame's world position, orientation, and MuJoCo's
+        world-aligned Jacobian, translational rows first."""
+        m, d, fid, jac = self.model, self._data, self._id, self._jac
+        n = len(Q)
+        p, quat, J = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, m.nv))
+        kinematics, com, to_quat = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mju_mat2Quat
+        qpos, pos, mat = d.qpos, self._pos, self._mat
+        for q, Jp, Jr, pi, qi in zip(Q, J[:, :3], J[:, 3:], p, quat):
+            qpos[:] = q
+            kinematics(m, d)
+            com(m, d)
+            jac(m, d, Jp, Jr, fid)
+            pi[:] = pos
+            to_quat(qi, mat)
+        return p, quat, J

@@ -1,0 +1,130 @@
+r"""The rows of qpik's tasks for N configurations at once (arrays over members).
+
+The same maths as :class:`~qpik.FrameTask` and :class:`~qpik.PostureTask` (held equal
+to them by ``tests/test_batch.py``), written over a leading member axis:
+
+- frame task: position rows :math:`J_p`, :math:`v_p = K(p_d - p) + v_d`; orientation
+  rows :math:`J_r^{-1}(e_R) J_\omega`, :math:`v_R = J_r^{-1}(e_R)^T\omega_d + K e_R`
+  with :math:`e_R = \log(R_d R^T)` from the unit quaternions
+  (:math:`q_e = q_d \otimes \bar q`, the shorter way round,
+  :math:`e_R = 2\,\mathrm{atan2}(\|v_e\|, w_e)\,v_e/\|v_e\|`) and
+  :math:`J_r^{-1}(\phi) = (1 - c\theta^2) I + c\,\phi\phi^T + \tfrac12[\phi]_\times`,
+  :math:`c = 1/\theta^2 - \cot(\theta/2)/(2\theta)` (series :math:`1/12 + \theta^2/720`
+  below :math:`\theta^2 = 10^{-8}`); the kept rows, times their weights.
+- posture task: rows :math:`W I`, :math:`b = K W (q_d - q)` (hinges and slides).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..exceptions import InvalidValueError
+from ..pose import ROTATION_TOL
+from ..tasks import FrameTask, PostureTask
+
+
+def rotation_error(quat_d: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    r""":math:`\log(R_d R^T)` (N × 3, rad) from the target quaternion ``quat_d`` (4, or
+    N × 4 per member) and the members' ``quat`` (N × 4), both (w, x, y, z)."""
+    dw, da, db, dc = np.asarray(quat_d).T
+    w, a, b, c = quat.T
+    ew = dw * w + da * a + db * b + dc * c
+    v = np.stack(
+        [-dw * a + da * w - db * c + dc * b, -dw * b + da * c + db * w - dc * a,
+         -dw * c - da * b + db * a + dc * w],
+        axis=1,
+    )  # fmt: skip
+    sign = np.where(ew < 0.0, -1.0, 1.0)
+    ew, v = ew * sign, v * sign[:, None]
+    sn = np.linalg.norm(v, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(sn > 1e-12, 2.0 * np.arctan2(sn, ew) / sn, 2.0 / ew)
+    return f[:, None] * v
+
+
+def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
+    """:math:`J_r^{-1}(\\phi)` (N × 3 × 3) of rotation vectors ``phi`` (N × 3, rad)."""
+    theta2 = np.einsum("ij,ij->i", phi, phi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        theta = np.sqrt(theta2)
+        c = np.where(
+            theta2 < 1e-8,
+            1.0 / 12.0 + theta2 / 720.0,
+            1.0 / theta2 - 1.0 / (2.0 * theta * np.tan(0.5 * theta)),
+        )
+    x, y, z = phi.T
+    M = c[:, None, None] * phi[:, :, None] * phi[:, None, :]
+    M[:, [0, 1, 2], [0, 1, 2]] += (1.0 - c * theta2)[:, None]
+    M[:, 0, 1] -= 0.5 * z
+    M[:, 0, 2] += 0.5 * y
+    M[:, 1, 0] += 0.5 * z
+    M[:, 1, 2] -= 0.5 * x
+    M[:, 2, 0] -= 0.5 * y
+    M[:, 2, 1] += 0.5 * x
+    return M
+
+
+def frame_rows(
+    task: FrameTask,
+    p: np.ndarray,
+    quat: np.ndarray,
+    J: np.ndarray,
+    targets: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(A (N, k, nv), b (N, k))``: the task's weighted kept rows at every member, from
+    :class:`~qpik.batch.kinematics.FrameKinematics`' ``p``, ``quat`` and ``J``;
+    ``targets``: per-member ``(p_d (N, 3) m, quat_d (N, 4))``, else the task's own."""
+    K, vel = task.gain, task.target_velocity
+    if targets is None:
+        p_d, quat_d = task.target.as_matrix()[:3, 3], task._quat_d
+    else:
+        p_d, quat_d = targets
+    n, nv = len(p), J.shape[2]
+    A, b = np.empty((n, 6, nv)), np.empty((n, 6))
+    A[:, :3] = J[:, :3]
+    b[:, :3] = K * (p_d - p) + vel[:3]
+    if task._use_rotation:
+        e = rotation_error(quat_d, quat)
+        Jr_inv = right_jacobian_inv(e)
+        np.matmul(Jr_inv, J[:, 3:], out=A[:, 3:])
+        b[:, 3:] = K * e + np.einsum("nji,j->ni", Jr_inv, vel[3:])
+    else:
+        A[:, 3:], b[:, 3:] = 0.0, 0.0
+    rows, w = task._rows, task._weights
+    return A[:, rows] * w[:, None], b[:, rows] * w
+
+
+def posture_rows(task: PostureTask, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A (N, k, nv), b (N, k))`` of a posture task at the configurations ``Q``
+    (hinges and slides: :math:`q_d \\ominus q = q_d - q`)."""
+    rows, w = task._rows, task._weights
+    n, nv = len(Q), task.model.nv
+    A = np.zeros((n, len(rows), nv))
+    A[:, np.arange(len(rows)), rows] = w
+    e = task.target[None, :] - Q
+    return A, task.gain * w * e[:, rows]
+
+
+def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(p_d (N, 3) m, quat_d (N, 4))`` of N target poses ``T`` (N × 4 × 4), checked
+    all at once as :meth:`~qpik.FrameTask.set_target` checks one: finite, bottom row
+    ``0 0 0 1``, a proper rotation (``RᵀR = I`` to :data:`~qpik.pose.ROTATION_TOL`,
+    det = +1); a bad one is named by its index."""
+    R = T[:, :3, :3]
+    bad = ~np.isfinite(T).all(axis=(1, 2))
+    bad |= np.any(T[:, 3] != [0.0, 0.0, 0.0, 1.0], axis=1)
+    with np.errstate(invalid="ignore"):
+        off = np.abs(np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)).max(axis=(1, 2))
+        bad |= ~(off <= ROTATION_TOL) | ~(np.linalg.det(R) > 0.0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InvalidValueError(
+            f"targets[{i}] must be a pose (finite, bottom row [0, 0, 0, 1], a rotation), "
+            f"got {T[i].tolist()}"
+        )
+    quat = np.empty((len(T), 4))
+    flat = np.ascontiguousarray(R).reshape(len(T), 9)
+    for qi, Ri in zip(quat, flat):
+        mujoco.mju_mat2Quat(qi, Ri)
+    return np.ascontiguousarray(T[:, :3, 3]), quat

@@ -1,0 +1,225 @@
+r"""One model, N configurations in lockstep: every member's tick of :class:`~qpik.Solver`,
+solved together.
+
+Per tick: MuJoCo's kinematics and the frame's Jacobian for each member
+(:mod:`qpik.batch.kinematics`, a plain loop of three MuJoCo calls), then for all members
+at once the tasks' rows (:mod:`qpik.batch.rows`), the limits' box
+(:mod:`qpik.batch.boxes`) and the damped least-squares minimiser from the stacked
+normal equations,
+
+.. math::
+
+    (A_i^T A_i + \lambda^2 I)\,\dot q_i = A_i^T b_i \qquad \text{for every member } i
+
+(NumPy's batched solve), and then the limits as ``Solver`` meets them: ``"clip"`` and
+``"scale"`` (:func:`~qpik.limits.handling.clip` / :func:`~qpik.limits.handling.scale`
+per member, vectorised), or ``"qp"``: the closed form where it is inside the box, and
+for the members where it is not the same checked QP backend chain as ``Solver`` on
+that member's problem. Every member's answer equals a separate ``Solver.solve`` on it
+(``tests/test_batch.py``, to 1e-9).
+
+Scope: frame tasks (pose or position-only) and posture tasks; ConfigurationLimit and
+VelocityLimit; constant damping λ > 0; arms of hinges and slides. Anything else is
+refused with the reason (use :class:`~qpik.Solver` per configuration).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .. import backends
+from ..backends.base import ResultStatus
+from ..backends.chain import BackendChain
+from ..damping import ConstantDamping
+from ..exceptions import InvalidValueError, UnknownNameError
+from ..ik_iteration import has_scalar_joints
+from ..problem import Problem
+from ..solution import Status
+from ..solver import LIMIT_MODES
+from ..tasks import FrameTask, PostureTask
+from ..validation import check_dt
+from . import boxes
+from .kinematics import FrameKinematics
+from .rows import frame_rows, pose_targets, posture_rows
+
+
+@dataclass
+class BatchSolution:
+    """One lockstep tick's answers, one row per member.
+
+    Attributes:
+        qdot: Joint velocity commands (N × nv, rad/s).
+        status: Per member, the :class:`~qpik.Status` ``Solver.solve`` would report
+            (OPTIMAL, CLIPPED, SCALED, INACCURATE), or FALLBACK where no checked QP
+            answer came back: then ``qdot`` is 0 clipped into the box (hold still).
+        lower, upper: The box of each member (N × nv, rad/s).
+        qp: Per member, whether the QP backend answered (the closed form left the box).
+    """
+
+    qdot: np.ndarray
+    status: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    qp: np.ndarray
+
+
+class BatchSolver:
+    """:class:`~qpik.Solver`'s tick for N configurations of one model (module docstring).
+
+    Args:
+        model: The model (hinges and slides only).
+        tasks: FrameTasks and PostureTasks, targets set before solving.
+        limits: ConfigurationLimits and VelocityLimits.
+        damping: Constant λ > 0 (a float or a ConstantDamping).
+        limit_mode: ``"qp"``, ``"clip"`` or ``"scale"``.
+        backend: The QP backend's name (``"qp"`` mode), as for ``Solver``.
+
+    Raises:
+        InvalidValueError, UnknownNameError: what the batch path does not take, named.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        tasks: Sequence[object],
+        limits: Sequence[object] = (),
+        damping: float | ConstantDamping = 1e-3,
+        limit_mode: str = "qp",
+        backend: str = "daqp",
+    ):
+        if not has_scalar_joints(model):
+            raise InvalidValueError("batch solving needs an arm of hinges and slides only")
+        if limit_mode not in LIMIT_MODES:
+            raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
+        self.model, self.limit_mode = model, limit_mode
+        self.tasks = _check_tasks(tasks)
+        self.limits = boxes.check_limits(limits)
+        lam = damping.lam if isinstance(damping, ConstantDamping) else damping
+        if isinstance(lam, bool) or not isinstance(lam, int | float) or not 0.0 < lam < np.inf:
+            raise InvalidValueError(f"batch damping must be a constant λ > 0, got {damping!r}")
+        self.damping = float(lam)
+        self._kinematics = {
+            t.frame_name: FrameKinematics(model, t.frame_name, t.frame_type)
+            for t in self.tasks
+            if isinstance(t, FrameTask)
+        }
+        self._chain = BackendChain(backends.make(backend), backend)
+
+    def solve(self, Q: np.ndarray, dt: float, targets: object = None) -> BatchSolution:
+        """The tick's commands at the configurations ``Q`` (N × nq, rad) for a period
+        ``dt`` (s). ``targets``: per-member target poses (N × 4 × 4, m) of the frame
+        task (or ``{task: poses}`` with several), else every member uses the task's own
+        target; feedforward, gain and costs are the task's."""
+        dt = check_dt(dt)
+        Q = _check_configurations(Q, self.model)
+        A, b = self._rows(Q, self._targets(targets, len(Q)))
+        nv = self.model.nv
+        H = np.matmul(A.transpose(0, 2, 1), A)
+        H[:, np.arange(nv), np.arange(nv)] += self.damping**2
+        x = np.linalg.solve(H, np.einsum("nki,nk->ni", A, b)[:, :, None])[:, :, 0]
+        lower, upper = boxes.box(self.limits, Q, dt, nv)
+        qdot, status, qp = self._meet_box(x, lower, upper, A, b)
+        return BatchSolution(qdot, status, lower, upper, qp)
+
+    def _targets(self, targets: object, n: int) -> dict:
+        """``{frame task: (p_d, quat_d)}`` of the per-member targets (checked)."""
+        if targets is None:
+            return {}
+        frames = [t for t in self.tasks if isinstance(t, FrameTask)]
+        if not isinstance(targets, dict):
+            if len(frames) != 1:
+                raise InvalidValueError(
+                    "with several frame tasks, give targets as {task: poses (N x 4 x 4)}"
+                )
+            targets = {frames[0]: targets}
+        out = {}
+        for task, T in targets.items():
+            if not any(task is f for f in frames):
+                raise InvalidValueError(f"targets for {task!r}, not a frame task of this solver")
+            T = np.asarray(T, dtype=float)
+            if T.shape != (n, 4, 4):
+                raise InvalidValueError(
+                    f"targets of {task.frame_name!r} must be {n} x 4 x 4 poses, got {T.shape}"
+                )
+            out[id(task)] = pose_targets(T)
+        return out
+
+    def _rows(self, Q: np.ndarray, targets: dict) -> tuple[np.ndarray, np.ndarray]:
+        """The stacked rows of every task (N × m × nv, N × m)."""
+        kin = {name: k.compute(Q) for name, k in self._kinematics.items()}
+        parts = [
+            frame_rows(t, *kin[t.frame_name], targets.get(id(t)))
+            if isinstance(t, FrameTask)
+            else posture_rows(t, Q)
+            for t in self.tasks
+        ]
+        return np.concatenate([p[0] for p in parts], axis=1), np.concatenate(
+            [p[1] for p in parts], axis=1
+        )
+
+    def _meet_box(self, x, lower, upper, A, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The closed forms ``x`` made to meet each member's box by the limit mode."""
+        inside = np.all((lower <= x) & (x <= upper), axis=1)
+        status = np.full(len(x), Status.OPTIMAL, dtype=object)
+        qp = np.zeros(len(x), dtype=bool)
+        if self.limit_mode != "qp":
+            clip = self.limit_mode == "clip"
+            y = np.minimum(np.maximum(x, lower), upper) if clip else _scaled(x, lower, upper)
+            status[np.any(y != x, axis=1)] = Status.CLIPPED if clip else Status.SCALED
+            return y, status, qp
+        y = x.copy()
+        for i in np.flatnonzero(~inside):
+            y[i], status[i] = self._qp(A[i], b[i], lower[i], upper[i], x[i])
+            qp[i] = True
+        return y, status, qp
+
+    def _qp(self, A, b, lower, upper, x) -> tuple[np.ndarray, Status]:
+        """One member's box QP through the checked backend chain (as ``Solver``)."""
+        P = Problem(*A.shape)
+        P.A[:], P.b[:], P.lower[:], P.upper[:] = A, b, lower, upper
+        P.diag[:], P.damping = self.damping**2, self.damping
+        self._chain.reset()  # members are independent: no warm start across them
+        answer = self._chain.solve(P, np.zeros(len(x)))  # Solver's start: no previous
+        if answer.x is None:
+            return np.minimum(np.maximum(0.0, lower), upper), Status.FALLBACK
+        if answer.status is ResultStatus.INACCURATE:
+            return answer.x, Status.INACCURATE
+        return answer.x, Status.OPTIMAL
+
+
+def _scaled(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """:func:`~qpik.limits.handling.scale` on every member: the largest α ∈ [0, 1] with
+    α x inside the box where the box holds 0, then clipped."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        over = (x > upper) & (upper >= 0)
+        under = (x < lower) & (lower <= 0)
+        r = np.where(over, upper / x, np.where(under, lower / x, np.inf))
+    alpha = np.minimum(1.0, r.min(axis=1))
+    return np.minimum(np.maximum(alpha[:, None] * x, lower), upper)
+
+
+def _check_tasks(tasks: Sequence[object]) -> list:
+    tasks = list(tasks)
+    if not tasks:
+        raise InvalidValueError("batch solving needs at least one task")
+    for t in tasks:
+        if not isinstance(t, FrameTask | PostureTask):
+            raise InvalidValueError(
+                f"batch solving takes FrameTask and PostureTask, got {t!r}; "
+                "use qpik.Solver per configuration for the others"
+            )
+    return tasks
+
+
+def _check_configurations(Q: object, model: mujoco.MjModel) -> np.ndarray:
+    Q = np.asarray(Q, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != model.nq or not np.isfinite(Q).all():
+        raise InvalidValueError(
+            f"configurations must be an N x {model.nq} array of finite numbers (rad), "
+            f"got shape {Q.shape}"
+        )
+    return Q
