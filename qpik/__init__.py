@@ -27,6 +27,7 @@ from . import (
     urdf,
     workspace,
 )
+from .batch import solve_ik_batch
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -126,6 +127,7 @@ __all__ = [
     "servo",
     "solve_ik",
     "solve_ik_all",
+    "solve_ik_batch",
     "tasks",
     "urdf",
     "workspace",

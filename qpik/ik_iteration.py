@@ -105,6 +105,11 @@ class Wrap:
         w += c - math.pi
         q[i] = w
 
+    def central_rows(self, Q: np.ndarray) -> None:
+        """:meth:`central` on every row of ``Q`` (N × nq), in place."""
+        i, c = self._idx, self._centre
+        Q[:, i] = c + np.remainder(Q[:, i] - c + math.pi, 2.0 * math.pi) - math.pi
+
     def nearest(self, q: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """``q`` with each wrapping joint at its angle ± 2πk nearest ``reference``'s
         (inside ``reference ± π``), moved by 2π back into the range where that left it."""

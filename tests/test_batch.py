@@ -141,3 +141,110 @@ def test_per_member_targets_equal_a_solver_with_that_target(models):
         BatchSolver(model, tasks, limits, damping=0.03).solve(Q, 0.002, bad)
     with pytest.raises(qpik.InvalidValueError, match="30 x 4 x 4"):
         BatchSolver(model, tasks, limits, damping=0.03).solve(Q, 0.002, targets[:3])
+
+
+def _poses(model, site, n, seed):
+    import mujoco
+
+    rng = np.random.default_rng(seed)
+    data, sid = mujoco.MjData(model), model.site(site).id
+    T, Q0 = [], []
+    for _ in range(n):
+        data.qpos[:] = random_configuration(model, rng)
+        mujoco.mj_kinematics(model, data)
+        t = np.eye(4)
+        t[:3, :3], t[:3, 3] = data.site_xmat[sid].reshape(3, 3), data.site_xpos[sid]
+        T.append(t)
+        Q0.append(random_configuration(model, rng))
+    return np.array(T), np.array(Q0)
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_batch_ik_solves_every_reachable_pose_within_the_ranges(models, scene):
+    """solve_ik_batch on 60 random reachable poses from random starts: every one solved,
+    judged by MuJoCo's FK; inside the ranges; the same seed, the same answers; a member's
+    answer does not depend on the other members."""
+    import mujoco
+
+    from qpik.batch import solve_ik_batch
+
+    model, site = models[scene], SITE[scene]
+    T, Q0 = _poses(model, site, 60, 4)
+    r = solve_ik_batch(model, site, T, q0=Q0, seed=2)
+    assert r.success.all() and r.q.shape == (60, model.nq)
+    lo, hi = model.jnt_range.T
+    assert np.all((lo <= r.q) & (r.q <= hi))
+    data, sid = mujoco.MjData(model), model.site(site).id
+    for i in range(60):
+        data.qpos[:] = r.q[i]
+        mujoco.mj_kinematics(model, data)
+        err = np.linalg.norm(data.site_xpos[sid] - T[i, :3, 3])
+        assert err <= 1e-4 and abs(err - r.position_error[i]) <= 1e-12
+        R = mink.SO3.from_matrix(T[i, :3, :3] @ data.site_xmat[sid].reshape(3, 3).T)
+        assert np.linalg.norm(R.log()) <= 1e-3
+    again = solve_ik_batch(model, site, T, q0=Q0, seed=2)
+    np.testing.assert_array_equal(again.q, r.q)
+    alone = solve_ik_batch(model, site, T[:7], q0=Q0[:7], seed=2)  # fewer members
+    np.testing.assert_array_equal(alone.q, r.q[:7])
+    assert (r.iterations >= 1).all() and (r.restarts >= 0).all()
+
+
+def test_batch_ik_position_targets_and_one_out_of_reach(models):
+    from qpik.batch import solve_ik_batch
+
+    model, site = models["ur5e"], SITE["ur5e"]
+    T, _ = _poses(model, site, 5, 8)
+    P = T[:, :3, 3].copy()
+    P[2] = [3.0, 0.0, 0.5]  # out of reach
+    r = solve_ik_batch(model, site, P, max_iterations=50, restarts=3)
+    assert r.success.tolist() == [True, True, False, True, True]
+    assert (r.orientation_error == 0.0).all()
+    assert r.iterations[2] <= 4 * 50 and r.restarts[2] == 3
+    assert 3.0 - 1.1 < r.position_error[2] < 3.0  # the closest found: the arm stretched
+
+
+def test_batch_ik_bad_input(models):
+    from qpik.batch import solve_ik_batch
+
+    model, site = models["ur5e"], SITE["ur5e"]
+    for bad, match in [
+        (np.zeros((3, 2)), "N x 4 x 4 poses or N x 3"),
+        (np.full((2, 3), np.nan), "finite"),
+        (np.tile(np.eye(4) * 2.0, (2, 1, 1)), r"targets\[0\]"),
+    ]:
+        with pytest.raises(qpik.InvalidValueError, match=match):
+            solve_ik_batch(model, site, bad)
+    with pytest.raises(qpik.InvalidValueError, match="q0"):
+        solve_ik_batch(model, site, np.zeros((2, 3)), q0=np.zeros((3, 6)))
+    with pytest.raises(qpik.InvalidValueError, match="position_tolerance"):
+        solve_ik_batch(model, site, np.zeros((2, 3)), position_tolerance=0.0)
+    with pytest.raises(qpik.InvalidFrameError):
+        solve_ik_batch(model, "nope", np.zeros((2, 3)))
+
+
+def test_the_batched_active_set_gives_the_box_qp_answer_where_it_answers():
+    """solve_box_batch on 400 random box problems: every member it solves equals DAQP's
+    answer (to 1e-9) and meets the KKT conditions; it solves most of them."""
+    from qpik.backends import make
+    from qpik.batch.box_qp import solve_box_batch
+    from qpik.optimality import kkt_residual
+    from qpik.problem import Problem
+
+    rng = np.random.default_rng(6)
+    n, nv = 400, 7
+    A = rng.normal(size=(n, 6, nv)) * rng.uniform(0.05, 1.0, size=(n, 1, nv))
+    b = rng.normal(size=(n, 6)) * rng.uniform(0.1, 2.0, size=(n, 1))
+    lam2 = rng.choice([1e-8, 1e-4, 0.05], size=n)
+    H = np.matmul(A.transpose(0, 2, 1), A) + lam2[:, None, None] * np.eye(nv)
+    g = np.einsum("nki,nk->ni", A, b)
+    x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
+    lower, upper = -rng.uniform(0.05, 1.0, (n, nv)), rng.uniform(0.05, 1.0, (n, nv))
+    y, solved = solve_box_batch(H, g, lower, upper, x)
+    daqp = make("daqp")
+    for i in np.flatnonzero(solved):
+        P = Problem(6, nv)
+        P.A[:], P.b[:], P.diag[:], P.lower[:], P.upper[:] = A[i], b[i], lam2[i], lower[i], upper[i]
+        daqp.reset()
+        np.testing.assert_allclose(y[i], daqp.solve(P, x[i]).x, atol=1e-9)
+        assert kkt_residual(P, y[i]) <= 1e-10
+    assert solved.mean() > 0.6

@@ -8,8 +8,10 @@
     rows.py        the frame and posture tasks' rows over all members
     boxes.py       the limits' boxes over all members, intersected as Solver does
     solver.py      BatchSolver: DLS batched, clip / scale / QP per member
+    ik.py          solve_ik_batch: batch IK for many targets in lockstep
 """
 
+from .ik import BatchIKResult, solve_ik_batch
 from .solver import BatchSolution, BatchSolver
 
-__all__ = ["BatchSolution", "BatchSolver"]
+__all__ = ["BatchIKResult", "BatchSolution", "BatchSolver", "solve_ik_batch"]

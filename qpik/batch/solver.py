@@ -14,8 +14,10 @@ normal equations,
 (NumPy's batched solve), and then the limits as ``Solver`` meets them: ``"clip"`` and
 ``"scale"`` (:func:`~qpik.limits.handling.clip` / :func:`~qpik.limits.handling.scale`
 per member, vectorised), or ``"qp"``: the closed form where it is inside the box, and
-for the members where it is not the same checked QP backend chain as ``Solver`` on
-that member's problem. Every member's answer equals a separate ``Solver.solve`` on it
+for the members where it is not the box QP's answer — by the batched, KKT-certified
+active set of :mod:`qpik.batch.box_qp`, else the same checked QP backend chain as
+``Solver`` on that member's problem (the QP's optimum is unique: the answers agree).
+Every member's answer equals a separate ``Solver.solve`` on it
 (``tests/test_batch.py``, to 1e-9).
 
 Scope: frame tasks (pose or position-only) and posture tasks; ConfigurationLimit and
@@ -43,6 +45,7 @@ from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
 from ..validation import check_dt
 from . import boxes
+from .box_qp import solve_box_batch
 from .kinematics import FrameKinematics
 from .rows import frame_rows, pose_targets, posture_rows
 
@@ -57,7 +60,7 @@ class BatchSolution:
             (OPTIMAL, CLIPPED, SCALED, INACCURATE), or FALLBACK where no checked QP
             answer came back: then ``qdot`` is 0 clipped into the box (hold still).
         lower, upper: The box of each member (N × nv, rad/s).
-        qp: Per member, whether the QP backend answered (the closed form left the box).
+        qp: Per member, whether the box QP was solved (the closed form left the box).
     """
 
     qdot: np.ndarray
@@ -120,9 +123,10 @@ class BatchSolver:
         nv = self.model.nv
         H = np.matmul(A.transpose(0, 2, 1), A)
         H[:, np.arange(nv), np.arange(nv)] += self.damping**2
-        x = np.linalg.solve(H, np.einsum("nki,nk->ni", A, b)[:, :, None])[:, :, 0]
+        g = np.einsum("nki,nk->ni", A, b)
+        x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         lower, upper = boxes.box(self.limits, Q, dt, nv)
-        qdot, status, qp = self._meet_box(x, lower, upper, A, b)
+        qdot, status, qp = self._meet_box(x, lower, upper, A, b, (H, g))
         return BatchSolution(qdot, status, lower, upper, qp)
 
     def _targets(self, targets: object, n: int) -> dict:
@@ -161,8 +165,9 @@ class BatchSolver:
             [p[1] for p in parts], axis=1
         )
 
-    def _meet_box(self, x, lower, upper, A, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The closed forms ``x`` made to meet each member's box by the limit mode."""
+    def _meet_box(self, x, lower, upper, A, b, normal) -> tuple[np.ndarray, ...]:
+        """The closed forms ``x`` made to meet each member's box by the limit mode
+        (``normal``: the members' ``(H, g)``, for the batched active set)."""
         inside = np.all((lower <= x) & (x <= upper), axis=1)
         status = np.full(len(x), Status.OPTIMAL, dtype=object)
         qp = np.zeros(len(x), dtype=bool)
@@ -171,10 +176,13 @@ class BatchSolver:
             y = np.minimum(np.maximum(x, lower), upper) if clip else _scaled(x, lower, upper)
             status[np.any(y != x, axis=1)] = Status.CLIPPED if clip else Status.SCALED
             return y, status, qp
-        y = x.copy()
-        for i in np.flatnonzero(~inside):
+        y, out = x.copy(), np.flatnonzero(~inside)
+        qp[out] = True
+        H, g = normal
+        z, solved = solve_box_batch(H[out], g[out], lower[out], upper[out], x[out])
+        y[out[solved]] = z[solved]
+        for i in out[~solved]:
             y[i], status[i] = self._qp(A[i], b[i], lower[i], upper[i], x[i])
-            qp[i] = True
         return y, status, qp
 
     def _qp(self, A, b, lower, upper, x) -> tuple[np.ndarray, Status]:
