@@ -64,6 +64,10 @@ def test_every_member_equals_a_separate_solver(models, scene, position_only, pos
         assert batch.status[i] == sol.status
         np.testing.assert_allclose(batch.lower[i], sol.lower, atol=1e-12, rtol=1e-12)
         np.testing.assert_allclose(batch.upper[i], sol.upper, atol=1e-12, rtol=1e-12)
+        assert batch.sigma_min[i] == pytest.approx(sol.sigma_min, rel=1e-9, abs=1e-12)
+        assert batch.manipulability[i] == pytest.approx(sol.manipulability, rel=1e-9, abs=1e-15)
+        assert batch.at_velocity_limit[i].tolist() == sol.at_velocity_limit.tolist()
+        assert batch.active_bounds[i].tolist() == sol.active_bounds.tolist()
     if mode == "qp":
         assert 0 < batch.qp.sum() < len(Q)  # some members needed the QP, some did not
     else:

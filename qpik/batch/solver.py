@@ -39,8 +39,9 @@ from ..backends.chain import BackendChain
 from ..damping import ConstantDamping
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..ik_iteration import has_scalar_joints
+from ..limits import VelocityLimit
 from ..problem import Problem
-from ..solution import Status
+from ..solution import AT_LIMIT_RTOL, Status
 from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
 from ..validation import check_dt
@@ -52,7 +53,8 @@ from .rows import frame_rows, pose_targets, posture_rows
 
 @dataclass
 class BatchSolution:
-    """One lockstep tick's answers, one row per member.
+    """One lockstep tick's answers, one row per member; :class:`~qpik.Solution`'s
+    diagnostics as arrays (the properties, computed when first read).
 
     Attributes:
         qdot: Joint velocity commands (N × nv, rad/s).
@@ -68,6 +70,45 @@ class BatchSolution:
     lower: np.ndarray
     upper: np.ndarray
     qp: np.ndarray
+    monitored: np.ndarray
+    """The frame tasks' weighted rows (N × k × nv): the Jacobian σ_min is taken of."""
+    speed_limits: np.ndarray | None = None
+    """The VelocityLimit box's half-width (nv,), when there is one."""
+
+    @property
+    def singular_values(self) -> np.ndarray:
+        """(N × k) singular values of each member's monitored Jacobian, descending."""
+        if not self.monitored.shape[1]:
+            return np.full((len(self.qdot), 1), np.nan)
+        return np.linalg.svd(self.monitored, compute_uv=False)
+
+    @property
+    def sigma_min(self) -> np.ndarray:
+        """(N,) each member's smallest singular value σ_min."""
+        return self.singular_values[:, -1]
+
+    @property
+    def manipulability(self) -> np.ndarray:
+        """(N,) Yoshikawa's manipulability Π σ_i of each member's monitored Jacobian."""
+        return np.prod(self.singular_values, axis=1)
+
+    @property
+    def active_bounds(self) -> np.ndarray:
+        """(N × nv) joints whose command sits on a bound of its box (to 1e-9 relative)."""
+        return _on(self.qdot, self.lower, self.upper)
+
+    @property
+    def at_velocity_limit(self) -> np.ndarray:
+        """(N × nv) joints whose command sits on a speed limit (to 1e-9 relative)."""
+        if self.speed_limits is None:
+            return np.zeros(self.qdot.shape, dtype=bool)
+        return _on(self.qdot, -self.speed_limits, self.speed_limits)
+
+
+def _on(qdot: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """As :class:`~qpik.Solution`'s test for a command on a bound."""
+    tol = AT_LIMIT_RTOL * (1.0 + np.abs(qdot))
+    return (qdot - lo <= tol) | (hi - qdot <= tol)
 
 
 class BatchSolver:
@@ -111,6 +152,8 @@ class BatchSolver:
             if isinstance(t, FrameTask)
         }
         self._chain = BackendChain(backends.make(backend), backend)
+        speed = [lim.limits for lim in self.limits if isinstance(lim, VelocityLimit)]
+        self._speed_limits = np.min(speed, axis=0) if speed else None
 
     def solve(self, Q: np.ndarray, dt: float, targets: object = None) -> BatchSolution:
         """The tick's commands at the configurations ``Q`` (N × nq, rad) for a period
@@ -127,7 +170,9 @@ class BatchSolver:
         x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         lower, upper = boxes.box(self.limits, Q, dt, nv)
         qdot, status, qp = self._meet_box(x, lower, upper, A, b, (H, g))
-        return BatchSolution(qdot, status, lower, upper, qp)
+        rows = [r for r, t in zip(self._last_rows, self.tasks) if isinstance(t, FrameTask)]
+        frames = np.concatenate(rows, axis=1) if rows else np.zeros((len(Q), 0, nv))
+        return BatchSolution(qdot, status, lower, upper, qp, frames, self._speed_limits)
 
     def _targets(self, targets: object, n: int) -> dict:
         """``{frame task: (p_d, quat_d)}`` of the per-member targets (checked)."""
@@ -161,7 +206,8 @@ class BatchSolver:
             else posture_rows(t, Q)
             for t in self.tasks
         ]
-        return np.concatenate([p[0] for p in parts], axis=1), np.concatenate(
+        self._last_rows = [p[0] for p in parts]
+        return np.concatenate(self._last_rows, axis=1), np.concatenate(
             [p[1] for p in parts], axis=1
         )
 
