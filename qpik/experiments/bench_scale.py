@@ -1,0 +1,173 @@
+"""``qpik bench scale``: throughput of many robots and many poses, against the one-at-a-
+time path measured in the same run.
+
+- **Lockstep ticks**: N UR5e configurations (drawn within the middle 80% of the ranges),
+  each tracking its own target 2 cm and ≤ 3° from its tool (a fleet's teleop tick),
+  pose task + ConfigurationLimit + VelocityLimit, λ = 0.01: one
+  :class:`~qpik.batch.BatchSolver` call against N ``Solver.solve`` calls, µs per
+  robot-tick (medians over ``--repeats``).
+- **Batch IK**: the IK bench's random reachable poses from random starts
+  (:func:`qpik.experiments.bench_ik.poses`): :func:`qpik.solve_ik_batch` on all of them
+  against a loop of :func:`qpik.solve_ik` and a loop of TRAC-IK (when ``pytracik`` is
+  installed), ms per pose; success judged by MuJoCo's FK as in the IK bench.
+- **Reachability map**: the same small UR5e map with the local engine on 1 and 2
+  workers and with Ray (a local instance with 2 CPUs, when ``ray`` is installed),
+  seconds per map, and whether the maps are identical.
+
+Timings are figures only; ``--check`` fails only when a map differs between engines or
+batch IK claims a success MuJoCo's FK refutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import mink
+import numpy as np
+
+from .. import scenes
+from ..batch import BatchSolver, solve_ik_batch
+from ..configuration import Configuration
+from ..ik import solve_ik
+from ..limits import ConfigurationLimit, VelocityLimit
+from ..reachability import engines, job
+from ..sampling import random_configuration, random_quaternion
+from ..solver import Solver
+from ..tasks import FrameTask
+from . import bench_ik_peers as peers
+from .bench import run_environment
+from .bench_ik import ORIENTATION_TOL, POSITION_TOL, _Judge, poses
+
+LOCKSTEP_TARGET_US = 5.0
+"""µs per robot-tick, N = 256 (issue "scale")."""
+MAP = job.Job("ur5e", resolution=0.15, orientations=8, chunk=256, restarts=8)
+"""The reachability map timed."""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robots", type=int, default=256, help="lockstep members (default 256)")
+    p.add_argument("--poses", type=int, default=2000, help="batch IK poses per arm")
+    p.add_argument("--repeats", type=int, default=5, help="lockstep repeats (median)")
+    p.add_argument("--check", action="store_true", help="exit 1 on a wrong answer")
+
+
+def main(args: argparse.Namespace) -> int:
+    print(f"qpik bench scale: {run_environment(['ray', 'pytracik'])}")
+    lockstep(args.robots, args.repeats)
+    failures = []
+    for scene in ("ur5e", "panda"):
+        failures += batch_ik(scene, args.poses)
+    failures += reachability()
+    if failures:
+        print("FAILED: " + "; ".join(failures))
+        return 1 if args.check else 0
+    print("checked: batch IK's successes hold by MuJoCo's FK; the maps agree across engines")
+    return 0
+
+
+def lockstep(n: int, repeats: int) -> None:
+    """Print the lockstep line (module docstring)."""
+    model = scenes.load("ur5e")
+    site = scenes.facts("ur5e").tool_frame
+    task = FrameTask(site, gain=2.0, model=model)
+    task.set_target(np.eye(4))
+    limits = [ConfigurationLimit(model), VelocityLimit(model)]
+    rng = np.random.default_rng(0)
+    Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
+    targets = np.array([_near(model, site, q, rng) for q in Q])
+    batch, solver = BatchSolver(model, [task], limits, damping=0.01), Solver([task], limits, 0.01)
+    cfgs = [Configuration(model, q) for q in Q]
+    tb, ts = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        batch.solve(Q, 0.002, targets)
+        tb.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        for cfg, T in zip(cfgs, targets):
+            task.set_target(T)
+            solver.solve(cfg, 0.002)
+        ts.append(time.perf_counter() - t0)
+    b, s = 1e6 * np.median(tb) / n, 1e6 * np.median(ts) / n
+    print(
+        f"lockstep, ur5e, N={n}: BatchSolver {b:.1f} µs per robot-tick, Solver.solve "
+        f"{s:.1f} µs: {s / b:.1f}x; target <= {LOCKSTEP_TARGET_US:g} µs and >= 5x: "
+        f"{'met' if b <= LOCKSTEP_TARGET_US and s / b >= 5 else 'not met'}"
+    )
+
+
+def _near(model, site, q, rng) -> np.ndarray:
+    T = Configuration(model, q).get_transform_frame_to_world(site, "site")
+    dT = mink.SE3.from_rotation_and_translation(
+        mink.SO3(random_quaternion(rng, max_angle=0.05)), rng.uniform(-0.02, 0.02, 3)
+    )
+    return (T @ dT).as_matrix()
+
+
+def batch_ik(scene: str, n: int) -> list[str]:
+    """Print the batch-IK line of ``scene``; the failures ``--check`` counts."""
+    model, site = scenes.load(scene), scenes.facts(scene).tool_frame
+    P = poses(scene, n, 0)
+    T, Q0 = np.array([p[0] for p in P]), np.array([p[1] for p in P])
+    t0 = time.perf_counter()
+    r = solve_ik_batch(model, site, T, q0=Q0)
+    t_batch = time.perf_counter() - t0
+    judge = _Judge(model, site)
+    ok = np.array([judge(q, t)[0] for q, t in zip(r.q, T)])
+    m = min(n, 300)  # the one-at-a-time loops on a prefix (they are slower)
+    t0 = time.perf_counter()
+    for i in range(m):
+        solve_ik(model, site, T[i], q0=Q0[i], seed=i)
+    t_loop = (time.perf_counter() - t0) / m
+    line = (
+        f"batch IK, {scene}, {n} poses: solve_ik_batch {1e3 * t_batch / n:.3f} ms a pose, "
+        f"{100 * ok.mean():.1f}% solved; solve_ik loop {1e3 * t_loop:.3f} ms "
+        f"({t_loop * n / t_batch:.1f}x)"
+    )
+    if peers.unavailable("tracik") is None:
+        tracik = peers.make("tracik", model, site, peers.Tolerances(POSITION_TOL, ORIENTATION_TOL))
+        t0 = time.perf_counter()
+        for i in range(m):
+            tracik.solve(T[i], Q0[i], i)
+        t_tracik = (time.perf_counter() - t0) / m
+        x = t_tracik * n / t_batch
+        line += f"; TRAC-IK {1e3 * t_tracik:.3f} ms ({x:.1f}x; target >= 5x: "
+        line += f"{'met' if x >= 5 else 'not met'})"
+    print(line)
+    wrong = int(np.sum(r.success & ~ok))
+    return [f"{scene}: {wrong} batch-IK successes refuted by FK"] if wrong else []
+
+
+def reachability() -> list[str]:
+    """Print the reachability line; a failure when the engines' maps differ."""
+    runs, maps = {}, {}
+    names = [("local", 1), ("local", 2)]
+    try:
+        import ray  # noqa: F401
+
+        names.append(("ray", 2))
+    except ImportError:
+        pass
+    for engine, workers in names:
+        out = Path(tempfile.mkdtemp(prefix="qpik-map-"))
+        try:
+            t0 = time.perf_counter()
+            todo = job.prepare(out, MAP)
+            engines.run(engine, MAP, out, todo, workers)
+            maps[(engine, workers)] = job.merge(out, MAP)
+            runs[(engine, workers)] = time.perf_counter() - t0
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
+    ref = maps[("local", 1)]
+    same = all(np.array_equal(m["q"], ref["q"]) for m in maps.values())
+    parts = [f"{e} x{w} {runs[(e, w)]:.1f} s" for e, w in names]
+    speedup = runs[("local", 1)] / runs[("local", 2)]
+    line = f"reachability map ({len(ref['centres'])} voxels x {MAP.orientations}): "
+    line += ", ".join(parts) + f"; 1 -> 2 workers {speedup:.2f}x (target >= 1.8x)"
+    if ("ray", 2) in runs:
+        line += f"; ray / local x2 {runs[('ray', 2)] / runs[('local', 2)]:.2f} (target <= 1.2)"
+    print(line + f"; maps identical: {same}")
+    return [] if same else ["the engines' maps differ"]
