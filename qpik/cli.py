@@ -3,12 +3,49 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 
 import numpy as np
 
 from . import __version__
+from .exceptions import InvalidValueError
+
+
+def number(minimum: float | None = None, *, strict: bool = False, unit: str = ""):
+    """An argparse ``type``: a finite float, ``> minimum`` if ``strict`` else ``>=``.
+
+    A bad value (``nan``, ``inf``, ``0`` where ``> 0`` is needed) ends the command with
+    argparse's usage line and the reason, exit code 2, before anything runs.
+    """
+    bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
+    unit_text = f" ({unit})" if unit else ""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        low = minimum is not None and (value <= minimum if strict else value < minimum)
+        if not math.isfinite(value) or low:
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number{bound}{unit_text}, got {text!r}"
+            )
+        return value
+
+    parse.__name__ = "number"  # argparse names the type in some messages
+    return parse
+
+
+def ticks_for(duration: float, dt: float) -> int:
+    """Whole ticks of ``dt`` (s) in ``duration`` (s); an error when ``dt > duration > 0``
+    (not one tick would run) — the check every command with both options shares."""
+    if duration > 0 and dt > duration:
+        raise InvalidValueError(
+            f"dt ({dt:g} s) must not exceed duration ({duration:g} s): no tick would run"
+        )
+    return round(duration / dt)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -24,11 +61,13 @@ def _demo(args: argparse.Namespace) -> int:
 
     model, facts = scenes.load(args.scene), scenes.facts(args.scene)
     frame, frame_type = facts.tool_frame, facts.tool_frame_type
+    ticks = ticks_for(args.duration, args.dt)
     cfg = Configuration.from_keyframe(model, facts.home_keyframe)
+    start = cfg.get_transform_frame_to_world(frame, frame_type).translation()
+    offset = _reachable_offset(cfg, frame, np.array(args.offset))
     task = FrameTask(frame, frame_type, orientation_cost=0.0, gain=args.kp, model=model)
     target = np.eye(4)
-    target[:3, 3] = cfg.get_transform_frame_to_world(frame, frame_type).translation()
-    target[:3, 3] += np.array(args.offset)
+    target[:3, 3] = start + offset
     task.set_target(target)
     solver = Solver(
         [task],
@@ -37,18 +76,48 @@ def _demo(args: argparse.Namespace) -> int:
         backend=args.backend,
     )
     ctrl = Controller(solver, cfg, args.dt)
-    ticks_per_s = round(1.0 / ctrl.dt)
+    report_at = _report_ticks(ticks, args.dt)
 
-    def report(c: Controller) -> None:  # once a second, before the tick
-        if c.ticks % ticks_per_s == 0:
+    def report(c: Controller) -> None:  # at the first tick of each whole second, and the last
+        if c.ticks in report_at:
             p = c.configuration.get_transform_frame_to_world(frame, frame_type).translation()
             print(f"{c.time:6.1f}  {np.linalg.norm(target[:3, 3] - p):18.3e}")
 
     goal = np.round(target[:3, 3], 3)
     print(f"qpik demo: {args.scene} '{frame}' from {facts.home_keyframe} to {goal} m")
     print(f"{'t [s]':>6}  {'position error [m]':>18}")
-    ctrl.run(round(args.duration / ctrl.dt) + 1, before_tick=report)
+    ctrl.run(ticks + 1, before_tick=report)
     return 0
+
+
+def _report_ticks(ticks: int, dt: float) -> set[int]:
+    """The ticks the demo reports: the first at or after each whole second (s), and the
+    last, so that any dt (0.3 s, 3 ms) gives one line a second and ends at the end."""
+    seconds = math.floor(ticks * dt + 1e-9)
+    return {math.ceil(s / dt - 1e-9) for s in range(seconds + 1)} | {ticks}
+
+
+def _reachable_offset(cfg, frame: str, offset: np.ndarray) -> np.ndarray:
+    """``offset`` (m) without the part along directions the tool cannot move in at all
+    (a zero singular value of the position Jacobian at the start, e.g. the normal of a
+    planar arm's plane); says so in one line when it drops something."""
+    import mujoco
+
+    model, data = cfg.model, cfg.data
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_jacSite(model, data, jacp, None, model.site(frame).id)
+    u, s, _ = np.linalg.svd(jacp)  # u: 3×3; s: min(3, nv) values, the rest are zero
+    s = np.r_[s, np.zeros(3 - len(s))]
+    blocked = u[:, s < 1e-9 * max(1.0, float(s.max()))]
+    dropped = blocked @ (blocked.T @ offset)
+    if np.linalg.norm(dropped) > 1e-12:
+        directions = "; ".join(str(np.round(b, 3)) for b in blocked.T)
+        print(
+            f"note: the tool cannot move along {directions} (its "
+            f"Jacobian has no such direction): offset component {np.round(dropped, 3)} m "
+            "dropped"
+        )
+    return offset - dropped
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -88,17 +157,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--scene", default="ur5e", choices=scene_names())
     demo.add_argument(
         "--offset",
-        type=float,
+        type=number(unit="m"),
         nargs=3,
         default=[0.1, 0.1, -0.1],
         metavar=("DX", "DY", "DZ"),
         help="target offset from the start (m)",
     )
-    demo.add_argument("--kp", type=float, default=2.0, help="task gain (1/s)")
-    demo.add_argument("--damping", type=float, default=0.05, help="λ")
+    demo.add_argument(
+        "--kp", type=number(0, strict=True, unit="1/s"), default=2.0, help="task gain (1/s)"
+    )
+    demo.add_argument("--damping", type=number(0), default=0.05, help="λ (>= 0)")
     demo.add_argument("--backend", default="daqp")
-    demo.add_argument("--dt", type=float, default=0.002, help="s")
-    demo.add_argument("--duration", type=float, default=4.0, help="s")
+    demo.add_argument("--dt", type=number(0, strict=True, unit="s"), default=0.002, help="s")
+    demo.add_argument("--duration", type=number(0, unit="s"), default=4.0, help="s")
     demo.set_defaults(func=_demo)
 
     from .experiments.compare_cli import add_arguments as add_compare

@@ -62,6 +62,7 @@ from .bench_cases import (  # noqa: F401 - the scenario's names, read by tests a
     run_case,
 )
 from .bench_replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table
+from .progress import progress_bar
 
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
@@ -173,15 +174,19 @@ def _case_table(
     ratios: dict[tuple[str, str], float] = {}
     problems: list = []
     failures: list[str] = []
+    # One step per case × backend, between the timed runs (never inside a timed tick).
+    bar = progress_bar(len(cases) * len(names), "run", "qpik bench")
     for case in cases:
         ref = None  # the reference's trajectories (qpik, qpik*) on this case
         for backend in names:
             sides = run_case(case, backend, ticks)["sides"]
+            bar.update()
             if backend == REFERENCE:
                 ref = (sides["qpik"].q, sides["qpik*"].q)
                 problems.extend(sides["qpik"].problems)
             ratios[(case, backend)], row_failures = _case_row(case, backend, sides, ref)
             failures += row_failures
+    bar.close()
     return ratios, problems, failures
 
 

@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -48,6 +47,7 @@ from .. import scenes
 from ..sampling import random_configuration
 from . import bench_ik_peers as peers
 from .bench import run_environment
+from .progress import progress_bar
 
 POSITION_TOL = 1e-4
 """m: the tolerance every solver is judged by (``qpik.solve_ik``'s default)."""
@@ -142,7 +142,7 @@ def main(args: argparse.Namespace) -> int:
     names = ["qpik", *_available(dict.fromkeys(args.peers))]
     _print_header(args.poses, args.seed, names)
     failures: list[str] = []
-    bar = _progress(args.poses * len(args.scenes))
+    bar = progress_bar(args.poses * len(args.scenes), "pose", "qpik bench ik")
     for scene in args.scenes:
         runs = run_scene(scene, names, args.poses, args.seed, bar.update)
         print()
@@ -318,20 +318,3 @@ def _failures(scene: str, q: Runs) -> list[str]:
 
 def _site_id(model: mujoco.MjModel, site: str) -> int:
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-
-
-class _NoBar:
-    def update(self, n: int = 1) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-
-def _progress(total: int):
-    """A tqdm bar on stderr when it is a terminal, else nothing."""
-    if not sys.stderr.isatty():
-        return _NoBar()
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="pose", file=sys.stderr, leave=False)

@@ -33,6 +33,7 @@ from ..limits import ConfigurationLimit, VelocityLimit
 from ..solver import Solver
 from ..tasks import FrameTask
 from ..workspace import support_point
+from .progress import progress_bar
 
 CONTROLLERS = ("pinv-clip", "dls-clip", "pinv-scale", "dls-adaptive", "qp")
 DESCRIPTIONS = {
@@ -157,8 +158,11 @@ def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
     return solver, task
 
 
-def run_controller(name: str, sc: Scenario) -> Trajectory:
-    """Run controller ``name`` kinematically for ``sc.duration`` seconds."""
+def run_controller(
+    name: str, sc: Scenario, on_tick: Callable[[Tick], object] | None = None
+) -> Trajectory:
+    """Run controller ``name`` kinematically for ``sc.duration`` seconds; ``on_tick``
+    (e.g. a progress bar's step) is called after every tick."""
     sc.prepare()
     solver, _ = make_solver(name, sc)
     ctrl = Controller(solver, Configuration(sc.model, sc.q_start), sc.dt)
@@ -166,6 +170,8 @@ def run_controller(name: str, sc: Scenario) -> Trajectory:
     x_start = ctrl.configuration.data.site_xpos[sid].copy()
     recorder = Recorder(_trajectory_fields(sid))
     ctrl.listeners.append(recorder)
+    if on_tick is not None:
+        ctrl.listeners.append(on_tick)
     ctrl.run(round(sc.duration / sc.dt))
     rec = recorder.arrays()
     # Tick k records the state before its command: x_k is where tick k-1 ended.
@@ -192,7 +198,11 @@ def run(sc: Scenario, controllers: Sequence[str] = CONTROLLERS) -> dict[str, Tra
     for name in controllers:
         if name not in CONTROLLERS:
             raise UnknownNameError("controller", name, CONTROLLERS)
-    return {name: run_controller(name, sc) for name in controllers}
+    bar = progress_bar(len(controllers) * round(sc.duration / sc.dt), "tick", "qpik compare")
+    try:
+        return {name: run_controller(name, sc, lambda _: bar.update()) for name in controllers}
+    finally:
+        bar.close()
 
 
 def line_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

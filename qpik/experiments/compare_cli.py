@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cli import number, ticks_for
 from .compare import CONTROLLERS, DESCRIPTIONS, Scenario, format_table, run, save
 
 
@@ -18,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", default=None, help="start keyframe (default: the scene's home)")
     p.add_argument(
         "--target",
-        type=float,
+        type=number(unit="m"),
         nargs=3,
         default=None,
         metavar=("X", "Y", "Z"),
@@ -26,26 +27,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--margin",
-        type=float,
+        type=number(unit="m"),
         default=0.05,
         help="distance of the default target outside the workspace, m",
     )
-    p.add_argument("--kp", type=float, default=2.0, help="Cartesian gain, 1/s")
+    positive = number(0, strict=True)
+    p.add_argument("--kp", type=positive, default=2.0, help="Cartesian gain, 1/s")
     p.add_argument(
         "--vmax",
-        type=float,
+        type=number(0, strict=True, unit="rad/s"),
         default=None,
         help="joint speed limit for every joint, rad/s (default: the scene's)",
     )
-    p.add_argument("--damping", type=float, default=0.05, help="λ of the damped controllers")
+    p.add_argument("--damping", type=number(0), default=0.05, help="λ of the damped controllers")
     p.add_argument(
         "--w0",
-        type=float,
+        type=number(0, strict=True),
         default=None,
         help="manipulability threshold of dls-adaptive (default: 1/4 of start's)",
     )
-    p.add_argument("--dt", type=float, default=0.002, help="control period, s")
-    p.add_argument("--duration", type=float, default=3.0, help="s")
+    p.add_argument("--dt", type=positive, default=0.002, help="control period, s")
+    p.add_argument("--duration", type=positive, default=3.0, help="s")
     p.add_argument("--backend", default="daqp", help="QP backend of the 'qp' controller")
     p.add_argument(
         "--controllers",
@@ -60,6 +62,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    ticks_for(args.duration, args.dt)  # at least one tick, before anything is printed
     sc = Scenario(
         scene=args.scene,
         frame=args.frame,

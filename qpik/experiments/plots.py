@@ -61,8 +61,10 @@ class _PathPanel:
         self.arc = boundary_arc(sc, self.e1, self.e2) if sc.direction is not None else None
 
     def proj(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Coordinates of points ``p`` (m): along e1 in m, across (e2) in mm — the
+        deviations from the line are millimetres."""
         r = np.atleast_2d(p) - self.sc.x_start
-        return r @ self.e1, r @ self.e2
+        return r @ self.e1, 1e3 * (r @ self.e2)
 
     def draw(self, ax: plt.Axes) -> None:
         sc, proj = self.sc, self.proj
@@ -70,15 +72,18 @@ class _PathPanel:
             ax.plot(*proj(self.arc), color="0.5", lw=1.0, ls="--", label="reachable boundary")
         line = np.vstack([sc.x_start, sc.target])
         ax.plot(*proj(line), color="k", lw=0.8, ls=":", label="straight line")
+        same = coinciding(self.results)
         for name, tr in self.results.items():
-            ax.plot(*proj(np.vstack([tr.x, tr.x_final])), color=COLORS[name], lw=1.4, label=name)
+            ls = "--" if name in same else "-"
+            xy = proj(np.vstack([tr.x, tr.x_final]))
+            ax.plot(*xy, color=COLORS[name], ls=ls, lw=1.4, label=_label(name, same))
         ax.plot(*proj(sc.target), "k*", ms=10, label="target")
         ax.plot(*proj(sc.x_start), "ko", ms=5)
         ax.set_xlabel("along start→target [m]")
-        ax.set_ylabel("across [m]")
-        # Zoom on the paths (not equal aspect: the deviations are centimetres).
+        ax.set_ylabel("across [mm]")
+        # Zoom on the paths (not equal aspect: the deviations are millimetres).
         ys = np.concatenate([proj(tr.x)[1] for tr in self.results.values()])
-        span = max(float(np.ptp(ys)), 0.01)
+        span = max(float(np.ptp(ys)), 10.0)
         ax.set_ylim(ys.min() - 0.5 * span, ys.max() + 0.5 * span)
         along = proj(line)[0]
         ax.set_xlim(along.min() - 0.05, along.max() + 0.08)
@@ -116,50 +121,104 @@ def _path_figure(plt, panel: _PathPanel):
     return fig
 
 
+def coinciding(results: dict[str, Trajectory], atol: float = 1e-8) -> dict[str, str]:
+    """Controllers whose commands equal an earlier one's on every tick (within ``atol``
+    rad/s): ``{later: earlier}`` (e.g. ``{"qp": "dls-clip"}`` while no limit binds)."""
+    same: dict[str, str] = {}
+    names = list(results)
+    for i, name in enumerate(names):
+        for earlier in names[:i]:
+            a, b = results[name].qdot, results[earlier].qdot
+            if earlier not in same and a.shape == b.shape and np.allclose(a, b, atol=atol):
+                same[name] = earlier
+                break
+    return same
+
+
+def reversals_at_limit(qdot: np.ndarray, limits: np.ndarray, rtol: float = 1e-6) -> int:
+    """Ticks on which some joint jumps from one speed limit to the opposite one
+    (bang-bang chatter: ``qdot_i`` goes from +limit_i to −limit_i or back)."""
+    at = np.abs(qdot) >= (1 - rtol) * limits
+    flips = (np.sign(qdot[1:]) != np.sign(qdot[:-1])) & at[1:] & at[:-1]
+    return int(flips.any(axis=1).sum())
+
+
+def _label(name: str, same: dict[str, str]) -> str:
+    return f"{name} (= {same[name]})" if name in same else name
+
+
 def _speeds_figure(plt, results: dict[str, Trajectory], sc: Scenario):
-    """|qdot_i|(t) per controller, one row each, with the speed limit."""
+    """Signed qdot_i(t) per controller, one row each, with every joint's ±limit: the
+    bang-bang chatter between +limit and −limit shows (|qdot| would hide it)."""
+    same = coinciding(results)
     fig, axes = plt.subplots(
-        len(results), 1, figsize=(7, 1.6 * len(results) + 0.6), sharex=True, squeeze=False
+        len(results), 1, figsize=(7, 1.7 * len(results) + 0.6), sharex=True, squeeze=False
     )
     for ax, (name, tr) in zip(axes[:, 0], results.items()):
-        ax.plot(tr.t, np.abs(tr.qdot), lw=0.9)
-        ax.axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8)
-        ax.set_ylabel("|qdot| [rad/s]", fontsize=7)
-        ax.set_title(name, fontsize=8, loc="left")
+        for i in range(tr.qdot.shape[1]):
+            ax.plot(tr.t, tr.qdot[:, i], lw=0.8, label=f"joint {i + 1}")
+        for k, v in enumerate(np.unique(sc.speed_limits)):
+            label = "±limit" if k == 0 else None
+            ax.axhline(v, color="k", ls="--", lw=0.7, label=label)
+            ax.axhline(-v, color="k", ls="--", lw=0.7)
+        flips = reversals_at_limit(tr.qdot, sc.speed_limits)
+        note = f", {flips} ticks reversing at the limit" if flips else ""
+        ax.set_title(_label(name, same) + note, fontsize=8, loc="left")
+        ax.set_ylabel("qdot [rad/s]", fontsize=7)
         ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=6, ncol=4, loc="upper right")
     axes[-1, 0].set_xlabel("t [s]")
     return fig
+
+
+def _draw_sigma(ax, results: dict[str, Trajectory], sc: Scenario) -> None:
+    """σ_min(J_p)(t) per controller on a log axis (no floor: a zero σ_min is not
+    drawn), with λ as a labelled line."""
+    same = coinciding(results)
+    for name, tr in results.items():
+        ls = "--" if name in same else "-"
+        ax.semilogy(tr.t, tr.sigma_min, color=COLORS[name], ls=ls, lw=1.0, label=_label(name, same))
+    ax.axhline(sc.damping, color="k", ls=":", lw=0.8)
+    ax.annotate(
+        f"λ = {sc.damping:g}",
+        (ax.get_xlim()[1], sc.damping),
+        xytext=(-4, 3),
+        textcoords="offset points",
+        ha="right",
+        fontsize=7,
+    )
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("σ_min(J_p) [m/rad]")
+    ax.grid(alpha=0.3)
 
 
 def _sigma_figure(plt, results: dict[str, Trajectory], sc: Scenario):
     """σ_min(J_p)(t) per controller (log scale), with λ."""
     fig, ax = plt.subplots(figsize=(6, 3.2))
-    for name, tr in results.items():
-        ax.semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=COLORS[name], label=name)
-    ax.axhline(sc.damping, color="k", ls=":", lw=0.8, label="λ")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("σ_min(J_p) [m/rad]")
-    ax.grid(alpha=0.3)
+    _draw_sigma(ax, results, sc)
     ax.legend(fontsize=7)
     return fig
 
 
 def _summary_figure(plt, panel: _PathPanel, results: dict[str, Trajectory], sc: Scenario):
-    """The README figure: path, max joint speed, σ_min side by side."""
+    """The README figure: path, the fastest joint's speed relative to its limit (signed,
+    so the chatter shows), σ_min side by side."""
+    same = coinciding(results)
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
     panel.draw(axes[0])
     for name, tr in results.items():
-        axes[1].plot(tr.t, np.abs(tr.qdot).max(axis=1), color=COLORS[name], lw=1.0, label=name)
-        axes[2].semilogy(tr.t, np.maximum(tr.sigma_min, 1e-6), color=COLORS[name], lw=1.0)
-    axes[1].axhline(sc.speed_limits.max(), color="k", ls="--", lw=0.8, label="limit")
+        ratio = tr.qdot / sc.speed_limits  # each joint against its own limit
+        worst = int(np.argmax(np.abs(ratio).max(axis=0)))
+        ls = "--" if name in same else "-"
+        label = f"{_label(name, same)}: joint {worst + 1}"
+        axes[1].plot(tr.t, ratio[:, worst], color=COLORS[name], ls=ls, lw=0.9, label=label)
+    for v in (1.0, -1.0):
+        axes[1].axhline(v, color="k", ls="--", lw=0.8)
     axes[1].set_xlabel("t [s]")
-    axes[1].set_ylabel("max_i |qdot_i| [rad/s]")
-    axes[1].set_title("joint speed", fontsize=9)
-    axes[1].legend(fontsize=7)
-    axes[2].axhline(sc.damping, color="k", ls=":", lw=0.8)
-    axes[2].set_xlabel("t [s]")
-    axes[2].set_ylabel("σ_min(J_p) [m/rad]")
+    axes[1].set_ylabel("qdot_i / limit_i (fastest joint)")
+    axes[1].set_title("joint speed against its limit (±1)", fontsize=9)
+    axes[1].legend(fontsize=6)
+    axes[1].grid(alpha=0.3)
+    _draw_sigma(axes[2], results, sc)
     axes[2].set_title("distance to the singularity", fontsize=9)
-    for ax in axes[1:]:
-        ax.grid(alpha=0.3)
     return fig
