@@ -138,6 +138,24 @@ def _bench_ik(args: argparse.Namespace) -> int:
     return bench_ik.main(args)
 
 
+def _bench_scale(args: argparse.Namespace) -> int:
+    from .experiments import bench_scale
+
+    return bench_scale.main(args)
+
+
+def _reachability(args: argparse.Namespace) -> int:
+    from .reachability import cli as reachability_cli
+
+    return reachability_cli.main(args)
+
+
+def _teleop(args: argparse.Namespace) -> int:
+    from .web import cli as web_cli
+
+    return web_cli.main(args)
+
+
 def _soak(args: argparse.Namespace) -> int:
     from .experiments import soak_cli
 
@@ -191,12 +209,33 @@ def build_parser() -> argparse.ArgumentParser:
     # `qpik bench ik [options]`; without it, `qpik bench [options]` is the tick bench.
     from .experiments.bench_ik import add_arguments as add_bench_ik
 
-    bench_sub = bench.add_subparsers(dest="bench_command", metavar="{ik}")
+    bench_sub = bench.add_subparsers(dest="bench_command", metavar="{ik,scale}")
     bench_ik = bench_sub.add_parser(
         "ik", help="whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM"
     )
     add_bench_ik(bench_ik)
     bench_ik.set_defaults(func=_bench_ik)
+    from .experiments.bench_scale import add_arguments as add_bench_scale
+
+    bench_scale = bench_sub.add_parser(
+        "scale", help="lockstep ticks, batch IK and reachability maps vs one at a time"
+    )
+    add_bench_scale(bench_scale)
+    bench_scale.set_defaults(func=_bench_scale)
+
+    from .reachability.cli import add_arguments as add_reachability
+
+    reach = sub.add_parser(
+        "reachability", help="a reachability map of a scene's tool (local cores or Ray)"
+    )
+    add_reachability(reach)
+    reach.set_defaults(func=_reachability)
+
+    from .web.cli import add_arguments as add_teleop
+
+    teleop = sub.add_parser("teleop", help="drag a target in the browser, the arm follows")
+    add_teleop(teleop)
+    teleop.set_defaults(func=_teleop)
 
     from .experiments.soak_cli import add_arguments as add_soak
 

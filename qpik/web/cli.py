@@ -1,0 +1,77 @@
+"""``qpik teleop``: serve the teleop page of a scene or a controller file.
+
+Wire it into the ``qpik`` command with :func:`add_arguments` and :func:`main`; viser is
+imported only when the command runs, so ``qpik --help`` works without it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .. import scenes
+
+DEFAULT_PORT = 8080
+
+
+def _port(text: str) -> int:
+    try:
+        port = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"must be in 0..65535 (0: any free port), got {port}")
+    return port
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``qpik teleop``."""
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument(
+        "--scene", choices=scenes.names(), default=None, help="a shipped scene (default ur5e)"
+    )
+    source.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        default=None,
+        help="a controller file (qpik.load_controller)",
+    )
+    parser.add_argument(
+        "--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)"
+    )
+    parser.add_argument(
+        "--port",
+        type=_port,
+        default=DEFAULT_PORT,
+        help=f"TCP port (default {DEFAULT_PORT}; 0: any free)",
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    """Serve until Ctrl-C. Returns 0, or 2 when viser is missing.
+
+    Raises:
+        ConfigError: a bad controller file (the ``qpik`` command prints it, exit 2).
+    """
+    try:
+        from .app import TeleopApp
+    except ImportError as exc:
+        print(
+            f"qpik teleop: error: the page needs viser ({exc}); pip install 'qpik[web]'",
+            file=sys.stderr,
+        )
+        return 2
+    from .settings import file_description, scene_description
+
+    if args.config is not None:
+        description, model = file_description(args.config)
+        title = str(args.config)
+    else:
+        scene = args.scene or "ur5e"
+        description, model, title = scene_description(scene), None, scene
+    app = TeleopApp(description, host=args.host, port=args.port, model=model, title=title)
+    print(f"qpik teleop: {app.url}  (controller at {1.0 / app.loop.dt:.0f} Hz; Ctrl-C stops)")
+    sys.stdout.flush()
+    app.serve_forever()
+    print("qpik teleop: stopped")
+    return 0
