@@ -292,3 +292,28 @@ def test_cli_options():
     ):
         with pytest.raises(SystemExit):
             parser.parse_args(bad)
+
+
+def test_dynamics_runs_the_arm_in_physics_under_the_servo(make_app):
+    """--dynamics: the same page over MuJoCo physics (the joint servo, 2 kHz): the tool
+    still reaches a moved target (within 2 mm, the servo's lag), physics time runs with
+    the ticks, and a rebuilt solver keeps the simulated arm's state."""
+    from qpik.servo import PhysicsPlant
+
+    app = make_app(scene_description("ur5e"), dynamics=True)
+    loop = app.loop
+    assert isinstance(loop.controller.plant, PhysicsPlant)
+    T = loop.target_pose()
+    T[:3, 3] += (0.05, -0.04, 0.03)
+    loop.set_target(T)
+    ticks = run_until_reached(app, 1500, 2e-3, 2e-2)
+    assert ticks <= 1500
+    plant = loop.controller.plant
+    assert plant.data.time == pytest.approx(ticks * loop.dt, rel=1e-9)
+    t, q = plant.data.time, plant.data.qpos.copy()
+    app.panel.inputs["gain"].value = 5.0  # a rebuild through the GUI handle
+    assert loop.controller.tasks[loop.tool_name].gain == 5.0
+    assert loop.controller.plant is plant and plant.data.time == t
+    np.testing.assert_array_equal(loop.snapshot().q, q)
+    loop.reset_home()
+    assert plant.data.time == 0.0 and np.allclose(plant.data.qpos, loop.home)

@@ -70,8 +70,9 @@ class TeleopApp:
         port: int = 8080,
         model: mujoco.MjModel | None = None,
         title: str | None = None,
+        dynamics: bool = False,
     ):
-        self.loop = ControllerLoop(description, model)
+        self.loop = ControllerLoop(description, model, dynamics)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._reach: np.ndarray | None = None
         self._stop = threading.Event()

@@ -40,6 +40,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)"
     )
     parser.add_argument(
+        "--dynamics",
+        action="store_true",
+        help="run the arm in MuJoCo physics under the joint servo (2 kHz physics)",
+    )
+    parser.add_argument(
         "--port",
         type=_port,
         default=DEFAULT_PORT,
@@ -69,7 +74,10 @@ def main(args: argparse.Namespace) -> int:
     else:
         scene = args.scene or "ur5e"
         description, model, title = scene_description(scene), None, scene
-    app = TeleopApp(description, host=args.host, port=args.port, model=model, title=title)
+    app = TeleopApp(
+        description, host=args.host, port=args.port, model=model, title=title,
+        dynamics=args.dynamics,
+    )  # fmt: skip
     print(f"qpik teleop: {app.url}  (controller at {1.0 / app.loop.dt:.0f} Hz; Ctrl-C stops)")
     sys.stdout.flush()
     app.serve_forever()

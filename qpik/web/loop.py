@@ -58,6 +58,10 @@ class Snapshot(NamedTuple):
     orientation_error: float
 
 
+PHYSICS_DT = 0.0005
+"""s: the physics step of ``dynamics=True`` (2 kHz under a 500 Hz controller)."""
+
+
 class ControllerLoop:
     """A controller built from ``description`` (the mapping of a TOML controller
     file, see :mod:`qpik.controller_file`), ticked by :meth:`tick` or by a thread.
@@ -66,16 +70,28 @@ class ControllerLoop:
         description: The controller description; its first FrameTask is the tool the
             target drives.
         model: Use this model instead of loading the description's ``scene``.
+        dynamics: Run the arm in MuJoCo physics under the joint servo
+            (:class:`~qpik.servo.PhysicsPlant`, default gains, g(q) compensated,
+            physics at :data:`PHYSICS_DT`) instead of integrating q̇; the plant and
+            its state are kept across rebuilds.
 
     Raises:
         ConfigError: the description is wrong (the message names the key).
     """
 
-    def __init__(self, description: Mapping[str, Any], model: mujoco.MjModel | None = None):
+    def __init__(
+        self,
+        description: Mapping[str, Any],
+        model: mujoco.MjModel | None = None,
+        dynamics: bool = False,
+    ):
         self._description = dict(description)
         self.tool_name = tool_name(description)
         self._settings = read_settings(description)
         self._controller = load_controller(describe(description, self._settings), model=model)
+        self._plant = _physics_plant(self._controller) if dynamics else None
+        if self._plant is not None:
+            self._controller.plant = self._plant
         if not isinstance(self._controller.tasks.get(self.tool_name), FrameTask):
             raise InvalidValueError(f"task {self.tool_name!r} is not a FrameTask")
         self._home = self._controller.configuration.q.copy()
@@ -195,7 +211,11 @@ class ControllerLoop:
         with self._lock:
             controller.configuration.update(self._controller.configuration.q)
             controller.tasks[self.tool_name].set_target(self._tool().target)
-            controller.reset()
+            if self._plant is None:
+                controller.reset()
+            else:  # the same simulated arm, its state as it is
+                controller.plant = self._plant
+                controller.solver.reset()
             self._controller = controller
             self._settings = settings
 
@@ -265,6 +285,21 @@ class ControllerLoop:
 
     def _tool(self) -> FrameTask:
         return self._controller.tasks[self.tool_name]
+
+
+def _physics_plant(controller: Controller):
+    """A physics plant for ``controller``'s arm: a copy of its model stepped at
+    :data:`PHYSICS_DT` (the control period must be a whole multiple of it)."""
+    import copy
+
+    from ..servo import JointServo, PhysicsPlant
+
+    model = copy.deepcopy(controller.model)
+    model.opt.timestep = PHYSICS_DT
+    plant = PhysicsPlant(JointServo(model))
+    plant.steps_per_period(controller.dt)  # a dt that is no multiple raises here
+    plant.reset(controller.configuration)
+    return plant
 
 
 def _angle(T_world_a: mink.SE3, T_world_b: mink.SE3) -> float:
