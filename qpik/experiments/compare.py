@@ -61,6 +61,8 @@ class Scenario:
     dt: float = 0.002
     duration: float = 3.0
     backend: str = "daqp"
+    dynamics: bool = False  # through the joint servo in MuJoCo physics (compare_dynamics)
+    physics_dt: float = 0.0005
 
     # Filled by prepare():
     model: mujoco.MjModel = field(init=False, repr=False)
@@ -133,6 +135,7 @@ class Trajectory:
     damping: np.ndarray
     at_limit: np.ndarray
     x_final: np.ndarray
+    servo: dict[str, float] | None = None  # the servo's figures, with dynamics
 
 
 def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
@@ -161,11 +164,17 @@ def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
 def run_controller(
     name: str, sc: Scenario, on_tick: Callable[[Tick], object] | None = None
 ) -> Trajectory:
-    """Run controller ``name`` kinematically for ``sc.duration`` seconds; ``on_tick``
-    (e.g. a progress bar's step) is called after every tick."""
+    """Run controller ``name`` for ``sc.duration`` seconds, kinematically or (with
+    ``sc.dynamics``) through the joint servo in physics; ``on_tick`` (e.g. a progress
+    bar's step) is called after every tick."""
     sc.prepare()
     solver, _ = make_solver(name, sc)
-    ctrl = Controller(solver, Configuration(sc.model, sc.q_start), sc.dt)
+    plant, log = None, None
+    if sc.dynamics:
+        from .compare_dynamics import physics_plant
+
+        plant, log = physics_plant(sc.model, sc.physics_dt)
+    ctrl = Controller(solver, Configuration(sc.model, sc.q_start), sc.dt, plant=plant)
     sid = sc.model.site(sc.frame).id
     x_start = ctrl.configuration.data.site_xpos[sid].copy()
     recorder = Recorder(_trajectory_fields(sid))
@@ -179,7 +188,8 @@ def run_controller(
     x = np.vstack([x_start, x_after[:-1]])
     x_final = x_after[-1] if len(x_after) else x_start
     keep = ("t", "q", "qdot", "sigma_min", "manipulability", "damping", "at_limit")
-    return Trajectory(name, x=x, x_final=x_final, **{k: rec[k] for k in keep})
+    servo = None if log is None else log.metrics()
+    return Trajectory(name, x=x, x_final=x_final, servo=servo, **{k: rec[k] for k in keep})
 
 
 def _trajectory_fields(site_id: int) -> dict[str, Callable[[Tick], object]]:
@@ -226,6 +236,7 @@ def metrics(tr: Trajectory, sc: Scenario) -> dict[str, float | None]:
         "path_length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),
         "max_joint_acceleration_rad_s2": float(acc.max()),
         "min_sigma_min": float(np.nanmin(tr.sigma_min)),
+        **(tr.servo or {}),
     }
 
 
@@ -262,6 +273,8 @@ def save(results: dict[str, Trajectory], sc: Scenario, out: Path) -> dict[str, d
         "dt_s": sc.dt,
         "duration_s": sc.duration,
         "backend": sc.backend,
+        "dynamics": sc.dynamics,
+        "physics_dt_s": sc.physics_dt if sc.dynamics else None,
     }
     (out / "metrics.json").write_text(
         json.dumps({"scenario": meta, "controllers": table}, indent=2)

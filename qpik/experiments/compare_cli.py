@@ -14,7 +14,7 @@ from .compare import CONTROLLERS, DESCRIPTIONS, Scenario, format_table, run, sav
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default="ur5e", help="scene name (ur5e, two_link, panda)")
+    p.add_argument("--scene", default="ur5e", help="scene name (qpik.scenes.names())")
     p.add_argument("--frame", default=None, help="end-effector site (default per scene)")
     p.add_argument("--start", default=None, help="start keyframe (default: the scene's home)")
     p.add_argument(
@@ -57,6 +57,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="NAME",
         help=f"subset of {', '.join(CONTROLLERS)}",
     )
+    p.add_argument(
+        "--dynamics",
+        action="store_true",
+        help="run the controllers through the joint servo in MuJoCo physics",
+    )
+    p.add_argument(
+        "--physics-dt", type=positive, default=0.0005, help="physics step with --dynamics, s"
+    )
     p.add_argument("--out", default="qpik-compare", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
 
@@ -76,6 +84,8 @@ def main(args: argparse.Namespace) -> int:
         dt=args.dt,
         duration=args.duration,
         backend=args.backend,
+        dynamics=args.dynamics,
+        physics_dt=args.physics_dt,
     ).prepare()
     out = Path(args.out)
     print(
@@ -94,6 +104,13 @@ def main(args: argparse.Namespace) -> int:
     results = run(sc, args.controllers)
     table = save(results, sc, out)
     print(format_table(table))
+    if sc.dynamics:
+        print(f"  through the joint servo, physics at {sc.physics_dt} s:")
+        for name, m in table.items():
+            print(
+                f"  {name:<13} motors saturated on {100 * m['torque_saturated_fraction']:.1f}% "
+                f"of ticks, tracking |q_d - q| <= {m['max_tracking_error_rad']:.2e} rad"
+            )
     for name in results:
         print(f"  {name:<13} {DESCRIPTIONS[name]}")
     if not args.no_plots:
