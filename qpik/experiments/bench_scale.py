@@ -44,7 +44,7 @@ from .bench_ik import ORIENTATION_TOL, POSITION_TOL, _Judge, poses
 
 LOCKSTEP_TARGET_US = 5.0
 """µs per robot-tick, N = 256 (issue "scale")."""
-MAP = job.Job("ur5e", resolution=0.15, orientations=8, chunk=256, restarts=8)
+MAP = job.Job("ur5e", resolution=0.1, orientations=8, chunk=512, restarts=8)
 """The reachability map timed."""
 
 
