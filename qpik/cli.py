@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 from collections.abc import Sequence
@@ -120,46 +121,15 @@ def _reachable_offset(cfg, frame: str, offset: np.ndarray) -> np.ndarray:
     return offset - dropped
 
 
-def _compare(args: argparse.Namespace) -> int:
-    from .experiments import compare_cli
+def _lazy(module: str):
+    """A subcommand's entry point: ``module`` (relative to ``qpik``) is imported only
+    when that subcommand runs, so ``qpik --help`` stays quick."""
 
-    return compare_cli.main(args)
+    def run(args: argparse.Namespace) -> int:
+        return importlib.import_module(module, __package__).main(args)
 
-
-def _bench(args: argparse.Namespace) -> int:
-    from .experiments import bench
-
-    return bench.main(args)
-
-
-def _bench_ik(args: argparse.Namespace) -> int:
-    from .experiments import bench_ik
-
-    return bench_ik.main(args)
-
-
-def _bench_scale(args: argparse.Namespace) -> int:
-    from .experiments import bench_scale
-
-    return bench_scale.main(args)
-
-
-def _reachability(args: argparse.Namespace) -> int:
-    from .reachability import cli as reachability_cli
-
-    return reachability_cli.main(args)
-
-
-def _teleop(args: argparse.Namespace) -> int:
-    from .web import cli as web_cli
-
-    return web_cli.main(args)
-
-
-def _soak(args: argparse.Namespace) -> int:
-    from .experiments import soak_cli
-
-    return soak_cli.main(args)
+    run.module = module  # which subcommand this is (read by tests)
+    return run
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -196,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
         "compare", help="pseudoinverse vs DLS vs QP at the workspace edge (plots, metrics)"
     )
     add_compare(cmp_)
-    cmp_.set_defaults(func=_compare)
+    cmp_.set_defaults(func=_lazy(".experiments.compare_cli"))
 
     from .experiments.bench import add_arguments as add_bench
 
@@ -205,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="per-tick time of qpik vs mink, per backend; 'bench ik': whole IK vs its peers",
     )
     add_bench(bench)
-    bench.set_defaults(func=_bench)
+    bench.set_defaults(func=_lazy(".experiments.bench"))
     # `qpik bench ik [options]`; without it, `qpik bench [options]` is the tick bench.
     from .experiments.bench_ik import add_arguments as add_bench_ik
 
@@ -214,14 +184,14 @@ def build_parser() -> argparse.ArgumentParser:
         "ik", help="whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM"
     )
     add_bench_ik(bench_ik)
-    bench_ik.set_defaults(func=_bench_ik)
+    bench_ik.set_defaults(func=_lazy(".experiments.bench_ik"))
     from .experiments.bench_scale import add_arguments as add_bench_scale
 
     bench_scale = bench_sub.add_parser(
         "scale", help="lockstep ticks, batch IK and reachability maps vs one at a time"
     )
     add_bench_scale(bench_scale)
-    bench_scale.set_defaults(func=_bench_scale)
+    bench_scale.set_defaults(func=_lazy(".experiments.bench_scale"))
 
     from .reachability.cli import add_arguments as add_reachability
 
@@ -229,13 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
         "reachability", help="a reachability map of a scene's tool (local cores or Ray)"
     )
     add_reachability(reach)
-    reach.set_defaults(func=_reachability)
+    reach.set_defaults(func=_lazy(".reachability.cli"))
 
     from .web.cli import add_arguments as add_teleop
 
     teleop = sub.add_parser("teleop", help="drag a target in the browser, the arm follows")
     add_teleop(teleop)
-    teleop.set_defaults(func=_teleop)
+    teleop.set_defaults(func=_lazy(".web.cli"))
 
     from .experiments.soak_cli import add_arguments as add_soak
 
@@ -243,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
         "soak", help="long seeded runs checking every limit, answer and exception"
     )
     add_soak(soak)
-    soak.set_defaults(func=_soak)
+    soak.set_defaults(func=_lazy(".experiments.soak_cli"))
     return parser
 
 

@@ -70,9 +70,9 @@ def test_bad_options_are_cli_errors(argv, message, capsys):
 def test_bench_without_ik_is_still_the_tick_bench():
     parser = cli.build_parser()
     tick = parser.parse_args(["bench", "--ticks", "3", "--check"])
-    assert tick.func is cli._bench and tick.ticks == 3 and tick.check
+    assert tick.func.module == ".experiments.bench" and tick.ticks == 3 and tick.check
     ik = parser.parse_args(["bench", "ik", "--poses", "7", "--peers"])
-    assert ik.func is cli._bench_ik and ik.poses == 7 and ik.peers == []
+    assert ik.func.module == ".experiments.bench_ik" and ik.poses == 7 and ik.peers == []
     assert not ik.check
 
 
