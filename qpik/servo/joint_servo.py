@@ -100,6 +100,12 @@ class JointServo:
         nv = self.model.nv
         qd = _finite_floats(q_d, nv, "q_d")
         vd = self._zero if qdot_d is None else _finite_floats(qdot_d, nv, "qdot_d")
+        return np.array(self.law(data, qd, vd))
+
+    def law(self, data: mujoco.MjData, qd: list[float], vd: list[float]) -> list[float]:
+        """:meth:`compute` on Python floats, inputs already checked (the physics loop's
+        inner call: :class:`~qpik.servo.PhysicsPlant` checks its reference once per
+        control period): τ per joint, clipped, as a list."""
         if self.gravity_compensation:
             sc = self.gravity_scale
             g = [sc * x for x in self.gravity(data.qpos).tolist()]
@@ -114,7 +120,7 @@ class JointServo:
         bounds = zip(tau, self._lower, self._upper)
         out = [lo if t < lo else hi if t > hi else t for t, lo, hi in bounds]
         self._tau, self._out = tau, out
-        return np.array(out)
+        return out
 
     @property
     def saturated(self) -> np.ndarray:

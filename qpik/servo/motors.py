@@ -65,6 +65,11 @@ class JointMotors:
             np.array_equal(a, np.arange(model.nv)) and np.all(self.gear == 1.0)
         )
 
+    @property
+    def direct(self) -> bool:
+        """Whether motor i drives dof i with gear 1 (``ctrl = τ``): the shipped scenes."""
+        return self._direct
+
     def write(self, data: mujoco.MjData, tau: np.ndarray) -> None:
         """``data.ctrl[motor of dof i] = τ_i / gear_i``."""
         if self._direct:  # motor i on dof i, gear 1: the shipped scenes

@@ -27,6 +27,7 @@ Both are the one loop of :meth:`track`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import NamedTuple
 
@@ -131,7 +132,7 @@ class PhysicsPlant(Plant):
         it from where it is (at the first call, from ``configuration.q`` at rest)."""
         if not self._started:
             self.reset(configuration)
-        self.track(configuration, self.q_d, qdot, dt)
+        self._period(configuration, self.q_d, qdot, dt, tick=bool(self.listeners))
 
     def track(
         self,
@@ -144,33 +145,50 @@ class PhysicsPlant(Plant):
         moves at ``qdot_d`` (rad/s; ``None``: 0, position mode); physics under the
         servo; then ``configuration`` at the measured ``q``. Returns the period's
         :class:`ServoTick` (also given to the listeners)."""
-        n = self.steps_per_period(dt)
-        nv = self.model.nv
-        q_d = check_vector(q_d, nv, "q_d")
-        qdot_d = np.zeros(nv) if qdot_d is None else check_vector(qdot_d, nv, "qdot_d")
         if not self._started:
             self.reset(configuration)
+        return self._period(configuration, q_d, qdot_d, dt, tick=True)
+
+    def _period(self, configuration, q_d, qdot_d, dt: float, tick: bool) -> ServoTick | None:
+        """One control period (:meth:`track`); the :class:`ServoTick` is made only when
+        asked for (``tick``) — the listeners, or :meth:`track`'s caller."""
+        n = self.steps_per_period(dt)
+        nv = self.model.nv
+        q_d = _checked(q_d, nv, "q_d")
+        qdot_d = np.zeros(nv) if qdot_d is None else _checked(qdot_d, nv, "qdot_d")
         saturated = self._run(q_d, qdot_d, n)
         self.q_d, self.qdot_d = q_d, qdot_d
         configuration.update(self.data.qpos)
-        tick = self._tick(saturated, configuration)
+        if not tick:
+            return None
+        out = self._tick(saturated, configuration)
         for listener in self.listeners:
-            listener(tick)
-        return tick
+            listener(out)
+        return out
 
     def _run(self, q_d: np.ndarray, qdot_d: np.ndarray, steps: int) -> np.ndarray:
         """``steps`` physics steps, the servo before each; ``q_d`` advances in place by
         ``qdot_d·h`` per step. Returns which joints saturated at any step."""
         model, data, servo, h = self.model, self.data, self.servo, self.physics_dt
         saturated = np.zeros(model.nv, dtype=bool)
-        moving = bool(np.any(qdot_d))
+        # Floats for the inner loop: the reference was checked once, in track().
+        qd, vd = q_d.tolist(), qdot_d.tolist()
+        moving = any(vd)
+        direct = servo.motors.direct
+        out = qd
         for _ in range(steps):
-            self.tau = servo.apply(data, q_d, qdot_d)
+            out = servo.law(data, qd, vd)
+            if direct:
+                data.ctrl[:] = out
+            else:
+                servo.motors.write(data, np.array(out))
             if servo.any_saturated:
                 saturated |= servo.saturated
             mujoco.mj_step(model, data)
             if moving:
-                q_d += h * qdot_d
+                qd = [a + h * b for a, b in zip(qd, vd)]
+        q_d[:] = qd
+        self.tau = np.array(out)
         if not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel)):
             raise InvalidValueError(
                 f"the simulation diverged (q = {data.qpos.tolist()}): lower the gains or "
@@ -190,6 +208,16 @@ class PhysicsPlant(Plant):
             saturated=saturated,
             configuration=configuration,
         )
+
+
+def _checked(value: object, size: int, name: str) -> np.ndarray:
+    """``value`` as a new float array of ``size`` finite numbers: one sum checks a float
+    array of the right shape (NaN or inf makes it non-finite), anything else goes through
+    :func:`~qpik.validation.check_vector`."""
+    fast = type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
+    if fast and math.isfinite(sum(value.tolist())):
+        return value.copy()
+    return np.array(check_vector(value, size, name), dtype=float)
 
 
 def _check_step(model: mujoco.MjModel, servo: JointServo) -> None:
