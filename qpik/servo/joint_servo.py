@@ -107,8 +107,9 @@ class JointServo:
         inner call: :class:`~qpik.servo.PhysicsPlant` checks its reference once per
         control period): τ per joint, clipped, as a list."""
         if self.gravity_compensation:
-            sc = self.gravity_scale
-            g = [sc * x for x in self.gravity(data.qpos).tolist()]
+            g = self.gravity(data.qpos).tolist()
+            if self.gravity_scale != 1.0:
+                g = [self.gravity_scale * x for x in g]
         else:
             g = self._zero
         tau = [

@@ -96,6 +96,7 @@ class PhysicsPlant(Plant):
         self.qdot_d = np.zeros(self.model.nv)
         self.tau = np.zeros(self.model.nv)
         self.listeners: list[Callable[[ServoTick], None]] = []
+        self._steps: dict[float, int] = {}  # steps_per_period of each dt seen
         self._started = data is not None
 
     @property
@@ -152,7 +153,9 @@ class PhysicsPlant(Plant):
     def _period(self, configuration, q_d, qdot_d, dt: float, tick: bool) -> ServoTick | None:
         """One control period (:meth:`track`); the :class:`ServoTick` is made only when
         asked for (``tick``) — the listeners, or :meth:`track`'s caller."""
-        n = self.steps_per_period(dt)
+        n = self._steps.get(dt) if type(dt) is float else None
+        if n is None:
+            n = self._steps[dt] = self.steps_per_period(dt)
         nv = self.model.nv
         q_d = _checked(q_d, nv, "q_d")
         qdot_d = np.zeros(nv) if qdot_d is None else _checked(qdot_d, nv, "qdot_d")
@@ -189,7 +192,7 @@ class PhysicsPlant(Plant):
                 qd = [a + h * b for a, b in zip(qd, vd)]
         q_d[:] = qd
         self.tau = np.array(out)
-        if not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel)):
+        if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
             raise InvalidValueError(
                 f"the simulation diverged (q = {data.qpos.tolist()}): lower the gains or "
                 f"the physics step {h} s"
