@@ -132,16 +132,74 @@ def _lazy(module: str):
     return run
 
 
+COMMANDS = (
+    (
+        "compare",
+        ".experiments.compare_cli",
+        "pseudoinverse vs DLS vs QP at the workspace edge (plots, metrics)",
+    ),
+    (
+        "bench",
+        ".experiments.bench",
+        "per-tick time of qpik vs mink, per backend; 'bench ik': whole IK vs its peers",
+    ),
+    (
+        "reachability",
+        ".reachability.cli",
+        "a reachability map of a scene's tool (local cores or Ray)",
+    ),
+    ("teleop", ".web.cli", "drag a target in the browser, the arm follows"),
+    (
+        "soak",
+        ".experiments.soak_cli",
+        "long seeded runs checking every limit, answer and exception",
+    ),
+)
+"""``(name, module, help)`` of the subcommands besides ``demo``: each module has
+``add_arguments(parser)`` and ``main(args)``."""
+BENCH_COMMANDS = (
+    (
+        "ik",
+        ".experiments.bench_ik",
+        "whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM",
+    ),
+    (
+        "scale",
+        ".experiments.bench_scale",
+        "lockstep ticks, batch IK and reachability maps vs one at a time",
+    ),
+)
+"""``qpik bench ik|scale [options]``; without one, ``qpik bench [options]`` is the tick bench."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="qpik", description="QP-based differential inverse kinematics (MuJoCo + mink)."
     )
     parser.add_argument("--version", action="version", version=f"qpik {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_demo(sub)
+    for name, module, text in COMMANDS:
+        command = _add(sub, name, module, text)
+        if name == "bench":
+            bench_sub = command.add_subparsers(dest="bench_command", metavar="{ik,scale}")
+            for sub_name, sub_module, sub_text in BENCH_COMMANDS:
+                _add(bench_sub, sub_name, sub_module, sub_text)
+    return parser
 
-    demo = sub.add_parser("demo", help="drive a scene's tool to a target, print the error")
+
+def _add(sub, name: str, module: str, text: str) -> argparse.ArgumentParser:
+    """Subcommand ``name``: the options of ``module.add_arguments``, run by ``module.main``."""
+    command = sub.add_parser(name, help=text)
+    importlib.import_module(module, __package__).add_arguments(command)
+    command.set_defaults(func=_lazy(module))
+    return command
+
+
+def _add_demo(sub) -> None:
     from .scenes import names as scene_names
 
+    demo = sub.add_parser("demo", help="drive a scene's tool to a target, print the error")
     demo.add_argument("--scene", default="ur5e", choices=scene_names())
     demo.add_argument(
         "--offset",
@@ -159,62 +217,6 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--dt", type=number(0, strict=True, unit="s"), default=0.002, help="s")
     demo.add_argument("--duration", type=number(0, unit="s"), default=4.0, help="s")
     demo.set_defaults(func=_demo)
-
-    from .experiments.compare_cli import add_arguments as add_compare
-
-    cmp_ = sub.add_parser(
-        "compare", help="pseudoinverse vs DLS vs QP at the workspace edge (plots, metrics)"
-    )
-    add_compare(cmp_)
-    cmp_.set_defaults(func=_lazy(".experiments.compare_cli"))
-
-    from .experiments.bench import add_arguments as add_bench
-
-    bench = sub.add_parser(
-        "bench",
-        help="per-tick time of qpik vs mink, per backend; 'bench ik': whole IK vs its peers",
-    )
-    add_bench(bench)
-    bench.set_defaults(func=_lazy(".experiments.bench"))
-    # `qpik bench ik [options]`; without it, `qpik bench [options]` is the tick bench.
-    from .experiments.bench_ik import add_arguments as add_bench_ik
-
-    bench_sub = bench.add_subparsers(dest="bench_command", metavar="{ik,scale}")
-    bench_ik = bench_sub.add_parser(
-        "ik", help="whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM"
-    )
-    add_bench_ik(bench_ik)
-    bench_ik.set_defaults(func=_lazy(".experiments.bench_ik"))
-    from .experiments.bench_scale import add_arguments as add_bench_scale
-
-    bench_scale = bench_sub.add_parser(
-        "scale", help="lockstep ticks, batch IK and reachability maps vs one at a time"
-    )
-    add_bench_scale(bench_scale)
-    bench_scale.set_defaults(func=_lazy(".experiments.bench_scale"))
-
-    from .reachability.cli import add_arguments as add_reachability
-
-    reach = sub.add_parser(
-        "reachability", help="a reachability map of a scene's tool (local cores or Ray)"
-    )
-    add_reachability(reach)
-    reach.set_defaults(func=_lazy(".reachability.cli"))
-
-    from .web.cli import add_arguments as add_teleop
-
-    teleop = sub.add_parser("teleop", help="drag a target in the browser, the arm follows")
-    add_teleop(teleop)
-    teleop.set_defaults(func=_lazy(".web.cli"))
-
-    from .experiments.soak_cli import add_arguments as add_soak
-
-    soak = sub.add_parser(
-        "soak", help="long seeded runs checking every limit, answer and exception"
-    )
-    add_soak(soak)
-    soak.set_defaults(func=_lazy(".experiments.soak_cli"))
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -222,28 +222,39 @@ def solve_ik(
         InvalidValueError, InvalidFrameError, UnknownNameError: bad input (the message
             names it); never for a target that cannot be reached.
     """
-    if isinstance(model_or_configuration, Configuration):
-        model, start = model_or_configuration.model, model_or_configuration.q.copy()
-    elif isinstance(model_or_configuration, mujoco.MjModel):
-        model, start = model_or_configuration, None
-    else:
-        raise InvalidValueError(
-            f"solve_ik needs a mujoco.MjModel or a qpik.Configuration, got "
-            f"{model_or_configuration!r}"
-        )
-    tol_p = check_scalar(position_tolerance, "position_tolerance", strict=True)
-    tol_r = check_scalar(orientation_tolerance, "orientation_tolerance", strict=True)
-    max_iterations = _count(max_iterations, "max_iterations", 1)
-    restarts = _count(restarts, "restarts", 0)
-    seed = _count(seed, "seed", 0)
+    model, current = _model_and_start(model_or_configuration)
+    tolerances = (
+        check_scalar(position_tolerance, "position_tolerance", strict=True),
+        check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
+    )
+    budget = (
+        _count(max_iterations, "max_iterations", 1),
+        _count(restarts, "restarts", 0),
+        _count(seed, "seed", 0),
+        _count(candidates, "candidates", 1),
+    )
     if not isinstance(check_collisions, bool):
         raise InvalidValueError(f"check_collisions must be True or False, got {check_collisions!r}")
     T, position_only = _target_pose(target)
     ws = _workspace(model)
     task, iteration = ws.iteration(frame_name, frame_type, T, position_only)
-    candidates = _count(candidates, "candidates", 1)
-    start, reference = _start(model, q0, posture, start, ws.ranges)
-    search = _Search(iteration, task, position_only, (tol_p, tol_r), check_collisions)
+    start, reference = _start(model, q0, posture, current, ws.ranges)
+    search = _Search(iteration, task, position_only, tolerances, check_collisions)
+    return _attempts(search, ws, start, reference, *budget)
+
+
+def _model_and_start(obj: object) -> tuple[mujoco.MjModel, np.ndarray | None]:
+    """``(model, its configuration's q or None)`` of solve_ik's first argument."""
+    if isinstance(obj, Configuration):
+        return obj.model, obj.q.copy()
+    if isinstance(obj, mujoco.MjModel):
+        return obj, None
+    raise InvalidValueError(f"solve_ik needs a mujoco.MjModel or a qpik.Configuration, got {obj!r}")
+
+
+def _attempts(search, ws, start, reference, max_iterations, restarts, seed, candidates):
+    """The first attempt from ``start``, then restarts until ``candidates`` successes
+    or the budget runs out (module docstring, "Termination rule", "Which solution")."""
     best: IKResult | None = None
     found: list[IKResult] = []
     for attempt in range(restarts + 1):
