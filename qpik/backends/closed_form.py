@@ -65,7 +65,8 @@ def dls_from_svd(
 
 def dls_normal(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` (λ² > 0): DLS from the rows × rows system."""
-    G = _dsyrk(1.0, A, beta=1.0, c=_scaled_identity(A.shape[0], lam2))  # upper triangle
+    # dsyrk(alpha, a, beta, c), positional (f2py parses them faster): the upper triangle.
+    G = _dsyrk(1.0, A, 1.0, _scaled_identity(A.shape[0], lam2))
     return np.dot(_spd_solve(G, b), A)
 
 

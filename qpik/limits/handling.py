@@ -25,6 +25,11 @@ import numpy as np
 
 from .base import Box, Limit
 
+try:  # the clip ufunc itself: one C call (np.clip's Python wrapper costs more than the work)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # numpy 1.x
+    from numpy.core.umath import clip as _clip
+
 _by_kind = attrgetter("kind")
 
 
@@ -48,9 +53,10 @@ def intersect(boxes: Sequence[Box], lower: np.ndarray, upper: np.ndarray) -> Non
         return
     src_lo, src_hi = boxes[0].lower, boxes[0].upper
     for box in boxes[1:]:
-        # Into lower/upper directly; safe when src_* are lower/upper themselves.
-        np.maximum(np.minimum(box.upper, src_hi, out=upper), src_lo, out=upper)
-        np.minimum(np.maximum(box.lower, src_lo, out=lower), upper, out=lower)
+        # Into lower/upper directly (elementwise, so safe when src_* are lower/upper
+        # themselves); clip(a, l, u) = min(max(a, l), u), and l <= u holds throughout.
+        _clip(box.upper, src_lo, src_hi, out=upper)
+        _clip(box.lower, src_lo, upper, out=lower)
         src_lo, src_hi = lower, upper
     if src_lo is not lower:  # a single box
         np.copyto(lower, src_lo)

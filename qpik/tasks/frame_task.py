@@ -241,7 +241,8 @@ class FrameTask(Task):
             ex, ey, ez = _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
             self._Jr_inv_flat[:] = _so3.right_jacobian_inv_entries(ex, ey, ez)
             Jr_inv = self._Jr_inv
-            np.matmul(Jr_inv, self._jacr_raw, out=self._jac[3:] if jacr is None else jacr)
+            # J_r⁻¹ J_ω by MuJoCo's mju_mulMatMat: one thin call, cheaper than np.matmul.
+            mujoco.mju_mulMatMat(self._jac[3:] if jacr is None else jacr, Jr_inv, self._jacr_raw)
             if self._has_omega:  # J_l⁻¹(e) = J_r⁻¹(e)ᵀ
                 wx, wy, wz = (Jr_inv.T @ self._velocity[3:]).tolist()
                 v[:] = (vx, vy, vz, wx + K * ex, wy + K * ey, wz + K * ez)
