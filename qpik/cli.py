@@ -168,8 +168,14 @@ BENCH_COMMANDS = (
         ".experiments.bench_scale",
         "lockstep ticks, batch IK and reachability maps vs one at a time",
     ),
+    (
+        "servo",
+        ".experiments.bench_servo",
+        "a physics step under the joint servo vs a bare mj_step loop",
+    ),
 )
-"""``qpik bench ik|scale [options]``; without one, ``qpik bench [options]`` is the tick bench."""
+"""``qpik bench ik|scale|servo [options]``; without one, ``qpik bench [options]`` is the
+tick bench."""
 
 
 def build_parser() -> argparse.ArgumentParser:

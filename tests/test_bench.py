@@ -143,3 +143,14 @@ def test_check_fails_on_any_limit_violation(kind):
     assert len(failures) == 1 and "qpik: limit exceeded" in failures[0]
     sides, ref = fake_sides(kind, v_scale=1.0)
     assert bench._case_row("ur5e", "daqp", sides, ref)[1] == []
+
+
+def test_bench_servo_reports_both_costs_and_the_ratio(capsys):
+    assert cli.main(["bench", "servo", "--ticks", "30"]) == 0
+    out = capsys.readouterr().out
+    for scene in ("ur5e", "panda"):
+        row = next(line for line in out.splitlines() if line.startswith(scene))
+        servo_us, bare_us, ratio = (float(x) for x in row.split()[1:])
+        assert servo_us > 0 and bare_us > 0
+        assert ratio == pytest.approx(servo_us / bare_us, abs=0.01)
+        assert f"a bare mj_step on {scene}:" in out

@@ -259,8 +259,8 @@ def run_environment(dists: Sequence[str]) -> str:
             return "?"
 
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    parts = [f"{d} {version(d)}" for d in dists] + [f"mujoco {mujoco.__version__}"]
     return (
-        ", ".join(f"{d} {version(d)}" for d in dists)
-        + f", mujoco {mujoco.__version__}, {platform.python_implementation()} "
+        ", ".join(parts) + f", {platform.python_implementation()} "
         f"{platform.python_version()}, {platform.machine()} x{cpus}"
     )

@@ -161,7 +161,8 @@ class PhysicsPlant(Plant):
         qdot_d = np.zeros(nv) if qdot_d is None else _checked(qdot_d, nv, "qdot_d")
         saturated = self._run(q_d, qdot_d, n)
         self.q_d, self.qdot_d = q_d, qdot_d
-        configuration.update(self.data.qpos)
+        configuration.data.qpos[:] = self.data.qpos  # finite: _run checked it
+        configuration.update()  # FK, without checking q again
         if not tick:
             return None
         out = self._tick(saturated, configuration)
