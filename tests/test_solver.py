@@ -88,6 +88,64 @@ def test_damped_is_dls(name, lam, models):
         np.testing.assert_allclose(sol2.qdot, dls, atol=1e-8)
 
 
+def _with_singular_values(rng, m, n, smallest):
+    """A random m×n matrix whose smallest singular value is ``smallest`` × the largest."""
+    U, _, Vt = np.linalg.svd(rng.normal(size=(m, n)), full_matrices=False)
+    s = np.geomspace(1.0, smallest, min(m, n))
+    return (U * s) @ Vt
+
+
+@pytest.mark.parametrize("shape", [(6, 6), (6, 7), (3, 6), (9, 7), (2, 2)])
+def test_tiny_damping_by_cholesky_equals_the_svd_or_declines(shape):
+    from qpik.backends import closed_form
+
+    rng = np.random.default_rng(14)
+    for smallest in (1.0, 0.3, 1e-2, 1e-3, 1e-5, 1e-8):
+        for _ in range(10):
+            A, b = _with_singular_values(rng, *shape, smallest), rng.normal(size=shape[0])
+            for lam2 in (0.0, 1e-12, 1e-10):
+                x = closed_form.dls_tiny(A, b, lam2)
+                ref = closed_form.dls_from_svd(*closed_form.svd(A), b, lam2)
+                if smallest >= 1e-2:  # well conditioned: always by Cholesky
+                    assert x is not None
+                if smallest <= 1e-5:  # near a singularity: always the SVD's
+                    assert x is None
+                if x is not None:
+                    np.testing.assert_allclose(x, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    for bad in (np.zeros(shape), np.full(shape, np.nan)):
+        assert closed_form.dls_tiny(bad, np.ones(shape[0]), 0.0) is None
+
+
+def test_tiny_damping_ticks_skip_the_svd_away_from_singularities(models, monkeypatch):
+    from qpik.backends import closed_form
+
+    calls = []
+    real = closed_form.svd
+    monkeypatch.setattr(closed_form, "svd", lambda A: calls.append(1) or real(A))
+    model = models["ur5e"]
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"], model=model)
+    T = cfg.get_transform_frame_to_world(SITE["ur5e"], "site").as_matrix()
+    T[:3, 3] += [0.02, -0.01, 0.03]
+    task.set_target(T)
+    J = task.compute_jacobian(cfg)
+    v = task.gain * task.compute_error(cfg)
+    for lam in (0.0, 1e-6):  # λ² = 0 and mink's default 1e-12
+        sol = qpik.Solver([task], damping=lam).solve(cfg, 0.01)
+        dls = J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(6), v)
+        np.testing.assert_allclose(sol.qdot, dls, atol=1e-9, rtol=0)
+    assert not calls
+    # At a wrist singularity (joints 4-6 aligned: wrist 2 at 0) the SVD takes over.
+    q = model.key_qpos[model.key("home").id].copy()
+    q[4] = 0.0
+    cfg.update(q)
+    sol = qpik.Solver([task], damping=0.0).solve(cfg, 0.01)
+    assert calls and np.all(np.isfinite(sol.qdot))
+    J = task.compute_jacobian(cfg)
+    pinv = np.linalg.pinv(J) @ (task.gain * task.compute_error(cfg))
+    np.testing.assert_allclose(sol.qdot, pinv, atol=1e-6)
+
+
 def test_damping_task_vector_matches_weighted_formula(models):
     rng = np.random.default_rng(12)
     cfg, task, J, v = setup("panda", models, rng)

@@ -13,7 +13,8 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
 - :math:`D = \lambda^2 I`, λ > 0, without an SVD at hand: the same DLS solution from
   the smaller of the two normal systems, :math:`A^T(AA^T+\lambda^2 I)^{-1}b` or
   :math:`(A^TA+\lambda^2 I)^{-1}A^Tb`, formed by BLAS ``dsyrk`` and solved by Cholesky
-  (LAPACK ``dposv``).
+  (LAPACK ``dposv``). For λ² ≤ 1e-10, λ = 0 included, only when the normal system is
+  well conditioned (:func:`dls_tiny`); near a singularity, the SVD.
 - general diagonal :math:`D \ge 0`: minimum-norm solution of
   :math:`\min \|[A; D^{1/2}]\dot q - [b; 0]\|`.
 - with equality rows :math:`E \dot q = f` (constraint tasks): the KKT system
@@ -32,6 +33,7 @@ import math
 
 import numpy as np
 from scipy.linalg.blas import dsyrk as _dsyrk
+from scipy.linalg.lapack import dpocon as _dpocon
 from scipy.linalg.lapack import dposv as _dposv
 
 from ..problem import Problem
@@ -77,6 +79,48 @@ def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     return _spd_solve(G, np.dot(b, A))
 
 
+TINY_DAMPING = 1e-10
+"""λ² at or below which the normal system alone is not trusted (:func:`dls_tiny`)."""
+TINY_RCOND = 1e-6
+"""Smallest estimated reciprocal condition number of the normal system whose Cholesky
+answer :func:`dls_tiny` keeps: its relative error is then ≲ n·ε/rcond ≈ 1e-9."""
+
+
+def dls_tiny(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray | None:
+    r"""The DLS answer for :math:`0 \le \lambda^2 \le` :data:`TINY_DAMPING` (the
+    pseudoinverse at 0) from the smaller normal system by Cholesky — when that system
+    is well conditioned; else None (then the SVD, which near a singularity is the
+    accurate way).
+
+    The normal system :math:`G = AA^T + \lambda^2 I` (or :math:`A^TA + \lambda^2 I`)
+    squares the condition number of :math:`A`, and a tiny λ no longer bounds it, so the
+    answer is kept only when LAPACK's estimate (``dpocon``, from the Cholesky factor)
+    says :math:`\mathrm{rcond}(G) \ge` :data:`TINY_RCOND` — :math:`\sigma_{\min}(A) /
+    \sigma_{\max}(A) \gtrsim 10^{-3}`. Then no singular value is anywhere near
+    ``numpy.linalg.pinv``'s cutoff (:math:`\sim 10^{-15}\sigma_{\max}`), so at λ = 0 the
+    answer is :math:`A^+ b` as the SVD path gives it. ``‖G‖₁`` is bounded by
+    :math:`n \max_i G_{ii}` (G is positive semidefinite), which can only lower the
+    estimate: the test errs towards the SVD.
+    """
+    m, n = A.shape
+    if m <= n:
+        G = _dsyrk(1.0, A, 1.0, _scaled_identity(m, lam2))  # upper triangle
+        r = b
+    else:
+        G = _dsyrk(1.0, A, 1.0, _scaled_identity(n, lam2), 1)
+        r = np.dot(b, A)
+    anorm = len(G) * max(G.diagonal().tolist())
+    if not anorm > 0.0:  # A = 0 (or NaN): the SVD path says what that gives
+        return None
+    factor, x, info = _dposv(G, r)
+    if info != 0:
+        return None
+    rcond, info = _dpocon(factor, anorm)
+    if info != 0 or not rcond >= TINY_RCOND:
+        return None
+    return np.dot(x, A) if m <= n else x
+
+
 @functools.lru_cache(maxsize=16)
 def _scaled_identity(n: int, lam2: float) -> np.ndarray:
     """λ² I (read-only; BLAS ``dsyrk`` copies it): cached, as λ is mostly constant."""
@@ -114,7 +158,11 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
     if uniform:
         if m == 0:
             return np.zeros(n)
-        if factors is not None or lam2 <= 1e-10:
+        if factors is None and lam2 <= TINY_DAMPING:
+            x = dls_tiny(A, b, lam2)
+            if x is not None:
+                return x
+        if factors is not None or lam2 <= TINY_DAMPING:
             U, s, Vt = factors if factors is not None else svd(A)
             return dls_from_svd(U, s, Vt, b, lam2)
         return dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)

@@ -6,6 +6,8 @@ time path measured in the same run.
   pose task + ConfigurationLimit + VelocityLimit, λ = 0.01: one
   :class:`~qpik.batch.BatchSolver` call against N ``Solver.solve`` calls, µs per
   robot-tick (medians over ``--repeats``).
+- **Tiny damping**: the closed form of N UR5e tick problems at λ² = 1e-12 and 1e-4, and
+  the SVD on the same problems (what λ² ≤ 1e-10 cost before the checked Cholesky).
 - **Batch IK**: the IK bench's random reachable poses from random starts
   (:func:`qpik.experiments.bench_ik.poses`): :func:`qpik.solve_ik_batch` on all of them
   against a loop of :func:`qpik.solve_ik` and a loop of TRAC-IK (when ``pytracik`` is
@@ -30,10 +32,12 @@ import mink
 import numpy as np
 
 from .. import scenes
+from ..backends.closed_form import dls_from_svd, solve_unconstrained, svd
 from ..batch import BatchSolver, solve_ik_batch
 from ..configuration import Configuration
 from ..ik import solve_ik
 from ..limits import ConfigurationLimit, VelocityLimit
+from ..problem import build_problem
 from ..reachability import engines, job
 from ..sampling import random_configuration, random_quaternion
 from ..solver import Solver
@@ -58,6 +62,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     print(f"qpik bench scale: {run_environment(['ray', 'pytracik'])}")
     lockstep(args.robots, args.repeats)
+    tiny_damping(args.robots, args.repeats)
     failures = []
     for scene in ("ur5e", "panda"):
         failures += batch_ik(scene, args.poses)
@@ -96,6 +101,42 @@ def lockstep(n: int, repeats: int) -> None:
         f"lockstep, ur5e, N={n}: BatchSolver {b:.1f} µs per robot-tick, Solver.solve "
         f"{s:.1f} µs: {s / b:.1f}x; target <= {LOCKSTEP_TARGET_US:g} µs and >= 5x: "
         f"{'met' if b <= LOCKSTEP_TARGET_US and s / b >= 5 else 'not met'}"
+    )
+
+
+def tiny_damping(n: int, repeats: int) -> None:
+    """Print the tiny-damping line: the closed form of N UR5e tick problems (random
+    configurations, targets near the tool) at λ² = 1e-12 (mink's default) against
+    λ² = 1e-4, and the SVD path on the same problems — what λ² ≤ 1e-10 cost before
+    (issue "scale", in passing)."""
+    model = scenes.load("ur5e")
+    site = scenes.facts("ur5e").tool_frame
+    task = FrameTask(site, gain=2.0, model=model)
+    rng = np.random.default_rng(1)
+    problems = {1e-12: [], 1e-4: []}
+    for _ in range(n):
+        cfg = Configuration(model, random_configuration(model, rng, shrink=0.8))
+        task.set_target(_near(model, site, cfg.q, rng))
+        for lam2, kept in problems.items():
+            kept.append(build_problem(cfg, [task], float(np.sqrt(lam2)), [], 0.002))
+    us = {}
+    for lam2, kept in problems.items():
+        runs = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for P in kept:
+                solve_unconstrained(P)
+            runs.append(time.perf_counter() - t0)
+        us[lam2] = 1e6 * np.median(runs) / n
+    t0 = time.perf_counter()
+    for P in problems[1e-12]:
+        dls_from_svd(*svd(P.A), P.b, 1e-12)
+    svd_us = 1e6 * (time.perf_counter() - t0) / n
+    print(
+        f"tiny damping, ur5e, {n} tick problems: closed form at λ² = 1e-12 "
+        f"{us[1e-12]:.1f} µs, at λ² = 1e-4 {us[1e-4]:.1f} µs "
+        f"({us[1e-12] / us[1e-4]:.2f}x); by the SVD {svd_us:.1f} µs "
+        f"({svd_us / us[1e-4]:.2f}x)"
     )
 
 
