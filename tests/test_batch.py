@@ -77,6 +77,26 @@ def test_every_member_equals_a_separate_solver(models, scene, position_only, pos
         }
 
 
+def test_tiny_damping_members_equal_the_solver_near_singularities(models):
+    model = models["ur5e"]
+    task = qpik.FrameTask(SITE["ur5e"], gain=2.0, model=model)
+    home = qpik.Configuration.from_keyframe(model, "home")
+    task.set_target(home.get_transform_frame_to_world(SITE["ur5e"], "site").as_matrix())
+    rng = np.random.default_rng(6)
+    Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(30)])
+    Q[::3, 4] = rng.normal(scale=1e-3, size=10)  # wrist 2 near 0: the wrist singularity
+    Q[1::6, 4] = rng.normal(scale=1e-6, size=5)  # ... and at it: κ(A) ~ 1e6
+    for lam in (1e-7, 1e-6):  # λ² = 1e-14, 1e-12 (mink's default): the tiny-damping path
+        batch = BatchSolver(model, [task], [], damping=lam).solve(Q, 0.002)
+        solver = qpik.Solver([task], damping=lam)
+        for i, q in enumerate(Q):
+            qdot = solver.solve(qpik.Configuration(model, q), 0.002).qdot
+            # At the singularity the answer moves by ~κ² · 1e-16 with the rows' rounding
+            # (the two compute them apart); the normal equations missed by 1e-4 there.
+            rtol = 1e-9 if abs(q[4]) > 1e-5 else 1e-6
+            np.testing.assert_allclose(batch.qdot[i], qdot, rtol=0, atol=rtol * np.abs(qdot).max())
+
+
 def test_rows_equal_the_tasks_rows_near_and_far_from_the_target(models):
     """The vectorised frame rows (rotation error, J_r⁻¹) equal FrameTask's, at angles
     from 0 to near π."""

@@ -11,7 +11,9 @@ normal equations,
 
     (A_i^T A_i + \lambda^2 I)\,\dot q_i = A_i^T b_i \qquad \text{for every member } i
 
-(NumPy's batched solve), and then the limits as ``Solver`` meets them: ``"clip"`` and
+(NumPy's batched solve; for λ² ≤ 1e-10, where that system's condition number
+σ_max²/λ² is not bounded near a singularity, the members' SVDs, as the closed form
+does), and then the limits as ``Solver`` meets them: ``"clip"`` and
 ``"scale"`` (:func:`~qpik.limits.handling.clip` / :func:`~qpik.limits.handling.scale`
 per member, vectorised), or ``"qp"``: the closed form where it is inside the box, and
 for the members where it is not the box QP's answer — by the batched, KKT-certified
@@ -36,6 +38,7 @@ import numpy as np
 from .. import backends
 from ..backends.base import ResultStatus
 from ..backends.chain import BackendChain
+from ..backends.closed_form import TINY_DAMPING
 from ..damping import ConstantDamping
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..ik_iteration import has_scalar_joints
@@ -167,7 +170,10 @@ class BatchSolver:
         H = np.matmul(A.transpose(0, 2, 1), A)
         H[:, np.arange(nv), np.arange(nv)] += self.damping**2
         g = np.einsum("nki,nk->ni", A, b)
-        x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
+        if self.damping**2 > TINY_DAMPING:
+            x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
+        else:  # the normal system's κ is σ_max²/λ² near a singularity: as Solver, the SVD
+            x = _dls_by_svd(A, b, self.damping**2)
         lower, upper = boxes.box(self.limits, Q, dt, nv)
         qdot, status, qp = self._meet_box(x, lower, upper, A, b, (H, g))
         rows = [r for r, t in zip(self._last_rows, self.tasks) if isinstance(t, FrameTask)]
@@ -243,6 +249,14 @@ class BatchSolver:
         if answer.status is ResultStatus.INACCURATE:
             return answer.x, Status.INACCURATE
         return answer.x, Status.OPTIMAL
+
+
+def _dls_by_svd(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
+    r""":math:`V\,\mathrm{diag}(\sigma/(\sigma^2+\lambda^2))\,U^T b` of every member
+    (λ² > 0): the closed form's answer where the normal system is ill conditioned."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    gain = s / (s * s + lam2)
+    return np.einsum("nji,nj->ni", Vt, gain * np.einsum("nki,nk->ni", U, b))
 
 
 def _scaled(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
