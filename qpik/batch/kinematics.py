@@ -3,8 +3,9 @@
 Per member, on one scratch ``MjData``: ``qpos`` set, ``mj_kinematics`` + ``mj_comPos``
 (what mink's ``Configuration.update`` runs), the frame's Jacobians (``mj_jacSite`` /
 ``mj_jacBody`` / ``mj_jacGeom``) written straight into the stacked array, and the
-frame's orientation as a unit quaternion (``mju_mat2Quat``). Everything after this is
-array arithmetic over all members at once (:mod:`qpik.batch.rows`).
+frame's rotation matrix, turned into unit quaternions for all members at once
+(:func:`~qpik.batch.rows.quaternions`, ``mju_mat2Quat``'s result). Everything after
+this is array arithmetic over all members at once (:mod:`qpik.batch.rows`).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import mujoco
 import numpy as np
 
 from ..configuration import frame_id
+from .rows import quaternions
 
 _JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
 _POS = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
@@ -43,14 +45,14 @@ class FrameKinematics:
         world-aligned Jacobian, translational rows first."""
         m, d, fid, jac = self.model, self._data, self._id, self._jac
         n = len(Q)
-        p, quat, J = np.empty((n, 3)), np.empty((n, 4)), np.empty((n, 6, m.nv))
-        kinematics, com, to_quat = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mju_mat2Quat
+        pose, J = np.empty((n, 12)), np.empty((n, 6, m.nv))  # per member: p, then R's rows
+        kinematics, com = mujoco.mj_kinematics, mujoco.mj_comPos
         qpos, pos, mat = d.qpos, self._pos, self._mat
-        for q, Jp, Jr, pi, qi in zip(Q, J[:, :3], J[:, 3:], p, quat):
+        for q, Jp, Jr, row in zip(Q, J[:, :3], J[:, 3:], pose):
             qpos[:] = q
             kinematics(m, d)
             com(m, d)
             jac(m, d, Jp, Jr, fid)
-            pi[:] = pos
-            to_quat(qi, mat)
-        return p, quat, J
+            row[:3] = pos
+            row[3:] = mat
+        return pose[:, :3], quaternions(pose[:, 3:]), J

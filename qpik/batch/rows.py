@@ -24,6 +24,33 @@ from ..pose import ROTATION_TOL
 from ..tasks import FrameTask, PostureTask
 
 
+def quaternions(R: np.ndarray) -> np.ndarray:
+    r"""Unit quaternions (N × 4, w x y z) of the rotation matrices ``R`` (N × 9 row-major,
+    or N × 3 × 3): MuJoCo's ``mju_mat2Quat`` over all members at once (up to the sign,
+    which :func:`rotation_error` does not see). Shepperd's method: per member the
+    largest of :math:`1 + r_{00} + r_{11} + r_{22}` and :math:`1 + 2r_{ii} - \mathrm{tr}`
+    is :math:`4 q_k^2` for the component it names, and the others follow from sums and
+    differences of the off-diagonal entries divided by :math:`4 q_k`."""
+    r = np.asarray(R, dtype=float).reshape(-1, 9).T
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = r
+    trace = m00 + m11 + m22
+    squares = np.stack([1.0 + trace, 1.0 + 2.0 * m00 - trace, 1.0 + 2.0 * m11 - trace,
+                        1.0 + 2.0 * m22 - trace])  # fmt: skip
+    k = np.argmax(squares, axis=0)
+    big = 0.5 * np.sqrt(np.take_along_axis(squares, k[None], 0)[0])  # q_k, the largest
+    f = 0.25 / big
+    a, b, c = m21 - m12, m02 - m20, m10 - m01  # 4 w (x, y, z)
+    d, e, g = m01 + m10, m02 + m20, m12 + m21  # 4 (xy, xz, yz)
+    by_k = np.stack([
+        np.stack([big, a * f, b * f, c * f]),
+        np.stack([a * f, big, d * f, e * f]),
+        np.stack([b * f, d * f, big, g * f]),
+        np.stack([c * f, e * f, g * f, big]),
+    ])  # fmt: skip
+    n = len(k)
+    return by_k[k, :, np.arange(n)]
+
+
 def rotation_error(quat_d: np.ndarray, quat: np.ndarray) -> np.ndarray:
     r""":math:`\log(R_d R^T)` (N × 3, rad) from the target quaternion ``quat_d`` (4, or
     N × 4 per member) and the members' ``quat`` (N × 4), both (w, x, y, z)."""
@@ -116,15 +143,18 @@ def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bad |= np.any(T[:, 3] != [0.0, 0.0, 0.0, 1.0], axis=1)
     with np.errstate(invalid="ignore"):
         off = np.abs(np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)).max(axis=(1, 2))
-        bad |= ~(off <= ROTATION_TOL) | ~(np.linalg.det(R) > 0.0)
+        bad |= ~(off <= ROTATION_TOL) | ~(_det(R) > 0.0)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InvalidValueError(
             f"targets[{i}] must be a pose (finite, bottom row [0, 0, 0, 1], a rotation), "
             f"got {T[i].tolist()}"
         )
-    quat = np.empty((len(T), 4))
-    flat = np.ascontiguousarray(R).reshape(len(T), 9)
-    for qi, Ri in zip(quat, flat):
-        mujoco.mju_mat2Quat(qi, Ri)
-    return np.ascontiguousarray(T[:, :3, 3]), quat
+    return np.ascontiguousarray(T[:, :3, 3]), quaternions(R)
+
+
+def _det(R: np.ndarray) -> np.ndarray:
+    """Determinants of N 3 × 3 matrices by the cofactor expansion along the first row
+    (cheaper than ``numpy.linalg.det``'s batched LU at this size)."""
+    (a, b, c), (d, e, f), (g, h, i) = R.transpose(1, 2, 0)
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
