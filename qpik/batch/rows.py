@@ -16,7 +16,6 @@ to them by ``tests/test_batch.py``), written over a leading member axis:
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 
 from ..exceptions import InvalidValueError
