@@ -35,7 +35,12 @@ def test_soak_qp(scene, backend, scenario):
     assert report.qp_ticks > TICKS // 2
     # ... every answer within its backend's tolerance, checked again independently.
     assert report.worst_kkt <= (1e-8 if backend in EXACT else 1e-6)
-    assert report.verified >= report.qp_ticks // soak.VERIFY_EVERY - 1
+    # (The cold reference fails on a few degenerate QPs: λ = 0 at the stretched Panda
+    # left 2 of 500 unverified; they are counted, and must stay rare.)
+    samples = report.qp_ticks // soak.VERIFY_EVERY
+    unverified = report.counts.get("unverified", 0)
+    assert report.verified + unverified >= samples - 1
+    assert unverified <= max(1, samples // 100)
     if scenario == "stretch":  # out of reach, no damping: ranges bind, accel yields
         assert report.range_ticks > 0 and report.yields > 0
         if backend == "quadprog" and scene == "panda":  # singular H: daqp rescues

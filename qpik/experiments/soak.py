@@ -242,7 +242,8 @@ def _verify(report: Report, ctrl: Controller, sol: Solution, reference: Backend)
     P = ctrl.solver.problem.copy()
     reference.reset()
     x = reference.solve(P, np.zeros(P.nv)).x
-    if x is None:
+    if x is None:  # the reference itself failed (a cold start on a degenerate QP): counted
+        report.counts["unverified"] = report.counts.get("unverified", 0) + 1
         return
     x = np.clip(x, P.lower, P.upper)
     f_opt = P.objective(x)
