@@ -38,17 +38,19 @@ class FrameKinematics:
         self._jac = _JAC[frame_type]
         self._pos = getattr(self._data, _POS[frame_type])[self._id]
         self._mat = getattr(self._data, _MAT[frame_type])[self._id]
+        self._pose, self._J, self._views = np.empty((0, 12)), np.empty((0, 6, model.nv)), []
 
     def compute(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(p (N, 3) m, quat (N, 4) w x y z, J (N, 6, nv))`` at the configurations
         ``Q`` (N × nq): the frame's world position, orientation, and MuJoCo's
-        world-aligned Jacobian, translational rows first."""
+        world-aligned Jacobian, translational rows first. ``p`` and ``J`` are views on
+        this object's buffers, overwritten by the next call (use or copy them first)."""
         m, d, fid, jac = self.model, self._data, self._id, self._jac
         n = len(Q)
-        pose, J = np.empty((n, 12)), np.empty((n, 6, m.nv))  # per member: p, then R's rows
+        pose, J, views = self._buffers(n)  # per member: p, then R's rows; J
         kinematics, com = mujoco.mj_kinematics, mujoco.mj_comPos
         qpos, pos, mat = d.qpos, self._pos, self._mat
-        for q, Jp, Jr, row in zip(Q, J[:, :3], J[:, 3:], pose):
+        for q, (Jp, Jr, row) in zip(Q, views):
             qpos[:] = q
             kinematics(m, d)
             com(m, d)
@@ -56,3 +58,12 @@ class FrameKinematics:
             row[:3] = pos
             row[3:] = mat
         return pose[:, :3], quaternions(pose[:, 3:]), J
+
+    def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray, list]:
+        """The first ``n`` members' pose rows and Jacobians, and every member's views on
+        them (made once for the largest ``n`` seen: a view costs as much as a MuJoCo
+        call's share of the loop)."""
+        if n > len(self._pose):
+            self._pose, self._J = np.empty((n, 12)), np.empty((n, 6, self.model.nv))
+            self._views = [(J[:3], J[3:], row) for J, row in zip(self._J, self._pose)]
+        return self._pose[:n], self._J[:n], self._views

@@ -213,6 +213,8 @@ class BatchSolver:
             for t in self.tasks
         ]
         self._last_rows = [p[0] for p in parts]
+        if len(parts) == 1:  # one task: its rows are the problem's (no copy)
+            return parts[0]
         return np.concatenate(self._last_rows, axis=1), np.concatenate(
             [p[1] for p in parts], axis=1
         )
