@@ -10,8 +10,12 @@ fast path for arms of hinges and slides):
 .. math::
 
     q_{k+1} = q_k \oplus \Delta q_k, \qquad
-    \Delta q_k = \arg\min \tfrac12 \|W (J \Delta q - e(q_k))\|^2 + \tfrac12 \lambda_k^2
-    \|\Delta q\|^2 \quad \text{s.t. } q_k \oplus \Delta q_k \text{ inside the ranges}.
+    \Delta q_k = \mathrm{clip}_{\text{box}}\Big(\arg\min \tfrac12 \|W (J \Delta q -
+    e(q_k))\|^2 + \tfrac12 \lambda_k^2 \|\Delta q\|^2\Big),
+
+the damped least-squares step clipped joint by joint into the ConfigurationLimit's box
+(the Solver's ``limit_mode="clip"``; cheaper than the box QP's exact step and, measured,
+faster to a solution: :mod:`qpik.ik_iteration`).
 
 The damping adapts to the error, Levenberg–Marquardt style (as in Chan & Lawrence's
 and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_k)\|^2 + \lambda_0^2`

@@ -1,27 +1,31 @@
-r"""One iteration of batch IK (:func:`qpik.solve_ik`): the damped, range-bounded
-Gauss–Newton step of a :class:`~qpik.FrameTask` with gain 1 and step :math:`\Delta t = 1`.
+r"""One iteration of batch IK (:func:`qpik.solve_ik`): the damped Gauss–Newton step of a
+:class:`~qpik.FrameTask` with gain 1 and step :math:`\Delta t = 1`, clipped into the
+ranges.
 
 At the iterate :math:`q_k`, with the task rows :math:`J` and :math:`b = W e(q_k)` (gain 1,
 a resting target: the weighted error):
 
 .. math::
 
-    \Delta q_k = \arg\min \tfrac12 \|J \Delta q - b\|^2 + \tfrac12 \lambda^2 \|\Delta q\|^2
-    \quad\text{s.t.}\quad g\,(q_{\min} - q_k) \le \Delta q \le g\,(q_{\max} - q_k),
+    \Delta q_k = \mathrm{clip}\big((J^T J + \lambda^2 I)^{-1} J^T b,\;
+    g\,(q_{\min} - q_k),\; g\,(q_{\max} - q_k)\big),
     \qquad q_{k+1} = q_k \oplus \Delta q_k,
 
-the :class:`~qpik.ConfigurationLimit`'s box with gain :math:`g` = ``RANGE_GAIN``. Two
+the damped least-squares step clipped joint by joint into the
+:class:`~qpik.ConfigurationLimit`'s box with gain :math:`g` = ``RANGE_GAIN`` — the
+Solver's ``limit_mode="clip"``. (The exact box QP's step was tried: on 900 random
+reachable poses per arm it took fewer iterations, but each cost about twice as much on
+the Panda, whose ranges bind on most steps; the clipped step's median solve was 10–32%
+and its 95th percentile 10–30% lower, every pose solved either way.) Two
 implementations of the same step, held equal by a test:
 
 - :class:`SolverIteration`, the plain one: qpik's :class:`~qpik.Solver` (FrameTask +
-  ConfigurationLimit, the damping set per iteration), any joint types;
+  ConfigurationLimit, ``limit_mode="clip"``, the damping set per iteration), any joint
+  types;
 - :class:`FastIteration`, the fast path for models whose joints are all hinges and
   slides (``q`` a plain vector, :math:`\oplus` = +): the same :class:`~qpik.FrameTask`
-  rows written into one :class:`~qpik.problem.Problem`, the closed form when it is
-  inside the box, else the box QP's answer (the clamped closed form when its KKT
-  conditions hold, else the checked DAQP backend,
-  :class:`~qpik.backends.chain.BackendChain`), and MuJoCo's kinematics called directly
-  — no per-tick layers.
+  rows written into one :class:`~qpik.problem.Problem`, the closed form clipped on
+  floats, and MuJoCo's kinematics called directly — no per-tick layers.
 """
 
 from __future__ import annotations
@@ -31,13 +35,11 @@ import math
 import mujoco
 import numpy as np
 
-from . import backends
-from .backends.chain import BackendChain
-from .backends.closed_form import solve_clamped, solve_normal
+from .backends.closed_form import dls_normal, dls_tall
 from .configuration import Configuration
 from .damping import DampingSchedule
 from .exceptions import InvalidValueError
-from .limits import ConfigurationLimit, handling
+from .limits import ConfigurationLimit
 from .problem import Problem
 from .solver import Solver
 from .tasks import FrameTask
@@ -152,7 +154,7 @@ class SolverIteration:
         self.configuration = configuration
         self._damping = _SetDamping()
         limit = ConfigurationLimit(configuration.model, gain=RANGE_GAIN)
-        self._solver = Solver([task], [limit], damping=self._damping)
+        self._solver = Solver([task], [limit], damping=self._damping, limit_mode="clip")
         self._task, self._weights = task, task.weights
         self._wrap = Wrap(configuration.model)
 
@@ -199,20 +201,15 @@ class FastIteration:
         task.prepare(configuration)
         self._P = Problem(task.dim, model.nv)
         lo, hi = ranges(model)
-        self._glo, self._ghi = RANGE_GAIN * lo, RANGE_GAIN * hi
-        self._lo, self._hi = lo, hi
-        self._chain = BackendChain(backends.make("daqp"), "daqp")
         wrap = Wrap(model)
         self._wrap = wrap if wrap else None
-        self._gq = np.empty(model.nq)
-        # The same bounds as floats, for the per-step checks.
-        self._glo_f, self._ghi_f = self._glo.tolist(), self._ghi.tolist()
+        # The bounds as floats, for the per-step clip.
+        self._glo_f, self._ghi_f = (RANGE_GAIN * lo).tolist(), (RANGE_GAIN * hi).tolist()
         self._lo_f, self._hi_f = lo.tolist(), hi.tolist()
         self._windows = wrap.windows
 
     def restart(self, q: np.ndarray) -> None:
         """As :meth:`SolverIteration.restart`."""
-        self._chain.reset()
         cfg = self.configuration
         cfg.data.qpos[:] = q
         self._kinematics()
@@ -225,40 +222,26 @@ class FastIteration:
         return P.b
 
     def step(self, lam: float) -> None:
-        """As :meth:`SolverIteration.step`, from the rows of the last :meth:`error`:
-        the closed form if inside the box, else the box QP's answer — by
-        :func:`~qpik.backends.closed_form.solve_clamped` when the closed form's
-        violators are its active set (KKT-certified), else the checked DAQP (clipped
-        should DAQP and its rescue both fail); ``q ← q + Δq`` (kept inside the ranges against
-        rounding), then the kinematics."""
+        """As :meth:`SolverIteration.step`, from the rows of the last :meth:`error`: the
+        closed form clipped into the box, ``q ← q + Δq`` (kept inside the ranges
+        against rounding), then the kinematics."""
         P = self._P
-        P.damping = lam
-        P.diag.fill(lam * lam)
-        x = solve_normal(P)  # λ ≥ BASE_DAMPING > 0
+        A, b, lam2 = P.A, P.b, lam * lam  # λ ≥ BASE_DAMPING: λ² ≥ 1e-8, never "tiny"
+        # The Solver's closed form: the smaller normal system (rows × rows for a pose
+        # task on 6 or more joints — κ(A)², not the redundant arm's κ of AᵀA + λ²I).
+        m, n = A.shape
+        x = dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
         q = self.configuration.data.qpos
-        qs, xs, g = q.tolist(), x.tolist(), RANGE_GAIN  # a handful of joints: floats
+        qs, g = q.tolist(), RANGE_GAIN  # a handful of joints: floats
         # The box g (q_min − q) ≤ Δq ≤ g (q_max − q) of the ConfigurationLimit at dt = 1.
-        if not all(
-            a - g * v <= d <= b - g * v for v, d, a, b in zip(qs, xs, self._glo_f, self._ghi_f)
-        ):
-            xs = self._box_qp(x, q).tolist()
+        xs = [
+            min(max(d, a - g * v), b - g * v)
+            for v, d, a, b in zip(qs, x.tolist(), self._glo_f, self._ghi_f)
+        ]
         q[:] = self._next(qs, xs)
         cfg = self.configuration
         mujoco.mj_kinematics(cfg.model, cfg.data)
         mujoco.mj_comPos(cfg.model, cfg.data)
-
-    def _box_qp(self, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """The box QP's answer when the closed form ``x`` leaves the box (see
-        :meth:`step`)."""
-        P = self._P
-        gq = np.multiply(q, RANGE_GAIN, out=self._gq)
-        np.subtract(self._glo, gq, out=P.lower)
-        np.subtract(self._ghi, gq, out=P.upper)
-        y = solve_clamped(P, x)
-        if y is None:
-            answer = self._chain.solve(P, x)
-            y = answer.x if answer.x is not None else handling.clip(x, P.lower, P.upper)
-        return y
 
     def _next(self, qs: list[float], xs: list[float]) -> list[float]:
         """``q + Δq`` kept inside the ranges (against rounding), the wrapping joints

@@ -175,8 +175,8 @@ def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene):
     """From the same iterate and damping, FastIteration's step equals SolverIteration's
-    (qpik's Solver: FrameTask + ConfigurationLimit) to 1e-9 rad — with the box binding on
-    some (random far targets, small damping) and not on others."""
+    (qpik's Solver: FrameTask + ConfigurationLimit, limit_mode "clip") to 1e-9 rad — with
+    the box binding on some (random far targets, small damping) and not on others."""
     from qpik.ik_iteration import FastIteration, SolverIteration
 
     model, site = models[scene], SITE[scene]
@@ -200,7 +200,7 @@ def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene):
         lo, hi = model.jnt_range.T
         binding += bool(np.any(np.isclose(ends[1][1], lo + 0.05 * (q - lo), atol=1e-9)))
         binding += bool(np.any(np.isclose(ends[1][1], hi - 0.05 * (hi - q), atol=1e-9)))
-    assert binding >= 5  # the QP path was exercised
+    assert binding >= 5  # the clip was exercised
 
 
 def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):

@@ -12,8 +12,9 @@ last two read the URDF of :func:`qpik.urdf.to_urdf` and are skipped, with the re
 one line, when their package is not installed (``pip install 'qpik[bench]'``).
 
 Timing: one solve is the adapter's ``solve`` call, measured with ``time.perf_counter``
-with the garbage collector off; the solvers take turns pose by pose (the order rotated
-every pose), so machine noise hits all alike. Figures over all N solves, failures
+with the garbage collector off; the solvers take turns in blocks of :data:`BLOCK` poses
+(the order rotated every block), so machine noise hits all alike while each runs with
+its caches warm. Figures over all N solves, failures
 included: the median and 95th percentile in ms, the median iteration count (``–``:
 TRAC-IK does not report it), the median over the solves of time / iterations in µs
 (each solve's set-up included), and the ratio of
@@ -193,20 +194,31 @@ def poses(scene: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, i
     return out
 
 
+BLOCK = 20
+"""Poses a solver runs in a row before the next takes over (the order rotated every
+block): each keeps its caches warm, as in the tick bench. Taking turns pose by pose
+made qpik's Python solve ~1.3-2x slower right after TRAC-IK's two threads ran (its
+thread resumed on a cold core), an artefact of the bench, not of either solver."""
+
+
 def run_scene(scene: str, names: list[str], n: int, seed: int, tick=None) -> dict[str, Runs]:
-    """Every solver of ``names`` on the poses of ``scene``, taking turns pose by pose."""
+    """Every solver of ``names`` on the poses of ``scene``, taking turns block by block
+    (:data:`BLOCK`); the answers are judged after each block, outside the timed runs."""
     model, site = scenes.load(scene), scenes.facts(scene).tool_frame
     tol = peers.Tolerances(POSITION_TOL, ORIENTATION_TOL)
     solvers = [peers.make(name, model, site, tol) for name in names]
     judge = _Judge(model, site)
     runs = {name: Runs() for name in names}
-    for i, (T, q_start, pose_seed) in enumerate(poses(scene, n, seed)):
-        k = i % len(solvers)
+    cases = poses(scene, n, seed)
+    for b, start in enumerate(range(0, n, BLOCK)):
+        block = cases[start : start + BLOCK]
+        k = b % len(solvers)
         for solver in solvers[k:] + solvers[:k]:
-            t, answer = _timed(solver, T, q_start, pose_seed)
-            runs[solver.name].add(t, answer, *judge(answer.q, T))
+            timed = [_timed(solver, T, q_start, pose_seed) for T, q_start, pose_seed in block]
+            for (t, answer), (T, _, _) in zip(timed, block):
+                runs[solver.name].add(t, answer, *judge(answer.q, T))
         if tick is not None:
-            tick(1)
+            tick(len(block))
     return runs
 
 
