@@ -14,8 +14,9 @@ fast path for arms of hinges and slides):
     e(q_k))\|^2 + \tfrac12 \lambda_k^2 \|\Delta q\|^2\Big),
 
 the damped least-squares step clipped joint by joint into the ConfigurationLimit's box
-(the Solver's ``limit_mode="clip"``; cheaper than the box QP's exact step and, measured,
-faster to a solution: :mod:`qpik.ik_iteration`).
+(the Solver's ``limit_mode="clip"``) on the first :data:`CLIPPED_ATTEMPTS` attempts, and
+the box QP's exact step (``"qp"``) on the later ones (:mod:`qpik.ik_iteration`): the
+clipped step is cheaper, the exact one more robust near the limits.
 
 The damping adapts to the error, Levenberg–Marquardt style (as in Chan & Lawrence's
 and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_k)\|^2 + \lambda_0^2`
@@ -99,6 +100,15 @@ restarts away from the limits, where an attempt fails less often, and from the f
 the whole range. On 300 random reachable poses from random starts this cut the p95
 iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts (with the
 earlier stall rule); a fixed 0.2–0.3 lost some poses."""
+
+
+CLIPPED_ATTEMPTS = 5
+"""Attempts whose steps are clipped into the range box; the later ones take the box QP's
+exact step. A clipped step costs about half an exact one on the Panda, whose ranges bind
+on most steps, and solves typical poses in fewer milliseconds; the exact step has the
+larger basins near the limits, where a pose that the clipped steps reached once in ~15
+attempts needed up to 85 restarts (2000 random Panda poses, 1 left unsolved after 100),
+against 27 with exact steps throughout."""
 
 
 def _spread(attempt: int) -> float:
@@ -265,7 +275,7 @@ def _attempts(search, ws, start, reference, max_iterations, restarts, seed, cand
         if attempt == 1:
             rng = np.random.default_rng(seed)  # made only when needed (~15 µs)
         q = start if attempt == 0 else ws.sampler.draw(rng, _spread(attempt))
-        result = search.attempt(q, max_iterations)
+        result = search.attempt(q, max_iterations, exact=attempt >= CLIPPED_ATTEMPTS)
         if result.success:
             found.append(result)
             if len(found) == candidates:
@@ -305,10 +315,11 @@ class _Search:
         er = 0.0 if self.position_only else math.sqrt(sum(v * v for v in u[3:]))
         return ep, er, math.sqrt(sum(v * v for v in e))
 
-    def attempt(self, q: np.ndarray, max_iterations: int) -> IKResult:
-        """Iterate from ``q``; the damping of each step is set from the error at its
-        iterate. A failed attempt reports its iterate of least weighted error (far
-        from the target, undamped Gauss–Newton steps need not decrease it)."""
+    def attempt(self, q: np.ndarray, max_iterations: int, exact: bool = False) -> IKResult:
+        """Iterate from ``q`` with clipped steps (``exact``: the box QP's); the damping
+        of each step is set from the error at its iterate. A failed attempt reports its
+        iterate of least weighted error (far from the target, undamped Gauss–Newton
+        steps need not decrease it)."""
         iteration, history, keep = self.iteration, [], 1.0 - STALL_DECREASE
         iteration.restart(q)
         best = (math.inf, q, 0.0, 0.0)  # the attempt's lowest weighted error: (ew, q, ep, er)
@@ -322,7 +333,7 @@ class _Search:
             stalled = len(history) > STALL_WINDOW and ew > keep * history[-1 - STALL_WINDOW]
             if step == max_iterations or stalled:
                 return self._result(best[1], best[2], best[3], converged=False)
-            iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING))
+            iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING), exact)
             self.iterations += 1
         raise AssertionError("unreachable")  # the loop returns on its last step
 

@@ -1,31 +1,34 @@
 r"""One iteration of batch IK (:func:`qpik.solve_ik`): the damped Gauss–Newton step of a
-:class:`~qpik.FrameTask` with gain 1 and step :math:`\Delta t = 1`, clipped into the
-ranges.
+:class:`~qpik.FrameTask` with gain 1 and step :math:`\Delta t = 1`, kept inside the ranges.
 
 At the iterate :math:`q_k`, with the task rows :math:`J` and :math:`b = W e(q_k)` (gain 1,
-a resting target: the weighted error):
+a resting target: the weighted error), and the :class:`~qpik.ConfigurationLimit`'s box
+:math:`g\,(q_{\min} - q_k) \le \Delta q \le g\,(q_{\max} - q_k)` with gain :math:`g` =
+``RANGE_GAIN``, two steps:
 
 .. math::
 
-    \Delta q_k = \mathrm{clip}\big((J^T J + \lambda^2 I)^{-1} J^T b,\;
-    g\,(q_{\min} - q_k),\; g\,(q_{\max} - q_k)\big),
-    \qquad q_{k+1} = q_k \oplus \Delta q_k,
+    \text{clipped: } \Delta q_k = \mathrm{clip}_{\text{box}}\big((J^T J + \lambda^2 I)^{-1}
+    J^T b\big), \qquad
+    \text{exact: } \Delta q_k = \arg\min_{\text{box}} \tfrac12 \|J \Delta q - b\|^2 +
+    \tfrac12 \lambda^2 \|\Delta q\|^2,
 
-the damped least-squares step clipped joint by joint into the
-:class:`~qpik.ConfigurationLimit`'s box with gain :math:`g` = ``RANGE_GAIN`` — the
-Solver's ``limit_mode="clip"``. (The exact box QP's step was tried: on 900 random
-reachable poses per arm it took fewer iterations, but each cost about twice as much on
-the Panda, whose ranges bind on most steps; the clipped step's median solve was 10–32%
-and its 95th percentile 10–30% lower, every pose solved either way.) Two
-implementations of the same step, held equal by a test:
+and :math:`q_{k+1} = q_k \oplus \Delta q_k` — the Solver's ``limit_mode="clip"`` and
+``"qp"``. The clipped step costs about half the exact one where the ranges bind (on the
+Panda, most steps); the exact one has the larger basins near the limits.
+:func:`qpik.solve_ik` takes clipped steps on its first attempts and exact ones after
+(:data:`qpik.ik.CLIPPED_ATTEMPTS`). Two implementations of each step, held equal by a
+test:
 
 - :class:`SolverIteration`, the plain one: qpik's :class:`~qpik.Solver` (FrameTask +
-  ConfigurationLimit, ``limit_mode="clip"``, the damping set per iteration), any joint
-  types;
+  ConfigurationLimit, the damping set per iteration), any joint types;
 - :class:`FastIteration`, the fast path for models whose joints are all hinges and
   slides (``q`` a plain vector, :math:`\oplus` = +): the same :class:`~qpik.FrameTask`
-  rows written into one :class:`~qpik.problem.Problem`, the closed form clipped on
-  floats, and MuJoCo's kinematics called directly — no per-tick layers.
+  rows written into one :class:`~qpik.problem.Problem`, the Solver's closed form,
+  clipped on floats or — for the exact step, when it leaves the box — the box QP's
+  answer (the clamped closed form when its KKT conditions hold, else the checked DAQP
+  backend, :class:`~qpik.backends.chain.BackendChain`), and MuJoCo's kinematics called
+  directly — no per-tick layers.
 """
 
 from __future__ import annotations
@@ -35,11 +38,13 @@ import math
 import mujoco
 import numpy as np
 
-from .backends.closed_form import dls_normal, dls_tall
+from . import backends
+from .backends.chain import BackendChain
+from .backends.closed_form import dls_normal, dls_tall, solve_clamped
 from .configuration import Configuration
 from .damping import DampingSchedule
 from .exceptions import InvalidValueError
-from .limits import ConfigurationLimit
+from .limits import ConfigurationLimit, handling
 from .problem import Problem
 from .solver import Solver
 from .tasks import FrameTask
@@ -154,14 +159,18 @@ class SolverIteration:
         self.configuration = configuration
         self._damping = _SetDamping()
         limit = ConfigurationLimit(configuration.model, gain=RANGE_GAIN)
-        self._solver = Solver([task], [limit], damping=self._damping, limit_mode="clip")
+        self._solvers = {
+            exact: Solver([task], [limit], damping=self._damping, limit_mode=mode)
+            for exact, mode in ((False, "clip"), (True, "qp"))
+        }
         self._task, self._weights = task, task.weights
         self._wrap = Wrap(configuration.model)
 
     def restart(self, q: np.ndarray) -> None:
         """A new attempt from ``q`` (``nq``, inside the ranges): warm starts forgotten,
         the wrapping joints moved into their windows, FK."""
-        self._solver.reset()
+        for solver in self._solvers.values():
+            solver.reset()
         q = np.array(q, dtype=float)
         if self._wrap:
             self._wrap.central(q)
@@ -171,12 +180,13 @@ class SolverIteration:
         """The weighted error ``b = W e`` at the current iterate (kept rows)."""
         return self._task.compute_error(self.configuration) * self._weights
 
-    def step(self, lam: float) -> None:
-        """``q ← q ⊕ Δq``, the step with damping ``lam`` at the current iterate, the
-        wrapping joints moved into their windows (:class:`Wrap`), then FK."""
+    def step(self, lam: float, exact: bool = False) -> None:
+        """``q ← q ⊕ Δq``, the step with damping ``lam`` at the current iterate — clipped
+        into the box, or with ``exact`` the box QP's — the wrapping joints moved into
+        their windows (:class:`Wrap`), then FK."""
         self._damping.lam = lam
         cfg = self.configuration
-        qdot = self._solver.solve(cfg, 1.0).qdot
+        qdot = self._solvers[exact].solve(cfg, 1.0).qdot
         cfg.integrate_inplace(qdot, 1.0)
         if self._wrap:
             q = cfg.q.copy()
@@ -203,13 +213,17 @@ class FastIteration:
         lo, hi = ranges(model)
         wrap = Wrap(model)
         self._wrap = wrap if wrap else None
+        self._glo, self._ghi = RANGE_GAIN * lo, RANGE_GAIN * hi
+        self._gq = np.empty(model.nq)
+        self._chain = BackendChain(backends.make("daqp"), "daqp")  # the exact step's QP
         # The bounds as floats, for the per-step clip.
-        self._glo_f, self._ghi_f = (RANGE_GAIN * lo).tolist(), (RANGE_GAIN * hi).tolist()
+        self._glo_f, self._ghi_f = self._glo.tolist(), self._ghi.tolist()
         self._lo_f, self._hi_f = lo.tolist(), hi.tolist()
         self._windows = wrap.windows
 
     def restart(self, q: np.ndarray) -> None:
         """As :meth:`SolverIteration.restart`."""
+        self._chain.reset()
         cfg = self.configuration
         cfg.data.qpos[:] = q
         self._kinematics()
@@ -221,10 +235,13 @@ class FastIteration:
         self._task.fill(self.configuration, 1.0, P.A, P.b)
         return P.b
 
-    def step(self, lam: float) -> None:
+    def step(self, lam: float, exact: bool = False) -> None:
         """As :meth:`SolverIteration.step`, from the rows of the last :meth:`error`: the
-        closed form clipped into the box, ``q ← q + Δq`` (kept inside the ranges
-        against rounding), then the kinematics."""
+        closed form, clipped into the box or, with ``exact``, when it leaves the box the
+        box QP's answer — by :func:`~qpik.backends.closed_form.solve_clamped` when the
+        closed form's violators are its active set (KKT-certified), else the checked
+        DAQP (clipped should DAQP and its rescue both fail); ``q ← q + Δq`` (kept inside
+        the ranges against rounding), then the kinematics."""
         P = self._P
         A, b, lam2 = P.A, P.b, lam * lam  # λ ≥ BASE_DAMPING: λ² ≥ 1e-8, never "tiny"
         # The Solver's closed form: the smaller normal system (rows × rows for a pose
@@ -238,10 +255,27 @@ class FastIteration:
             min(max(d, a - g * v), b - g * v)
             for v, d, a, b in zip(qs, x.tolist(), self._glo_f, self._ghi_f)
         ]
+        if exact and xs != x.tolist():  # the closed form left the box: the QP's step
+            xs = self._box_qp(x, q, lam).tolist()
         q[:] = self._next(qs, xs)
         cfg = self.configuration
         mujoco.mj_kinematics(cfg.model, cfg.data)
         mujoco.mj_comPos(cfg.model, cfg.data)
+
+    def _box_qp(self, x: np.ndarray, q: np.ndarray, lam: float) -> np.ndarray:
+        """The box QP's answer when the closed form ``x`` leaves the box (see
+        :meth:`step`)."""
+        P = self._P
+        P.damping = lam
+        P.diag.fill(lam * lam)
+        gq = np.multiply(q, RANGE_GAIN, out=self._gq)
+        np.subtract(self._glo, gq, out=P.lower)
+        np.subtract(self._ghi, gq, out=P.upper)
+        y = solve_clamped(P, x)
+        if y is None:
+            answer = self._chain.solve(P, x)
+            y = answer.x if answer.x is not None else handling.clip(x, P.lower, P.upper)
+        return y
 
     def _next(self, qs: list[float], xs: list[float]) -> list[float]:
         """``q + Δq`` kept inside the ranges (against rounding), the wrapping joints

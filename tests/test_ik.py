@@ -172,11 +172,13 @@ def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
     assert not r.success and r.position_error > 1.0
 
 
+@pytest.mark.parametrize("exact", [False, True])
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
-def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene):
+def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene, exact):
     """From the same iterate and damping, FastIteration's step equals SolverIteration's
-    (qpik's Solver: FrameTask + ConfigurationLimit, limit_mode "clip") to 1e-9 rad — with
-    the box binding on some (random far targets, small damping) and not on others."""
+    (qpik's Solver: FrameTask + ConfigurationLimit, limit_mode "clip", or "qp" for the
+    exact step) to 1e-9 rad — with the box binding on some (random far targets, small
+    damping) and not on others."""
     from qpik.ik_iteration import FastIteration, SolverIteration
 
     model, site = models[scene], SITE[scene]
@@ -193,14 +195,14 @@ def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene):
             it = kind(qpik.Configuration(model), task)
             it.restart(q)
             e = it.error().copy()
-            it.step(lam)
+            it.step(lam, exact)
             ends.append((e, it.configuration.q.copy()))
         np.testing.assert_allclose(ends[0][0], ends[1][0], atol=1e-12)
         np.testing.assert_allclose(ends[0][1], ends[1][1], atol=1e-9)
         lo, hi = model.jnt_range.T
         binding += bool(np.any(np.isclose(ends[1][1], lo + 0.05 * (q - lo), atol=1e-9)))
         binding += bool(np.any(np.isclose(ends[1][1], hi - 0.05 * (hi - q), atol=1e-9)))
-    assert binding >= 5  # the clip was exercised
+    assert binding >= 5  # the clip (or the QP) was exercised
 
 
 def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):
@@ -256,17 +258,20 @@ def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch):
 
     model, site = models[scene], SITE[scene]
     lo, hi = model.jnt_range.T
-    seen = []
+    seen, kinds = [], set()
     step = FastIteration.step
 
-    def checked_step(self, lam):
-        step(self, lam)
+    def checked_step(self, lam, exact=False):
+        step(self, lam, exact)
         q = self.configuration.data.qpos
         seen.append(bool(np.all((lo <= q) & (q <= hi))))
+        kinds.add(exact)
 
     monkeypatch.setattr(FastIteration, "step", checked_step)
+    monkeypatch.setattr(qpik.ik, "CLIPPED_ATTEMPTS", 1)  # exact steps from the 1st restart
     rng = np.random.default_rng(21)
     for i in range(30):
         T = pose_of(model, random_configuration(model, rng), site)
         solve_ik(model, site, T, q0=random_configuration(model, rng), seed=i)
     assert len(seen) > 200 and all(seen)
+    assert kinds == {False, True}  # clipped steps, and the exact ones of later attempts

@@ -21,11 +21,15 @@ r"""Closed-form solution of the unconstrained problem (no bounds).
   :math:`\begin{bmatrix} H & E^T \\ E & 0 \end{bmatrix}
   \begin{bmatrix} \dot q \\ \nu \end{bmatrix} = \begin{bmatrix} -c \\ f
   \end{bmatrix}` (:func:`solve_with_equalities`).
+- with the box, when its active set is the set of bounds the unconstrained minimiser
+  leaves (:func:`solve_clamped`): those joints held at their bounds, the others from the
+  normal equations restricted to them, and the answer certified by the KKT conditions.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from scipy.linalg.blas import dsyrk as _dsyrk
@@ -175,6 +179,69 @@ def solve_normal(problem: Problem) -> np.ndarray:
     everywhere (positive definite); ``H`` is formed in the problem's own buffer
     (:meth:`Problem.hessian`), so nothing is allocated but the answer."""
     return _spd_solve(problem.hessian(), np.dot(problem.b, problem.A))
+
+
+CLAMPED_TOL = 1e-12
+"""Relative tolerance of :func:`solve_clamped`'s multiplier signs (rounding only)."""
+CLAMPED_PASSES = 4
+"""Active sets :func:`solve_clamped` tries before it leaves the problem to a backend."""
+
+
+def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
+    r"""The box QP's minimiser by a few steps of a primal active-set method from the
+    bounds that the unconstrained minimiser ``x`` leaves, or None (then ask a QP
+    backend). No rows; D > 1e-10.
+
+    With the joints :math:`C` held at a bound (:math:`y_C`) and :math:`F` the rest,
+    :math:`H_{FF} y_F = -c_F - H_{FC} y_C`. :math:`y` is the optimum exactly when the
+    KKT conditions hold, which are checked: :math:`l_F \le y_F \le u_F`, and the gradient
+    :math:`g = Hy + c` is :math:`\ge 0` on the joints held at a lower bound and
+    :math:`\le 0` at an upper one (non-negative multipliers; :data:`CLAMPED_TOL`
+    relative to :math:`\max(|c|, |Hy|)`). Else the next active set: the free joints
+    that left the box held at the bound they passed, or, if none did, the held joint
+    with the most negative multiplier freed — at most :data:`CLAMPED_PASSES` sets.
+    """
+    # A handful of joints: index lists and floats cost less than numpy's masks.
+    xs, los, his = x.tolist(), problem.lower.tolist(), problem.upper.tolist()
+    sides = {i: -1 for i, v in enumerate(xs) if v < los[i]}
+    sides.update({i: 1 for i, v in enumerate(xs) if v > his[i]})
+    H, c = problem.hessian(), problem.gradient()
+    for _ in range(CLAMPED_PASSES):
+        y = _on_active_set(H, c, problem.lower, problem.upper, sides)
+        ys = y.tolist()
+        left = {i: -1 if v < los[i] else 1 for i, v in enumerate(ys) if not los[i] <= v <= his[i]}
+        if left:
+            sides.update(left)
+            continue
+        Hy = H @ y
+        g = (Hy + c).tolist()
+        if not math.isfinite(sum(g)):
+            return None
+        tol = CLAMPED_TOL * max(max(map(abs, Hy.tolist())), max(map(abs, c.tolist())), 1e-300)
+        wrong = max(sides, key=lambda i: sides[i] * g[i], default=None)
+        if wrong is None or sides[wrong] * g[wrong] <= tol:
+            return y
+        del sides[wrong]  # its multiplier -side·g is negative: let it go
+    return None
+
+
+def _on_active_set(
+    H: np.ndarray, c: np.ndarray, lower: np.ndarray, upper: np.ndarray, sides: dict[int, int]
+) -> np.ndarray:
+    """The minimiser with joint ``i`` held at its lower (``sides[i] = -1``) or upper
+    (``+1``) bound and the others free (the normal equations restricted to them)."""
+    n = len(c)
+    held = list(sides)
+    free = [i for i in range(n) if i not in sides]
+    y = np.empty(n)
+    y[held] = [lower[i] if s < 0 else upper[i] for i, s in sides.items()]
+    if free:
+        rows = H.take(free, axis=0)
+        r = rows.take(held, axis=1) @ y[held]
+        r += c.take(free)
+        np.negative(r, out=r)
+        y[free] = _spd_solve(rows.take(free, axis=1), r)
+    return y
 
 
 def solve_with_equalities(problem: Problem) -> np.ndarray | None:

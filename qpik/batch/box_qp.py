@@ -1,5 +1,5 @@
 r"""The box QP of many members at once, by a few certified steps of a primal active-set
-method.
+method (the batched form of :func:`qpik.backends.closed_form.solve_clamped`).
 
 For each member, :math:`\min \tfrac12 x^T H x - g^T x` s.t. :math:`l \le x \le u`
 (:math:`H = A^T A + D` positive definite, :math:`g = A^T b`). Starting from the bounds the
@@ -8,10 +8,10 @@ joints fixed at their bounds — one batched solve over members of the same shap
 held rows and columns of :math:`H` replaced by the identity, their right-hand side by
 the bound — and keeps the answers that meet the KKT conditions: free joints inside the
 box, and the gradient :math:`Hx - g` :math:`\ge 0` at a lower bound, :math:`\le 0` at an
-upper one (:data:`CLAMPED_TOL` relative to
+upper one (:data:`~qpik.backends.closed_form.CLAMPED_TOL` relative to
 :math:`\max(|Hx|, |g|)`). The others change their sets — free joints that left the box
 held, or else the held joint whose multiplier has the wrong sign (most) freed — for at
-most :data:`CLAMPED_PASSES` passes; what is left goes to the
+most :data:`~qpik.backends.closed_form.CLAMPED_PASSES` passes; what is left goes to the
 caller (a checked QP backend, member by member).
 """
 
@@ -19,10 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CLAMPED_TOL = 1e-12
-"""Relative tolerance of the multipliers' signs (rounding only)."""
-CLAMPED_PASSES = 4
-"""Active sets tried before a member is left to the caller."""
+from ..backends.closed_form import CLAMPED_PASSES, CLAMPED_TOL
 
 
 def solve_box_batch(

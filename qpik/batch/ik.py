@@ -2,13 +2,19 @@ r"""Batch IK for many targets at once: :func:`qpik.solve_ik`'s iteration, vector
 
 Every target's search is :func:`qpik.solve_ik`'s (:mod:`qpik.ik`): the FrameTask's rows
 with gain 1, Levenberg–Marquardt damping :math:`\lambda^2 = c\|We\|^2 + \lambda_0^2`,
-the step clipped into the ConfigurationLimit's box at gain ``RANGE_GAIN`` (every
-iterate inside the ranges),
+the ConfigurationLimit's box at gain ``RANGE_GAIN`` (every iterate inside the ranges) —
+but here every step is the box QP's exact one, where ``solve_ik`` clips on its first
+attempts. In lockstep the last members decide when a batch ends, and the exact step
+needs fewer iterations and restarts: on 1000 random Panda poses, same run, clipped steps
+made the batch 1.15x slower and left 2 poses unsolved (on the UR5e they were 1.25x
+faster);
 wrapping hinges kept within π of their centre, the same stall rule, restarts from the
 middle of the ranges first, the same termination bound. The members iterate in
-lockstep — kinematics per member (:mod:`qpik.batch.kinematics`), the rows, the damped
-step and its clip for all of them at once — and a member leaves the batch when it
-converges or runs out of attempts. Restarts draw from a
+lockstep — kinematics per member (:mod:`qpik.batch.kinematics`), the rows and the
+damped step for all of them at once, the box QP only for the members whose step
+leaves the box (:mod:`qpik.batch.box_qp`'s batched active set, else the checked DAQP
+chain member by member) — and a member
+leaves the batch when it converges or runs out of attempts. Restarts draw from a
 generator per target, seeded by ``(seed, index)``: a member's search depends on its own
 target, start and index only (not on the other members), and the same arguments give
 the same answers.
@@ -24,13 +30,18 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .. import backends
 from .. import ik as _ik
+from ..backends.chain import BackendChain
 from ..exceptions import InvalidValueError
 from ..ik import _count
 from ..ik_iteration import RANGE_GAIN, Wrap, has_scalar_joints, ranges
+from ..limits import handling
+from ..problem import Problem
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
 from ..validation import check_scalar
+from .box_qp import solve_box_batch
 from .kinematics import FrameKinematics
 from .rows import frame_rows, pose_targets
 
@@ -140,6 +151,7 @@ class _BatchSearch:
         self.lo, self.hi = ranges(model)
         self.wrap = Wrap(model)
         self.sampler = ConfigurationSampler(model)
+        self.chain = BackendChain(backends.make("daqp"), "daqp")
 
     def run(self, Q, p_d, quat_d, seed) -> BatchIKResult:
         n = len(Q)
@@ -211,7 +223,7 @@ class _BatchSearch:
         self.step_no[i] = 0
 
     def _step(self, idx: np.ndarray, A: np.ndarray, b: np.ndarray, ew: np.ndarray) -> None:
-        """The damped Gauss–Newton step of the members ``idx``, clipped into the box."""
+        """The damped, box-bounded Gauss–Newton step of the members ``idx``."""
         if not len(idx):
             return
         nv = self.model.nv
@@ -221,9 +233,27 @@ class _BatchSearch:
         g = np.einsum("nki,nk->ni", A, b)
         x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         Q = self.Q[idx]
-        x = np.minimum(np.maximum(x, RANGE_GAIN * (self.lo - Q)), RANGE_GAIN * (self.hi - Q))
+        lower, upper = RANGE_GAIN * (self.lo - Q), RANGE_GAIN * (self.hi - Q)
+        outside = np.flatnonzero(~np.all((lower <= x) & (x <= upper), axis=1))
+        if len(outside):
+            y, solved = solve_box_batch(
+                H[outside], g[outside], lower[outside], upper[outside], x[outside]
+            )
+            x[outside] = y
+            for k in outside[~solved]:
+                x[k] = self._box_qp(A[k], b[k], lam2[k], lower[k], upper[k], x[k])
         Q = np.minimum(np.maximum(Q + x, self.lo), self.hi)
         self.wrap.central_rows(Q)
         self.Q[idx] = Q
         self.step_no[idx] += 1
         self.iterations[idx] += 1
+
+    def _box_qp(self, A, b, lam2, lower, upper, x) -> np.ndarray:
+        """One member's box QP that the batched active set left: the checked DAQP
+        chain (clipped should it fail)."""
+        P = Problem(*A.shape)
+        P.A[:], P.b[:], P.lower[:], P.upper[:] = A, b, lower, upper
+        P.diag[:], P.damping = lam2, float(np.sqrt(lam2))
+        self.chain.reset()
+        y = self.chain.solve(P, x).x
+        return handling.clip(x, lower, upper) if y is None else y
