@@ -252,8 +252,8 @@ class FastIteration:
         qs, g = q.tolist(), RANGE_GAIN  # a handful of joints: floats
         # The box g (q_min − q) ≤ Δq ≤ g (q_max − q) of the ConfigurationLimit at dt = 1.
         xs = [
-            min(max(d, a - g * v), b - g * v)
-            for v, d, a, b in zip(qs, x.tolist(), self._glo_f, self._ghi_f)
+            min(max(d, lo - g * v), hi - g * v)
+            for v, d, lo, hi in zip(qs, x.tolist(), self._glo_f, self._ghi_f)
         ]
         if exact and xs != x.tolist():  # the closed form left the box: the QP's step
             xs = self._box_qp(x, q, lam).tolist()

@@ -75,7 +75,7 @@ def dls_normal(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
 def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
     """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` (λ² > 0): the same DLS answer from the
     nv × nv system, the smaller one when rows > nv."""
-    G = _dsyrk(1.0, A, beta=1.0, c=_scaled_identity(A.shape[1], lam2), trans=1)
+    G = _dsyrk(1.0, A, 1.0, _scaled_identity(A.shape[1], lam2), 1)  # alpha, a, beta, c, trans
     return _spd_solve(G, np.dot(b, A))
 
 
