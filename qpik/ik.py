@@ -102,13 +102,17 @@ iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts (w
 earlier stall rule); a fixed 0.2–0.3 lost some poses."""
 
 
-CLIPPED_ATTEMPTS = 5
+CLIPPED_ATTEMPTS = 10
 """Attempts whose steps are clipped into the range box; the later ones take the box QP's
 exact step. A clipped step costs about half an exact one on the Panda, whose ranges bind
 on most steps, and solves typical poses in fewer milliseconds; the exact step has the
-larger basins near the limits, where a pose that the clipped steps reached once in ~15
+larger basins near the limits, where a pose that clipped steps reached once in ~15
 attempts needed up to 85 restarts (2000 random Panda poses, 1 left unsolved after 100),
-against 27 with exact steps throughout."""
+against 27 with exact steps throughout. Same-run A/Bs on 1500 random Panda poses,
+median / p95 ms: exact only 1.25 / 4.8 against 0.84 / 4.7 after 5 clipped attempts;
+after 5 against after 10: 0.60 / 3.5 vs 0.59 / 3.1, 0.54 / 3.4 vs 0.53 / 2.7; exact only
+0.87 / 3.2 against clipped only 0.51 / 2.5 (both left poses unsolved on that seed, 1 and
+2, as did the hybrid: 2 — each solved on other restart seeds)."""
 
 
 def _spread(attempt: int) -> float:
