@@ -257,4 +257,7 @@ def _two_processes() -> float:
         p.start()
     for p in procs:
         p.join()
-    return time.perf_counter() - t0
+    seconds = time.perf_counter() - t0
+    if any(p.exitcode != 0 for p in procs):
+        raise RuntimeError(f"a bound process failed (exit codes {[p.exitcode for p in procs]})")
+    return seconds
