@@ -2,18 +2,14 @@ r"""Batch IK for many targets at once: :func:`qpik.solve_ik`'s iteration, vector
 
 Every target's search is :func:`qpik.solve_ik`'s (:mod:`qpik.ik`): the FrameTask's rows
 with gain 1, Levenberg–Marquardt damping :math:`\lambda^2 = c\|We\|^2 + \lambda_0^2`,
-the ConfigurationLimit's box at gain ``RANGE_GAIN`` (every iterate inside the ranges) —
-but here every step is the box QP's exact one, where ``solve_ik`` clips on its first
-attempts. In lockstep the last members decide when a batch ends, and the exact step
-needs fewer iterations and restarts: on 1000 random Panda poses, same run, clipped steps
-made the batch 1.15x slower and left 2 poses unsolved (on the UR5e they were 1.25x
-faster);
+the ConfigurationLimit's box at gain ``RANGE_GAIN`` (every iterate inside the ranges:
+the step clipped into it on a member's first attempts, the box QP's exact step after),
 wrapping hinges kept within π of their centre, the same stall rule, restarts from the
 middle of the ranges first, the same termination bound. The members iterate in
 lockstep — kinematics per member (:mod:`qpik.batch.kinematics`), the rows and the
-damped step for all of them at once, the box QP only for the members whose step
-leaves the box (:mod:`qpik.batch.box_qp`'s batched active set, else the checked DAQP
-chain member by member) — and a member
+damped step for all of them at once, the exact step's box QP only for the members
+whose step leaves the box (:mod:`qpik.batch.box_qp`'s batched active set, else the
+checked DAQP chain member by member) — and a member
 leaves the batch when it converges or runs out of attempts. Restarts draw from a
 generator per target, seeded by ``(seed, index)``: a member's search depends on its own
 target, start and index only (not on the other members), and the same arguments give
@@ -223,7 +219,9 @@ class _BatchSearch:
         self.step_no[i] = 0
 
     def _step(self, idx: np.ndarray, A: np.ndarray, b: np.ndarray, ew: np.ndarray) -> None:
-        """The damped, box-bounded Gauss–Newton step of the members ``idx``."""
+        """The damped Gauss–Newton step of the members ``idx``, kept in the box as
+        ``solve_ik`` keeps it: clipped on a member's first ``CLIPPED_ATTEMPTS``
+        attempts, the box QP's exact step after."""
         if not len(idx):
             return
         nv = self.model.nv
@@ -234,14 +232,14 @@ class _BatchSearch:
         x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         Q = self.Q[idx]
         lower, upper = RANGE_GAIN * (self.lo - Q), RANGE_GAIN * (self.hi - Q)
-        outside = np.flatnonzero(~np.all((lower <= x) & (x <= upper), axis=1))
-        if len(outside):
-            y, solved = solve_box_batch(
-                H[outside], g[outside], lower[outside], upper[outside], x[outside]
-            )
-            x[outside] = y
-            for k in outside[~solved]:
+        outside = ~np.all((lower <= x) & (x <= upper), axis=1)
+        exact = np.flatnonzero(outside & (self.attempt[idx] >= _ik.CLIPPED_ATTEMPTS))
+        if len(exact):
+            y, solved = solve_box_batch(H[exact], g[exact], lower[exact], upper[exact], x[exact])
+            x[exact] = y
+            for k in exact[~solved]:
                 x[k] = self._box_qp(A[k], b[k], lam2[k], lower[k], upper[k], x[k])
+        x = np.minimum(np.maximum(x, lower), upper)  # the clip; the QP's answers are inside
         Q = np.minimum(np.maximum(Q + x, self.lo), self.hi)
         self.wrap.central_rows(Q)
         self.Q[idx] = Q
