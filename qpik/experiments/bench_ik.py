@@ -196,9 +196,10 @@ def poses(scene: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, i
 
 BLOCK = 20
 """Poses a solver runs in a row before the next takes over (the order rotated every
-block): each keeps its caches warm, as in the tick bench. Taking turns pose by pose
-made qpik's Python solve ~1.3-2x slower right after TRAC-IK's two threads ran (its
-thread resumed on a cold core), an artefact of the bench, not of either solver."""
+block): each keeps its caches warm, as in the tick bench. Taking turns pose by pose,
+every solve resumed after another solver's run (TRAC-IK's two threads among them), and
+qpik's UR5e median read 0.44-0.63 ms against 0.33 run alone and 0.39 in blocks — an
+artefact of the bench, not of either solver."""
 
 
 def run_scene(scene: str, names: list[str], n: int, seed: int, tick=None) -> dict[str, Runs]:
