@@ -191,36 +191,17 @@ def reachability() -> list[str]:
     before the clock (as a cluster is up before its jobs) and its start printed apart.
     Beside the engines, the bound this machine sets: two independent processes, each
     solving every other chunk with no engine at all — what two workers can do here."""
-    runs, maps = {}, {}
     names = [("local", 1), ("local", 2)]
     try:
-        import ray
+        import ray  # noqa: F401
 
         names.append(("ray", 2))
     except ImportError:
-        ray = None
-    ray_start = None
+        pass
+    runs, maps, ray_start = {}, {}, None
     for engine, workers in names:
-        out = Path(tempfile.mkdtemp(prefix="qpik-map-"))
-        try:
-            if engine == "ray":
-                t0 = time.perf_counter()
-                ray.init(
-                    num_cpus=workers,
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    logging_level=logging.ERROR,
-                )
-                ray_start = time.perf_counter() - t0
-            t0 = time.perf_counter()
-            todo = job.prepare(out, MAP)
-            engines.run(engine, MAP, out, todo, workers)
-            maps[(engine, workers)] = job.merge(out, MAP)
-            runs[(engine, workers)] = time.perf_counter() - t0
-        finally:
-            if engine == "ray":
-                ray.shutdown()
-            shutil.rmtree(out, ignore_errors=True)
+        seconds, maps[(engine, workers)], started = _timed_map(engine, workers)
+        runs[(engine, workers)], ray_start = seconds, started or ray_start
     ref = maps[("local", 1)]
     same = all(np.array_equal(m["q"], ref["q"]) for m in maps.values())
     parts = [f"{e} x{w} {runs[(e, w)]:.1f} s" for e, w in names]
@@ -238,6 +219,34 @@ def reachability() -> list[str]:
         f"engine's x2 run is {runs[('local', 2)] / bound:.2f}x that)"
     )
     return [] if same else ["the engines' maps differ"]
+
+
+def _timed_map(engine: str, workers: int) -> tuple[float, dict, float | None]:
+    """``(seconds, map, seconds to start a local Ray instance or None)`` of :data:`MAP`
+    on ``engine`` with ``workers``, in a scratch directory."""
+    out = Path(tempfile.mkdtemp(prefix="qpik-map-"))
+    ray_start = None
+    try:
+        if engine == "ray":
+            import ray
+
+            t0 = time.perf_counter()
+            ray.init(
+                num_cpus=workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level=logging.ERROR,
+            )
+            ray_start = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        todo = job.prepare(out, MAP)
+        engines.run(engine, MAP, out, todo, workers)
+        merged = job.merge(out, MAP)
+        return time.perf_counter() - t0, merged, ray_start
+    finally:
+        if engine == "ray":
+            ray.shutdown()
+        shutil.rmtree(out, ignore_errors=True)
 
 
 def _half(parity: int) -> None:
