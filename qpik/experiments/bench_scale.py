@@ -5,7 +5,7 @@ time path measured in the same run.
   each tracking its own target 2 cm and ≤ 3° from its tool (a fleet's teleop tick),
   pose task + ConfigurationLimit + VelocityLimit, λ = 0.01: one
   :class:`~qpik.batch.BatchSolver` call against N ``Solver.solve`` calls, µs per
-  robot-tick (medians over ``--repeats``).
+  robot-tick (medians over ``--repeats`` blocks of :data:`LOCKSTEP_BLOCK` ticks a side).
 - **Tiny damping**: the closed form of N UR5e tick problems at λ² = 1e-12 and 1e-4, and
   the SVD on the same problems (what λ² ≤ 1e-10 cost before the checked Cholesky).
 - **Batch IK**: the IK bench's random reachable poses from random starts
@@ -50,6 +50,9 @@ from .bench_ik import ORIENTATION_TOL, POSITION_TOL, _Judge, poses
 
 LOCKSTEP_TARGET_US = 5.0
 """µs per robot-tick, N = 256 (issue "scale")."""
+LOCKSTEP_BLOCK = 5
+"""Ticks each side runs in a row before the other takes over (as the tick bench's
+blocks): one batch tick right after N ``Solver.solve`` calls ran cold, 10-20% slower."""
 MAP = job.Job("ur5e", resolution=0.1, orientations=8, chunk=512, restarts=8)
 """The reachability map timed."""
 
@@ -89,15 +92,17 @@ def lockstep(n: int, repeats: int) -> None:
     batch, solver = BatchSolver(model, [task], limits, damping=0.01), Solver([task], limits, 0.01)
     cfgs = [Configuration(model, q) for q in Q]
     tb, ts = [], []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        batch.solve(Q, 0.002, targets)
-        tb.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        for cfg, T in zip(cfgs, targets):
-            task.set_target(T)
-            solver.solve(cfg, 0.002)
-        ts.append(time.perf_counter() - t0)
+    for _ in range(repeats):  # each side LOCKSTEP_BLOCK ticks in a row: warm, as a fleet runs
+        for _ in range(LOCKSTEP_BLOCK):
+            t0 = time.perf_counter()
+            batch.solve(Q, 0.002, targets)
+            tb.append(time.perf_counter() - t0)
+        for _ in range(LOCKSTEP_BLOCK):
+            t0 = time.perf_counter()
+            for cfg, T in zip(cfgs, targets):
+                task.set_target(T)
+                solver.solve(cfg, 0.002)
+            ts.append(time.perf_counter() - t0)
     b, s = 1e6 * np.median(tb) / n, 1e6 * np.median(ts) / n
     print(
         f"lockstep, ur5e, N={n}: BatchSolver {b:.1f} µs per robot-tick, Solver.solve "
