@@ -272,3 +272,37 @@ def test_the_batched_active_set_gives_the_box_qp_answer_where_it_answers():
         np.testing.assert_allclose(y[i], daqp.solve(P, x[i]).x, atol=1e-9)
         assert kkt_residual(P, y[i]) <= 1e-10
     assert solved.mean() > 0.6
+
+
+def test_quaternions_are_mujocos_up_to_the_sign_and_the_rotation_error_minks():
+    import mujoco
+
+    from qpik.batch.rows import quaternions, rotation_error
+
+    rng = np.random.default_rng(17)
+    Rs = []
+    for _ in range(500):
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, qpik.sampling.random_quaternion(rng))
+        Rs.append(R)
+    for axis in np.eye(3):  # each branch of Shepperd's method, near π and near 0
+        for angle in (np.pi, np.pi - 1e-9, 1e-12, 0.0):
+            R = np.zeros(9)
+            mujoco.mju_quat2Mat(R, np.r_[np.cos(angle / 2), np.sin(angle / 2) * axis])
+            Rs.append(R)
+    Rs = np.array(Rs)
+    q = quaternions(Rs)
+    ref = np.empty((len(Rs), 4))
+    for qi, R in zip(ref, Rs):
+        mujoco.mju_mat2Quat(qi, R)
+    sign = np.sign(np.sum(q * ref, axis=1))
+    np.testing.assert_allclose(q, sign[:, None] * ref, atol=1e-15)
+    # log(R_d Rᵀ) against mink's SO3.log, per member and with one shared target.
+    M = Rs.reshape(-1, 3, 3)
+    R_d = M[rng.permutation(len(M))]
+    expected = [
+        (mink.SO3.from_matrix(a) @ mink.SO3.from_matrix(b).inverse()).log() for a, b in zip(R_d, M)
+    ]
+    np.testing.assert_allclose(rotation_error(R_d, M), expected, atol=1e-9)
+    shared = [(mink.SO3.from_matrix(M[0]) @ mink.SO3.from_matrix(b).inverse()).log() for b in M]
+    np.testing.assert_allclose(rotation_error(M[0], M), shared, atol=1e-9)

@@ -97,9 +97,9 @@ def solve_ik_batch(
         check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
     )
     budget = (_count(max_iterations, "max_iterations", 1), _count(restarts, "restarts", 0))
-    (p_d, quat_d), position_only = _targets(targets)
+    (p_d, R_d), position_only = _targets(targets)
     search = _BatchSearch(model, frame_name, frame_type, position_only, tol, budget)
-    return search.run(_starts(model, q0, len(p_d)), p_d, quat_d, _count(seed, "seed", 0))
+    return search.run(_starts(model, q0, len(p_d)), p_d, R_d, _count(seed, "seed", 0))
 
 
 def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:
@@ -107,8 +107,7 @@ def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:
     if T.ndim == 2 and T.shape[1] == 3 and len(T):
         if not np.isfinite(T).all():
             raise InvalidValueError("targets must be finite positions (m)")
-        quat = np.tile([1.0, 0.0, 0.0, 0.0], (len(T), 1))
-        return (np.ascontiguousarray(T), quat), True
+        return (np.ascontiguousarray(T), np.tile(np.eye(3), (len(T), 1, 1))), True
     if T.ndim == 3 and T.shape[1:] == (4, 4) and len(T):
         return pose_targets(T), False
     raise InvalidValueError(
@@ -149,10 +148,10 @@ class _BatchSearch:
         self.sampler = ConfigurationSampler(model)
         self.chain = BackendChain(backends.make("daqp"), "daqp")
 
-    def run(self, Q, p_d, quat_d, seed) -> BatchIKResult:
+    def run(self, Q, p_d, R_d, seed) -> BatchIKResult:
         n = len(Q)
         self.start = Q
-        self.Q, self.p_d, self.quat_d, self.seed = Q.copy(), p_d, quat_d, seed
+        self.Q, self.p_d, self.R_d, self.seed = Q.copy(), p_d, R_d, seed
         self.wrap.central_rows(self.Q)
         self.history = np.full((n, _ik.STALL_WINDOW + 1), np.inf)
         self.step_no = np.zeros(n, dtype=int)  # iterations of the current attempt
@@ -173,7 +172,7 @@ class _BatchSearch:
     def _iterate(self, act: np.ndarray) -> np.ndarray:
         """One iteration of the members ``act``; returns those still searching."""
         A, b = frame_rows(
-            self.task, *self.kinematics.compute(self.Q[act]), (self.p_d[act], self.quat_d[act])
+            self.task, *self.kinematics.compute(self.Q[act]), (self.p_d[act], self.R_d[act])
         )
         ep = np.linalg.norm(b[:, :3], axis=1)
         er = np.zeros(len(act)) if self.position_only else np.linalg.norm(b[:, 3:], axis=1)

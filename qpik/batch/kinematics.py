@@ -3,9 +3,8 @@
 Per member, on one scratch ``MjData``: ``qpos`` set, ``mj_kinematics`` + ``mj_comPos``
 (what mink's ``Configuration.update`` runs), the frame's Jacobians (``mj_jacSite`` /
 ``mj_jacBody`` / ``mj_jacGeom``) written straight into the stacked array, and the
-frame's rotation matrix, turned into unit quaternions for all members at once
-(:func:`~qpik.batch.rows.quaternions`, ``mju_mat2Quat``'s result). Everything after
-this is array arithmetic over all members at once (:mod:`qpik.batch.rows`).
+frame's rotation matrix. Everything after this is array arithmetic over all members at
+once (:mod:`qpik.batch.rows`).
 """
 
 from __future__ import annotations
@@ -14,7 +13,6 @@ import mujoco
 import numpy as np
 
 from ..configuration import frame_id
-from .rows import quaternions
 
 _JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
 _POS = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
@@ -41,10 +39,10 @@ class FrameKinematics:
         self._pose, self._J, self._views = np.empty((0, 12)), np.empty((0, 6, model.nv)), []
 
     def compute(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(p (N, 3) m, quat (N, 4) w x y z, J (N, 6, nv))`` at the configurations
-        ``Q`` (N × nq): the frame's world position, orientation, and MuJoCo's
-        world-aligned Jacobian, translational rows first. ``p`` and ``J`` are views on
-        this object's buffers, overwritten by the next call (use or copy them first)."""
+        """``(p (N, 3) m, R (N, 3, 3), J (N, 6, nv))`` at the configurations ``Q``
+        (N × nq): the frame's world position, rotation matrix, and MuJoCo's
+        world-aligned Jacobian, translational rows first — views on this object's
+        buffers, overwritten by the next call (use or copy them first)."""
         m, d, fid, jac = self.model, self._data, self._id, self._jac
         n = len(Q)
         pose, J, views = self._buffers(n)  # per member: p, then R's rows; J
@@ -57,7 +55,7 @@ class FrameKinematics:
             jac(m, d, Jp, Jr, fid)
             row[:3] = pos
             row[3:] = mat
-        return pose[:, :3], quaternions(pose[:, 3:]), J
+        return pose[:, :3], pose[:, 3:].reshape(n, 3, 3), J
 
     def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray, list]:
         """The first ``n`` members' pose rows and Jacobians, and every member's views on

@@ -5,7 +5,7 @@ to them by ``tests/test_batch.py``), written over a leading member axis:
 
 - frame task: position rows :math:`J_p`, :math:`v_p = K(p_d - p) + v_d`; orientation
   rows :math:`J_r^{-1}(e_R) J_\omega`, :math:`v_R = J_r^{-1}(e_R)^T\omega_d + K e_R`
-  with :math:`e_R = \log(R_d R^T)` from the unit quaternions
+  with :math:`e_R = \log(R_d R^T)` from the unit quaternion of :math:`R_d R^T`
   (:math:`q_e = q_d \otimes \bar q`, the shorter way round,
   :math:`e_R = 2\,\mathrm{atan2}(\|v_e\|, w_e)\,v_e/\|v_e\|`) and
   :math:`J_r^{-1}(\phi) = (1 - c\theta^2) I + c\,\phi\phi^T + \tfrac12[\phi]_\times`,
@@ -50,19 +50,16 @@ def quaternions(R: np.ndarray) -> np.ndarray:
     return by_k[k, :, np.arange(n)]
 
 
-def rotation_error(quat_d: np.ndarray, quat: np.ndarray) -> np.ndarray:
-    r""":math:`\log(R_d R^T)` (N × 3, rad) from the target quaternion ``quat_d`` (4, or
-    N × 4 per member) and the members' ``quat`` (N × 4), both (w, x, y, z)."""
-    dw, da, db, dc = np.asarray(quat_d).T
-    w, a, b, c = quat.T
-    ew = dw * w + da * a + db * b + dc * c
-    v = np.stack(
-        [-dw * a + da * w - db * c + dc * b, -dw * b + da * c + db * w - dc * a,
-         -dw * c - da * b + db * a + dc * w],
-        axis=1,
-    )  # fmt: skip
-    sign = np.where(ew < 0.0, -1.0, 1.0)
-    ew, v = ew * sign, v * sign[:, None]
+def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
+    r""":math:`e_R = \log(R_d R^T)` (N × 3, rad) of the target rotation ``R_d`` (3 × 3, or
+    N × 3 × 3 per member) and the members' ``R`` (N × 3 × 3): from the unit quaternion
+    :math:`(w, v)` of :math:`R_d R^T` (:func:`quaternions`), taken the shorter way round
+    (:math:`w \ge 0`), :math:`e_R = 2\,\mathrm{atan2}(\|v\|, w)\,v/\|v\|` (``2 v / w``
+    near zero) — ``FrameTask``'s :math:`q_d \otimes \bar q`, one conversion instead of
+    two."""
+    q = quaternions(np.matmul(R_d, R.transpose(0, 2, 1)))
+    sign = np.where(q[:, 0] < 0.0, -1.0, 1.0)
+    ew, v = q[:, 0] * sign, q[:, 1:] * sign[:, None]
     sn = np.linalg.norm(v, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         f = np.where(sn > 1e-12, 2.0 * np.arctan2(sn, ew) / sn, 2.0 / ew)
@@ -94,24 +91,24 @@ def right_jacobian_inv(phi: np.ndarray) -> np.ndarray:
 def frame_rows(
     task: FrameTask,
     p: np.ndarray,
-    quat: np.ndarray,
+    R: np.ndarray,
     J: np.ndarray,
     targets: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(A (N, k, nv), b (N, k))``: the task's weighted kept rows at every member, from
-    :class:`~qpik.batch.kinematics.FrameKinematics`' ``p``, ``quat`` and ``J``;
-    ``targets``: per-member ``(p_d (N, 3) m, quat_d (N, 4))``, else the task's own."""
+    :class:`~qpik.batch.kinematics.FrameKinematics`' ``p``, ``R`` and ``J``;
+    ``targets``: per-member ``(p_d (N, 3) m, R_d (N, 3, 3))``, else the task's own."""
     K, vel = task.gain, task.target_velocity
     if targets is None:
-        p_d, quat_d = task.target.as_matrix()[:3, 3], task._quat_d
+        p_d, R_d = task.target.as_matrix()[:3, 3], task._R_d
     else:
-        p_d, quat_d = targets
+        p_d, R_d = targets
     n, nv = len(p), J.shape[2]
     A, b = np.empty((n, 6, nv)), np.empty((n, 6))
     A[:, :3] = J[:, :3]
     b[:, :3] = K * (p_d - p) + vel[:3]
     if task._use_rotation:
-        e = rotation_error(quat_d, quat)
+        e = rotation_error(R_d, R)
         Jr_inv = right_jacobian_inv(e)
         np.matmul(Jr_inv, J[:, 3:], out=A[:, 3:])
         b[:, 3:] = K * e + np.einsum("nji,j->ni", Jr_inv, vel[3:])
@@ -133,7 +130,7 @@ def posture_rows(task: PostureTask, Q: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(p_d (N, 3) m, quat_d (N, 4))`` of N target poses ``T`` (N × 4 × 4), checked
+    """``(p_d (N, 3) m, R_d (N, 3, 3))`` of N target poses ``T`` (N × 4 × 4), checked
     all at once as :meth:`~qpik.FrameTask.set_target` checks one: finite, bottom row
     ``0 0 0 1``, a proper rotation (``RᵀR = I`` to :data:`~qpik.pose.ROTATION_TOL`,
     det = +1); a bad one is named by its index."""
@@ -149,7 +146,7 @@ def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             f"targets[{i}] must be a pose (finite, bottom row [0, 0, 0, 1], a rotation), "
             f"got {T[i].tolist()}"
         )
-    return np.ascontiguousarray(T[:, :3, 3]), quaternions(R)
+    return np.ascontiguousarray(T[:, :3, 3]), np.ascontiguousarray(R)
 
 
 def _det(R: np.ndarray) -> np.ndarray:

@@ -181,7 +181,7 @@ class BatchSolver:
         return BatchSolution(qdot, status, lower, upper, qp, frames, self._speed_limits)
 
     def _targets(self, targets: object, n: int) -> dict:
-        """``{frame task: (p_d, quat_d)}`` of the per-member targets (checked)."""
+        """``{frame task: (p_d, R_d)}`` of the per-member targets (checked)."""
         if targets is None:
             return {}
         frames = [t for t in self.tasks if isinstance(t, FrameTask)]

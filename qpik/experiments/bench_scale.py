@@ -106,8 +106,9 @@ def lockstep(n: int, repeats: int) -> None:
     b, s = 1e6 * np.median(tb) / n, 1e6 * np.median(ts) / n
     print(
         f"lockstep, ur5e, N={n}: BatchSolver {b:.1f} µs per robot-tick, Solver.solve "
-        f"{s:.1f} µs: {s / b:.1f}x; target <= {LOCKSTEP_TARGET_US:g} µs and >= 5x: "
-        f"{'met' if b <= LOCKSTEP_TARGET_US and s / b >= 5 else 'not met'}"
+        f"{s:.1f} µs: {s / b:.1f}x; target <= {LOCKSTEP_TARGET_US:g} µs: "
+        f"{'met' if b <= LOCKSTEP_TARGET_US else 'not met'}, >= 5x: "
+        f"{'met' if s / b >= 5 else 'not met'}"
     )
 
 
