@@ -120,13 +120,18 @@ class Wrap:
     def nearest(self, q: np.ndarray, reference: np.ndarray) -> np.ndarray:
         """``q`` with each wrapping joint at its angle ± 2πk nearest ``reference``'s
         (inside ``reference ± π``), moved by 2π back into the range where that left it."""
-        q, m = q.copy(), self.mask
-        r = reference[m]
-        w = r + np.remainder(q[m] - r + math.pi, 2.0 * math.pi) - math.pi
+        return self.nearest_rows(q[None], reference[None])[0]
+
+    def nearest_rows(self, Q: np.ndarray, references: np.ndarray) -> np.ndarray:
+        """:meth:`nearest` on every row of ``Q`` (N × nq) against the same row of
+        ``references`` (a new array)."""
+        Q, m = Q.copy(), self.mask
+        r = references[:, m]
+        w = r + np.remainder(Q[:, m] - r + math.pi, 2.0 * math.pi) - math.pi
         lo, hi = self._lo[m], self._hi[m]
         w = np.where(w < lo, w + 2.0 * math.pi, np.where(w > hi, w - 2.0 * math.pi, w))
-        q[m] = w
-        return q
+        Q[:, m] = w
+        return Q
 
     def distance(self, a: np.ndarray, b: np.ndarray) -> float:
         """Largest joint difference ``|a − b|`` (rad, m), modulo 2π on the wrapping joints."""

@@ -166,7 +166,7 @@ class _BatchSearch:
             active = self._iterate(active)
         _, q, ep, er = self.best
         # The wrapping joints at the angle nearest the start's (as solve_ik does).
-        q = np.array([self.wrap.nearest(qi, ref) for qi, ref in zip(q, self.start)])
+        q = self.wrap.nearest_rows(q, self.start)
         return BatchIKResult(self.success, q, ep, er, self.iterations, self.attempt)
 
     def _iterate(self, act: np.ndarray) -> np.ndarray:
@@ -187,8 +187,7 @@ class _BatchSearch:
             ew > (1.0 - _ik.STALL_DECREASE) * hist[:, 0]
         )
         ended = ~converged & (stalled | (self.step_no[act] >= self.max_iterations))
-        for i in act[ended]:
-            self._restart_or_stop(i)
+        self._restart_or_stop(act[ended])
         stepping = ~converged & ~ended
         self._step(act[stepping], A[stepping], b[stepping], ew[stepping])
         return act[stepping | (ended & ~self.done[act])]
@@ -204,18 +203,25 @@ class _BatchSearch:
         best_ew[idx], best_q[idx] = ew[better], self.Q[idx]
         best_ep[idx], best_er[idx] = ep[better], er[better]
 
-    def _restart_or_stop(self, i: int) -> None:
-        if self.attempt[i] >= self.restarts:
-            self.done[i] = True
+    def _restart_or_stop(self, ended: np.ndarray) -> None:
+        """The members ``ended`` stop when out of attempts, else restart: each from a
+        random configuration drawn by its own generator (seeded by ``(seed, index)``)."""
+        left = self.attempt[ended] < self.restarts
+        self.done[ended[~left]] = True
+        again = ended[left]
+        if not len(again):
             return
-        self.attempt[i] += 1
-        rng = self.rngs.get(i)
-        if rng is None:
-            rng = self.rngs[i] = np.random.default_rng([self.seed, int(i)])
-        self.Q[i] = self.sampler.draw(rng, _ik._spread(int(self.attempt[i])))
-        self.wrap.central_rows(self.Q[i : i + 1])
-        self.history[i] = np.inf
-        self.step_no[i] = 0
+        self.attempt[again] += 1
+        for i, attempt in zip(again.tolist(), self.attempt[again].tolist()):
+            rng = self.rngs.get(i)
+            if rng is None:
+                rng = self.rngs[i] = np.random.default_rng([self.seed, i])
+            self.Q[i] = self.sampler.draw(rng, _ik._spread(attempt))
+        Q = self.Q[again]
+        self.wrap.central_rows(Q)
+        self.Q[again] = Q
+        self.history[again] = np.inf
+        self.step_no[again] = 0
 
     def _step(self, idx: np.ndarray, A: np.ndarray, b: np.ndarray, ew: np.ndarray) -> None:
         """The damped Gauss–Newton step of the members ``idx``, kept in the box as
