@@ -115,6 +115,8 @@ def frame_rows(
     else:
         A[:, 3:], b[:, 3:] = 0.0, 0.0
     rows, w = task._rows, task._weights
+    if len(rows) == 6 and bool(np.all(w == 1.0)):  # every row, unit weights: as they are
+        return A, b
     return A[:, rows] * w[:, None], b[:, rows] * w
 
 
