@@ -111,7 +111,9 @@ def frame_rows(
         e = rotation_error(R_d, R)
         Jr_inv = right_jacobian_inv(e)
         np.matmul(Jr_inv, J[:, 3:], out=A[:, 3:])
-        b[:, 3:] = K * e + np.einsum("nji,j->ni", Jr_inv, vel[3:])
+        b[:, 3:] = K * e
+        if vel[3:].any():  # a feedforward ω: J_l⁻¹(e) ω_d = J_r⁻¹(e)ᵀ ω_d
+            b[:, 3:] += np.einsum("nji,j->ni", Jr_inv, vel[3:])
     else:
         A[:, 3:], b[:, 3:] = 0.0, 0.0
     rows, w = task._rows, task._weights

@@ -177,7 +177,7 @@ class BatchSolver:
         lower, upper = boxes.box(self.limits, Q, dt, nv)
         qdot, status, qp = self._meet_box(x, lower, upper, A, b, (H, g))
         rows = [r for r, t in zip(self._last_rows, self.tasks) if isinstance(t, FrameTask)]
-        frames = np.concatenate(rows, axis=1) if rows else np.zeros((len(Q), 0, nv))
+        frames = _side_by_side(rows, len(Q), nv)
         return BatchSolution(qdot, status, lower, upper, qp, frames, self._speed_limits)
 
     def _targets(self, targets: object, n: int) -> dict:
@@ -251,6 +251,14 @@ class BatchSolver:
         if answer.status is ResultStatus.INACCURATE:
             return answer.x, Status.INACCURATE
         return answer.x, Status.OPTIMAL
+
+
+def _side_by_side(rows: list[np.ndarray], n: int, nv: int) -> np.ndarray:
+    """The frame tasks' rows (N × k_i × nv each) as one N × Σk × nv array — the one
+    task's own array when there is one (no copy)."""
+    if len(rows) == 1:
+        return rows[0]
+    return np.concatenate(rows, axis=1) if rows else np.zeros((n, 0, nv))
 
 
 def _dls_by_svd(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
