@@ -297,6 +297,8 @@ def test_quaternions_are_mujocos_up_to_the_sign_and_the_rotation_error_minks():
         mujoco.mju_mat2Quat(qi, R)
     sign = np.sign(np.sum(q * ref, axis=1))
     np.testing.assert_allclose(q, sign[:, None] * ref, atol=1e-15)
+    small = np.abs(ref[:, 0]) > 0.75  # rotations under ~80°: w the largest, the one branch
+    np.testing.assert_allclose(np.abs(quaternions(Rs[small])), np.abs(ref[small]), atol=1e-15)
     # log(R_d Rᵀ) against mink's SO3.log, per member and with one shared target.
     M = Rs.reshape(-1, 3, 3)
     R_d = M[rng.permutation(len(M))]

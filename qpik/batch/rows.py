@@ -36,9 +36,13 @@ def quaternions(R: np.ndarray) -> np.ndarray:
     squares = np.stack([1.0 + trace, 1.0 + 2.0 * m00 - trace, 1.0 + 2.0 * m11 - trace,
                         1.0 + 2.0 * m22 - trace])  # fmt: skip
     k = np.argmax(squares, axis=0)
+    a, b, c = m21 - m12, m02 - m20, m10 - m01  # 4 w (x, y, z)
+    if not k.any():  # w the largest for every member (so for rotations under 90°): its branch
+        w = 0.5 * np.sqrt(squares[0])
+        f = 0.25 / w
+        return np.stack([w, a * f, b * f, c * f], axis=1)
     big = 0.5 * np.sqrt(np.take_along_axis(squares, k[None], 0)[0])  # q_k, the largest
     f = 0.25 / big
-    a, b, c = m21 - m12, m02 - m20, m10 - m01  # 4 w (x, y, z)
     d, e, g = m01 + m10, m02 + m20, m12 + m21  # 4 (xy, xz, yz)
     by_k = np.stack([
         np.stack([big, a * f, b * f, c * f]),
