@@ -1,0 +1,138 @@
+"""One attempt of :func:`qpik.solve_ik`'s search, and what a search returns.
+
+An attempt iterates from one start (:mod:`qpik.ik_iteration`'s step, the damping set
+from the error each step) until both errors are within their tolerances, the weighted
+error stalls (:data:`STALL_WINDOW`, :data:`STALL_DECREASE`) or the iterations run out;
+a converged configuration is then checked for collisions when asked. :mod:`qpik.ik`
+chooses the starts and the attempts' order (restarts, candidates).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .ik_iteration import lm_damping
+from .limits.collision_pairs import _geom_name, collision_pairs
+
+STALL_WINDOW = 3
+"""Iterations over which the weighted error must fall by :data:`STALL_DECREASE` (else
+the attempt stalls)."""
+STALL_DECREASE = 0.05
+"""The fraction by which the weighted error must fall over :data:`STALL_WINDOW`
+iterations. Iterations per solve on 1000 random reachable poses from random starts
+(every pose solved either way), mean / p95, UR5e | Panda: 3 and 5% → 12.4 / 29 | 15.5 /
+42; 5 and 1% → 12.0 / 28 | 17.2 / 47 (on 300 other poses: 12.1 / 25 | 13.7 / 30 against
+12.0 / 25 | 15.3 / 36; 3 and 10% lost on the UR5e, 2 on both)."""
+LM_WEIGHT = 0.02
+r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. Iterations per solve
+on 300 random reachable poses from random starts (every pose solved in each case),
+mean / p95, UR5e | Panda: c = 0.005 → 13.5 / 30 | 16.7 / 43; c = 0.02 → 12.0 / 25 |
+15.3 / 36; c = 0.05 → 13.1 / 34 | 15.8 / 36 (with the earlier stall rule, 1% over 5). Chan &
+Lawrence's c = ½ takes short steps far from the target and was slower still."""
+BASE_DAMPING = 1e-4
+"""λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
+singularity even at zero error."""
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """What :func:`qpik.solve_ik` found.
+
+    Attributes:
+        success: Both errors within the tolerances (and, with collision checks, no
+            penetrating contact).
+        q: The configuration (``nq``), inside the joint ranges: the solution, or the
+            closest one found.
+        position_error: ``‖p_d − p(q)‖`` (m).
+        orientation_error: ``‖log(R_d R(q)ᵀ)‖`` (rad); 0 for a position-only target.
+        iterations: Iterations over all attempts.
+        restarts: Attempts after the first.
+        collisions: The penetrating geom pairs of ``q`` (``"a–b"``), when checked.
+    """
+
+    success: bool
+    q: np.ndarray
+    position_error: float
+    orientation_error: float
+    iterations: int
+    restarts: int
+    collisions: tuple[str, ...] = field(default=())
+
+
+class Search:
+    """One attempt's iteration, and how results compare."""
+
+    def __init__(self, iteration, task, position_only, tolerances, collisions):
+        self.iteration, self.cfg = iteration, iteration.configuration
+        self.weights = task.weights
+        self.unit_weights = bool(np.all(self.weights == 1.0))
+        self.position_only = position_only
+        self.tol_p, self.tol_r = tolerances
+        self.pairs = collision_pairs(self.cfg.model) if collisions else None
+        self.iterations = 0
+        self._data = mujoco.MjData(self.cfg.model) if collisions else None
+
+    def errors(self, weighted: np.ndarray) -> tuple[float, float, float]:
+        """(position error m, orientation error rad, weighted error) from the weighted
+        task error ``W e`` (with gain 1 and a resting target, the problem's ``b``)."""
+        e = weighted.tolist()  # floats: a handful of entries
+        if self.unit_weights:
+            p2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+            r2 = 0.0 if self.position_only else e[3] * e[3] + e[4] * e[4] + e[5] * e[5]
+            return math.sqrt(p2), math.sqrt(r2), math.sqrt(p2 + r2)
+        u = (weighted / self.weights).tolist()
+        ep = math.sqrt(sum(v * v for v in u[:3]))
+        er = 0.0 if self.position_only else math.sqrt(sum(v * v for v in u[3:]))
+        return ep, er, math.sqrt(sum(v * v for v in e))
+
+    def attempt(self, q: np.ndarray, max_iterations: int, exact: bool = False) -> IKResult:
+        """Iterate from ``q`` with clipped steps (``exact``: the box QP's); the damping
+        of each step is set from the error at its iterate. A failed attempt reports its
+        iterate of least weighted error (far from the target, undamped Gauss–Newton
+        steps need not decrease it)."""
+        iteration, history, keep = self.iteration, [], 1.0 - STALL_DECREASE
+        iteration.restart(q)
+        best = (math.inf, q, 0.0, 0.0)  # the attempt's lowest weighted error: (ew, q, ep, er)
+        for step in range(max_iterations + 1):
+            ep, er, ew = self.errors(iteration.error())
+            if ep <= self.tol_p and er <= self.tol_r:
+                return self._result(self.cfg.q.copy(), ep, er, converged=True)
+            if ew < best[0]:
+                best = (ew, self.cfg.data.qpos.copy(), ep, er)
+            history.append(ew)
+            stalled = len(history) > STALL_WINDOW and ew > keep * history[-1 - STALL_WINDOW]
+            if step == max_iterations or stalled:
+                return self._result(best[1], best[2], best[3], converged=False)
+            iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING), exact)
+            self.iterations += 1
+        raise AssertionError("unreachable")  # the loop returns on its last step
+
+    def _result(self, q: np.ndarray, ep: float, er: float, converged: bool) -> IKResult:
+        """The attempt's result: ``q`` and its errors (``iterations`` and ``restarts``
+        are filled in by :func:`solve_ik`)."""
+        hits = self._collisions(q) if (converged and self.pairs is not None) else ()
+        return IKResult(converged and not hits, q, ep, er, 0, 0, hits)
+
+    def _collisions(self, q: np.ndarray) -> tuple[str, ...]:
+        """The penetrating pairs of ``q`` among the model's collision pairs."""
+        model, data = self.cfg.model, self._data
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        allowed = {frozenset(p) for p in self.pairs}
+        hits = []
+        for c in data.contact[: data.ncon]:
+            pair = (int(c.geom1), int(c.geom2))
+            if c.dist < 0.0 and frozenset(pair) in allowed:
+                hits.append(f"{_geom_name(model, pair[0])}–{_geom_name(model, pair[1])}")
+        return tuple(dict.fromkeys(hits))
+
+    def key(self, r: IKResult) -> tuple[bool, bool, float]:
+        """Sort key of failed attempts, best first: within the tolerances (colliding,
+        then), collision-free, then the error relative to the tolerances."""
+        ratio = max(r.position_error / self.tol_p, r.orientation_error / self.tol_r)
+        return (ratio > 1.0, bool(r.collisions), ratio)
