@@ -40,7 +40,7 @@ import numpy as np
 
 from . import backends
 from .backends.chain import BackendChain
-from .backends.closed_form import dls_normal, dls_tall, solve_clamped
+from .backends.closed_form import dls, solve_clamped
 from .configuration import Configuration
 from .damping import DampingSchedule
 from .exceptions import InvalidValueError
@@ -248,11 +248,10 @@ class FastIteration:
         DAQP (clipped should DAQP and its rescue both fail); ``q ← q + Δq`` (kept inside
         the ranges against rounding), then the kinematics."""
         P = self._P
-        A, b, lam2 = P.A, P.b, lam * lam  # λ ≥ BASE_DAMPING: λ² ≥ 1e-8, never "tiny"
-        # The Solver's closed form: the smaller normal system (rows × rows for a pose
-        # task on 6 or more joints — κ(A)², not the redundant arm's κ of AᵀA + λ²I).
-        m, n = A.shape
-        x = dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
+        # The Solver's closed form (λ ≥ BASE_DAMPING: λ² ≥ 1e-8, never "tiny"): the
+        # smaller normal system — rows × rows for a pose task on 6 or more joints,
+        # κ(A)², not the redundant arm's κ of AᵀA + λ²I.
+        x = dls(P.A, P.b, lam * lam)
         q = self.configuration.data.qpos
         qs, g = q.tolist(), RANGE_GAIN  # a handful of joints: floats
         # The box g (q_min − q) ≤ Δq ≤ g (q_max − q) of the ConfigurationLimit at dt = 1.

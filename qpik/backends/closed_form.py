@@ -65,18 +65,28 @@ def dls_from_svd(
     return Vt.T @ (gain * (U.T @ b))
 
 
+def dls(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
+    """The DLS answer (λ² > 0) from the smaller of the two normal systems."""
+    m, n = A.shape
+    return dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
+
+
 def dls_normal(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
-    """:math:`A^T (A A^T + \\lambda^2 I)^{-1} b` (λ² > 0): DLS from the rows × rows system."""
-    # dsyrk(alpha, a, beta, c), positional (f2py parses them faster): the upper triangle.
-    G = _dsyrk(1.0, A, 1.0, _scaled_identity(A.shape[0], lam2))
-    return np.dot(_spd_solve(G, b), A)
+    r""":math:`A^T (A A^T + \lambda^2 I)^{-1} b` (λ² > 0): DLS from the rows × rows system."""
+    return np.dot(_spd_solve(_gram(A, lam2, 0), b), A)
 
 
 def dls_tall(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
-    """:math:`(A^T A + \\lambda^2 I)^{-1} A^T b` (λ² > 0): the same DLS answer from the
+    r""":math:`(A^T A + \lambda^2 I)^{-1} A^T b` (λ² > 0): the same DLS answer from the
     nv × nv system, the smaller one when rows > nv."""
-    G = _dsyrk(1.0, A, 1.0, _scaled_identity(A.shape[1], lam2), 1)  # alpha, a, beta, c, trans
-    return _spd_solve(G, np.dot(b, A))
+    return _spd_solve(_gram(A, lam2, 1), np.dot(b, A))
+
+
+def _gram(A: np.ndarray, lam2: float, tall: int) -> np.ndarray:
+    r""":math:`AA^T + \lambda^2 I` (``tall`` 0) or :math:`A^TA + \lambda^2 I` (1), upper
+    triangle, by BLAS ``dsyrk`` (alpha, a, beta, c, trans: positional, which f2py parses
+    faster than keywords)."""
+    return _dsyrk(1.0, A, 1.0, _scaled_identity(A.shape[tall], lam2), tall)
 
 
 TINY_DAMPING = 1e-10
@@ -102,13 +112,9 @@ def dls_tiny(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray | None:
     :math:`n \max_i G_{ii}` (G is positive semidefinite), which can only lower the
     estimate: the test errs towards the SVD.
     """
-    m, n = A.shape
-    if m <= n:
-        G = _dsyrk(1.0, A, 1.0, _scaled_identity(m, lam2))  # upper triangle
-        r = b
-    else:
-        G = _dsyrk(1.0, A, 1.0, _scaled_identity(n, lam2), 1)
-        r = np.dot(b, A)
+    tall = int(A.shape[0] > A.shape[1])
+    G = _gram(A, lam2, tall)
+    r = np.dot(b, A) if tall else b
     anorm = len(G) * max(G.diagonal().tolist())
     if not anorm > 0.0:  # A = 0 (or NaN): the SVD path says what that gives
         return None
@@ -118,7 +124,7 @@ def dls_tiny(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray | None:
     rcond, info = _dpocon(factor, anorm)
     if info != 0 or not rcond >= TINY_RCOND:
         return None
-    return np.dot(x, A) if m <= n else x
+    return x if tall else np.dot(x, A)
 
 
 @functools.lru_cache(maxsize=16)
@@ -165,7 +171,7 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
         if factors is not None or lam2 <= TINY_DAMPING:
             U, s, Vt = factors if factors is not None else svd(A)
             return dls_from_svd(U, s, Vt, b, lam2)
-        return dls_normal(A, b, lam2) if m <= n else dls_tall(A, b, lam2)
+        return dls(A, b, lam2)
     if np.all(d > 1e-10):
         return solve_normal(problem)
     aug = np.vstack([A, np.diag(np.sqrt(d))])
