@@ -7,6 +7,7 @@ import importlib
 import math
 import sys
 from collections.abc import Sequence
+from typing import Any, cast
 
 import numpy as np
 
@@ -128,7 +129,7 @@ def _lazy(module: str):
     def run(args: argparse.Namespace) -> int:
         return importlib.import_module(module, __package__).main(args)
 
-    run.module = module  # which subcommand this is (read by tests)
+    cast(Any, run).module = module  # which subcommand this is (read by tests)
     return run
 
 

@@ -61,7 +61,7 @@ class Tick(NamedTuple):
         configuration: The configuration after the tick (live, not a copy).
     """
 
-    index: int
+    index: int  # type: ignore[assignment]  # a public field: shadows tuple.index, by design
     time: float
     q: np.ndarray
     solution: Solution
@@ -94,7 +94,7 @@ class Controller:
         if tasks is None:
             tasks = {t.name: t for t in solver.tasks if t.name is not None}
         self.tasks = dict(tasks)
-        self.listeners: list[Callable[[Tick], None]] = []
+        self.listeners: list[Callable[[Tick], object]] = []
         self.ticks = 0
 
     @property

@@ -76,9 +76,9 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -121,7 +121,7 @@ def _collision_limit(model: mujoco.MjModel, geom_pairs: Any, **params: Any) -> A
     return CollisionAvoidanceLimit(model, geom_pairs, **params)
 
 
-_LIMIT_TYPES = {
+_LIMIT_TYPES: dict[str, Callable[..., Any]] = {
     "VelocityLimit": VelocityLimit,
     "ConfigurationLimit": ConfigurationLimit,
     "AccelerationLimit": AccelerationLimit,
@@ -153,7 +153,7 @@ def load_controller(
     desc = check(cfg, has_model=model is not None)
     if model is None:
         with _blamed("scene"):
-            model = _scene(desc.scene, base)
+            model = _scene(cast(str, desc.scene), base)  # check() required it
     with _blamed("start"):
         configuration = _start(model, desc.start)
     tasks = {t.name: _task(t, model, configuration) for t in desc.tasks}

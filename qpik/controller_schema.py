@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -38,7 +38,7 @@ TOP = {
     "tasks": (list,),
     "limits": (list,),
 }
-TASKS = {
+TASKS: dict[str, dict[str, tuple[type, ...]]] = {
     "FrameTask": {
         "frame_name": (str,),
         "frame_type": (str,),
@@ -49,7 +49,7 @@ TASKS = {
     "PostureTask": {"cost": _VEC, "gain": _NUM, "target": (str, list)},
     "DampingTask": {"cost": _VEC},
 }
-LIMITS = {
+LIMITS: dict[str, dict[str, tuple[type, ...]]] = {
     "VelocityLimit": {"limits": (int, float, list, dict)},
     "ConfigurationLimit": {"gain": _NUM, "margin": _NUM},
     "AccelerationLimit": {"limits": (int, float, list, dict)},
@@ -238,6 +238,7 @@ def _entry(
     kind = item.get("type")
     if kind not in kinds:
         raise ConfigError(f"key '{where}.type' must be one of {sorted(kinds)}, got {kind!r}")
+    kind = cast(str, kind)  # a key of kinds
     params = {k: v for k, v in item.items() if k != "type"}
     check_keys(f"{where}.", params, {**kinds[kind], "name": (str,)} if named else kinds[kind])
     _require(f"{where}.", kind, params, scene)

@@ -230,7 +230,16 @@ def _model_and_start(obj: object) -> tuple[mujoco.MjModel, np.ndarray | None]:
     raise InvalidValueError(f"solve_ik needs a mujoco.MjModel or a qpik.Configuration, got {obj!r}")
 
 
-def _attempts(search, ws, start, reference, max_iterations, restarts, seed, candidates):
+def _attempts(
+    search: Search,
+    ws: _Workspace,
+    start: np.ndarray,
+    reference: np.ndarray,
+    max_iterations: int,
+    restarts: int,
+    seed: int,
+    candidates: int,
+) -> IKResult:
     """The first attempt from ``start``, then restarts until ``candidates`` successes
     or the budget runs out (module docstring, "Termination rule", "Which solution")."""
     best: IKResult | None = None

@@ -3,6 +3,8 @@ starts of :func:`qpik.solve_ik`."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
@@ -25,7 +27,7 @@ def solve_ik_all(
     attempts: int = ATTEMPTS,
     distinct: float = 0.05,
     seed: int = 0,
-    **options: object,
+    **options: Any,
 ) -> list[IKResult]:
     """The distinct solution branches of ``target``, nearest to ``posture`` first.
 

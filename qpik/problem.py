@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -297,7 +298,7 @@ def check_tasks(tasks: Sequence[object]) -> None:
             raise InvalidValueError(f"not a qpik task: {t!r} (wrap mink tasks in MinkTask)")
     if len({id(t) for t in tasks}) != len(tasks):
         raise InvalidValueError("the same task object appears twice in the task list")
-    names = [t.name for t in tasks if t.name is not None]
+    names = [t.name for t in cast("Sequence[Task | DiagonalTask]", tasks) if t.name is not None]
     if len(names) != len(set(names)):
         repeated = sorted({n for n in names if names.count(n) > 1})
         raise InvalidValueError(f"task names must be unique; repeated: {repeated}")
@@ -314,7 +315,7 @@ def build_problem(
     configuration: Configuration,
     tasks: Sequence[Task | DiagonalTask],
     damping: float | DampingSchedule,
-    limits: Sequence[Limit],
+    limits: Sequence[Limit | RowLimit],
     dt: float,
     previous_command: np.ndarray | None = None,
     singular_tasks: Sequence[Task] | None = None,
@@ -356,7 +357,7 @@ def build_problem(
     if layout is None or not layout.fits(model, tasks, limits, singular_tasks, constraints):
         layout = Layout(model, tasks, limits, singular_tasks, constraints)  # checks lists
         out = layout.new_problem()
-    P = out
+    P = cast("Problem", out)  # None only with no layout, and then new_problem() above
     for t in layout.tasks:
         t.prepare(configuration)
     for t in layout.given_constraints:
@@ -410,7 +411,8 @@ def _write_rows(P: Problem, configuration: Configuration, dt: float, prev: np.nd
         limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
-    if P._row_views and not _rows_ok(P.G if P.layout.check_G else None, P.h):
+    # build_problem's P has its layout
+    if P._row_views and not _rows_ok(P.G if cast("Layout", P.layout).check_G else None, P.h):
         _raise_bad_rows(P)
 
 

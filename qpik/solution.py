@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -94,7 +95,7 @@ class Solution:
         damping: float,
         lower: np.ndarray,
         upper: np.ndarray,
-        boxes: tuple[Box, ...],
+        boxes: Sequence[Box],
         A: np.ndarray,
         layout: Layout | None = None,
         singular_values: np.ndarray | None = None,
@@ -139,7 +140,7 @@ class Solution:
         return self._on(self.lower, self.upper)
 
     @property
-    def boxes(self) -> tuple[Box, ...]:
+    def boxes(self) -> Sequence[Box]:
         """The limits' boxes of this tick (before intersection)."""
         return self._boxes
 

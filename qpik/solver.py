@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -162,7 +162,7 @@ class Solver:
     def __init__(
         self,
         tasks: Sequence[Task | DiagonalTask],
-        limits: Sequence[Limit] = (),
+        limits: Sequence[Limit | RowLimit] = (),
         damping: float | DampingSchedule = DEFAULT_DAMPING,
         backend: str = "daqp",
         limit_mode: str = "qp",
@@ -227,7 +227,7 @@ class Solver:
         return self._tasks
 
     @property
-    def limits(self) -> tuple[Limit, ...]:
+    def limits(self) -> tuple[Limit | RowLimit, ...]:
         """The limits (fixed at construction)."""
         return self._limits
 
@@ -330,10 +330,11 @@ class Solver:
             self._constraints,
         )
         if level1 is not None:  # keep the primary tasks' velocity as level 1 achieved it
-            held = slice(P.layout.constraints[self._first_primary].start, None)
+            # build_problem's P has its layout
+            held = slice(cast("Layout", P.layout).constraints[self._first_primary].start, None)
             np.dot(P.E[held], level1.qdot, out=P.f[held])
         self._problem = P
-        self._kkt = None
+        self._kkt: float | None = None
         self._held_qdot = None if level1 is None else level1.qdot
         qdot, status, used, reason = self._command(P)
         if level1 is not None and level1.status != Status.OPTIMAL and status == Status.OPTIMAL:
@@ -476,7 +477,8 @@ class Solver:
     ) -> tuple[np.ndarray, float]:
         """The command times the speed scaling's factor (kept inside the box; a factor
         that would break a row that excludes the origin is not applied)."""
-        factor = self._speed_scaling.factor(configuration, P, qdot)
+        # Called only when there is one (solve).
+        factor = cast("SingularitySpeedScaling", self._speed_scaling).factor(configuration, P, qdot)
         if isinstance(factor, bool) or not 0.0 <= factor <= 1.0:
             raise InvalidValueError(
                 f"{type(self._speed_scaling).__name__}.factor returned {factor!r}, "

@@ -28,7 +28,7 @@ import json
 import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 import mujoco
 import numpy as np
@@ -36,6 +36,9 @@ import numpy as np
 from .controller import Tick
 from .exceptions import InvalidValueError
 from .tasks import FrameTask
+
+if TYPE_CHECKING:
+    import mink
 
 __all__ = ["Telemetry", "frame_fields", "load", "save"]
 
@@ -61,7 +64,7 @@ def frame_fields(model: mujoco.MjModel, task: FrameTask) -> dict[str, Callable[[
         "body": ("xpos", "xmat"),
         "geom": ("geom_xpos", "geom_xmat"),
     }[task.frame_type]
-    seen: dict[str, object] = {"tick": None}
+    seen: dict[str, Any] = {"tick": None}
 
     def frame(tick: Tick) -> tuple[np.ndarray, np.ndarray]:  # (p, R) at the tick's start
         if seen["tick"] is not tick:  # once per tick, whichever field asks first
@@ -71,14 +74,17 @@ def frame_fields(model: mujoco.MjModel, task: FrameTask) -> dict[str, Callable[[
             seen.update(tick=tick, p=p, R=R.copy())
         return seen["p"], seen["R"]
 
+    # The tick solved the task, so its target is set (the casts below).
     def orientation_error(tick: Tick) -> float:  # rad, angle of R_targetᵀ R
-        R_err = task.target.rotation().as_matrix().T @ frame(tick)[1]
+        R_err = cast("mink.SE3", task.target).rotation().as_matrix().T @ frame(tick)[1]
         return math.acos(max(-1.0, min(1.0, (np.trace(R_err) - 1.0) / 2.0)))
 
     return {
-        "target": lambda tick: task.target.translation().copy(),
+        "target": lambda tick: cast("mink.SE3", task.target).translation().copy(),
         "position": lambda tick: frame(tick)[0],
-        "error": lambda tick: float(np.linalg.norm(task.target.translation() - frame(tick)[0])),
+        "error": lambda tick: float(
+            np.linalg.norm(cast("mink.SE3", task.target).translation() - frame(tick)[0])
+        ),
         "orientation_error": orientation_error,
         "sigma_min": lambda tick: tick.solution.sigma_min,
     }
@@ -97,8 +103,10 @@ def save(path: str | Path, arrays: Mapping[str, np.ndarray], **meta: object) -> 
     except TypeError as exc:
         raise InvalidValueError(f"meta must be numbers, strings or lists: {exc}") from None
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(
-        path, **{k: np.asarray(v) for k, v in arrays.items()}, **{_META_KEY: np.array(meta_text)}
+    np.savez_compressed(  # the casts: mypy would check each name against allow_pickle: bool
+        path,
+        **cast("dict[str, Any]", {k: np.asarray(v) for k, v in arrays.items()}),
+        **cast("dict[str, Any]", {_META_KEY: np.array(meta_text)}),
     )
     return path
 

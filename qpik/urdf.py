@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -212,7 +213,7 @@ def _stated(limits, model: mujoco.MjModel, j: int) -> float:
 def _check_unique(robot: ET.Element) -> None:
     """Refuse two links or two joints of one name (URDF names must be unique)."""
     for tag in ("link", "joint"):
-        names = [e.get("name") for e in robot.iter(tag)]
+        names = cast("list[str]", [e.get("name") for e in robot.iter(tag)])  # all named here
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
             raise InvalidValueError(f"URDF {tag} names would repeat: {repeated}")

@@ -15,9 +15,13 @@ installed or rendering fails, one line says so and every later call does nothing
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import mujoco
 import numpy as np
+
+if TYPE_CHECKING:
+    from imageio.core.format import Format
 
 __all__ = ["Video", "Viewer", "snapshots"]
 
@@ -78,7 +82,7 @@ class Video:
             return
         try:
             image = _draw(self._renderer, self._data, self.camera, q, target, trail)
-            self._writer.append_data(image)
+            cast("Format.Writer", self._writer).append_data(image)  # active: not None
             self.frames += 1
         except Exception as exc:
             self._skip(exc)

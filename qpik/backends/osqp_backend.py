@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import osqp
@@ -136,7 +136,7 @@ class OsqpBackend(Backend):
                 self._solver.update(Px=Px, Ax=self._Ax.ravel(), q=c, l=lo, u=hi)
             else:
                 self._solver.update(Px=H[self._rows, self._cols], q=c, l=lo, u=hi)
-            res = self._solver.solve(raise_error=False)
+            res = cast("osqp.OSQP", self._solver).solve(raise_error=False)  # set up above
         except Exception as exc:  # solver errors are wrapped, never leaked
             self._solver = None
             return failed(f"osqp raised {type(exc).__name__}: {exc}", False)

@@ -120,5 +120,5 @@ class ProxqpBackend(Backend):
         else:
             self._qp = None
             return failed(f"proxqp status {status}", False)
-        self._x_prev = x
+        self._x_prev: np.ndarray = x
         return result

@@ -13,16 +13,17 @@ intersection of those before it (never empty).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
 from ..exceptions import InvalidValueError
-from ..limits import ConfigurationLimit, Limit, VelocityLimit, handling
+from ..limits import ConfigurationLimit, VelocityLimit, handling
 
 SUPPORTED = (ConfigurationLimit, VelocityLimit)
 
 
-def check_limits(limits: Sequence[object]) -> list[Limit]:
+def check_limits(limits: Sequence[object]) -> list[ConfigurationLimit | VelocityLimit]:
     """The limits in priority order; anything but :data:`SUPPORTED` is refused."""
     for limit in limits:
         if not isinstance(limit, SUPPORTED):
@@ -30,11 +31,11 @@ def check_limits(limits: Sequence[object]) -> list[Limit]:
                 f"batch solving takes ConfigurationLimit and VelocityLimit, got {limit!r}; "
                 "use qpik.Solver per configuration for the others"
             )
-    return handling.by_priority(list(limits))
+    return handling.by_priority(list(cast("Sequence[ConfigurationLimit | VelocityLimit]", limits)))
 
 
 def box(
-    limits: Sequence[Limit], Q: np.ndarray, dt: float, nv: int
+    limits: Sequence[ConfigurationLimit | VelocityLimit], Q: np.ndarray, dt: float, nv: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(lower, upper)`` (N × nv, rad/s) of ``limits`` (in priority order) at the
     configurations ``Q`` (N × nq; hinges and slides)."""
@@ -52,7 +53,9 @@ def box(
     return lower, upper
 
 
-def _one(limit: Limit, Q: np.ndarray, dt: float, nv: int) -> tuple[np.ndarray, np.ndarray]:
+def _one(
+    limit: ConfigurationLimit | VelocityLimit, Q: np.ndarray, dt: float, nv: int
+) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(limit, VelocityLimit):
         return -limit.limits, limit.limits
     scale = limit.gain / dt

@@ -133,6 +133,8 @@ def _starts(model: mujoco.MjModel, q0: object, n: int) -> np.ndarray:
 class _BatchSearch:
     """The members' state and one lockstep iteration (module docstring)."""
 
+    kinematics: FrameKinematics
+
     def __init__(self, model, frame_name, frame_type, position_only, tol, budget):
         self.model = model
         self.kinematics = FrameKinematics(model, frame_name, frame_type)

@@ -28,6 +28,8 @@ class FrameKinematics:
             raises InvalidFrameError listing the model's).
     """
 
+    _views: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # per member: Jp, Jr, pose row
+
     def __init__(self, model: mujoco.MjModel, frame_name: str, frame_type: str = "site"):
         self.model = model
         self.frame = (frame_name, frame_type)

@@ -16,11 +16,16 @@ to them by ``tests/test_batch.py``), written over a leading member axis:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from ..exceptions import InvalidValueError
 from ..pose import ROTATION_TOL
 from ..tasks import FrameTask, PostureTask
+
+if TYPE_CHECKING:
+    import mink
 
 
 def quaternions(R: np.ndarray) -> np.ndarray:
@@ -104,7 +109,8 @@ def frame_rows(
     ``targets``: per-member ``(p_d (N, 3) m, R_d (N, 3, 3))``, else the task's own."""
     K, vel = task.gain, task.target_velocity
     if targets is None:
-        p_d, R_d = task.target.as_matrix()[:3, 3], task._R_d
+        # The target is set before solving (the batch solver's precondition; not checked).
+        p_d, R_d = cast("mink.SE3", task.target).as_matrix()[:3, 3], task._R_d
     else:
         p_d, R_d = targets
     n, nv = len(p), J.shape[2]
@@ -133,7 +139,7 @@ def posture_rows(task: PostureTask, Q: np.ndarray) -> tuple[np.ndarray, np.ndarr
     n, nv = len(Q), task.model.nv
     A = np.zeros((n, len(rows), nv))
     A[:, np.arange(len(rows)), rows] = w
-    e = task.target[None, :] - Q
+    e = cast("np.ndarray", task.target)[None, :] - Q  # set before solving (not checked)
     return A, task.gain * w * e[:, rows]
 
 

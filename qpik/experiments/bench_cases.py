@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import gc
 import time
+from typing import TYPE_CHECKING, Any, cast
 
 import mink
 import numpy as np
@@ -19,12 +20,15 @@ import numpy as np
 from .. import backends, scenes
 from ..configuration import Configuration
 from ..controller import Controller
-from ..limits import ConfigurationLimit, VelocityLimit
+from ..limits import ConfigurationLimit, Limit, RowLimit, VelocityLimit
 from ..limits.collision_avoidance_limit import CollisionAvoidanceLimit
 from ..solution import Solution
 from ..solver import Solver
-from ..tasks import FrameTask, PostureTask
+from ..tasks import FrameTask, PostureTask, Task
 from .bench_replay import REFERENCE, qpsolvers_name
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 CASES = ["ur5e", "panda", "ur5e-reach", "panda-reach", "ur5e-collide"]
 DT = 0.002
@@ -40,7 +44,7 @@ COLLISION_PAIRS = {
     ]
 }
 """Ten geom pairs per scene for the ``-collide`` cases."""
-COLLISION_SETTINGS = {
+COLLISION_SETTINGS: dict[str, Any] = {
     "gain": 0.85,
     "minimum_distance_from_collisions": 0.05,
     "collision_detection_distance": 0.15,
@@ -84,6 +88,8 @@ def _limits_violation(model, q_hist: np.ndarray, v_hist: np.ndarray) -> tuple[fl
 class _Side:
     """One implementation running the scenario: its configuration, tick, records."""
 
+    task: mink.FrameTask | FrameTask  # mink's or qpik's, by impl
+
     def __init__(self, case: str, impl: str, backend: str, ticks: int):
         scene, _, self.kind = case.partition("-")
         self.model = model = scenes.load(scene)
@@ -110,7 +116,7 @@ class _Side:
     def _init_mink(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
         model = self.model
         self.task = mink.FrameTask(*frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA)
-        self.tasks = [self.task]
+        self.tasks: list[mink.Task] = [self.task]
         if posture is not None:
             task = mink.PostureTask(model, cost=1e-2)
             task.set_target(posture)
@@ -125,19 +131,19 @@ class _Side:
             pairs = COLLISION_PAIRS[self.scene]
             self.limits.append(mink.CollisionAvoidanceLimit(model, pairs, **COLLISION_SETTINGS))
         self.mink_solver = qpsolvers_name(self.backend)
-        self.mink_options = {"verbose": False} if self.mink_solver == "osqp" else {}
+        self.mink_options: dict[str, Any] = {"verbose": False} if self.mink_solver == "osqp" else {}
 
     def _init_qpik(self, frame: tuple[str, str], posture: np.ndarray | None) -> None:
         model = self.model
         self.task = FrameTask(
             *frame, position_cost=1.0, orientation_cost=1.0, gain=ALPHA / DT, model=model
         )
-        tasks = [self.task]
+        tasks: list[Task] = [self.task]
         if posture is not None:
             task = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
             task.set_target(posture)
             tasks.append(task)
-        limits = [ConfigurationLimit(model), VelocityLimit(model)]
+        limits: list[Limit | RowLimit] = [ConfigurationLimit(model), VelocityLimit(model)]
         if self.kind == "collide":
             pairs = COLLISION_PAIRS[self.scene]
             limits.append(CollisionAvoidanceLimit(model, pairs, **COLLISION_SETTINGS))
@@ -173,7 +179,7 @@ class _Side:
             cfg.integrate_inplace(v, DT)
             t1 = time.perf_counter_ns()
         else:
-            self.task.set_target(T)
+            cast(FrameTask, self.task).set_target(T)  # qpik's (before the timed region)
             t0 = time.perf_counter_ns()
             sol = self.controller.step()  # solve + integrate_inplace
             t1 = time.perf_counter_ns()
@@ -191,7 +197,7 @@ class _Side:
             self.kkt_max = max(self.kkt_max, sol.kkt_residual)
         self.rescued += rescued(sol, self.backend)
         if record_problem:
-            self.problems.append(self.solver.problem.copy())
+            self.problems.append(cast("Problem", self.solver.problem).copy())  # after a tick
 
 
 def run_case(case: str, backend: str, ticks: int) -> dict:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 
@@ -54,7 +55,8 @@ def replay(
                 rejected[n] += 1
                 bes[n].reset()
                 continue
-            error[n] = max(error[n], float(np.abs(result.x - ref).max()))
+            # check passed: result.x is an answer (and daqp's ref is assumed one).
+            error[n] = max(error[n], float(np.abs(cast("np.ndarray", result.x) - ref).max()))
             f_ref = P.objective(ref)
             gap[n] = max(gap[n], (P.objective(result.x) - f_ref) / max(1.0, abs(f_ref)))
     return [(n, float(np.median(times[n])), error[n], gap[n], rejected[n]) for n in backends_]

@@ -39,7 +39,7 @@ from ..batch import BatchSolver, solve_ik_batch
 from ..configuration import Configuration
 from ..ik import solve_ik
 from ..limits import ConfigurationLimit, VelocityLimit
-from ..problem import build_problem
+from ..problem import Problem, build_problem
 from ..reachability import engines, job
 from ..sampling import random_configuration, random_quaternion
 from ..solver import Solver
@@ -121,7 +121,7 @@ def tiny_damping(n: int, repeats: int) -> None:
     site = scenes.facts("ur5e").tool_frame
     task = FrameTask(site, gain=2.0, model=model)
     rng = np.random.default_rng(1)
-    problems = {1e-12: [], 1e-4: []}
+    problems: dict[float, list[Problem]] = {1e-12: [], 1e-4: []}
     for _ in range(n):
         cfg = Configuration(model, random_configuration(model, rng, shrink=0.8))
         task.set_target(_near(model, site, cfg.q, rng))

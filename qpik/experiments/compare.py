@@ -20,6 +20,7 @@ import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -27,7 +28,7 @@ import numpy as np
 from .. import scenes
 from ..configuration import Configuration, frame_id
 from ..controller import Controller, Recorder, Tick
-from ..damping import ManipulabilityDamping
+from ..damping import DampingSchedule, ManipulabilityDamping
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..solver import Solver
@@ -142,9 +143,9 @@ def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
     """The solver of controller ``name`` for scenario ``sc`` (prepared)."""
     if name not in CONTROLLERS:
         raise UnknownNameError("controller", name, CONTROLLERS)
-    model = sc.model
+    model, frame = sc.model, cast(str, sc.frame)  # sc.frame, sc.w0: set by prepare()
     task = FrameTask(
-        sc.frame, "site", position_cost=1.0, orientation_cost=0.0, gain=sc.kp, model=model
+        frame, "site", position_cost=1.0, orientation_cost=0.0, gain=sc.kp, model=model
     )
     T = np.eye(4)
     T[:3, 3] = sc.target
@@ -154,10 +155,11 @@ def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
         "pinv-clip": (0.0, "clip"),
         "dls-clip": (sc.damping, "clip"),
         "pinv-scale": (0.0, "scale"),
-        "dls-adaptive": (ManipulabilityDamping(sc.damping, sc.w0), "clip"),
+        "dls-adaptive": (ManipulabilityDamping(sc.damping, cast(float, sc.w0)), "clip"),
         "qp": (sc.damping, "qp"),
     }[name]
-    solver = Solver([task], limits, damping=kind[0], limit_mode=kind[1], backend=sc.backend)
+    damping = cast("float | DampingSchedule", kind[0])
+    solver = Solver([task], limits, damping=damping, limit_mode=kind[1], backend=sc.backend)
     return solver, task
 
 
@@ -230,7 +232,9 @@ def metrics(tr: Trajectory, sc: Scenario) -> dict[str, float | None]:
     return {
         "saturated_fraction": float(sat.mean()),
         "first_saturation_s": float(tr.t[np.argmax(sat)]) if sat.any() else None,
-        "max_line_deviation_m": float(line_distance(path, sc.x_start, sc.target).max()),
+        "max_line_deviation_m": float(
+            line_distance(path, sc.x_start, cast("np.ndarray", sc.target)).max()  # prepared
+        ),
         "final_error_m": float(np.linalg.norm(sc.target - tr.x_final)),
         "final_joint_speed_rad_s": float(np.linalg.norm(tr.qdot[-1])),
         "path_length_m": float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -90,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     print(
         f"qpik compare: {sc.scene} '{sc.frame}', start '{sc.start}' at "
-        f"{np.round(sc.x_start, 4)} m, target {np.round(sc.target, 4)} m"
+        f"{np.round(sc.x_start, 4)} m, target {np.round(cast('np.ndarray', sc.target), 4)} m"
     )
     if sc.support is not None:
         print(

@@ -4,7 +4,7 @@ of motion with the reachable boundary, joint speeds, σ_min, and a one-figure su
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -47,7 +47,7 @@ def boundary_arc(
     b1 /= np.linalg.norm(b1)
     for ang in np.linspace(-half_angle, half_angle, n):
         d = np.cos(ang) * b1 + np.sin(ang) * e2
-        q, p = support_point(sc.model, sc.frame, d, q)
+        q, p = support_point(sc.model, cast(str, sc.frame), d, q)  # set by prepare()
         pts.append(p)
     return np.array(pts)
 
@@ -70,14 +70,15 @@ class _PathPanel:
         sc, proj = self.sc, self.proj
         if self.arc is not None:
             ax.plot(*proj(self.arc), color="0.5", lw=1.0, ls="--", label="reachable boundary")
-        line = np.vstack([sc.x_start, sc.target])
+        target = cast("np.ndarray", sc.target)  # set by prepare()
+        line = np.vstack([sc.x_start, target])
         ax.plot(*proj(line), color="k", lw=0.8, ls=":", label="straight line")
         same = coinciding(self.results)
         for name, tr in self.results.items():
             ls = "--" if name in same else "-"
             xy = proj(np.vstack([tr.x, tr.x_final]))
             ax.plot(*xy, color=COLORS[name], ls=ls, lw=1.4, label=_label(name, same))
-        ax.plot(*proj(sc.target), "k*", ms=10, label="target")
+        ax.plot(*proj(target), "k*", ms=10, label="target")
         ax.plot(*proj(sc.x_start), "ko", ms=5)
         ax.set_xlabel("along start→target [m]")
         ax.set_ylabel("across [mm]")

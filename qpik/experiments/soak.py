@@ -24,6 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from mink import SO3
@@ -38,6 +39,9 @@ from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLim
 from ..solution import Solution, Status
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
+
+if TYPE_CHECKING:
+    from ..problem import Problem
 
 DT = 0.002
 """Control period (s)."""
@@ -124,7 +128,7 @@ class _Targets:
         angle = rng.uniform(-0.6, 0.6)
         R = SO3.exp(angle * axis / np.linalg.norm(axis)).as_matrix()
         self.R = R @ self.T0[:3, :3]
-        self.t0 = None
+        self.t0: float | None = None
 
     def pose(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         if self.t0 is None:
@@ -239,7 +243,7 @@ def _verify(report: Report, ctrl: Controller, sol: Solution, reference: Backend)
     """Solve the tick's problem again with a cold daqp; the command's objective must be
     within its backend's tolerance (relative) of that optimum (independent of the
     chain's check)."""
-    P = ctrl.solver.problem.copy()
+    P = cast("Problem", ctrl.solver.problem).copy()  # the tick just solved it
     reference.reset()
     x = reference.solve(P, np.zeros(P.nv)).x
     if x is None:  # the reference itself failed (a cold start on a degenerate QP): counted

@@ -60,7 +60,7 @@ class ConfigurationLimit(Limit):
             raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
         self._q = np.empty(len(joints))
         self._sq = np.empty(model.nq)
-        self._scale = None
+        self._scale: float | None = None
         # Every degree of freedom limited, in order, with qpos = qvel layout: no indexing.
         self._dense = (
             len(joints) == model.nv == model.nq

@@ -20,20 +20,25 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from operator import attrgetter, le
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
 from .base import Box, Limit
 
-try:  # the clip ufunc itself: one C call (np.clip's Python wrapper costs more than the work)
-    from numpy._core.umath import clip as _clip
-except ImportError:  # numpy 1.x
-    from numpy.core.umath import clip as _clip
+if TYPE_CHECKING:  # numpy's stubs leave the clip ufunc out of numpy._core.umath
+    _clip: np.ufunc
+else:
+    try:  # the clip ufunc itself: one C call (np.clip's Python wrapper costs more than the work)
+        from numpy._core.umath import clip as _clip
+    except ImportError:  # numpy 1.x
+        from numpy.core.umath import clip as _clip
 
 _by_kind = attrgetter("kind")
+_LimitT = TypeVar("_LimitT", bound=Limit)
 
 
-def by_priority(limits: Sequence[Limit]) -> list[Limit]:
+def by_priority(limits: Sequence[_LimitT]) -> list[_LimitT]:
     """``limits`` in the order their boxes win conflicts (by :class:`BoxKind`, stable)."""
     return sorted(limits, key=_by_kind)
 

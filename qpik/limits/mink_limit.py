@@ -16,6 +16,7 @@ the box of :class:`qpik.limits.ConfigurationLimit`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import cast
 
 import mink
 import mujoco
@@ -84,7 +85,7 @@ class MinkLimit(RowLimit):
                 f"{self.name} was built for a model with nv={own.nv}, this one has nv={model.nv}"
             )
         G, h = self._evaluate(mink.Configuration(model), 1.0)
-        rows = 0 if G is None else self._checked_shape(G, h, model.nv, None)
+        rows = 0 if G is None else self._checked_shape(G, cast("np.ndarray", h), model.nv, None)
         self._model, self._rows = model, rows
         self._names = self._make_names(model, rows)
 
@@ -113,6 +114,7 @@ class MinkLimit(RowLimit):
         if G_m is None:
             write_inactive(G, h)
             return
+        h_m = cast("np.ndarray", h_m)  # None only together with G_m (_evaluate)
         self._checked_shape(G_m, h_m, configuration.model.nv, self._rows)
         if not np.isfinite(G_m).all():
             raise InvalidValueError(f"{self.name} returned a non-finite G: {G_m.tolist()}")
@@ -129,7 +131,7 @@ class MinkLimit(RowLimit):
 
     def _evaluate(
         self, configuration: mink.Configuration, dt: float
-    ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    ) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
         try:
             constraint = self.limit.compute_qp_inequalities(configuration, dt)
         except mink.MinkError as exc:

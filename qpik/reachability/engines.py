@@ -34,8 +34,8 @@ ENGINES = ("local", "ray")
 _WORKER: JobPoses | None = None
 
 
-def default_workers() -> int:
-    """The cores this process may use."""
+def default_workers() -> int | None:
+    """The cores this process may use (None when ``os.cpu_count`` cannot tell)."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
 
 

@@ -23,6 +23,7 @@ import json
 import os
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -138,7 +139,7 @@ def chunk_path(out: Path, index: int) -> Path:
 def write_chunk(out: Path, index: int, result: dict[str, np.ndarray]) -> None:
     """Write chunk ``index`` whole or not at all (temporary file, then rename)."""
     tmp = out / "chunks" / f".chunk_{index:06d}.{os.getpid()}.npz"
-    np.savez(tmp, **result)
+    np.savez(tmp, **cast("dict[str, Any]", result))  # the arrays, not savez's allow_pickle
     os.replace(tmp, chunk_path(out, index))
 
 

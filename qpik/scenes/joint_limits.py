@@ -40,7 +40,7 @@ def _model(model_or_name: mujoco.MjModel | str) -> mujoco.MjModel:
 def dof_names(model: mujoco.MjModel) -> list[str]:
     """A name per degree of freedom, in tangent-space order: the joint's name for a
     hinge/slide, ``name[i]`` for the i-th of a ball's 3 or a free joint's 6."""
-    out = []
+    out: list[str] = []
     for j in range(model.njnt):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}"
         width = _DOFS[int(model.jnt_type[j])]

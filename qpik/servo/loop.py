@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
+from typing import cast
 
 import numpy as np
 
@@ -77,7 +78,7 @@ def run_velocity(
         )
     ticks = _ticks(ticks)
     if task is None and controller.solver.tasks:
-        task = controller.solver.tasks[0]
+        task = cast(Task, controller.solver.tasks[0])  # assumed a row task (with an error)
     recorder = ServoRecorder(task, site)
     with _listening(plant, recorder):
         controller.run(ticks, before_tick)

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import mujoco
 import numpy as np
@@ -148,7 +148,7 @@ class PhysicsPlant(Plant):
         :class:`ServoTick` (also given to the listeners)."""
         if not self._started:
             self.reset(configuration)
-        return self._period(configuration, q_d, qdot_d, dt, tick=True)
+        return cast(ServoTick, self._period(configuration, q_d, qdot_d, dt, tick=True))
 
     def _period(self, configuration, q_d, qdot_d, dt: float, tick: bool) -> ServoTick | None:
         """One control period (:meth:`track`); the :class:`ServoTick` is made only when
@@ -219,8 +219,8 @@ def _checked(value: object, size: int, name: str) -> np.ndarray:
     array of the right shape (NaN or inf makes it non-finite), anything else goes through
     :func:`~qpik.validation.check_vector`."""
     fast = type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
-    if fast and math.isfinite(sum(value.tolist())):
-        return value.copy()
+    if fast and math.isfinite(sum(cast(np.ndarray, value).tolist())):
+        return cast(np.ndarray, value).copy()
     return np.array(check_vector(value, size, name), dtype=float)
 
 

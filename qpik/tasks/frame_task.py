@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import mink
 import mujoco
 import numpy as np
@@ -12,6 +14,14 @@ from ..exceptions import TargetNotSetError, UnknownNameError
 from ..pose import checked_pose
 from ..validation import check_costs, check_vector
 from .base import Task, layout_changed
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    # FrameTask._route's decision: (A, b, direct, jacp, jacr, v).
+    _Route: TypeAlias = tuple[
+        np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray | None, np.ndarray
+    ]
 
 _JAC_FUNC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
 _POS_ATTR = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
@@ -99,7 +109,7 @@ class FrameTask(Task):
             if self.dim and np.all(np.diff(rows) == 1)
             else None
         )
-        self._out = None  # re-route the rows on the next fill
+        self._out: _Route | None = None  # re-route the rows on the next fill
 
     def set_position_cost(self, position_cost: float | np.ndarray) -> None:
         """Weight of the position rows, scalar or 3-vector ≥ 0 (1/m); 0 drops them."""
@@ -228,7 +238,7 @@ class FrameTask(Task):
         out = self._out
         if out is None or out[0] is not A or out[1] is not b:
             self._route(A, b)
-            out = self._out
+            out = cast("_Route", self._out)
         _, _, direct, jacp, jacr, v = out
         rotation = self._use_rotation
         self._jac_func(self._model, data, jacp, self._jacr_raw if rotation else None, self._fid)

@@ -3,6 +3,8 @@ inside a qpik Solver."""
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import mink
 import mujoco
 import numpy as np
@@ -104,7 +106,7 @@ class MinkTask(Task):
             self._cost = np.ones(model.nv)
         else:
             super().__init__(1.0 if gain is None else gain, name)
-            cost = np.atleast_1d(np.asarray(task.cost, dtype=float))
+            cost = np.atleast_1d(np.asarray(cast("mink.Task", task).cost, dtype=float))
             self.dim = len(cost)
             self._cost = cost
         if can_be_singular is None:
@@ -142,7 +144,7 @@ class MinkTask(Task):
                 f"MinkTask was built for nv={self.nv}, the model has nv={model.nv}"
             )
 
-    def _call(self, method: str, configuration: Configuration) -> object:
+    def _call(self, method: str, configuration: Configuration) -> Any:
         try:
             return getattr(self.task, method)(configuration)
         except mink.MinkError as exc:

@@ -45,7 +45,7 @@ class PostureTask(Task):
         self._q_d: np.ndarray | None = None
         self._e = np.zeros(model.nv)
         self._A_written: np.ndarray | None = None
-        self._gain_of_weights = None
+        self._gain_of_weights: float | None = None
 
     @property
     def weights(self) -> np.ndarray:

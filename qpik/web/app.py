@@ -17,7 +17,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import mujoco
 import numpy as np
@@ -28,6 +28,9 @@ from .loop import ControllerLoop
 from .page import ControlPanel
 from .reach import out_of_reach, shoulder_point
 from .readouts import History, readout
+
+if TYPE_CHECKING:
+    from ..tasks import FrameTask
 
 DISPLAY_HZ = 30.0
 """Rate of the drawn robot and the plot (Hz); the readouts' text at a third of it."""
@@ -119,7 +122,7 @@ class TeleopApp:
         """The target :data:`~qpik.web.reach.MARGIN` outside the workspace, straight
         out from the shoulder (the comparison's case); the orientation kept."""
         if self._reach is None:
-            tool = self.loop.controller.tasks[self.loop.tool_name]
+            tool = cast("FrameTask", self.loop.controller.tasks[self.loop.tool_name])
             self._reach = out_of_reach(self.loop.model, tool.frame_name, self.loop.home)
         T = self.loop.target_pose()
         T[:3, 3] = self._reach
@@ -208,7 +211,7 @@ class TeleopApp:
         reach = np.linalg.norm(
             self.loop.tool_pose(home)[:3, 3] - shoulder_point(self.loop.model, home)
         )
-        return float(max(0.1, reach / 2.0))
+        return float(max(0.1, cast(float, reach) / 2.0))  # a numpy float64
 
     def _place_camera(self) -> None:
         """Look at the arm from the front-right, far enough to see its reach."""

@@ -10,7 +10,7 @@ not meshes: the page draws the floor as a grid (:func:`floor_height`). Mocap bod
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import mujoco
 import numpy as np
@@ -82,7 +82,7 @@ def geom_meshes(model: mujoco.MjModel) -> list[GeomMesh]:
         mesh = _shape(int(model.geom_type[g]), model.geom_size[g])
         if mesh is None or rgba[3] <= 0.0:
             continue
-        rgb = tuple(round(255 * float(c)) for c in rgba[:3])
+        rgb = cast("tuple[int, int, int]", tuple(round(255 * float(c)) for c in rgba[:3]))
         out.append(
             GeomMesh(
                 model.geom(g).name or f"geom{g}",

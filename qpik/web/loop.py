@@ -15,7 +15,7 @@ import time
 import traceback
 from collections.abc import Mapping
 from math import nan
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import mink
 import mujoco
@@ -168,7 +168,7 @@ class ControllerLoop:
         with self._lock:
             if self._pending is not None:
                 return self._pending.copy()
-            return self._tool().target.as_matrix()
+            return cast(mink.SE3, self._tool().target).as_matrix()
 
     def snapshot(self) -> Snapshot:
         """Copies of the state, and the tool's errors (m, rad)."""
@@ -176,7 +176,7 @@ class ControllerLoop:
             tool = self._tool()
             cfg = self._controller.configuration
             T_world_tool = cfg.get_transform_frame_to_world(tool.frame_name, tool.frame_type)
-            T_world_target = tool.target
+            T_world_target = cast(mink.SE3, tool.target)  # set by load_controller
             return Snapshot(
                 cfg.q.copy(),
                 self._last,
@@ -210,7 +210,8 @@ class ControllerLoop:
         controller = load_controller(describe(self._description, settings), model=self.model)
         with self._lock:
             controller.configuration.update(self._controller.configuration.q)
-            controller.tasks[self.tool_name].set_target(self._tool().target)
+            tool = cast(FrameTask, controller.tasks[self.tool_name])  # as the description's
+            tool.set_target(cast(mink.SE3, self._tool().target))
             if self._plant is None:
                 controller.reset()
             else:  # the same simulated arm, its state as it is
@@ -284,7 +285,7 @@ class ControllerLoop:
                 due = time.perf_counter()
 
     def _tool(self) -> FrameTask:
-        return self._controller.tasks[self.tool_name]
+        return cast(FrameTask, self._controller.tasks[self.tool_name])  # checked in __init__
 
 
 def _physics_plant(controller: Controller):

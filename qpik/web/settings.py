@@ -14,7 +14,7 @@ import os
 import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 
@@ -152,7 +152,7 @@ def describe(description: Mapping[str, Any], settings: Settings) -> dict[str, An
     tasks = [dict(t) if isinstance(t, Mapping) else t for t in out["tasks"]]
     for i, entry in enumerate(tasks):
         if isinstance(entry, Mapping) and str(entry.get("name", f"FrameTask{i}")) == name:
-            entry.update(
+            cast("dict[str, Any]", entry).update(  # a dict copy (above)
                 gain=settings.gain,
                 position_cost=settings.position_cost,
                 orientation_cost=settings.orientation_cost,
