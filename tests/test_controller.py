@@ -3,9 +3,10 @@
 import mink
 import numpy as np
 import pytest
-from conftest import pose_matrix
 
 import qpik
+
+from helpers import pose_matrix
 
 
 def make_controller(scene, site, dt, gain, damping=0.0, limits=(), orientation_cost=0.0):

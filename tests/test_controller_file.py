@@ -8,7 +8,9 @@ import pytest
 
 import qpik
 
-EXAMPLES = Path(__file__).parent.parent / "examples" / "configs"
+from helpers import EXAMPLES
+
+CONFIGS = EXAMPLES / "configs"
 
 MINIMAL = """
 scene = "ur5e"
@@ -46,7 +48,7 @@ def test_backend_switch_is_one_line(tmp_path, backend):
     assert qpik.load_solver(path).backend == backend
 
 
-@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", sorted(CONFIGS.glob("*.toml")), ids=lambda p: p.name)
 def test_shipped_configs_build_and_track(path):
     ctrl = qpik.load_controller(path)
     tool = ctrl.tasks["tool"]

@@ -3,9 +3,10 @@ become singular, not a posture task stacked under them)."""
 
 import numpy as np
 import pytest
-from conftest import pose_matrix
 
 import qpik
+
+from helpers import EXAMPLES, pose_matrix
 
 
 def test_adaptive_schedules():
@@ -56,7 +57,7 @@ def test_schedule_reads_the_frame_task_not_the_posture_rows():
     np.testing.assert_allclose(per_task["tool"], s_tool, rtol=1e-12)
     np.testing.assert_allclose(per_task["posture"], 0.01, rtol=1e-12)
     # The config file says the same.
-    ctrl = qpik.load_controller("examples/configs/panda_osqp.toml")
+    ctrl = qpik.load_controller(EXAMPLES / "configs" / "panda_osqp.toml")
     assert max(ctrl.step().damping for _ in range(50)) == 0.0
 
 

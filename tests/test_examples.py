@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+from helpers import EXAMPLES
 
 PROMISED = {  # example: files it writes into --out
     "minimal.py": ["minimal.png"],
@@ -59,6 +59,7 @@ def test_every_example_is_listed():
     assert found == set(PROMISED), f"add to or drop from PROMISED: {found ^ set(PROMISED)}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(PROMISED))
 def test_example_runs_quick_and_writes_what_it_promises(name, runs):
     proc, out = runs[name]
@@ -70,6 +71,7 @@ def test_example_runs_quick_and_writes_what_it_promises(name, runs):
         assert path.is_file() and path.stat().st_size > 0, (file, proc.stdout[-1000:])
 
 
+@pytest.mark.slow
 def test_help_describes_the_flags():
     proc = run_example("teleop_waypoints.py", "--help")
     assert proc.returncode == 0
@@ -77,6 +79,7 @@ def test_help_describes_the_flags():
         assert flag in proc.stdout
 
 
+@pytest.mark.slow
 def test_waypoints_telemetry_loads_back_with_the_same_numbers(runs, tmp_path):
     first, out = runs["teleop_waypoints.py"]
     again = run_example(

@@ -7,9 +7,10 @@ and of the right shape."""
 import mink
 import numpy as np
 import pytest
-from conftest import pose_matrix
 
 import qpik
+
+from helpers import pose_matrix
 
 BAD_NUMBERS = [np.nan, np.inf, -np.inf, "0.002", True, False, None, [0.002], 1j, object()]
 NEGATIVE = [-1.0, -1e-12]
@@ -127,12 +128,8 @@ def calls():
         ("unknown backend", {"backend": "gurobi"}),
         ("unknown limit mode", {"limit_mode": "saturate"}),
         ("unknown fallback", {"fallback": "hold"}),
-        ("daqp setting typo", {"backend": "daqp", "backend_settings": {"iters": 5}}),
-        ("osqp setting typo", {"backend": "osqp", "backend_settings": {"eps": 1e-3}}),
-        ("osqp bad value", {"backend": "osqp", "backend_settings": {"max_iter": -1}}),
-        ("proxqp setting typo", {"backend": "proxqp", "backend_settings": {"eps": 1}}),
-        ("qpsolvers typo", {"backend": "qpsolvers:osqp", "backend_settings": {"eps": 1}}),
         ("closed form with qp limits", {"backend": "closed_form"}),
+        ("always_qp not a bool", {"always_qp": "no"}),
     ]:
         add(label, lambda w, kw=kwargs: qpik.Solver([w.tool], w.solver.limits, **kw))
     for label, fn in [
@@ -151,6 +148,12 @@ def calls():
             ),
         ),
         ("unknown scene", lambda w: qpik.scenes.load("ur10")),
+        (
+            "can_be_singular not a bool",
+            lambda w: qpik.MinkTask(
+                mink.FrameTask("attachment_site", "site", 1.0, 1.0), can_be_singular="no"
+            ),
+        ),
     ]:
         add(label, fn)
     return out
@@ -160,7 +163,7 @@ CALLS = calls()
 
 
 def test_the_sweep_is_large():
-    assert len(CALLS) >= 172
+    assert len(CALLS) >= 169
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -174,3 +177,33 @@ def test_bad_input_raises_early_and_changes_nothing(call):
     for key, value in before.items():
         np.testing.assert_equal(after[key], value, err_msg=key)
     world.ctrl.step()  # and the world still works
+
+
+def test_lists_of_arrays_are_numbers():
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", model=model)
+    task.set_target([np.array(row) for row in np.eye(4)])  # rows as arrays: numbers
+    np.testing.assert_array_equal(task.target.as_matrix(), np.eye(4))
+
+
+class NanBox(qpik.Limit):
+    """A user limit with a NaN bound."""
+
+    kind = qpik.BoxKind.POSITION
+
+    def compute_box(self, configuration, dt, qdot_prev):
+        lower = np.full(configuration.model.nv, -1.0)
+        lower[2] = np.nan
+        return qpik.Box(lower, np.ones(configuration.model.nv), self.kind)
+
+
+@pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
+def test_a_nan_box_is_refused_before_it_reaches_a_command(mode):
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site")
+    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.2, 0, 0]))
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), NanBox()], limit_mode=mode)
+    with pytest.raises(qpik.InvalidValueError, match="NanBox returned a box with NaN"):
+        solver.solve(cfg, 0.002)
+    assert solver.previous_command is None

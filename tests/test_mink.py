@@ -4,14 +4,12 @@ answer against ``mink.solve_ik``, each row of docs/mink.md's table; bad input.""
 
 import inspect
 import re
-from pathlib import Path
 
 import mink
 import mujoco
 import numpy as np
 import pytest
 import qpsolvers
-from conftest import SCENES, SITE, random_q
 
 import qpik
 from qpik.exceptions import InvalidValueError, QpikError
@@ -19,7 +17,7 @@ from qpik.limits.mink_limit import MinkLimit
 from qpik.limits.rows import RowLimit
 from qpik.tasks.mink_task import MinkTask
 
-ROOT = Path(__file__).resolve().parent.parent
+from helpers import ROOT, SCENES, SITE, random_q
 
 # A ball on two slides next to a wall (in reach) and a far wall (out of reach); two
 # bodies, since mink pairs no geom with a geom of its parent body (here the world). A

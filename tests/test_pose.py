@@ -3,10 +3,11 @@
 import mink
 import numpy as np
 import pytest
-from conftest import pose_matrix, random_rotation
 
 import qpik
 from qpik.pose import ROTATION_TOL, checked_pose, checked_pose_reference
+
+from helpers import pose_matrix, random_rotation
 
 
 def candidates(rng):

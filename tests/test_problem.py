@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import SITE, pose_matrix, random_q
 
 import qpik
 from qpik.problem import Layout, build_problem
 from qpik.validation import all_finite
+
+from helpers import SITE, pose_matrix, random_q
 
 
 def tool_and_posture(model, rng, cfg):

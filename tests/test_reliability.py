@@ -1,16 +1,17 @@
-"""Reliability: no answer trusted (fault injection), failures rescued, repeatable runs,
-and a sweep of bad input that must fail early and change nothing."""
+"""Reliability: no answer trusted (fault injection), failures rescued, repeatable runs.
+(The sweep of bad input is tests/test_inputs.py; backend settings tests/backends/.)"""
 
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from conftest import needs, pose_matrix
 
 import qpik
 from qpik import backends
 from qpik.backends import Backend, BackendResult, ResultStatus
+
+from helpers import needs, pose_matrix
 
 # -- fault injection: answers that must not be used --------------------------------------
 
@@ -132,12 +133,6 @@ def test_quadprog_on_problems_it_cannot_take(backend):
     assert "positive definite" in sol.reason and "damping > 0" in sol.reason
 
 
-def test_settings_are_checked_at_construction_for_every_path():
-    for name in ["daqp", "osqp", "proxqp", "qpsolvers:osqp", "qpsolvers:daqp"]:
-        with pytest.raises(qpik.UnknownNameError, match="valid choices"):
-            qpik.Solver([], backend=name, backend_settings={"eps_absolute": 1e-9})
-
-
 # -- repeatability --------------------------------------------------------------------------
 
 RUN = """
@@ -207,52 +202,3 @@ def test_a_heavy_task_at_rest_passes_the_exact_check():
             solver.previous_command = rng.uniform(-1.0, 1.0, 7)  # still moving
             sol = solver.solve(cfg, 0.002)
             assert sol.status == "optimal" and sol.backend in ("daqp", "closed_form")
-
-
-class NanBox(qpik.Limit):
-    """A user limit with a NaN bound."""
-
-    kind = qpik.BoxKind.POSITION
-
-    def compute_box(self, configuration, dt, qdot_prev):
-        lower = np.full(configuration.model.nv, -1.0)
-        lower[2] = np.nan
-        return qpik.Box(lower, np.ones(configuration.model.nv), self.kind)
-
-
-@pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
-def test_a_nan_box_is_refused_before_it_reaches_a_command(mode):
-    model = qpik.scenes.load("ur5e")
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    task = qpik.FrameTask("attachment_site")
-    task.set_target(pose_matrix(cfg.data.site_xpos[0] + [0.2, 0, 0]))
-    solver = qpik.Solver([task], [qpik.VelocityLimit(model), NanBox()], limit_mode=mode)
-    with pytest.raises(qpik.InvalidValueError, match="NanBox returned a box with NaN"):
-        solver.solve(cfg, 0.002)
-    assert solver.previous_command is None
-
-
-def test_settings_that_cannot_solve_a_test_qp_are_refused():
-    for name, settings in [
-        ("osqp", {"max_iter": 1}),
-        ("osqp", {"max_iter": True}),
-        ("daqp", {"primal_tol": True}),
-        ("proxqp", {"max_iter": 0}),
-    ]:
-        with pytest.raises(qpik.InvalidValueError, match=r"test QP|must be a number"):
-            qpik.Solver([], backend=name, backend_settings=settings)
-    assert qpik.Solver([], backend="osqp", backend_settings={"eps_abs": 1e-7})
-
-
-def test_flags_must_be_bools_and_lists_of_arrays_are_numbers():
-    model = qpik.scenes.load("ur5e")
-    with pytest.raises(qpik.InvalidValueError, match="always_qp"):
-        qpik.Solver([], always_qp="no")
-    import mink
-
-    mt = mink.FrameTask("attachment_site", "site", position_cost=1.0, orientation_cost=1.0)
-    with pytest.raises(qpik.InvalidValueError, match="can_be_singular"):
-        qpik.MinkTask(mt, can_be_singular="no")
-    task = qpik.FrameTask("attachment_site", model=model)
-    task.set_target([np.array(row) for row in np.eye(4)])  # rows as arrays: numbers
-    np.testing.assert_array_equal(task.target.as_matrix(), np.eye(4))

@@ -3,7 +3,6 @@ strict priorities, and what the clip/scale modes do with rows."""
 
 import numpy as np
 import pytest
-from conftest import SITE
 
 import qpik
 from qpik import backends
@@ -13,6 +12,8 @@ from qpik.limits import handling
 from qpik.limits.rows import RowLimit, write_inactive
 from qpik.optimality import kkt_residual, row_violation
 from qpik.problem import Problem
+
+from helpers import SITE
 
 QP_BACKENDS = [n for n in backends.available() if n != backends.CLOSED_FORM]
 

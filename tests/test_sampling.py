@@ -3,10 +3,11 @@
 import mujoco
 import numpy as np
 import pytest
-from conftest import SCENES
 
 import qpik
 from qpik.sampling import random_configuration, random_quaternion
+
+from helpers import SCENES
 
 # nq = 1+1+1+1+4+4+7 = 19, nv = 1+1+1+1+3+3+6 = 16
 MIXED = """

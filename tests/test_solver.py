@@ -5,7 +5,13 @@ meets, and bad input."""
 import mujoco
 import numpy as np
 import pytest
-from conftest import (
+
+import qpik
+from qpik import solver as solver_module
+from qpik.limits import BoxKind
+from qpik.solver import DEFAULT_DAMPING
+
+from helpers import (
     FLOATING,
     SCENES,
     SITE,
@@ -14,11 +20,6 @@ from conftest import (
     pose_matrix,
     position_task_at_random,
 )
-
-import qpik
-from qpik import solver as solver_module
-from qpik.limits import BoxKind
-from qpik.solver import DEFAULT_DAMPING
 
 
 def setup(name, models, rng, gain=1.5):

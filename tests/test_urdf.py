@@ -8,12 +8,13 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 import pytest
-from conftest import FLOATING, SCENES, SITE
 
 import qpik
 from qpik.exceptions import InvalidFrameError, InvalidValueError
 from qpik.sampling import random_configuration
 from qpik.urdf import chain_joints, rpy_from_matrix, to_urdf
+
+from helpers import FLOATING, SCENES, SITE
 
 TOL = 1e-12
 N_CONFIGURATIONS = 50

@@ -1,7 +1,7 @@
 r"""The rows of qpik's tasks for N configurations at once (arrays over members).
 
 The same maths as :class:`~qpik.FrameTask` and :class:`~qpik.PostureTask` (held equal
-to them by ``tests/test_batch.py``), written over a leading member axis:
+to them by ``tests/batch/test_batch.py``), written over a leading member axis:
 
 - frame task: position rows :math:`J_p`, :math:`v_p = K(p_d - p) + v_d`; orientation
   rows :math:`J_r^{-1}(e_R) J_\omega`, :math:`v_R = J_r^{-1}(e_R)^T\omega_d + K e_R`

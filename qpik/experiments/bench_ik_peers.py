@@ -46,7 +46,7 @@ import io
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
-from typing import NamedTuple, Protocol
+from typing import NamedTuple, Protocol, cast
 
 import mink
 import mujoco
@@ -180,7 +180,13 @@ class TracIK:
 
     name = "tracik"
 
-    def __init__(self, model: mujoco.MjModel, site: str, tol: Tolerances) -> None:
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        site: str,
+        tol: Tolerances,
+        timeout_s: float = TRACIK_TIMEOUT_S,
+    ) -> None:
         import pytracik
 
         self._ik = pytracik.ik
@@ -188,7 +194,7 @@ class TracIK:
             ROOT_LINK,
             site,
             float32_limits_inside(to_urdf(model, site)),
-            TRACIK_TIMEOUT_S,
+            timeout_s,
             TRACIK_EPS,
             pytracik.SolveType.Speed,
         )
@@ -230,7 +236,7 @@ def float32_limits_inside(urdf: str) -> str:
     for limit in robot.iter("limit"):
         for key, toward in (("lower", np.inf), ("upper", -np.inf)):
             if key in limit.attrib:
-                exact = float(limit.get(key))
+                exact = float(cast(str, limit.get(key)))  # key in limit.attrib
                 f = np.float32(exact)
                 if (float(f) < exact) if key == "lower" else (float(f) > exact):
                     f = np.nextafter(f, np.float32(toward))  # (compared as float64)
@@ -264,8 +270,16 @@ def unavailable(name: str) -> str | None:
     return None
 
 
-def make(name: str, model: mujoco.MjModel, site: str, tol: Tolerances) -> Solver:
-    """Solver ``name`` ("qpik" or one of :data:`PEERS`) for ``model``'s site ``site``.
+def make(
+    name: str,
+    model: mujoco.MjModel,
+    site: str,
+    tol: Tolerances,
+    tracik_timeout_s: float = TRACIK_TIMEOUT_S,
+) -> Solver:
+    """Solver ``name`` ("qpik" or one of :data:`PEERS`) for ``model``'s site ``site``;
+    ``tracik_timeout_s`` is TRAC-IK's wall-clock budget per solve (s), the only budget
+    in seconds among the solvers (the others count iterations).
 
     The URDF peers need the chain from the world to the site to hold every joint of the
     model (their joint vector is then MuJoCo's ``qpos``)."""
@@ -274,4 +288,6 @@ def make(name: str, model: mujoco.MjModel, site: str, tol: Tolerances) -> Solver
         raise InvalidValueError(
             f"{name}: the chain to {site!r} is not the model's every joint, one qpos each"
         )
+    if name == "tracik":
+        return TracIK(model, site, tol, tracik_timeout_s)
     return _MAKERS[name][1](model, site, tol)

@@ -62,7 +62,7 @@ class CollisionAvoidanceLimit(RowLimit):
     (its z axis, negated when the plane is geom 2), exact at any depth. Within
     :math:`|d| < 10^{-10}` m, where :math:`p_1 \approx p_2`, the pair's previous normal
     is used (the direction between the geoms' centres on a first tick).
-    ``tests/test_collision.py`` checks the row against finite differences of
+    ``tests/limits/test_collision.py`` checks the row against finite differences of
     ``mj_geomDistance``, separated and penetrating.
 
     **Inside the safety distance.** For :math:`d < d_s` the same formula gives a

@@ -39,14 +39,14 @@ at most :math:`0.87°` (:data:`CENTRAL_FACET_ANGLE`) from :math:`d` and at most
 
 The rings (:data:`CAP_RINGS`): 6 directions at 1.5°, 6 at 6°, 9 at 16° and 12 at 28°
 from :math:`d`, every other ring turned by half a step. Measured on the task-space
-projection (random :math:`u`, 8+ ticks after a jump from rest; tests/test_speed_limits.py
-runs the same claim through the Solver): for a wish up to 4× the limit the speed stays
-within 0.02 % of :math:`v_{\max}` and the direction within 0.7° of :math:`u`; for any
-larger wish within 0.15 % and 3°. Through the Solver (UR5e and Panda, a 1 m/s wish
-under a 0.25 m/s limit): the first tick from rest reaches up to :math:`1.128\,v_{\max}`,
-up to 18° off the wish; the second is within 0.7 %; from the fifth on, within 0.01 %
-and 0.6°. Whatever the wish, the 26 fixed rows bound the speed by
-:math:`v_{\max}/\cos\theta`. That makes 60 rows per bounded quantity
+projection (random :math:`u`, 8+ ticks after a jump from rest;
+tests/limits/test_frame_velocity_limit.py runs the same claim through the Solver): for a
+wish up to 4× the limit the speed stays within 0.02 % of :math:`v_{\max}` and the
+direction within 0.7° of :math:`u`; for any larger wish within 0.15 % and 3°. Through
+the Solver (UR5e and Panda, a 1 m/s wish under a 0.25 m/s limit): the first tick from
+rest reaches up to :math:`1.128\,v_{\max}`, up to 18° off the wish; the second is within
+0.7 %; from the fifth on, within 0.01 % and 0.6°. Whatever the wish, the 26 fixed rows
+bound the speed by :math:`v_{\max}/\cos\theta`. That makes 60 rows per bounded quantity
 (:data:`ROWS_PER_BOUND`).
 
 The angular rows are the same construction on :math:`\omega = J_\omega \dot q` with

@@ -3,7 +3,7 @@
 Each fact has one source of truth:
 
 - names (tool frame, home keyframe, shoulder joint) and the two-link arm's link lengths
-  are written here, once (``tests/test_scenes.py`` checks them against the MJCF: the
+  are written here, once (``tests/scenes/test_scenes.py`` checks them against the MJCF: the
   frame, keyframe and joint exist, and the lengths are the link geometry);
 - numbers the MJCF can hold stay in the MJCF and are read from it — speed limits from
   the custom numeric ``velocity_limits``, torque limits from each joint's

@@ -13,7 +13,7 @@ gives every joint the natural frequency :math:`\omega` (rad/s) and the damping r
 model's ``home`` keyframe (``qpos0`` without one). The coupled arm is not quite the
 joints alone: at home the slowest-damped mode of the closed loop has damping ratio 0.73
 (Panda) to 0.82 (two-link), and a 0.05 rad step on every joint overshoots by at most
-4.6% (``tests/test_servo.py`` measures it on every shipped arm). The default
+4.6% (``tests/servo/test_servo.py`` measures it on every shipped arm). The default
 :data:`DEFAULT_BANDWIDTH` = 20 rad/s brings such a step 90% of the way in 0.2–0.26 s.
 
 **Physics step.** The torque is computed from the state at the start of each step, so
@@ -114,7 +114,7 @@ def largest_stable_step(
     :math:`M^{-1}` couples the joints: where two joint axes line up (the Panda's
     joints 1 and 3 at ``joint2 = 0``, its home) a mode of small inertia feels the sum
     of their gains, so :math:`h_{\max}` can be far below :math:`M_{ii}/K_{d,i}`. The
-    default gains of every shipped arm are stable at 2 ms (``tests/test_servo.py``).
+    default gains of every shipped arm are stable at 2 ms (``tests/servo/test_servo.py``).
     """
     M = mass_matrix(model, q)
     rate = float(np.abs(np.linalg.eigvals(np.linalg.solve(M, np.diag(kd)))).max())

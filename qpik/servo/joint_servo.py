@@ -21,7 +21,7 @@ error with exact compensation, and without it (``gravity_compensation=False``) a
 Fast path, fenced: :meth:`JointServo.compute` runs at the physics rate (2 kHz), so it
 works on Python floats (for six or seven joints a list comprehension costs a fraction
 of NumPy's per-call overhead); :func:`pd_gravity_reference` is the same law in plain
-NumPy, and ``tests/test_servo.py`` holds the two equal.
+NumPy, and ``tests/servo/test_servo.py`` holds the two equal.
 """
 
 from __future__ import annotations

@@ -4,15 +4,6 @@ a backend, optimality of the box QP, and names that list the valid choices."""
 import numpy as np
 import pytest
 import qpsolvers
-from conftest import (
-    SCENES,
-    SITE,
-    installed,
-    kkt_residual,
-    pose_matrix,
-    position_task_at_random,
-    random_q,
-)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -21,6 +12,16 @@ import qpik
 from qpik import backends
 from qpik.backends import BackendResult, ClosedFormBackend, ResultStatus
 from qpik.backends.closed_form import dls_normal, dls_tall, solve_unconstrained
+
+from helpers import (
+    SCENES,
+    SITE,
+    installed,
+    kkt_residual,
+    pose_matrix,
+    position_task_at_random,
+    random_q,
+)
 
 KNOWN = [
     "closed_form",

@@ -12,6 +12,8 @@ from qpik.backends import osqp_backend, qpsolvers_backend
 from qpik.backends.base import ResultStatus
 from qpik.backends.qpsolvers_backend import QpsolversBackend
 
+from helpers import installed
+
 # A bogus setting, and one real setting to show in the list, per backend name.
 TYPOS = {
     "daqp": ("primal_tl", "primal_tol"),
@@ -49,30 +51,21 @@ BAD_VALUES = {
 }
 
 
-def _installed(names):
-    return [
-        pytest.param(n, marks=pytest.mark.skip(reason=f"{n} not installed"))
-        if n not in backends.available()
-        else n
-        for n in names
-    ]
-
-
-@pytest.mark.parametrize("name", _installed(TYPOS))
+@pytest.mark.parametrize("name", installed(TYPOS))
 def test_setting_typo_lists_the_valid_keys(name):
     bogus, real = TYPOS[name]
     with pytest.raises(qpik.UnknownNameError, match=rf"{bogus!r}; valid choices: .*'{real}'"):
         backends.make(name, **{bogus: 1})
 
 
-@pytest.mark.parametrize("name", _installed(VALID))
+@pytest.mark.parametrize("name", installed(VALID))
 def test_real_settings_are_accepted(name):
     backend = backends.make(name, **VALID[name])
     for key, value in VALID[name].items():
         assert backend.settings[key] == value
 
 
-@pytest.mark.parametrize("name", _installed(BAD_VALUES))
+@pytest.mark.parametrize("name", installed(BAD_VALUES))
 def test_bad_setting_value_fails_at_construction(name):
     with pytest.raises(qpik.InvalidValueError, match=next(iter(BAD_VALUES[name]))):
         backends.make(name, **BAD_VALUES[name])
@@ -97,6 +90,39 @@ def test_a_bogus_quadprog_setting_fails_before_the_solver_exists():
         qpik.Solver(
             [task], [qpik.VelocityLimit(ur5e)], backend="quadprog", backend_settings={"x": 1}
         )
+
+
+# -- through the Solver: every backend path, before the Solver exists --------------------
+
+SOLVER_TYPOS = {
+    "daqp": {"iters": 5},
+    "osqp": {"eps": 1e-3},
+    "proxqp": {"eps": 1},
+    "qpsolvers:osqp": {"eps": 1},
+    "qpsolvers:daqp": {"eps_absolute": 1e-9},
+}
+
+
+@pytest.mark.parametrize("name", installed(SOLVER_TYPOS))
+def test_a_solver_refuses_a_setting_typo_listing_the_valid_keys(name):
+    with pytest.raises(qpik.UnknownNameError, match="valid choices"):
+        qpik.Solver([], backend=name, backend_settings=SOLVER_TYPOS[name])
+    with pytest.raises(qpik.UnknownNameError, match="valid choices"):
+        qpik.Solver([], backend=name, backend_settings={"eps_absolute": 1e-9})
+
+
+def test_settings_that_cannot_solve_a_test_qp_are_refused():
+    for name, settings in [
+        ("osqp", {"max_iter": 1}),
+        ("osqp", {"max_iter": True}),
+        ("daqp", {"primal_tol": True}),
+        ("proxqp", {"max_iter": 0}),
+    ]:
+        with pytest.raises(qpik.InvalidValueError, match=r"test QP|must be a number"):
+            qpik.Solver([], backend=name, backend_settings=settings)
+    with pytest.raises(qpik.InvalidValueError, match="osqp rejects settings"):
+        qpik.Solver([], backend="osqp", backend_settings={"max_iter": -1})
+    assert qpik.Solver([], backend="osqp", backend_settings={"eps_abs": 1e-7})
 
 
 # -- qpsolvers' osqp: accurate by default, no warning, honest status --------------------

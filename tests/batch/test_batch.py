@@ -3,11 +3,12 @@
 import mink
 import numpy as np
 import pytest
-from conftest import SITE
 
 import qpik
 from qpik.batch import BatchSolver
 from qpik.sampling import random_configuration
+
+from helpers import SITE
 
 
 def _setup(model, scene, position_only=False, posture=False):

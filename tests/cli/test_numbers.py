@@ -1,20 +1,23 @@
-"""Every number of `qpik demo` and `qpik compare` is checked before anything runs (issue
-#13, item 5): a bad value is one line naming the option, exit code 2, no traceback."""
-
-import subprocess
-import sys
+"""Every number of `qpik demo` and `qpik compare` is checked before anything runs: a bad
+value is one line naming the option, exit code 2, no traceback. The CLI runs in this
+process (``qpik.cli.main``); tests/cli/test_cli.py runs the installed entry point."""
 
 import numpy as np
 import pytest
 
-from qpik.cli import _reachable_offset, _report_ticks, build_parser, number, ticks_for
+import qpik
+from qpik.cli import build_parser, main, number, ticks_for
 from qpik.exceptions import InvalidValueError
 
 
-def qpik_cli(*args, check=False):
-    return subprocess.run(
-        [sys.executable, "-m", "qpik.cli", *args], capture_output=True, text=True, check=check
-    )
+def qpik_cli(capsys, *args):
+    """``qpik args`` in this process: ``(exit code, stdout, stderr)``."""
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse's refusals
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
 
 
 @pytest.mark.parametrize(
@@ -38,14 +41,15 @@ def qpik_cli(*args, check=False):
         ("compare", "--target", "1", "x", "0"),
     ],
 )
-def test_bad_numbers_end_in_one_line_and_exit_2(args, tmp_path):
+def test_bad_numbers_end_in_one_line_and_exit_2(args, tmp_path, capsys):
     if args[0] == "compare":
         args = (*args, "--out", str(tmp_path / "out"))
-    proc = qpik_cli(*args)
-    assert proc.returncode == 2, proc.stdout
-    assert "Traceback" not in proc.stderr and proc.stdout == ""
+    code, out, err = qpik_cli(capsys, *args)
+    assert code == 2, out
+    assert "Traceback" not in err and out == ""
+    assert err.strip().splitlines()[-1].startswith(("qpik: error: ", "qpik ", "usage: "))
     option = next(a for a in args[1:] if a.startswith("--"))
-    assert option.lstrip("-") in proc.stderr or "duration" in proc.stderr
+    assert option.lstrip("-") in err or "duration" in err
     assert not (tmp_path / "out").exists()
 
 
@@ -64,37 +68,46 @@ def test_ticks_for_refuses_a_period_longer_than_the_run():
         ticks_for(1.0, 2.0)
 
 
+def demo_times(capsys, *args):
+    """The times (s) of the lines `qpik demo args` prints, and its whole output."""
+    code, out, err = qpik_cli(capsys, "demo", *args)
+    assert code == 0, err
+    lines = out.strip().splitlines()
+    table = lines[next(i for i, line in enumerate(lines) if "t [s]" in line) + 1 :]
+    return [float(line.split()[0]) for line in table], out
+
+
 @pytest.mark.parametrize("dt", [0.002, 0.003, 0.3, 0.25, 0.7])
-def test_demo_reports_once_a_second_for_any_dt(dt):
+def test_demo_reports_once_a_second_for_any_dt(dt, capsys):
+    times, _ = demo_times(capsys, "--dt", str(dt), "--duration", "3")
     ticks = round(3.0 / dt)
-    times = sorted(k * dt for k in _report_ticks(ticks, dt))
     whole = [s for s in range(4) if s <= ticks * dt + 1e-9]
     # one line at the first tick at or after each whole second, and the last tick
     for s in whole:
         assert any(s - 1e-9 <= t < s + dt for t in times), (s, times)
-    assert times[-1] == pytest.approx(ticks * dt)
+    assert times[-1] == pytest.approx(round(ticks * dt, 1))
     assert len(times) <= len(whole) + 1
 
 
-def test_demo_with_a_long_period_prints_one_line_a_second():
-    out = qpik_cli("demo", "--dt", "0.3", "--duration", "3", check=True).stdout
-    times = [float(line.split()[0]) for line in out.strip().splitlines()[2:]]
+def test_demo_with_a_long_period_prints_one_line_a_second(capsys):
+    times, _ = demo_times(capsys, "--dt", "0.3", "--duration", "3")
     assert times == [0.0, 1.2, 2.1, 3.0]
 
 
-def test_planar_arm_demo_drops_the_step_it_cannot_make_and_says_so():
-    out = qpik_cli("demo", "--scene", "two_link", "--duration", "4", check=True).stdout
+def test_planar_arm_demo_drops_the_step_it_cannot_make_and_says_so(capsys):
+    _, out = demo_times(capsys, "--scene", "two_link", "--duration", "4")
     assert "cannot move along" in out and "dropped" in out
     assert float(out.strip().splitlines()[-1].split()[1]) < 1e-3  # converges, no stall
 
 
-def test_reachable_offset_keeps_a_full_rank_arm_unchanged():
-    import qpik
-
+def test_demo_keeps_the_offset_of_a_full_rank_arm(capsys):
+    _, out = demo_times(capsys, "--offset", "0.1", "0.1", "-0.1", "--duration", "0.1")
     model = qpik.scenes.load("ur5e")
     cfg = qpik.Configuration.from_keyframe(model, "home")
-    offset = np.array([0.1, 0.1, -0.1])
-    np.testing.assert_array_equal(_reachable_offset(cfg, "attachment_site", offset), offset)
+    start = cfg.get_transform_frame_to_world("attachment_site", "site").translation()
+    goal = np.round(start + np.array([0.1, 0.1, -0.1]), 3)
+    assert "cannot move along" not in out
+    assert f"to {goal} m" in out
 
 
 def test_parser_defaults_pass_their_own_checks():

@@ -6,13 +6,15 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import needs
 
 import qpik
 from qpik import cli
 from qpik.experiments import bench
 
+from helpers import needs
 
+
+@pytest.mark.slow
 def test_bench_smoke_and_checks():
     proc = subprocess.run(
         [sys.executable, "-m", "qpik.cli", "bench", "--ticks", "150", "--check"],

@@ -26,6 +26,7 @@ def installed_peers():
     ]
 
 
+@pytest.mark.slow
 def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
     argv = ["bench", "ik", "--poses", "5", "--scenes", "ur5e", "--branches", "2", "--check"]
     assert cli.main(argv) == 0
@@ -138,10 +139,11 @@ def test_judge_wants_mujoco_fk_within_tolerances_and_inside_the_ranges(scene):
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 def test_each_adapter_solves_from_near_the_answer(name, scene):
     """Same target convention for every solver (pose, quaternion order, joint order):
-    started 0.05 rad from a solution, each converges, by the bench's own judge."""
+    started 0.05 rad from a solution, each converges, by the bench's own judge. TRAC-IK
+    gets a budget of a minute, not its 5 ms: a loaded machine must not fail the test."""
     model, T, q = _target(scene)
     site = qpik.scenes.facts(scene).tool_frame
-    solver = peers.make(name, model, site, TOL)
+    solver = peers.make(name, model, site, TOL, tracik_timeout_s=60.0)
     lo, hi = model.jnt_range.T
     start = np.clip(q + 0.05 * np.random.default_rng(1).choice([-1, 1], model.nq), lo, hi)
     answer = solver.solve(T, start, 0)

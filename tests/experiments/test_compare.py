@@ -96,6 +96,7 @@ def test_inside_workspace_everyone_converges(scene):
         assert m["final_error_m"] < 1e-4 and m["first_saturation_s"] is None, name
 
 
+@pytest.mark.slow
 def test_cli_writes_data_metrics_and_plots(tmp_path):
     out = tmp_path / "cmp"
     proc = subprocess.run(

@@ -1,12 +1,13 @@
-"""The soak in the suite: ≥ 2e4 seeded ticks per installed backend (1e4 on each arm),
+"""The soak in the slow suite: ≥ 2e4 seeded ticks per installed backend (1e4 on each arm),
 jumping targets with feedforward, range, speed and acceleration limits; clip and scale
 modes too. Nothing may give: 0 violations > 1e-9, 0 NaN, 0 exceptions, every answer
 within its backend's KKT tolerance. ``qpik soak --ticks 1000000`` is the long run."""
 
 import pytest
-from conftest import installed
 
 from qpik.experiments import soak
+
+from helpers import installed
 
 TICKS = 5_000
 """Per (arm, scenario): 2e4 ticks per backend over both arms and both scenarios."""
@@ -14,8 +15,8 @@ BACKENDS = installed(["daqp", "osqp", "proxqp", "quadprog", "clarabel"])
 EXACT = ("daqp", "quadprog")
 
 
-def assert_held(report: soak.Report) -> None:
-    assert report.ticks == TICKS
+def assert_held(report: soak.Report, ticks: int = TICKS) -> None:
+    assert report.ticks == ticks
     assert report.exceptions == 0, report.first_problem
     assert report.non_finite == 0, report.first_problem
     assert report.violations == 0, report.first_problem
@@ -25,6 +26,16 @@ def assert_held(report: soak.Report) -> None:
     assert report.ok
 
 
+@pytest.mark.parametrize("scenario", soak.SCENARIOS)
+def test_a_short_soak_holds(scenario):
+    """The fast suite's soak: 500 daqp ticks of each scenario on the UR5e (the slow
+    suite runs every backend, arm and mode at full length)."""
+    report = soak.run_case("ur5e", "daqp", "qp", 500, seed=11, scenario=scenario)
+    assert_held(report, 500)
+    assert report.qp_ticks > 0
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", soak.SCENARIOS)
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -47,6 +58,7 @@ def test_soak_qp(scene, backend, scenario):
             assert report.rescued > TICKS // 10
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("mode", ["clip", "scale"])
 def test_soak_clip_and_scale(scene, mode):

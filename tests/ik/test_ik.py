@@ -7,12 +7,13 @@ import mink
 import mujoco
 import numpy as np
 import pytest
-from conftest import SITE
 
 import qpik
 from qpik.analytic import two_link_ik
 from qpik.ik import IKResult, solve_ik
 from qpik.sampling import random_configuration
+
+from helpers import SITE
 
 
 def pose_of(model, q, site):

@@ -10,10 +10,11 @@ import mink
 import mujoco
 import numpy as np
 import pytest
-from conftest import pose_matrix, random_q
 
 import qpik
 from qpik.limits.collision_avoidance_limit import CollisionAvoidanceLimit, collision_pairs
+
+from helpers import pose_matrix, random_q, slow_but
 
 SCENES = ("ur5e", "panda", "two_link")
 DT = 0.002
@@ -551,7 +552,7 @@ OBSTACLES = {"floor": None, "shoulder": (0.0, 0.07, 0.163)}
 
 
 @pytest.mark.parametrize("obstacle", OBSTACLES)
-@pytest.mark.parametrize("backend", QP_BACKENDS)
+@pytest.mark.parametrize("backend", slow_but(QP_BACKENDS, fast=["daqp"]))
 def test_tool_stops_at_the_safety_distance(backend, obstacle):
     """A position task (K = 20 /s) pulls the UR5e tool into the floor or into the
     shoulder: the closest pair settles at d_s ± 1 mm and never comes closer than that."""
@@ -625,6 +626,7 @@ SOAK_TICKS = {"daqp": 20000}
 closing note of #8)."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("backend", QP_BACKENDS)
 def test_soak_through_obstacles_never_penetrates(backend, scene):

@@ -12,7 +12,6 @@ import mink
 import mujoco
 import numpy as np
 import pytest
-from conftest import pose_matrix, random_q
 
 import qpik
 from qpik import backends
@@ -28,6 +27,8 @@ from qpik.limits.frame_velocity_limit import (
 )
 from qpik.problem import build_problem
 from qpik.speed_scaling import SingularitySpeedScaling
+
+from helpers import pose_matrix, random_q
 
 # A frame of each type on a distal link of each arm.
 FRAMES = {

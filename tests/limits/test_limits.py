@@ -7,10 +7,11 @@ import itertools
 import mujoco
 import numpy as np
 import pytest
-from conftest import FLOATING, SITE, needs, pose_matrix, random_q, random_rotation
 
 import qpik
 from qpik.limits import Box, BoxKind, handling
+
+from helpers import FLOATING, SITE, needs, pose_matrix, random_q, random_rotation
 
 ALL_SCENES = ("two_link", "ur5e", "panda", "floating")
 OTHER_NV = {"two_link": "ur5e", "ur5e": "panda", "panda": "two_link", "floating": "panda"}

@@ -68,6 +68,7 @@ def ray_instance():
     ray.shutdown()
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_map_and_survives_a_killed_worker(
     reference, tmp_path, ray_instance, monkeypatch
 ):

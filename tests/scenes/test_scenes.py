@@ -8,9 +8,10 @@ import sys
 import mujoco
 import numpy as np
 import pytest
-from conftest import SCENES, random_q
 
 import qpik
+
+from helpers import SCENES, random_q
 
 L1, L2 = qpik.scenes.facts("two_link").link_lengths  # m
 

@@ -4,7 +4,6 @@ simulated arms (figures in the comments are what this machine measured)."""
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -12,6 +11,8 @@ import pytest
 
 import qpik
 import qpik.servo as sv
+
+from helpers import EXAMPLES
 
 ARMS = ("ur5e", "panda", "two_link_vertical")  # the arms gravity loads
 DT = 0.002  # control period (s)
@@ -375,8 +376,9 @@ def test_controller_reset_puts_the_arm_at_rest_and_run_velocity_needs_physics():
         sv.run_velocity(kinematic, 1)
 
 
+@pytest.mark.slow
 def test_the_example_runs_headless_and_writes_its_plots(tmp_path):
-    script = Path(__file__).resolve().parent.parent / "examples" / "servo_paths.py"
+    script = EXAMPLES / "servo_paths.py"
     out = subprocess.run(
         [sys.executable, str(script), "--quick", "--out", str(tmp_path)],
         capture_output=True,

@@ -5,11 +5,12 @@ import mink
 import mujoco
 import numpy as np
 import pytest
-from conftest import SCENES, SITE, pose_matrix, random_pose, random_q, random_rotation
 
 import qpik
 from qpik import _so3
 from qpik.tasks.base import Task
+
+from helpers import SCENES, SITE, pose_matrix, random_pose, random_q, random_rotation
 
 
 def finite_difference_jacobian(task, cfg, h=1e-6):

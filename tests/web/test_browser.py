@@ -10,22 +10,19 @@ the same slider. Every wait is bounded; nothing asserts on time.
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import time
 
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 pytest.importorskip("viser", reason="the teleop page needs viser (pip install viser)")
 sync_api = pytest.importorskip(
     "playwright.sync_api", reason="no playwright module (pip install playwright)"
 )
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-if CHROMIUM is None:
-    pytest.skip(
-        "no chromium executable on PATH (apt-get install chromium)", allow_module_level=True
-    )
-
 from PIL import Image  # noqa: E402
 
 import qpik  # noqa: E402
@@ -48,11 +45,24 @@ def app():
     app.stop(timeout=5.0)
 
 
+def chromium() -> str:
+    """Debian's chromium on PATH; missing, the tests skip — or fail where
+    ``QPIK_REQUIRE_BROWSER`` is set (CI installs it and must not skip silently)."""
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        why = "no chromium executable on PATH (apt-get install chromium)"
+        if os.environ.get("QPIK_REQUIRE_BROWSER"):
+            pytest.fail(why)
+        pytest.skip(why)
+    return path
+
+
 @pytest.fixture(scope="module")
 def browser():
+    executable = chromium()
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(
-            executable_path=CHROMIUM,
+            executable_path=executable,
             args=["--use-gl=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"],
             timeout=WAIT_MS,
         )
