@@ -71,6 +71,11 @@ class World:
         }
 
 
+def name(v) -> str:
+    """``v`` in a test id: its repr, stable across runs (no object address)."""
+    return "object()" if type(v) is object else repr(v)
+
+
 def calls():
     """``(label, function of a World)`` for every bad-input case."""
     out = []
@@ -79,24 +84,24 @@ def calls():
         out.append(pytest.param(fn, id=label))
 
     for v in BAD_NUMBERS + NEGATIVE + [0.0]:
-        add(f"solve dt={v!r}", lambda w, v=v: w.solver.solve(w.cfg, v))
-        add(f"integrate dt={v!r}", lambda w, v=v: w.cfg.integrate_inplace(np.zeros(6), v))
-        add(f"controller dt={v!r}", lambda w, v=v: qpik.Controller(w.solver, w.cfg, v))
+        add(f"solve dt={name(v)}", lambda w, v=v: w.solver.solve(w.cfg, v))
+        add(f"integrate dt={name(v)}", lambda w, v=v: w.cfg.integrate_inplace(np.zeros(6), v))
+        add(f"controller dt={name(v)}", lambda w, v=v: qpik.Controller(w.solver, w.cfg, v))
     for v in BAD_NUMBERS + NEGATIVE:
-        add(f"gain={v!r}", lambda w, v=v: setattr(w.tool, "gain", v))
-        add(f"posture gain={v!r}", lambda w, v=v: setattr(w.posture, "gain", v))
-        add(f"damping={v!r}", lambda w, v=v: qpik.Solver([w.tool], damping=v))
-        add(f"lambda_max={v!r}", lambda w, v=v: qpik.ManipulabilityDamping(v, 0.01))
-        add(f"w0={v!r}", lambda w, v=v: qpik.ManipulabilityDamping(0.05, v))
-        add(f"epsilon={v!r}", lambda w, v=v: qpik.SingularValueDamping(0.05, v))
+        add(f"gain={name(v)}", lambda w, v=v: setattr(w.tool, "gain", v))
+        add(f"posture gain={name(v)}", lambda w, v=v: setattr(w.posture, "gain", v))
+        add(f"damping={name(v)}", lambda w, v=v: qpik.Solver([w.tool], damping=v))
+        add(f"lambda_max={name(v)}", lambda w, v=v: qpik.ManipulabilityDamping(v, 0.01))
+        add(f"w0={name(v)}", lambda w, v=v: qpik.ManipulabilityDamping(0.05, v))
+        add(f"epsilon={name(v)}", lambda w, v=v: qpik.SingularValueDamping(0.05, v))
         if v is not np.inf and v is not None:  # inf: no limit; None: the model's
-            add(f"velocity limit={v!r}", lambda w, v=v: qpik.VelocityLimit(w.model, v))
-            add(f"acceleration limit={v!r}", lambda w, v=v: qpik.AccelerationLimit(w.model, v))
-        add(f"range gain={v!r}", lambda w, v=v: qpik.ConfigurationLimit(w.model, gain=v))
-        add(f"range margin={v!r}", lambda w, v=v: qpik.ConfigurationLimit(w.model, margin=v))
-        add(f"position cost={v!r}", lambda w, v=v: w.tool.set_position_cost(v))
-        add(f"orientation cost={v!r}", lambda w, v=v: w.tool.set_orientation_cost(v))
-        add(f"ticks={v!r}", lambda w, v=v: w.ctrl.run(v))
+            add(f"velocity limit={name(v)}", lambda w, v=v: qpik.VelocityLimit(w.model, v))
+            add(f"acceleration limit={name(v)}", lambda w, v=v: qpik.AccelerationLimit(w.model, v))
+        add(f"range gain={name(v)}", lambda w, v=v: qpik.ConfigurationLimit(w.model, gain=v))
+        add(f"range margin={name(v)}", lambda w, v=v: qpik.ConfigurationLimit(w.model, margin=v))
+        add(f"position cost={name(v)}", lambda w, v=v: w.tool.set_position_cost(v))
+        add(f"orientation cost={name(v)}", lambda w, v=v: w.tool.set_orientation_cost(v))
+        add(f"ticks={name(v)}", lambda w, v=v: w.ctrl.run(v))
     for i, v in enumerate(bad_vectors(6)):
         add(f"integrate velocity #{i}", lambda w, v=v: w.cfg.integrate_inplace(v, 0.002))
         if v is None:  # None means "as it is" / "resting" / "zeros" / "the model's" below

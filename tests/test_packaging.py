@@ -1,8 +1,8 @@
-"""What the package promises about itself: the README's two commands are the ones CI
-runs, the minimum versions are the ones CI's oldest-dependencies run installs, and the
-installed package carries its data (the scenes) and its typing marker."""
+"""What the package promises about itself: the minimum versions are the ones CI's
+oldest-dependencies run installs, and the installed package carries its data (the
+scenes) and its typing marker. (That the README's Quick start is what CI runs, .ci/run
+checks first.)"""
 
-import re
 import sys
 from importlib import resources
 
@@ -20,27 +20,6 @@ else:
     import tomli as tomllib
 
 CI = ROOT / ".ci"
-
-
-def quick_start() -> list[str]:
-    """The commands of the README's Quick start block (its first fenced block)."""
-    text = (ROOT / "README.md").read_text()
-    block = re.search(r"^## Quick start\n.*?^```\w*\n(.*?)^```", text, re.S | re.M)
-    assert block, "README.md has no fenced block under '## Quick start'"
-    return [line for line in block.group(1).splitlines() if line.strip()]
-
-
-def ci_commands() -> list[str]:
-    """The MAIN_CMD and TEST_CMD that .ci/run declares (single-quoted)."""
-    text = (CI / "run").read_text()
-    found = [re.search(rf"^{name}='(.*)'$", text, re.M) for name in ("MAIN_CMD", "TEST_CMD")]
-    assert all(found), ".ci/run declares no MAIN_CMD='...' or TEST_CMD='...'"
-    return [m.group(1) for m in found]
-
-
-@pytest.mark.skipif(not (CI / "run").is_file(), reason="no .ci/ beside these tests")
-def test_the_readme_shows_what_ci_runs():
-    assert quick_start() == ci_commands()
 
 
 def minimums() -> dict[str, Version]:

@@ -154,5 +154,8 @@ def test_bench_servo_reports_both_costs_and_the_ratio(capsys):
         row = next(line for line in out.splitlines() if line.startswith(scene))
         servo_us, bare_us, ratio = (float(x) for x in row.split()[1:])
         assert servo_us > 0 and bare_us > 0
-        assert ratio == pytest.approx(servo_us / bare_us, abs=0.01)
+        # the three figures are printed to 0.01: the ratio of the printed two within
+        # their rounding (whatever the timings)
+        rounding = 0.005 + (servo_us / bare_us) * (0.005 / servo_us + 0.005 / bare_us)
+        assert ratio == pytest.approx(servo_us / bare_us, abs=1.01 * rounding)
         assert f"a bare mj_step on {scene}:" in out
