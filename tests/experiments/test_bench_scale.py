@@ -1,0 +1,21 @@
+"""`qpik bench scale` runs end to end on small sizes and passes its own --check (batch
+IK's claimed successes hold by MuJoCo's FK, the engines give the same map); its
+timings are printed, never asserted."""
+
+import pytest
+
+from qpik import cli
+
+
+@pytest.mark.slow
+def test_bench_scale_runs_and_passes_its_check(capsys):
+    argv = ["bench", "scale", "--robots", "4", "--poses", "6", "--repeats", "1", "--check"]
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("qpik bench scale: ")
+    for line in ("lockstep, ur5e, N=4: ", "tiny damping, ur5e, 4 tick problems: "):
+        assert line in out
+    for scene in ("ur5e", "panda"):
+        assert f"batch IK, {scene}, 6 poses: " in out
+    assert "maps identical: True" in out
+    assert "checked: batch IK's successes hold by MuJoCo's FK" in out
