@@ -30,6 +30,10 @@ from .solver import Solver
 from .tasks.base import DiagonalTask, Task
 from .validation import check_dt
 
+MAX_DT = 1.0
+"""The longest control period a Controller takes (s): a velocity command held for more
+than a second is not feedback, and an unbounded one overflows the integration."""
+
 
 class Plant(abc.ABC):
     """What a command acts on. After :meth:`apply`, ``configuration`` holds the new
@@ -74,7 +78,7 @@ class Controller:
     Args:
         solver: The per-tick solver.
         configuration: The configuration the solver reads and the plant updates.
-        dt: Control period (s).
+        dt: Control period (s), at most :data:`MAX_DT`.
         plant: Default :class:`KinematicPlant`.
         tasks: Tasks by name, for scripts (default: the solver's named tasks).
     """
@@ -90,6 +94,8 @@ class Controller:
         self.solver = solver
         self.configuration = configuration
         self.dt = check_dt(dt)
+        if self.dt > MAX_DT:
+            raise InvalidValueError(f"dt must be <= {MAX_DT:g} s for a controller, got {dt!r}")
         self.plant = KinematicPlant() if plant is None else plant
         if tasks is None:
             tasks = {t.name: t for t in solver.tasks if t.name is not None}

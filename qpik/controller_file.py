@@ -186,13 +186,25 @@ def _read(config: str | os.PathLike | Mapping[str, Any]) -> tuple[dict[str, Any]
     if isinstance(config, Mapping):
         return dict(config), Path.cwd()
     path = Path(config)
+    return read_toml(path), path.resolve().parent
+
+
+def read_toml(path: str | os.PathLike) -> dict[str, Any]:
+    """The TOML file at ``path`` as a dict; a file that is missing, unreadable, not
+    UTF-8, not TOML or nested beyond what the parser takes is a ConfigError naming it."""
     try:
-        with path.open("rb") as f:
-            return tomllib.load(f), path.resolve().parent
+        with open(path, "rb") as f:
+            return tomllib.load(f)
     except FileNotFoundError:
         raise ConfigError(f"config file not found: {path}") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the file: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (TOML files are): {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: invalid TOML: nested too deeply to read") from None
 
 
 def _scene(value: str, base: Path) -> mujoco.MjModel:

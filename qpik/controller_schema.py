@@ -17,6 +17,7 @@ import numpy as np
 
 from . import backends, scenes
 from .configuration import FRAME_TYPES
+from .controller import MAX_DT
 from .exceptions import ConfigError, InvalidFrameError, InvalidJointError, UnknownNameError
 from .solver import FALLBACKS, LIMIT_MODES
 
@@ -191,8 +192,8 @@ def _check_choices(cfg: Mapping[str, Any]) -> None:
             f"key 'backend': unknown backend {backend!r}; valid choices: {backends.available()}"
         )
     dt = float(cfg.get("dt", DEFAULT_DT))
-    if not np.isfinite(dt) or dt <= 0:
-        raise ConfigError(f"key 'dt' must be finite and > 0 s, got {cfg['dt']!r}")
+    if not np.isfinite(dt) or not 0.0 < dt <= MAX_DT:
+        raise ConfigError(f"key 'dt' must be > 0 and <= {MAX_DT:g} s, got {cfg['dt']!r}")
 
 
 def check_keys(where: str, table: Mapping[str, Any], schema: Mapping[str, tuple]) -> None:
@@ -236,7 +237,7 @@ def _entry(
     if not isinstance(item, dict):
         raise ConfigError(f"{where} must be a table, got {item!r}")
     kind = item.get("type")
-    if kind not in kinds:
+    if not isinstance(kind, str) or kind not in kinds:
         raise ConfigError(f"key '{where}.type' must be one of {sorted(kinds)}, got {kind!r}")
     kind = cast(str, kind)  # a key of kinds
     params = {k: v for k, v in item.items() if k != "type"}
@@ -276,7 +277,7 @@ def _damping(value: Any) -> float | Entry:
     if not isinstance(value, dict):
         return value
     kind = value.get("type")
-    if kind not in DAMPING:
+    if not isinstance(kind, str) or kind not in DAMPING:
         raise ConfigError(f"key 'damping.type' must be one of {sorted(DAMPING)}, got {kind!r}")
     params = {k: v for k, v in value.items() if k != "type"}
     check_keys("damping.", params, DAMPING[kind])

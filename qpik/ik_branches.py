@@ -3,18 +3,23 @@ starts of :func:`qpik.solve_ik`."""
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from .exceptions import InvalidValueError, UnknownNameError
 from .ik import IKResult, _count, _start, solve_ik
 from .ik_iteration import Wrap
 from .sampling import random_configuration
-from .validation import check_scalar
+from .validation import check_model, check_scalar
 
 ATTEMPTS = 128
 """Default starts of :func:`solve_ik_all` (see its docstring for what they find)."""
+_OWN = {"q0": "posture", "restarts": "attempts"}
+""":func:`solve_ik`'s arguments that :func:`solve_ik_all` sets itself, and its own
+argument that plays the part."""
 
 
 def solve_ik_all(
@@ -51,6 +56,8 @@ def solve_ik_all(
         The branches; when none succeeds, a list of one: the closest failure
         (``success=False``), as :func:`solve_ik` would return it.
     """
+    check_model(model, "solve_ik_all")
+    _check_options(options)
     attempts = _count(attempts, "attempts", 1)
     distinct = check_scalar(distinct, "distinct", strict=True)
     _, reference = _start(model, None, posture, None)
@@ -71,3 +78,19 @@ def solve_ik_all(
         assert closest is not None
         return [closest]
     return sorted(found, key=lambda r: wrap.distance(r.q, reference))
+
+
+def _check_options(options: dict[str, Any]) -> None:
+    """Refuse an option :func:`solve_ik` does not take, or one that each attempt sets
+    itself (the start, the restarts), naming what to use instead."""
+    for name in options:
+        if name in _OWN:
+            raise InvalidValueError(
+                f"solve_ik_all sets {name!r} for each attempt; use {_OWN[name]!r} instead"
+            )
+    params = inspect.signature(solve_ik).parameters
+    passed_on = {n for n, p in params.items() if p.kind is p.KEYWORD_ONLY}
+    valid = sorted(passed_on - set(_OWN) - {"posture", "seed"})  # those two are ours
+    for name in options:
+        if name not in valid:
+            raise UnknownNameError("solve_ik_all option", name, valid)

@@ -55,14 +55,19 @@ def check_scalar(value: Any, name: str, *, minimum: float = 0.0, strict: bool = 
     return x
 
 
-def as_float_array(value: Any, name: str, what: str = "numeric") -> np.ndarray:
-    """``value`` as a fresh float array, or an InvalidValueError naming ``name``.
+def as_float_array(
+    value: Any, name: str, what: str = "numeric", *, copy: bool = True
+) -> np.ndarray:
+    """``value`` as a float array (a fresh one, or with ``copy=False`` a float64 array
+    itself), or an InvalidValueError naming ``name``.
 
     Only numbers convert: strings, bools, objects and complex numbers are refused
     (``np.array(..., dtype=float)`` alone would turn ``"0.5"`` or ``True`` into a
     number).
     """
     if isinstance(value, np.ndarray) and value.dtype.kind in "fiu":
+        if not copy and value.dtype == np.float64:
+            return value
         return np.array(value, dtype=float)
     try:
         raw = np.asarray(value)
@@ -82,6 +87,27 @@ def _holds_a_non_number(value: Any) -> bool:
     if isinstance(value, np.ndarray):
         return value.dtype.kind not in "fiu"
     return not is_real_number(value)
+
+
+def check_members_finite(arr: np.ndarray, name: str, unit: str) -> None:
+    """Refuse a float array ``arr`` (N × ...) with a non-finite entry, naming the first
+    member that has one (``name[i]``) and its values."""
+    if all_finite(arr):
+        return
+    bad = ~np.isfinite(arr.reshape(len(arr), -1)).all(axis=1)
+    i = int(np.flatnonzero(bad)[0])
+    raise InvalidValueError(f"{name}[{i}] must be finite numbers ({unit}), got {arr[i].tolist()}")
+
+
+def check_model(model: Any, who: str) -> None:
+    """Refuse anything but a ``mujoco.MjModel`` (a scene name, a path: load it first)."""
+    import mujoco
+
+    if not isinstance(model, mujoco.MjModel):
+        raise InvalidValueError(
+            f"{who} needs a mujoco.MjModel, got {model!r} "
+            "(qpik.scenes.load(name) or mujoco.MjModel.from_xml_path(path) makes one)"
+        )
 
 
 def check_vector(value: Any, size: int, name: str) -> np.ndarray:

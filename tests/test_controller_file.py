@@ -128,6 +128,73 @@ def test_bad_files(tmp_path):
     bad.write_text("scene = ")
     with pytest.raises(qpik.ConfigError, match="TOML"):
         qpik.load_controller(bad)
+    for name, content, match in [
+        ("deep.toml", b"x = " + b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
+        ("latin1.toml", b'scene = "ur5e \xff"\n', "not UTF-8"),
+    ]:
+        path = tmp_path / name
+        path.write_bytes(content)
+        with pytest.raises(qpik.ConfigError, match=rf"{name}: .*{match}"):
+            qpik.load_controller(path)
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(qpik.ConfigError, match=r"folder\.toml: cannot read the file"):
+        qpik.load_controller(tmp_path / "folder.toml")
+
+
+FULL = """
+scene = "ur5e"
+backend = "daqp"
+limit_mode = "qp"
+dt = 0.002
+
+[damping]
+type = "manipulability"
+lambda_max = 0.05
+w0 = 0.01
+
+[[tasks]]
+type = "FrameTask"
+frame_name = "attachment_site"
+
+[[tasks]]
+type = "PostureTask"
+cost = 0.1
+
+[[limits]]
+type = "ConfigurationLimit"
+
+[[limits]]
+type = "VelocityLimit"
+"""
+KEYED = [(i, line) for i, line in enumerate(FULL.splitlines()) if " = " in line]
+
+
+@pytest.mark.parametrize("value", ['["x"]', "{ a = 1 }", "[[1], [2, 3]]", "[]", "{}"])
+@pytest.mark.parametrize(
+    ("index", "line"), KEYED, ids=[f"{i}:{line.split()[0]}" for i, line in KEYED]
+)
+def test_a_list_or_table_where_a_value_belongs_is_a_config_error(index, line, value, tmp_path):
+    lines = FULL.splitlines()
+    key = line.split(" = ")[0]
+    lines[index] = f"{key} = {value}"
+    path = tmp_path / "c.toml"
+    path.write_text("\n".join(lines))
+    with pytest.raises(qpik.ConfigError, match=key):
+        qpik.load_controller(path)
+
+
+def test_the_full_file_of_the_sweep_builds(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(FULL)
+    assert qpik.load_controller(path).dt == 0.002
+
+
+@pytest.mark.parametrize("dt", ["1.5", "1e308", "0.0", "-0.1", "nan"])
+def test_dt_is_a_control_period_of_at_most_a_second(dt, tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text(FULL.replace("dt = 0.002", f"dt = {dt}"))
+    with pytest.raises(qpik.ConfigError, match=r"key 'dt' must be > 0 and <= 1 s"):
+        qpik.load_controller(path)
 
 
 # -- every error names the key where it is ------------------------------------------

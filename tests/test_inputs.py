@@ -86,6 +86,7 @@ def calls():
     for v in BAD_NUMBERS + NEGATIVE + [0.0]:
         add(f"solve dt={name(v)}", lambda w, v=v: w.solver.solve(w.cfg, v))
         add(f"integrate dt={name(v)}", lambda w, v=v: w.cfg.integrate_inplace(np.zeros(6), v))
+    for v in [*BAD_NUMBERS, *NEGATIVE, 0.0, 1.5, 1e308]:  # a control period of at most 1 s
         add(f"controller dt={name(v)}", lambda w, v=v: qpik.Controller(w.solver, w.cfg, v))
     for v in BAD_NUMBERS + NEGATIVE:
         add(f"gain={name(v)}", lambda w, v=v: setattr(w.tool, "gain", v))
@@ -161,6 +162,46 @@ def calls():
         ),
     ]:
         add(label, fn)
+    out += [pytest.param(fn, id=label) for label, fn in batch_calls()]
+    return out
+
+
+def batch_calls():
+    """``(label, function of a World)``: bad input to the batch entry points (batch IK,
+    lockstep solving, solve_ik_all), each refused before any work."""
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[:, :3, 3] = [0.4, 0.2, 0.4]
+    Q = np.zeros((3, 6))
+
+    def lockstep(w):
+        return qpik.batch.BatchSolver(w.model, [w.tool], [qpik.VelocityLimit(w.model)])
+
+    site = "attachment_site"
+    out = [
+        ("batch model name", lambda w: qpik.solve_ik_batch("ur5e", site, T)),
+        ("batch targets str", lambda w: qpik.solve_ik_batch(w.model, site, T.astype(str))),
+        ("batch targets bool", lambda w: qpik.solve_ik_batch(w.model, site, T.astype(bool))),
+        ("batch targets object", lambda w: qpik.solve_ik_batch(w.model, site, T.astype(object))),
+        (
+            "batch positions with a bool",
+            lambda w: qpik.solve_ik_batch(w.model, site, [[True, 0, 0]]),
+        ),
+        ("batch q0 str", lambda w: qpik.solve_ik_batch(w.model, site, T, q0=["0"] * 6)),
+        ("batch q0 bool", lambda w: qpik.solve_ik_batch(w.model, site, T, q0=np.zeros(6, bool))),
+        ("batch q0 nan", lambda w: qpik.solve_ik_batch(w.model, site, T, q0=np.full(6, np.nan))),
+        ("lockstep model name", lambda w: qpik.batch.BatchSolver("ur5e", [w.tool])),
+        ("lockstep q str", lambda w: lockstep(w).solve(Q.astype(str), 0.002)),
+        ("lockstep q bool", lambda w: lockstep(w).solve(Q.astype(bool), 0.002)),
+        ("lockstep q object", lambda w: lockstep(w).solve(Q.astype(object), 0.002)),
+        ("lockstep q nan", lambda w: lockstep(w).solve(Q + np.nan, 0.002)),
+        ("lockstep targets bool", lambda w: lockstep(w).solve(Q, 0.002, T.astype(bool))),
+        ("lockstep targets str", lambda w: lockstep(w).solve(Q, 0.002, T.astype(str))),
+        ("all model name", lambda w: qpik.solve_ik_all("ur5e", site, T[0])),
+        ("all restarts", lambda w: qpik.solve_ik_all(w.model, site, T[0], restarts=3)),
+        ("all q0", lambda w: qpik.solve_ik_all(w.model, site, T[0], q0=np.zeros(6))),
+        ("all unknown option", lambda w: qpik.solve_ik_all(w.model, site, T[0], tol=1e-3)),
+        ("all bad attempts", lambda w: qpik.solve_ik_all(w.model, site, T[0], attempts="8")),
+    ]
     return out
 
 
@@ -168,7 +209,7 @@ CALLS = calls()
 
 
 def test_the_sweep_is_large():
-    assert len(CALLS) >= 169
+    assert len(CALLS) >= 191
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
@@ -212,3 +253,21 @@ def test_a_nan_box_is_refused_before_it_reaches_a_command(mode):
     with pytest.raises(qpik.InvalidValueError, match="NanBox returned a box with NaN"):
         solver.solve(cfg, 0.002)
     assert solver.previous_command is None
+
+
+def test_a_non_finite_member_is_named():
+    """In N members, the one with a NaN is named by its index, with its values."""
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", model=model)
+    task.set_target(pose_matrix([0.4, 0.2, 0.4]))
+    Q = np.zeros((4, 6))
+    Q[2, 1] = np.nan
+    solver = qpik.batch.BatchSolver(model, [task])
+    with pytest.raises(qpik.InvalidValueError, match=r"configurations\[2\] must be finite"):
+        solver.solve(Q, 0.002)
+    targets = np.zeros((4, 3))
+    targets[3, 0] = np.inf
+    with pytest.raises(qpik.InvalidValueError, match=r"targets\[3\] must be finite"):
+        qpik.solve_ik_batch(model, "attachment_site", targets)
+    with pytest.raises(qpik.InvalidValueError, match=r"q0\[2\] must be finite"):
+        qpik.solve_ik_batch(model, "attachment_site", np.zeros((4, 3)), q0=Q)

@@ -36,7 +36,7 @@ from ..limits import handling
 from ..problem import Problem
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
-from ..validation import check_scalar
+from ..validation import as_float_array, check_members_finite, check_model, check_scalar
 from .box_qp import solve_box_batch
 from .kinematics import FrameKinematics
 from .rows import frame_rows, pose_targets
@@ -90,6 +90,7 @@ def solve_ik_batch(
         InvalidValueError, InvalidFrameError: bad input, named (never for a target
             out of reach: that member ends with ``success=False``).
     """
+    check_model(model, "solve_ik_batch")
     if not has_scalar_joints(model):
         raise InvalidValueError("batch IK needs an arm of hinges and slides only")
     tol = (
@@ -103,10 +104,9 @@ def solve_ik_batch(
 
 
 def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:
-    T = np.asarray(targets, dtype=float)
+    T = as_float_array(targets, "targets", "N x 4 x 4 poses or N x 3 positions (m)", copy=False)
     if T.ndim == 2 and T.shape[1] == 3 and len(T):
-        if not np.isfinite(T).all():
-            raise InvalidValueError("targets must be finite positions (m)")
+        check_members_finite(T, "targets", "m")
         return (np.ascontiguousarray(T), np.tile(np.eye(3), (len(T), 1, 1))), True
     if T.ndim == 3 and T.shape[1:] == (4, 4) and len(T):
         return pose_targets(T), False
@@ -120,13 +120,13 @@ def _starts(model: mujoco.MjModel, q0: object, n: int) -> np.ndarray:
     if q0 is None:
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
         q0 = model.key_qpos[key] if key >= 0 else model.qpos0
-    Q = np.asarray(q0, dtype=float)
+    what = f"{model.nq} or {n} x {model.nq} finite numbers (rad)"
+    Q = as_float_array(q0, "q0", what, copy=False)
     if Q.shape == (model.nq,):
         Q = np.tile(Q, (n, 1))
-    if Q.shape != (n, model.nq) or not np.isfinite(Q).all():
-        raise InvalidValueError(
-            f"q0 must be {model.nq} or {n} x {model.nq} finite numbers (rad), got {Q.shape}"
-        )
+    if Q.shape != (n, model.nq):
+        raise InvalidValueError(f"q0 must be {what}, got shape {Q.shape}")
+    check_members_finite(Q, "q0", "rad")
     return np.minimum(np.maximum(Q, lo), hi)
 
 

@@ -47,7 +47,7 @@ from ..problem import Problem
 from ..solution import AT_LIMIT_RTOL, Status
 from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
-from ..validation import check_dt
+from ..validation import as_float_array, check_dt, check_members_finite, check_model
 from . import boxes
 from .box_qp import solve_box_batch
 from .kinematics import FrameKinematics
@@ -138,6 +138,7 @@ class BatchSolver:
         limit_mode: str = "qp",
         backend: str = "daqp",
     ):
+        check_model(model, "BatchSolver")
         if not has_scalar_joints(model):
             raise InvalidValueError("batch solving needs an arm of hinges and slides only")
         if limit_mode not in LIMIT_MODES:
@@ -195,7 +196,7 @@ class BatchSolver:
         for task, T in targets.items():
             if not any(task is f for f in frames):
                 raise InvalidValueError(f"targets for {task!r}, not a frame task of this solver")
-            T = np.asarray(T, dtype=float)
+            T = as_float_array(T, "targets", f"{n} x 4 x 4 poses (m)", copy=False)
             if T.shape != (n, 4, 4):
                 raise InvalidValueError(
                     f"targets of {task.frame_name!r} must be {n} x 4 x 4 poses, got {T.shape}"
@@ -294,10 +295,9 @@ def _check_tasks(tasks: Sequence[object]) -> list:
 
 
 def _check_configurations(Q: object, model: mujoco.MjModel) -> np.ndarray:
-    Q = np.asarray(Q, dtype=float)
-    if Q.ndim != 2 or Q.shape[1] != model.nq or not np.isfinite(Q).all():
-        raise InvalidValueError(
-            f"configurations must be an N x {model.nq} array of finite numbers (rad), "
-            f"got shape {Q.shape}"
-        )
+    what = f"an N x {model.nq} array of finite numbers (rad)"
+    Q = as_float_array(Q, "configurations", what, copy=False)
+    if Q.ndim != 2 or Q.shape[1] != model.nq:
+        raise InvalidValueError(f"configurations must be {what}, got shape {Q.shape}")
+    check_members_finite(Q, "configurations", "rad")
     return Q

@@ -7,6 +7,7 @@ imported only when the command runs, so ``qpik --help`` works without it.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import sys
 
 from .. import scenes
@@ -22,6 +23,28 @@ def _port(text: str) -> int:
     if not 0 <= port <= 65535:
         raise argparse.ArgumentTypeError(f"must be in 0..65535 (0: any free port), got {port}")
     return port
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` (a name or an address) binds this machine's loopback only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name other than localhost: reachable from elsewhere
+        return False
+
+
+def exposure_warning(host: str) -> str | None:
+    """The warning ``qpik teleop`` prints when it binds beyond loopback, else None."""
+    if is_loopback(host):
+        return None
+    return (
+        f"qpik teleop: WARNING: listening on {host}, beyond this machine: anyone who can "
+        "reach the port can watch the arm and change every control (the page has no "
+        "authentication). Bind 127.0.0.1 and reach it through an SSH tunnel "
+        "(ssh -L PORT:127.0.0.1:PORT) instead, unless this network is yours alone."
+    )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -74,6 +97,9 @@ def main(args: argparse.Namespace) -> int:
     else:
         scene = args.scene or "ur5e"
         description, model, title = scene_description(scene), None, scene
+    warning = exposure_warning(args.host)
+    if warning is not None:
+        print(warning, file=sys.stderr)
     app = TeleopApp(
         description, host=args.host, port=args.port, model=model, title=title,
         dynamics=args.dynamics,

@@ -10,6 +10,7 @@ still — and leaves its message in :attr:`ControllerLoop.fault` until a tick su
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 import traceback
@@ -29,6 +30,8 @@ from ..solution import Solution
 from ..solver import Solver
 from ..tasks import FrameTask
 from .settings import Settings, describe, read_settings, tool_name
+
+log = logging.getLogger(__name__)
 
 BEHIND_S = 0.1
 """When the thread falls this far behind its schedule (s), it starts a new schedule
@@ -274,9 +277,12 @@ class ControllerLoop:
         while not self._stop.is_set():
             try:
                 self.tick()
-            except Exception:  # a bug must not kill teleop silently: show it, hold still
+            except Exception:  # a bug must not kill teleop silently: show it, log it, hold still
+                fault = "internal error: " + traceback.format_exc(limit=3)
                 with self._lock:
-                    self._fault = "internal error: " + traceback.format_exc(limit=3)
+                    new, self._fault = fault != self._fault, fault
+                if new:  # once per distinct failure, not at the control rate
+                    log.error("the teleop controller's tick failed: %s", fault)
             due += period
             delay = due - time.perf_counter()
             if delay > 0.0:

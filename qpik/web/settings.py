@@ -10,8 +10,8 @@ before anything is built — the running controller is untouched.
 from __future__ import annotations
 
 import copy
+import math
 import os
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any, cast
@@ -20,11 +20,7 @@ import mujoco
 
 from .. import scenes
 from ..exceptions import ConfigError
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ..validation import is_real_number
 
 SCHEDULES = ("constant", "manipulability", "sigma")
 """Damping schedules: λ constant, raised below a manipulability w₀, or below a σ_min ε."""
@@ -162,6 +158,11 @@ def describe(description: Mapping[str, Any], settings: Settings) -> dict[str, An
 
 
 def _damping_entry(settings: Settings) -> Any:
+    # The threshold is checked under every schedule: a constant one does not read it,
+    # but the page keeps it for a switch to an adaptive one.
+    t = settings.threshold
+    if not is_real_number(t) or not (math.isfinite(t) and t > 0.0):
+        raise ConfigError(f"key 'damping.threshold' must be a number > 0, got {t!r}")
     if settings.schedule == "constant":
         return settings.damping
     if settings.schedule == "manipulability":
@@ -180,8 +181,7 @@ def file_description(path: str | os.PathLike) -> tuple[dict[str, Any], mujoco.Mj
     Raises:
         ConfigError: missing file, bad TOML, or a description load_controller refuses.
     """
-    from ..controller_file import load_controller
+    from ..controller_file import load_controller, read_toml
 
     model = load_controller(path).model  # every check, with the file's own paths
-    with open(path, "rb") as f:
-        return tomllib.load(f), model
+    return read_toml(path), model

@@ -171,14 +171,39 @@ def test_a_bad_value_is_refused_while_the_controller_keeps_running(ur5e_app, nam
     assert app.loop.fault == ""
 
 
-def test_a_zero_threshold_for_adaptive_damping_is_refused(ur5e_app):
+@pytest.mark.parametrize("bad", [0.0, -1.0, float("nan"), "abc", True])
+def test_a_bad_threshold_is_refused_under_every_schedule(ur5e_app, bad):
+    """A constant λ does not read the threshold, but a switch to an adaptive schedule
+    would: it is checked like every other field, whatever the schedule."""
     app = ur5e_app
-    app.panel.inputs["threshold"].value = 0.0  # a constant λ does not read it ...
     assert isinstance(app.loop.solver.damping, qpik.ConstantDamping)
-    app.panel.inputs["schedule"].value = "manipulability"  # ... w₀ = 0 is refused here
-    assert "w0" in app.panel.message.content
-    assert isinstance(app.loop.solver.damping, qpik.ConstantDamping)
-    assert app.panel.inputs["schedule"].value == "constant"
+    good = app.loop.settings.threshold
+    assert app.panel.change("threshold", bad) is False
+    assert "damping.threshold" in app.panel.message.content
+    assert app.loop.settings.threshold == good
+    app.panel.inputs["schedule"].value = "manipulability"  # the running threshold: fine
+    assert isinstance(app.loop.solver.damping, qpik.ManipulabilityDamping)
+
+
+def test_a_bug_in_the_controller_thread_shows_on_the_page_and_is_logged(
+    ur5e_app, monkeypatch, caplog
+):
+    app = ur5e_app
+
+    def broken():
+        raise ZeroDivisionError("a bug (injected by the test)")
+
+    monkeypatch.setattr(app.loop._controller, "step", broken)
+    with caplog.at_level("ERROR", logger="qpik.web.loop"):
+        app.loop.start()
+        assert wait_until(lambda: app.loop.fault.startswith("internal error"))
+        time.sleep(0.1)  # ~50 more failing ticks at 500 Hz
+        assert app.loop.running  # the thread lives on
+    assert "injected by the test" in app.loop.fault
+    logged = [r for r in caplog.records if "injected by the test" in r.getMessage()]
+    assert len(logged) == 1  # once, not at the control rate
+    app.refresh(text=True)
+    assert "injected by the test" in app.panel.readouts.content
 
 
 def test_a_failing_solve_holds_the_arm_still_and_shows_on_the_page(ur5e_app, monkeypatch):
@@ -292,6 +317,18 @@ def test_cli_options():
     ):
         with pytest.raises(SystemExit):
             parser.parse_args(bad)
+
+
+@pytest.mark.parametrize(
+    ("host", "exposed"),
+    [("127.0.0.1", False), ("127.0.1.1", False), ("::1", False), ("localhost", False),
+     ("0.0.0.0", True), ("::", True), ("192.168.1.7", True), ("robot.lab", True)],
+)  # fmt: skip
+def test_binding_beyond_loopback_warns_loudly(host, exposed):
+    warning = cli.exposure_warning(host)
+    assert (warning is not None) == exposed
+    if exposed:
+        assert "WARNING" in warning and host in warning and "no authentication" in warning
 
 
 def test_dynamics_runs_the_arm_in_physics_under_the_servo(make_app):
