@@ -63,5 +63,18 @@ class SolverError(QpikError, RuntimeError):
         self.problem = problem
 
 
+class SimulationError(QpikError, RuntimeError):
+    """The physics simulation diverged or MuJoCo reset its state (a bad position,
+    velocity or acceleration), so the measured state is no longer the arm's.
+
+    Attributes:
+        time: Simulation time (s) at the start of the control period it happened in.
+    """
+
+    def __init__(self, message: str, time: float):
+        super().__init__(message)
+        self.time = time
+
+
 class TargetNotSetError(QpikError, RuntimeError):
     """A task was solved before its target was set."""

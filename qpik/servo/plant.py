@@ -36,7 +36,7 @@ import numpy as np
 
 from ..configuration import Configuration
 from ..controller import Plant
-from ..exceptions import InvalidValueError
+from ..exceptions import InvalidValueError, SimulationError
 from ..validation import check_dt, check_vector
 from .gains import largest_stable_step
 from .joint_servo import JointServo
@@ -63,6 +63,15 @@ class ServoTick(NamedTuple):
     tau: np.ndarray
     saturated: np.ndarray
     configuration: Configuration
+
+
+_RESETS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+"""MuJoCo's warnings after which it resets the state (``mj_checkPos``, ``mj_checkVel``,
+``mj_checkAcc``)."""
 
 
 class PhysicsPlant(Plant):
@@ -172,8 +181,16 @@ class PhysicsPlant(Plant):
 
     def _run(self, q_d: np.ndarray, qdot_d: np.ndarray, steps: int) -> np.ndarray:
         """``steps`` physics steps, the servo before each; ``q_d`` advances in place by
-        ``qdot_d·h`` per step. Returns which joints saturated at any step."""
+        ``qdot_d·h`` per step. Returns which joints saturated at any step.
+
+        Raises:
+            SimulationError: the state is not finite after the period, or MuJoCo
+                warned of a bad position, velocity or acceleration during it (it then
+                resets the state silently: time and arm back to the start).
+        """
         model, data, servo, h = self.model, self.data, self.servo, self.physics_dt
+        t0 = float(data.time)
+        warned = [data.warning[w].number for w in _RESETS]
         saturated = np.zeros(model.nv, dtype=bool)
         # Floats for the inner loop: the reference was checked once, in track().
         qd, vd = q_d.tolist(), qdot_d.tolist()
@@ -193,10 +210,20 @@ class PhysicsPlant(Plant):
                 qd = [a + h * b for a, b in zip(qd, vd)]
         q_d[:] = qd
         self.tau = np.array(out)
+        for w, before in zip(_RESETS, warned):
+            if data.warning[w].number != before:
+                raise SimulationError(
+                    f"MuJoCo reset the simulation ({w.name} at DOF "
+                    f"{data.warning[w].lastinfo}) in the control period from t = {t0:.6g} s "
+                    f"({steps} physics steps of {h} s): the state diverged or was not "
+                    "finite; lower the gains or the physics step, or check the initial state",
+                    t0,
+                )
         if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
-            raise InvalidValueError(
-                f"the simulation diverged (q = {data.qpos.tolist()}): lower the gains or "
-                f"the physics step {h} s"
+            raise SimulationError(
+                f"the simulation diverged in the control period from t = {t0:.6g} s "
+                f"(q = {data.qpos.tolist()}): lower the gains or the physics step {h} s",
+                t0,
             )
         return saturated
 

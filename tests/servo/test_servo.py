@@ -376,6 +376,42 @@ def test_controller_reset_puts_the_arm_at_rest_and_run_velocity_needs_physics():
         sv.run_velocity(kinematic, 1)
 
 
+# A hinge with a motor and no torque limit: nothing bounds the servo's torque.
+UNLIMITED = """
+<mujoco><option timestep="0.001"/>
+  <worldbody>
+    <body name="link"><joint name="hinge" type="hinge" axis="0 1 0"/>
+      <geom type="capsule" fromto="0 0 0 0.5 0 0" size="0.03" mass="1"/></body>
+  </worldbody>
+  <actuator><motor joint="hinge" name="motor"/></actuator>
+</mujoco>
+"""
+
+
+def test_a_diverging_simulation_is_an_error_naming_its_period():
+    """kp = 1e7 with no damping and no torque limit: MuJoCo meets a huge acceleration
+    and resets the state (its clock back to 0); the plant raises instead of going on."""
+    model = mujoco.MjModel.from_xml_string(UNLIMITED)
+    cfg = qpik.Configuration(model, np.zeros(1))
+    plant = sv.PhysicsPlant(sv.JointServo(model, kp=1e7, kd=0.0))
+    with pytest.raises(qpik.SimulationError, match=r"mjWARN_BADQACC.*from t = 0 s") as info:
+        sv.run_position(plant, cfg, np.array([1.0]), 100, DT)
+    assert info.value.time == 0.0
+    stable = sv.PhysicsPlant(sv.JointServo(model, kp=50.0, kd=5.0))
+    sv.run_position(stable, cfg, np.array([1.0]), 100, DT)  # the same arm, sane gains
+    assert stable.data.time == pytest.approx(100 * DT)
+
+
+def test_a_non_finite_state_given_by_the_user_is_an_error():
+    model = mujoco.MjModel.from_xml_string(UNLIMITED)
+    data = mujoco.MjData(model)
+    data.qpos[:] = np.nan
+    plant = sv.PhysicsPlant(sv.JointServo(model, kp=50.0, kd=5.0), data)
+    cfg = qpik.Configuration(model, np.zeros(1))
+    with pytest.raises(qpik.SimulationError, match="mjWARN_BADQPOS"):
+        sv.run_position(plant, cfg, np.array([1.0]), 5, DT)
+
+
 @pytest.mark.slow
 def test_the_example_runs_headless_and_writes_its_plots(tmp_path):
     script = EXAMPLES / "servo_paths.py"
