@@ -14,6 +14,7 @@ from ..exceptions import QpikError
 from ..experiments.progress import progress_bar
 from . import engines, job
 from .plots import slice_plot
+from .store import locked
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,24 +31,35 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    description = job.Job(args.scene, args.resolution, args.orientations, args.chunk, args.seed)
+    description = job.Job(
+        args.scene,
+        args.resolution,
+        args.orientations,
+        args.chunk,
+        args.seed,
+        restarts=args.restarts,
+    )
     try:
-        todo = job.prepare(args.out, description)
-        total = job.JobPoses(description).chunks
-        print(
-            f"qpik reachability: {args.scene}, {args.resolution:g} m voxels x "
-            f"{args.orientations} orientations, {total} chunks ({total - len(todo)} done), "
-            f"engine {args.engine}"
-        )
-        bar = progress_bar(len(todo), "chunk")
-        t0 = time.perf_counter()
-        try:
-            engines.run(
-                args.engine, description, args.out, todo, args.workers, args.address, bar.update
+        description.check()  # everything checked before anything is written
+        engines.checked_workers(args.workers)
+        with locked(args.out):
+            todo = job.prepare(args.out, description)
+            total = job.JobPoses(description).chunks
+            print(
+                f"qpik reachability: {args.scene}, {args.resolution:g} m voxels x "
+                f"{args.orientations} orientations, {total} chunks ({total - len(todo)} "
+                f"done), engine {args.engine}"
             )
-        finally:
-            bar.close()
-        maps = job.merge(args.out, description)
+            bar = progress_bar(len(todo), "chunk")
+            t0 = time.perf_counter()
+            try:
+                engines.run(
+                    args.engine, description, args.out, todo, args.workers, args.address,
+                    bar.update,
+                )  # fmt: skip
+            finally:
+                bar.close()
+            maps = job.merge(args.out, description)
     except QpikError as exc:
         raise SystemExit(f"qpik reachability: {exc}") from None
     png = slice_plot(maps, args.out / "slices.png", f"{args.scene}: reachability")

@@ -1,13 +1,15 @@
 """Where a map's chunks are solved: this machine's cores, or a Ray cluster.
 
 Both engines hand out chunk numbers and write each result as it arrives
-(:func:`~qpik.reachability.job.write_chunk`, in the driver only: a chunk is written
+(:func:`~qpik.reachability.store.write_chunk`, in the driver only: a chunk is written
 once, whole). A worker builds the job's poses once and keeps its model and solver for
 every chunk it is given.
 
 - ``local`` (the default): a pool of ``workers`` processes (``spawn``ed: each builds
   its own MuJoCo model), all of this machine's cores by default; ``workers = 1`` runs
-  in this process.
+  in this process. A worker that dies (killed, out of memory) breaks the pool: a new
+  pool takes the chunks not yet written, up to :data:`POOL_RESTARTS` times. A worker
+  exits by itself within :data:`ORPHAN_CHECK_S` once the driver is gone.
 - ``ray``: one actor per worker on the cluster at ``address`` (``None``: a Ray instance
   started on this machine with ``workers`` CPUs), each a long-lived process holding its
   poses. Actors restart and their pending chunk is retried when a worker dies
@@ -21,17 +23,30 @@ from __future__ import annotations
 import logging
 import os
 import socket
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict
 from multiprocessing import get_context
 from pathlib import Path
 
-from ..exceptions import InvalidValueError, UnknownNameError
-from .job import Job, JobPoses, write_chunk
+from ..exceptions import InvalidValueError, QpikError, UnknownNameError
+from .job import Job, JobPoses
+from .store import write_chunk
 
 ENGINES = ("local", "ray")
+POOL_RESTARTS = 3
+"""New pools the local engine starts after a worker died, before it gives up."""
+ORPHAN_CHECK_S = 0.5
+"""How often a local worker checks that its driver still runs (s)."""
 _WORKER: JobPoses | None = None
+log = logging.getLogger(__name__)
+
+
+class WorkerDiedError(QpikError, RuntimeError):
+    """Local workers kept dying: the chunks written stay, a rerun resumes the job."""
 
 
 def default_workers() -> int | None:
@@ -52,18 +67,33 @@ def run(
     called after each chunk written (a progress bar's step)."""
     if engine not in ENGINES:
         raise UnknownNameError("engine", engine, ENGINES)
-    workers = default_workers() if workers is None else workers
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InvalidValueError(f"workers must be an integer >= 1, got {workers!r}")
+    workers = checked_workers(workers)
     if engine == "local":
         _run_local(job, out, todo, workers, tick)
     else:
         _run_ray(job, out, todo, workers, address, tick)
 
 
-def _init_worker(description: dict) -> None:
+def checked_workers(workers: object) -> int:
+    """``workers`` (None: :func:`default_workers`, else 1) as a checked count."""
+    if workers is None:
+        workers = default_workers() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidValueError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers
+
+
+def _init_worker(description: dict, driver: int) -> None:
     global _WORKER
+    threading.Thread(target=_exit_without, args=(driver,), daemon=True).start()
     _WORKER = JobPoses(Job(**description))
+
+
+def _exit_without(driver: int) -> None:
+    """End this worker once process ``driver`` is no longer its parent (it died)."""
+    while os.getppid() == driver:
+        time.sleep(ORPHAN_CHECK_S)
+    os._exit(1)
 
 
 def _solve_chunk(index: int) -> tuple[int, dict]:
@@ -72,18 +102,41 @@ def _solve_chunk(index: int) -> tuple[int, dict]:
 
 
 def _run_local(job: Job, out: Path, todo: list[int], workers: int, tick) -> None:
+    description = asdict(job)
     if workers == 1 or len(todo) <= 1:
         poses = JobPoses(job)
         for index in todo:
-            write_chunk(out, index, poses.solve(index))
+            write_chunk(out, index, poses.solve(index), description)
             tick()
         return
+    left = list(todo)
+    for restart in range(POOL_RESTARTS + 1):
+        try:
+            _pool(description, out, left, workers, tick)
+            return
+        except BrokenProcessPool:
+            log.warning(
+                "a worker died; %d chunks go to a new pool (%d of %d restarts)",
+                len(left), restart + 1, POOL_RESTARTS,
+            )  # fmt: skip
+    raise WorkerDiedError(
+        f"local workers died {POOL_RESTARTS + 1} times; {len(left)} chunks are not solved "
+        f"(those written in {out} are kept: run the same command again to resume)"
+    )
+
+
+def _pool(description: dict, out: Path, left: list[int], workers: int, tick) -> None:
+    """Solve the chunks ``left`` in a new pool, removing each from ``left`` once written."""
     with ProcessPoolExecutor(
-        workers, mp_context=get_context("spawn"), initializer=_init_worker, initargs=(asdict(job),)
+        workers,
+        mp_context=get_context("spawn"),
+        initializer=_init_worker,
+        initargs=(description, os.getpid()),
     ) as pool:
-        for future in as_completed([pool.submit(_solve_chunk, i) for i in todo]):
+        for future in as_completed([pool.submit(_solve_chunk, i) for i in left]):
             index, result = future.result()
-            write_chunk(out, index, result)
+            write_chunk(out, index, result, description)
+            left.remove(index)
             tick()
 
 
@@ -121,7 +174,7 @@ def _run_ray(job: Job, out: Path, todo: list[int], workers: int, address, tick) 
             (ref,), _ = ray.wait(list(running), num_returns=1)
             actor = running.pop(ref)
             index, result = ray.get(ref)
-            write_chunk(out, index, result)
+            write_chunk(out, index, result, asdict(job))
             tick()
             if queue:
                 running[actor.solve.remote(queue.pop(0))] = actor

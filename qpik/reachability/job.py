@@ -9,21 +9,21 @@ number; poses farther from the first joint than :data:`REACH_MARGIN` times the s
 reach are not solved (unreachable: ``success`` False, errors ``inf``). A chunk is a
 pure function of the job's description and the chunk number, so any engine, any worker
 and any retry gives the same answer. Each solved chunk is written to
-``DIR/chunks/chunk_NNNNNN.npz`` (to a temporary name, then renamed: a chunk file is
-whole or absent), and a job restarted with the same ``DIR`` skips the chunks already
-there (the description is stored in ``DIR/job.json`` and must match). :func:`merge`
-gathers the chunks into ``DIR/reachability.npz``: per voxel the fraction of
-orientations reached and the best manipulability of its solutions, and per pose its
-voxel, orientation, success, errors, manipulability and joint solution.
+``DIR/chunks/chunk_NNNNNN.npz`` with a digest of its arrays and of the job
+(:mod:`qpik.reachability.store`), and a job restarted with the same ``DIR`` skips the
+chunks already there and whole (the description is stored in ``DIR/job.json`` and must
+match); a chunk file that does not check is solved again, with a warning naming it.
+:func:`merge` gathers the checked chunks into ``DIR/reachability.npz``: per voxel the
+fraction of orientations reached and the best manipulability of its solutions, and per
+pose its voxel, orientation, success, errors, manipulability and joint solution.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, cast
 
 import numpy as np
 
@@ -31,7 +31,9 @@ from .. import scenes
 from ..batch import solve_ik_batch
 from ..batch.kinematics import FrameKinematics
 from ..exceptions import InvalidValueError
+from ..validation import check_scalar
 from . import grid
+from .store import chunk_path, chunk_problem, read_chunk
 
 REACH_MARGIN = 1.05
 """Poses beyond this times the sampled reach are not solved (plainly out of reach)."""
@@ -51,12 +53,16 @@ class Job:
     restarts: int = 8
 
     def check(self) -> Job:
+        """This job, every field checked (before anything is written for it)."""
         scenes.path(self.scene)  # an unknown scene raises, naming the shipped ones
-        if not (isinstance(self.chunk, int) and self.chunk >= 1):
-            raise InvalidValueError(f"chunk must be an integer >= 1, got {self.chunk!r}")
+        for name, minimum in (("chunk", 1), ("seed", 0), ("restarts", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+                raise InvalidValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
         grid.orientations(self.orientations)
-        if not 0.0 < self.resolution < np.inf:
-            raise InvalidValueError(f"resolution must be > 0 m, got {self.resolution!r}")
+        check_scalar(self.resolution, "resolution", strict=True)
+        check_scalar(self.position_tolerance, "position_tolerance", strict=True)
+        check_scalar(self.orientation_tolerance, "orientation_tolerance", strict=True)
         return self
 
 
@@ -79,10 +85,14 @@ class JobPoses:
     def chunks(self) -> int:
         return -(-len(self.poses) // self.job.chunk)
 
+    def chunk_poses(self, index: int) -> np.ndarray:
+        """The pose numbers of chunk ``index``."""
+        lo = index * self.job.chunk
+        return np.arange(lo, min(lo + self.job.chunk, len(self.poses)))
+
     def solve(self, index: int) -> dict[str, np.ndarray]:
         """Chunk ``index``'s results (module docstring)."""
-        lo = index * self.job.chunk
-        pose = np.arange(lo, min(lo + self.job.chunk, len(self.poses)))
+        pose = self.chunk_poses(index)
         n, nq = len(pose), self.model.nq
         out = {
             "pose": pose,
@@ -113,40 +123,48 @@ class JobPoses:
         return out
 
 
+class ChunkWarning(UserWarning):
+    """A chunk file on disk did not check and is solved again."""
+
+
 def prepare(out: Path, job: Job) -> list[int]:
-    """Make ``out`` for ``job`` and return the chunks still to solve (a restart with the
-    same ``out`` skips those written). A different job in ``out`` is refused."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "chunks").mkdir(exist_ok=True)
-    meta = out / "job.json"
+    """Make ``out`` for ``job`` and return the chunks still to solve: a restart with the
+    same ``out`` skips the chunks written and whole, and solves again (with a
+    :class:`ChunkWarning` naming it) any chunk file that does not check. The job is
+    checked before anything is written; a different job in ``out`` is refused."""
+    poses = JobPoses(job)  # checks the job
     description = asdict(job)
+    meta = out / "job.json"
     if meta.exists():
         old = json.loads(meta.read_text())
         if old != description:
             raise InvalidValueError(
                 f"{out} holds another map ({old}); use a new --out for {description}"
             )
-    else:
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    if not meta.exists():
         meta.write_text(json.dumps(description, indent=2))
-    total = JobPoses(job).chunks
-    return [i for i in range(total) if not chunk_path(out, i).exists()]
-
-
-def chunk_path(out: Path, index: int) -> Path:
-    return out / "chunks" / f"chunk_{index:06d}.npz"
-
-
-def write_chunk(out: Path, index: int, result: dict[str, np.ndarray]) -> None:
-    """Write chunk ``index`` whole or not at all (temporary file, then rename)."""
-    tmp = out / "chunks" / f".chunk_{index:06d}.{os.getpid()}.npz"
-    np.savez(tmp, **cast("dict[str, Any]", result))  # the arrays, not savez's allow_pickle
-    os.replace(tmp, chunk_path(out, index))
+    todo = []
+    for i in range(poses.chunks):
+        if not chunk_path(out, i).exists():
+            todo.append(i)
+            continue
+        problem = chunk_problem(out, i, description, poses.chunk_poses(i))
+        if problem is not None:
+            warnings.warn(f"{problem}; solving it again", ChunkWarning, stacklevel=2)
+            todo.append(i)
+    return todo
 
 
 def merge(out: Path, job: Job) -> dict[str, np.ndarray]:
-    """Gather every chunk of ``out`` into ``out/reachability.npz`` (module docstring)."""
-    problem = JobPoses(job)
-    parts = [dict(np.load(chunk_path(out, i))) for i in range(problem.chunks)]
+    """Gather every chunk of ``out``, each checked, into ``out/reachability.npz`` (module
+    docstring).
+
+    Raises:
+        InvalidValueError: a chunk is missing or does not check, naming its file.
+    """
+    problem, description = JobPoses(job), asdict(job)
+    parts = [read_chunk(out, i, description, problem.chunk_poses(i)) for i in range(problem.chunks)]
     per_pose = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     n = job.orientations
     if not np.array_equal(per_pose["pose"], np.arange(len(problem.poses))):

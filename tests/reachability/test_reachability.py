@@ -1,15 +1,24 @@
-"""Reachability maps: the local and Ray engines give identical maps; a killed Ray
-worker costs no chunk; a restarted job skips what is done; bad input is refused."""
+"""Reachability maps: the local and Ray engines give identical maps; a killed worker
+costs no chunk (Ray and the local pool); a restarted job skips what is done and whole,
+solves again what does not check, and never merges a chunk that does not; workers end
+with their driver; one job at a time per folder; bad input is refused before anything
+is written."""
 
+import json
 import os
 import signal
-from dataclasses import replace
+import subprocess
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import qpik
-from qpik.reachability import engines, job
+from qpik import cli
+from qpik.reachability import engines, job, store
 
 SMALL = job.Job("ur5e", resolution=0.3, orientations=4, chunk=64, restarts=4)
 
@@ -104,3 +113,180 @@ def test_bad_input_is_refused(tmp_path):
         engines.run("local", SMALL, tmp_path, [], 0)
     with pytest.raises(qpik.InvalidValueError, match="no Ray cluster answers"):
         engines.probe("127.0.0.1:1", timeout=0.5)
+
+
+# -- chunks that do not check ---------------------------------------------------------
+
+
+def _rewrite(path, **changes):
+    """Chunk file ``path`` written again with some arrays changed, its digest kept."""
+    with np.load(path) as f:
+        data = {k: f[k] for k in f.files}
+    data.update(changes)
+    with open(path, "wb") as f:
+        np.savez(f, **data)
+
+
+def test_a_changed_chunk_is_never_merged_and_is_solved_again(reference, tmp_path):
+    _map(tmp_path)
+    path = job.chunk_path(tmp_path, 2)
+    with np.load(path) as f:
+        flipped = ~f["success"]
+    _rewrite(path, success=flipped)  # a valid .npz, the digest no longer its arrays'
+    with pytest.raises(qpik.InvalidValueError, match=r"chunk_000002\.npz: its arrays do not"):
+        job.merge(tmp_path, SMALL)
+    with pytest.warns(job.ChunkWarning, match=r"chunk_000002\.npz: .*solving it again"):
+        maps, todo = _map(tmp_path)
+    assert todo == [2]
+    _same(maps, reference)
+
+
+def test_a_chunk_of_another_job_or_other_poses_is_refused(tmp_path):
+    _map(tmp_path)
+    other = job.chunk_path(tmp_path, 3)
+    os.replace(job.chunk_path(tmp_path, 1), other)  # chunk 1's file as chunk 3
+    description, poses = asdict(SMALL), job.JobPoses(SMALL)
+    problem = store.chunk_problem(tmp_path, 3, description, poses.chunk_poses(3))
+    assert "do not match its digest" in problem
+    data = store.read_chunk(tmp_path, 0, description, poses.chunk_poses(0))
+    store.write_chunk(tmp_path, 0, data, {**description, "seed": 5})  # another job's
+    problem = store.chunk_problem(tmp_path, 0, description, poses.chunk_poses(0))
+    assert "written for another job" in problem
+
+
+@pytest.mark.parametrize("damage", ["truncated", "empty", "an array missing", "not a zip"])
+def test_a_broken_chunk_file_is_named_and_solved_again(reference, tmp_path, damage):
+    _map(tmp_path)
+    path = job.chunk_path(tmp_path, 1)
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    elif damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "not a zip":
+        path.write_text("chunk")
+    else:
+        with np.load(path) as f:
+            data = {k: f[k] for k in f.files if k != "q"}
+        with open(path, "wb") as f:
+            np.savez(f, **data)
+    with pytest.raises(qpik.InvalidValueError, match=r"chunk_000001\.npz: not a whole chunk"):
+        job.merge(tmp_path, SMALL)
+    with pytest.warns(job.ChunkWarning, match=r"chunk_000001\.npz: not a whole chunk"):
+        maps, todo = _map(tmp_path)
+    assert todo == [1]
+    _same(maps, reference)
+
+
+# -- workers that die, drivers that die -------------------------------------------------
+
+
+def _children(parent: int, marker: str) -> list[int]:
+    """Live processes whose parent is ``parent`` and whose command line has ``marker``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == parent and marker in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+POOL_WORKER = "multiprocessing.spawn"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
+def test_a_killed_local_worker_costs_no_chunk(reference, tmp_path, caplog):
+    killed = []
+
+    def tick():
+        if not killed:
+            pids = _children(os.getpid(), POOL_WORKER)
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    with caplog.at_level("WARNING", logger="qpik.reachability.engines"):
+        maps, todo = _map(tmp_path, workers=2, tick=tick)
+    assert killed and len(todo) == job.JobPoses(SMALL).chunks
+    assert any("a worker died" in r.getMessage() for r in caplog.records)
+    _same(maps, reference)
+
+
+def test_workers_that_keep_dying_end_the_job_keeping_what_was_written(tmp_path, monkeypatch):
+    def broken(*args, **kwargs):
+        raise engines.BrokenProcessPool("a worker died (simulated)")
+
+    monkeypatch.setattr(engines, "_pool", broken)
+    todo = job.prepare(tmp_path, SMALL)
+    with pytest.raises(engines.WorkerDiedError, match="run the same command again"):
+        engines.run("local", SMALL, tmp_path, todo, 2)
+
+
+DRIVER = """
+import sys
+from pathlib import Path
+from qpik.reachability import engines, job
+description = job.Job("ur5e", resolution=0.1, orientations=4, chunk=16, restarts=4)
+out = Path(sys.argv[1])
+engines.run("local", description, out, job.prepare(out, description), 2)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
+def test_workers_exit_when_their_driver_is_killed(tmp_path):
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER, str(tmp_path)])
+    try:
+        deadline = time.monotonic() + 120.0  # bounded: never reached when things work
+        while not list((tmp_path / "chunks").glob("chunk_*.npz")):
+            assert driver.poll() is None and time.monotonic() < deadline, "no chunk written"
+            time.sleep(0.05)
+        workers = _children(driver.pid, POOL_WORKER)
+        assert workers
+    finally:
+        driver.kill()
+        driver.wait()
+    deadline = time.monotonic() + 60.0
+    while any(Path(f"/proc/{pid}").exists() for pid in workers):
+        assert time.monotonic() < deadline, f"workers {workers} outlived their driver"
+        time.sleep(0.1)
+
+
+# -- the command: everything checked first, one job per folder ----------------------------
+
+
+def reachability(out, *args):
+    argv = ["reachability", "--resolution", "0.3", "--orientations", "4", "--chunk", "64"]
+    return cli.main([*argv, "--out", str(out), "--workers", "1", *args])
+
+
+def test_the_command_passes_restarts_and_checks_every_option_before_writing(tmp_path):
+    assert reachability(tmp_path / "ok", "--restarts", "3") == 0
+    assert json.loads((tmp_path / "ok" / "job.json").read_text())["restarts"] == 3
+    for option, value, match in [
+        ("--restarts", "-5", "restarts must be an integer >= 0"),
+        ("--seed", "-1", "seed must be an integer >= 0"),
+        ("--resolution", "0", "resolution must be finite and > 0"),
+        ("--resolution", "nan", "resolution must be finite and > 0"),
+        ("--workers", "0", "workers must be an integer >= 1"),
+    ]:
+        out = tmp_path / f"bad{option}{value}"
+        with pytest.raises(SystemExit, match=match):
+            reachability(out, option, value)
+        assert not out.exists()  # nothing written: a later run into it is not refused
+        assert reachability(out) == 0
+
+
+def test_one_job_at_a_time_per_folder(tmp_path):
+    # a job of this (living) process holds the folder
+    with store.locked(tmp_path), pytest.raises(SystemExit, match="being written by another"):
+        reachability(tmp_path)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)  # fmt: skip
+    (tmp_path / "lock").write_text(dead.stdout)  # left by a process that has ended
+    assert reachability(tmp_path) == 0
+    assert not (tmp_path / "lock").exists()
