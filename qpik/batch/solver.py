@@ -40,7 +40,7 @@ from ..backends.base import ResultStatus
 from ..backends.chain import BackendChain
 from ..backends.closed_form import TINY_DAMPING
 from ..damping import ConstantDamping
-from ..exceptions import InvalidValueError, UnknownNameError
+from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
 from ..ik_iteration import has_scalar_joints
 from ..limits import VelocityLimit
 from ..problem import Problem
@@ -205,7 +205,17 @@ class BatchSolver:
         return out
 
     def _rows(self, Q: np.ndarray, targets: dict) -> tuple[np.ndarray, np.ndarray]:
-        """The stacked rows of every task (N × m × nv, N × m)."""
+        """The stacked rows of every task (N × m × nv, N × m).
+
+        Raises:
+            TargetNotSetError: a task has no target (and no per-member targets).
+        """
+        for t in self.tasks:
+            if not t.has_target and id(t) not in targets:
+                raise TargetNotSetError(
+                    f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
+                    "pass per-member targets to solve)"
+                )
         kin = {name: k.compute(Q) for name, k in self._kinematics.items()}
         parts = [
             frame_rows(t, *kin[t.frame_name], targets.get(id(t)))

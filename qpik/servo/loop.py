@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Callable, Iterator
-from typing import cast
 
 import numpy as np
 
@@ -68,7 +67,8 @@ def run_velocity(
     site: str | None = None,
 ) -> dict[str, np.ndarray]:
     """Velocity mode: ``controller.run(ticks, before_tick)`` on its
-    :class:`PhysicsPlant`; ``task`` defaults to the solver's first task. Returns
+    :class:`PhysicsPlant`; ``task`` defaults to the solver's first row task (one with
+    an error: a frame, posture or mink task, not a damping task). Returns
     :meth:`ServoRecorder.arrays` (one row per tick)."""
     plant = controller.plant
     if not isinstance(plant, PhysicsPlant):
@@ -77,8 +77,8 @@ def run_velocity(
             f"got {type(plant).__name__}"
         )
     ticks = _ticks(ticks)
-    if task is None and controller.solver.tasks:
-        task = cast(Task, controller.solver.tasks[0])  # assumed a row task (with an error)
+    if task is None:
+        task = next((t for t in controller.solver.tasks if isinstance(t, Task)), None)
     recorder = ServoRecorder(task, site)
     with _listening(plant, recorder):
         controller.run(ticks, before_tick)

@@ -182,6 +182,11 @@ class FrameTask(Task):
         self.set_target(T)
 
     @property
+    def has_target(self) -> bool:
+        """Whether :meth:`set_target` was called."""
+        return self._has_target
+
+    @property
     def target(self) -> mink.SE3 | None:
         """Target pose ``T_world_target``, or None before :meth:`set_target`."""
         if not self._has_target:

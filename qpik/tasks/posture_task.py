@@ -68,6 +68,11 @@ class PostureTask(Task):
         self.set_target(configuration.q)
 
     @property
+    def has_target(self) -> bool:
+        """Whether :meth:`set_target` was called."""
+        return self._q_d is not None
+
+    @property
     def target(self) -> np.ndarray | None:
         """Preferred posture (copy), or None."""
         return None if self._q_d is None else self._q_d.copy()

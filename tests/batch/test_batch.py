@@ -228,6 +228,17 @@ def test_batch_ik_position_targets_and_one_out_of_reach(models):
     assert 3.0 - 1.1 < r.position_error[2] < 3.0  # the closest found: the arm stretched
 
 
+def test_a_task_without_a_target_is_named(models):
+    model = models["ur5e"]
+    for task in (qpik.FrameTask("attachment_site", model=model), qpik.PostureTask(model, 0.1)):
+        with pytest.raises(qpik.TargetNotSetError, match="has no target"):
+            BatchSolver(model, [task]).solve(np.zeros((2, 6)), 0.002)
+    frame = qpik.FrameTask("attachment_site", model=model)  # per-member targets suffice
+    targets = np.tile(np.eye(4), (2, 1, 1))
+    targets[:, :3, 3] = [0.3, 0.2, 0.4]
+    assert BatchSolver(model, [frame]).solve(np.zeros((2, 6)), 0.002, targets).qdot.shape == (2, 6)
+
+
 def test_batch_ik_bad_input(models):
     from qpik.batch import solve_ik_batch
 

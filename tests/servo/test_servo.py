@@ -376,6 +376,17 @@ def test_controller_reset_puts_the_arm_at_rest_and_run_velocity_needs_physics():
         sv.run_velocity(kinematic, 1)
 
 
+def test_run_velocity_records_the_first_row_task_not_a_damping_task():
+    model, cfg = arm("two_link_vertical")
+    task = qpik.FrameTask("tip", orientation_cost=0.0, gain=5.0, model=model)
+    task.set_target_from_configuration(cfg)
+    damping = qpik.DampingTask(model, 0.01)
+    solver = qpik.Solver([damping, task], [qpik.VelocityLimit(model)])
+    plant = sv.PhysicsPlant(sv.JointServo(model))
+    out = sv.run_velocity(qpik.Controller(solver, cfg, DT, plant=plant), 5)
+    assert len(out["t"]) == 5 and np.isfinite(out["task_error"]).all()
+
+
 # A hinge with a motor and no torque limit: nothing bounds the servo's torque.
 UNLIMITED = """
 <mujoco><option timestep="0.001"/>
