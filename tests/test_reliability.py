@@ -133,6 +133,28 @@ def test_quadprog_on_problems_it_cannot_take(backend):
     assert "positive definite" in sol.reason and "damping > 0" in sol.reason
 
 
+def test_tiny_damping_near_the_ranges_never_raises():
+    """λ = 1e-6 (H nearly singular) with joints 1e-4 rad inside their ranges: daqp
+    alone reports some of these box QPs infeasible; the chain's proximal and regularised
+    retries solve every one, each answer checked against the original problem."""
+    model = qpik.scenes.load("ur5e")
+    lo, hi = model.jnt_range.T
+    rng = np.random.default_rng(0)
+    rescued = 0
+    for _ in range(40):
+        q = np.where(rng.random(6) < 0.5, lo + 1e-4, hi - 1e-4)
+        q = np.where(rng.random(6) < 0.5, q, rng.uniform(lo, hi))
+        cfg = qpik.Configuration(model, q)
+        task = qpik.FrameTask("attachment_site", model=model, gain=rng.uniform(1, 50))
+        task.set_target(pose_matrix(rng.uniform([-0.6, -0.6, 0.0], [0.6, 0.6, 0.8])))
+        limits = [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+        sol = qpik.Solver([task], limits, damping=1e-6).solve(cfg, 0.002)
+        assert sol.status in ("optimal", "inaccurate"), sol.reason
+        assert np.all((sol.lower <= sol.qdot) & (sol.qdot <= sol.upper))
+        rescued += "daqp exitflag" in sol.reason
+    assert rescued > 0  # the case arises in this draw: the retries were exercised
+
+
 # -- repeatability --------------------------------------------------------------------------
 
 RUN = """

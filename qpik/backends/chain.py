@@ -1,17 +1,18 @@
 """No backend answer is trusted: each is checked, and a failure is retried by daqp.
 
 :class:`BackendChain` runs the chosen backend, then checks its answer: finite, inside
-the box to the backend's :attr:`~qpik.backends.Backend.tolerance` (then projected
-onto it exactly), on its rows ``G x ≤ h``, ``E x = f`` to the same tolerance, and
-optimal to the same tolerance by the KKT residual of :mod:`qpik.optimality`. When
-the backend fails — an error, an iteration limit, a precondition it cannot meet
-(quadprog: a positive definite H), rows it cannot take, or a failed check — the
-same problem goes to an exact active-set solver, DAQP, started cold, and its answer is
-checked the same way. On a semidefinite problem (D has zeros: λ = 0) two more tries
-follow: DAQP with proximal-point iterations, then DAQP on the problem with a tiny
-regularisation μI, whose answer must meet the original problem's optimality to the
-approximate tolerance ("inaccurate"). Only then does the chain report a failure (the
-Solver then falls back or raises, as configured).
+the box to the backend's :attr:`~qpik.backends.Backend.tolerance` (then projected onto
+it exactly), on its rows ``G x ≤ h``, ``E x = f`` to the same tolerance, and optimal to
+the same tolerance by the KKT residual of :mod:`qpik.optimality`. When the backend fails
+— an error, an iteration limit, a precondition it cannot meet (quadprog: a positive
+definite H), rows it cannot take, or a failed check — the same problem goes to an exact
+active-set solver, DAQP, started cold, and its answer is checked the same way. On a
+semidefinite or nearly semidefinite problem (D has zeros, λ = 0, or entries at most
+``TINY_DAMPING`` of H's diagonal) two more tries follow: DAQP with proximal-point
+iterations, then DAQP on the problem with a tiny regularisation μI, whose answer must
+meet the original problem's optimality to the approximate tolerance ("inaccurate"). Only
+then does the chain report a failure (the Solver then falls back or raises, as
+configured).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from .base import (
     ResultStatus,
     failed,
 )
+from .closed_form import TINY_DAMPING
 
 RESCUE = "daqp"
 """The backend that retries a failed problem (exact, active set, takes zero-width
@@ -114,6 +116,14 @@ def remedy(problem: Problem) -> str:
     )
 
 
+def nearly_semidefinite(problem: Problem) -> bool:
+    """Whether ``H = AᵀA + D`` may be singular to working precision: D has an entry at
+    or below ``TINY_DAMPING`` times H's largest diagonal entry (λ = 0, or λ² = 1e-12 on
+    a redundant arm: an active set's factorisation of such an H is unreliable)."""
+    floor = TINY_DAMPING * max(1.0, float(np.max(np.einsum("ij,ij->j", problem.A, problem.A))))
+    return bool(np.min(problem.diag, initial=np.inf) <= floor)
+
+
 class BackendChain:
     """The chosen backend, checked, with DAQP as the rescue (see the module docstring).
 
@@ -149,7 +159,7 @@ class BackendChain:
             return Answer(result.x, status, self.name, residual, reason)
         self.backend.reset()  # nothing from a failed answer is kept for the next tick
         why = f"{self.name}: {why}{remedy(problem)}"
-        semidefinite = not np.all(problem.diag > 0)
+        semidefinite = nearly_semidefinite(problem)
         for proximal in (False, True) if semidefinite else (False,):
             rescuer = self._rescuer(proximal)
             rescued = self._solve(rescuer, problem, x0)
