@@ -75,7 +75,7 @@ def run(
 
 
 def checked_workers(workers: object) -> int:
-    """``workers`` (None: :func:`default_workers`, else 1) as a checked count."""
+    """``workers`` as a checked count (None: this machine's cores, 1 when unknown)."""
     if workers is None:
         workers = default_workers() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:

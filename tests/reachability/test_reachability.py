@@ -118,10 +118,11 @@ def test_bad_input_is_refused(tmp_path):
 # -- chunks that do not check ---------------------------------------------------------
 
 
-def _rewrite(path, **changes):
-    """Chunk file ``path`` written again with some arrays changed, its digest kept."""
+def _rewrite(path, drop=(), **changes):
+    """Chunk file ``path`` written again with the arrays ``drop`` left out and some
+    changed, its digest kept."""
     with np.load(path) as f:
-        data = {k: f[k] for k in f.files}
+        data = {k: f[k] for k in f.files if k not in drop}
     data.update(changes)
     with open(path, "wb") as f:
         np.savez(f, **data)
@@ -165,10 +166,7 @@ def test_a_broken_chunk_file_is_named_and_solved_again(reference, tmp_path, dama
     elif damage == "not a zip":
         path.write_text("chunk")
     else:
-        with np.load(path) as f:
-            data = {k: f[k] for k in f.files if k != "q"}
-        with open(path, "wb") as f:
-            np.savez(f, **data)
+        _rewrite(path, drop=("q",))
     with pytest.raises(qpik.InvalidValueError, match=r"chunk_000001\.npz: not a whole chunk"):
         job.merge(tmp_path, SMALL)
     with pytest.warns(job.ChunkWarning, match=r"chunk_000001\.npz: not a whole chunk"):
