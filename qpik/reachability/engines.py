@@ -115,10 +115,11 @@ def _run_local(job: Job, out: Path, todo: list[int], workers: int, tick) -> None
             _pool(description, out, left, workers, tick)
             return
         except BrokenProcessPool:
-            log.warning(
-                "a worker died; %d chunks go to a new pool (%d of %d restarts)",
-                len(left), restart + 1, POOL_RESTARTS,
-            )  # fmt: skip
+            if restart < POOL_RESTARTS:
+                log.warning(
+                    "a worker died; %d chunks go to a new pool (restart %d of %d)",
+                    len(left), restart + 1, POOL_RESTARTS,
+                )  # fmt: skip
     raise WorkerDiedError(
         f"local workers died {POOL_RESTARTS + 1} times; {len(left)} chunks are not solved "
         f"(those written in {out} are kept: run the same command again to resume)"
@@ -133,11 +134,16 @@ def _pool(description: dict, out: Path, left: list[int], workers: int, tick) -> 
         initializer=_init_worker,
         initargs=(description, os.getpid()),
     ) as pool:
-        for future in as_completed([pool.submit(_solve_chunk, i) for i in left]):
-            index, result = future.result()
-            write_chunk(out, index, result, description)
-            left.remove(index)
-            tick()
+        futures = [pool.submit(_solve_chunk, i) for i in left]
+        try:
+            for future in as_completed(futures):
+                index, result = future.result()
+                write_chunk(out, index, result, description)
+                left.remove(index)
+                tick()
+        except BaseException:  # an error, Ctrl-C: the chunks not started are not solved
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 class _RayWorker:

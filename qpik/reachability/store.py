@@ -2,24 +2,27 @@
 one job at a time write there.
 
 A chunk file (``DIR/chunks/chunk_NNNNNN.npz``) holds the chunk's arrays and a
-``digest``: SHA-256 over the job's description, the chunk's number and every array
-(name, dtype, shape, bytes). :func:`read_chunk` loads a chunk only if it is a whole
+``digest``: SHA-256 over the job's description, qpik's version and the scene file (a
+resume after an upgrade or an edited scene solves every chunk again), the chunk's number
+and every array (name, dtype, shape, bytes). :func:`read_chunk` loads a chunk only if it is a whole
 ``.npz`` with every array, the digest matches what it holds and its poses are the
 chunk's, so a truncated, partly written, edited or foreign file is never merged as a
 result; the message names the file. Files are written to a temporary name and renamed,
 so an interrupted write leaves no chunk behind.
 
-``DIR/lock`` holds the process id of the job writing to ``DIR``; a second job on the
-same folder is refused while that process lives, and a lock left by a process that died
-is taken over.
+A job holds the operating system's lock on ``DIR/lock`` while it writes to ``DIR``; a
+second job on the same folder is refused while the first runs, and the lock is released
+when that process ends, however it ends.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
+import socket
 import zipfile
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -27,6 +30,7 @@ from typing import Any, cast
 
 import numpy as np
 
+from .. import scenes
 from ..exceptions import InvalidValueError
 
 ARRAYS = ("pose", "success", "q", "position_error", "orientation_error", "manipulability")
@@ -38,14 +42,27 @@ def chunk_path(out: Path, index: int) -> Path:
 
 
 def digest(description: Mapping[str, Any], index: int, arrays: Mapping[str, np.ndarray]) -> str:
-    """The SHA-256 (hex) of a chunk: the job, the chunk's number and its arrays."""
+    """The SHA-256 (hex) of a chunk: the job, the code and the scene file that solved it
+    (qpik's version, the MJCF's own SHA-256), the chunk's number and its arrays."""
     h = hashlib.sha256(json.dumps(dict(description), sort_keys=True).encode())
+    h.update(f"qpik {_version()} scene {_scene_digest(str(description['scene']))}".encode())
     h.update(f"chunk {index}".encode())
     for name in ARRAYS:
         a = np.ascontiguousarray(arrays[name])
         h.update(f"{name} {a.dtype.str} {a.shape}".encode())
         h.update(a.tobytes())
     return h.hexdigest()
+
+
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
+
+
+@functools.cache
+def _scene_digest(scene: str) -> str:
+    return hashlib.sha256(scenes.path(scene).read_bytes()).hexdigest()
 
 
 def write_chunk(
@@ -86,9 +103,9 @@ def read_chunk(
             f"{path}: its arrays do not match its digest (changed after it was written, or "
             "written for another job)"
         )
-    if not np.array_equal(data["pose"], poses):
+    if not np.array_equal(data["pose"], poses):  # a digest of another chunk's poses
         raise InvalidValueError(f"{path}: holds poses other than chunk {index}'s")
-    return data
+    return {name: data[name] for name in ARRAYS}
 
 
 def chunk_problem(
@@ -104,52 +121,45 @@ def chunk_problem(
 
 @contextlib.contextmanager
 def locked(out: Path) -> Iterator[None]:
-    """Hold ``out/lock`` (creating ``out``) while the block runs.
+    """Hold the lock of ``out`` (creating the folder) while the block runs.
+
+    The lock is the operating system's on ``out/lock`` (``flock``; ``msvcrt.locking``
+    on Windows), so it is released when the holding process ends, however it ends: a job
+    that died leaves nothing to clean up. The file holds the holder's process id and
+    host, for the message; it stays after the job (removing it would race a new job).
 
     Raises:
-        InvalidValueError: a living process holds the lock (another job on ``out``).
+        InvalidValueError: another process holds the lock (another job on ``out``).
     """
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "lock"
-    for _ in range(2):
+    with open(out / "lock", "a+") as f:
+        if not _lock(f.fileno()):
+            f.seek(0)
+            holder = f.read().strip() or "a process"
+            raise InvalidValueError(
+                f"{out} is being written by another job ({holder}); wait for it to end"
+            )
+        f.seek(0)
+        f.truncate()
+        f.write(f"process {os.getpid()} on {socket.gethostname()}")
+        f.flush()
+        yield  # closing the file releases the lock
+
+
+def _lock(fd: int) -> bool:
+    """Take the lock on the open file ``fd`` without waiting: whether it was free."""
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
         try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            holder = _holder(path)
-            if holder is not None and _alive(holder):
-                raise InvalidValueError(
-                    f"{out} is being written by another job (process {holder}); wait for "
-                    f"it to end, or remove {path} if that process is not one"
-                ) from None
-            path.unlink(missing_ok=True)  # left by a process that died: take it over
-            continue
-        with os.fdopen(fd, "w") as f:
-            f.write(str(os.getpid()))
-        break
-    else:
-        raise InvalidValueError(f"{path}: could not take the lock")
-    try:
-        yield
-    finally:
-        path.unlink(missing_ok=True)
-
-
-def _holder(path: Path) -> int | None:
-    try:
-        return int(path.read_text().strip())
-    except (OSError, ValueError):
-        return None  # unreadable or half written: no living holder is known
-
-
-def _alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    if os.name == "nt":  # os.kill(pid, 0) is not a probe there: assume it lives
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]
+        except OSError:
+            return False
         return True
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
         return False
-    except PermissionError:  # another user's process
-        return True
     return True

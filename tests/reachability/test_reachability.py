@@ -197,6 +197,15 @@ def _children(parent: int, marker: str) -> list[int]:
 POOL_WORKER = "multiprocessing.spawn"
 
 
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and has not exited (a zombie has)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
 def test_a_killed_local_worker_costs_no_chunk(reference, tmp_path, caplog):
     killed = []
@@ -249,7 +258,7 @@ def test_workers_exit_when_their_driver_is_killed(tmp_path):
         driver.kill()
         driver.wait()
     deadline = time.monotonic() + 60.0
-    while any(Path(f"/proc/{pid}").exists() for pid in workers):
+    while any(_running(pid) for pid in workers):
         assert time.monotonic() < deadline, f"workers {workers} outlived their driver"
         time.sleep(0.1)
 
@@ -279,12 +288,36 @@ def test_the_command_passes_restarts_and_checks_every_option_before_writing(tmp_
         assert reachability(out) == 0
 
 
+HOLDER = """
+import sys
+from pathlib import Path
+from qpik.reachability import store
+with store.locked(Path(sys.argv[1])):
+    print("locked", flush=True)
+    sys.stdin.readline()
+"""
+
+
 def test_one_job_at_a_time_per_folder(tmp_path):
-    # a job of this (living) process holds the folder
+    # another process holds the folder while it runs ...
+    holder = subprocess.Popen(
+        [sys.executable, "-c", HOLDER, str(tmp_path)],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(
+            SystemExit, match=rf"being written by another job \(process {holder.pid}"
+        ):
+            reachability(tmp_path)
+    finally:
+        holder.communicate("\n")
+    # ... and so does a second job of this process
     with store.locked(tmp_path), pytest.raises(SystemExit, match="being written by another"):
         reachability(tmp_path)
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True, check=True)  # fmt: skip
-    (tmp_path / "lock").write_text(dead.stdout)  # left by a process that has ended
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(tmp_path)],
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)  # fmt: skip
+    assert holder.stdout.readline().strip() == "locked"
+    holder.kill()  # a job that dies holding the lock leaves nothing to clean up
+    holder.wait()
     assert reachability(tmp_path) == 0
-    assert not (tmp_path / "lock").exists()

@@ -197,6 +197,7 @@ def test_a_bug_in_the_controller_thread_shows_on_the_page_and_is_logged(
     with caplog.at_level("ERROR", logger="qpik.web.loop"):
         app.loop.start()
         assert wait_until(lambda: app.loop.fault.startswith("internal error"))
+        assert wait_until(lambda: any("injected" in r.getMessage() for r in caplog.records))
         time.sleep(0.1)  # ~50 more failing ticks at 500 Hz
         assert app.loop.running  # the thread lives on
     assert "injected by the test" in app.loop.fault
