@@ -128,18 +128,25 @@ def _rewrite(path, drop=(), **changes):
         np.savez(f, **data)
 
 
+def _refused_then_solved_again(out, index, said, reference):
+    """Chunk ``index`` of ``out`` does not check: the merge refuses it and a resume
+    solves it (and only it) again, naming it both times; the map is the reference."""
+    name = rf"chunk_{index:06d}\.npz: "
+    with pytest.raises(qpik.InvalidValueError, match=name + said):
+        job.merge(out, SMALL)
+    with pytest.warns(job.ChunkWarning, match=name + ".*solving it again"):
+        maps, todo = _map(out)
+    assert todo == [index]
+    _same(maps, reference)
+
+
 def test_a_changed_chunk_is_never_merged_and_is_solved_again(reference, tmp_path):
     _map(tmp_path)
     path = job.chunk_path(tmp_path, 2)
     with np.load(path) as f:
         flipped = ~f["success"]
     _rewrite(path, success=flipped)  # a valid .npz, the digest no longer its arrays'
-    with pytest.raises(qpik.InvalidValueError, match=r"chunk_000002\.npz: its arrays do not"):
-        job.merge(tmp_path, SMALL)
-    with pytest.warns(job.ChunkWarning, match=r"chunk_000002\.npz: .*solving it again"):
-        maps, todo = _map(tmp_path)
-    assert todo == [2]
-    _same(maps, reference)
+    _refused_then_solved_again(tmp_path, 2, "its arrays do not", reference)
 
 
 def test_a_chunk_of_another_job_or_other_poses_is_refused(tmp_path):
@@ -167,12 +174,7 @@ def test_a_broken_chunk_file_is_named_and_solved_again(reference, tmp_path, dama
         path.write_text("chunk")
     else:
         _rewrite(path, drop=("q",))
-    with pytest.raises(qpik.InvalidValueError, match=r"chunk_000001\.npz: not a whole chunk"):
-        job.merge(tmp_path, SMALL)
-    with pytest.warns(job.ChunkWarning, match=r"chunk_000001\.npz: not a whole chunk"):
-        maps, todo = _map(tmp_path)
-    assert todo == [1]
-    _same(maps, reference)
+    _refused_then_solved_again(tmp_path, 1, "not a whole chunk", reference)
 
 
 # -- workers that die, drivers that die -------------------------------------------------
