@@ -31,6 +31,11 @@ class Status(str, enum.Enum):
     INACCURATE = "inaccurate"
     """An approximate backend stopped at its iteration limit with small residuals;
     bounds still met exactly."""
+    RELAXED = "relaxed"
+    """The limits could not all be met: some gave way by the policy of
+    :mod:`qpik.relaxation` (rows demanding separation, then constraint tasks, then the
+    acceleration limit), and the command is the checked QP answer of the relaxed
+    problem; :attr:`Solution.reason` names what gave way and by how much."""
     FALLBACK = "fallback"
     """The backend failed and the configured fallback produced the command
     (:attr:`Solution.reason` says why)."""

@@ -25,6 +25,7 @@ from .limits import handling
 from .limits.base import Limit
 from .limits.rows import RowLimit
 from .problem import Layout, Problem, build_problem, check_box, check_lists
+from .relaxation import RELAXATION, Relaxer
 from .solution import Solution, Status
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
@@ -119,8 +120,8 @@ class Solver:
 
     - ``constraints``: tasks met exactly, ``W J q̇ = W v*`` (``E q̇ = f``), as
       ``mink.solve_ik(constraints=...)``; the other tasks act only in what remains. When
-      the constraints cannot be met within the limits the QP is infeasible and the tick
-      fails (raise or fallback, as configured).
+      the constraints cannot be met within the limits they are met as closely as the
+      limits permit (see below).
     - ``primary``: strict priority in two levels, by a sequence of two QPs. Level 1
       solves the ``primary`` tasks (with damping and every limit) for ``q̇₁``; level 2
       solves ``tasks`` subject to ``A₁ q̇ = A₁ q̇₁`` (the primary tasks' velocity kept as
@@ -130,6 +131,16 @@ class Solver:
       command (``reason`` says so). A level-1 status other than "optimal" (fallback,
       inaccurate) is the tick's status, with its reason.
 
+    **When the limits exclude each other** (collision rows that ask a fast arm to stop
+    sooner than its acceleration limit allows, a pair inside its safety distance that
+    the speed limits cannot separate as fast as asked, a constraint beyond the limits)
+    the QP is infeasible. The tick then relaxes the problem by the policy of
+    :mod:`qpik.relaxation` — the speed and range boxes never give way; rows demanding
+    separation give way first, down to "never approach"; then constraint tasks; then
+    the acceleration limit — and solves the relaxed problem: status ``"relaxed"``,
+    ``reason`` naming what gave way and by how much. Only a failure that is not
+    infeasibility reaches ``fallback``.
+
     Args:
         tasks: Tasks (``qpik.tasks``).
         limits: Limits (``qpik.limits``).
@@ -138,8 +149,9 @@ class Solver:
         backend: A name from :func:`qpik.backends.available`.
         limit_mode: One of ``"qp"``, ``"clip"``, ``"scale"``.
         backend_settings: Keyword settings passed to the backend (checked now).
-        fallback: ``None`` — a backend failure raises :class:`~qpik.SolverError`;
-            ``"clip"`` — fall back to the clipped closed form and say so in the status.
+        fallback: ``None`` — a backend failure (on a problem that is feasible, or
+            relaxed) raises :class:`~qpik.SolverError`; ``"clip"`` — fall back to the
+            clipped closed form and say so in the status.
         always_qp: In ``"qp"`` mode, call the backend even when the closed form is
             feasible (for benchmarking a backend; the answer is the same up to the
             backend's accuracy, but with λ = 0 it need not be the minimum-norm one).
@@ -216,6 +228,7 @@ class Solver:
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
         self._problem: Problem | None = None
+        self._relaxer: Relaxer | None = None  # made on the first infeasible tick
         self._skip_next = self.always_qp
         if model is not None:
             self._bind(model)
@@ -432,6 +445,10 @@ class Solver:
         x = answer.x
         if x is None:  # no checked answer: no residual to report either
             self._skip_next = self.always_qp
+            if not self._level1_fits(P):
+                relaxed = self._relaxed(P, prev, answer.reason)
+                if relaxed is not None:
+                    return relaxed
             return self._fallback(P, x_closed, answer.reason)
         self._kkt = answer.kkt_residual
         binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL) or (
@@ -441,6 +458,40 @@ class Solver:
         if answer.status is ResultStatus.INACCURATE:
             return x, Status.INACCURATE, answer.backend, answer.reason
         return x, Status.OPTIMAL, answer.backend, answer.reason
+
+    def _level1_fits(self, P: Problem) -> bool:
+        """Whether level 1's command (strict priority) meets this tick's box and rows."""
+        held = self._held_qdot
+        return (
+            held is not None
+            and handling.inside(held, P.lower, P.upper)
+            and handling.rows_met(held, P.G, P.h)
+        )
+
+    def _relaxed(
+        self, P: Problem, prev: np.ndarray, reason: str
+    ) -> tuple[np.ndarray, Status, str, str] | None:
+        """After a failed chain: relax ``P`` in place by :mod:`qpik.relaxation`'s policy
+        and solve it; None when nothing needed to give way (the failure was the
+        backend's) or the relaxed problem found no checked answer either."""
+        if self._relaxer is None:
+            self._relaxer = Relaxer()
+        relaxation = self._relaxer.relax(P)
+        if relaxation is None:
+            return None
+        if not relaxation:
+            relaxation.undo(P)
+            return None
+        words = relaxation.describe(P.layout)
+        answer = self._chain.solve(P, prev)
+        if answer.x is None:  # the relaxed set is too thin for the backend
+            point = handling.clip(relaxation.point, P.lower, P.upper)
+            words += "; the tasks had no room left: the least-violating command"
+            return point, Status.RELAXED, RELAXATION, words
+        self._kkt = answer.kkt_residual
+        if answer.reason:
+            words += f" ({answer.reason})"
+        return answer.x, Status.RELAXED, answer.backend, words
 
     def _fallback(
         self, P: Problem, x_closed: np.ndarray | None, reason: str
@@ -452,11 +503,7 @@ class Solver:
         not met by a fallback."""
         check_box(P)  # a NaN box is bad input, not a solver failure
         held = self._held_qdot
-        if (
-            held is not None
-            and handling.inside(held, P.lower, P.upper)
-            and (handling.rows_met(held, P.G, P.h))
-        ):
+        if held is not None and self._level1_fits(P):
             why = f"level 2 failed ({reason}); the primary level's command"
             return held.copy(), Status.FALLBACK, self.backend_name, why
         if self.fallback is None:

@@ -84,8 +84,14 @@ def installed(names, fast=None):
 
 def slow_but(names, fast):
     """``names`` as parameters, each one not in ``fast`` marked ``slow``: the fast suite
-    runs the representatives in ``fast``, the slow suite the rest (the ids unchanged)."""
-    return [pytest.param(n, marks=() if n in fast else pytest.mark.slow) for n in names]
+    runs the representatives in ``fast``, the slow suite the rest (the ids unchanged).
+    A tuple is the values of several parameters."""
+    return [
+        pytest.param(
+            *(n if isinstance(n, tuple) else (n,)), marks=() if n in fast else pytest.mark.slow
+        )
+        for n in names
+    ]
 
 
 def kkt_residual(problem, x, tol=1e-9):

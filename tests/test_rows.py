@@ -6,6 +6,7 @@ import pytest
 
 import qpik
 from qpik import backends
+from qpik.backends import chain
 from qpik.backends.chain import BackendChain, check
 from qpik.backends.closed_form import solve_with_equalities
 from qpik.limits import handling
@@ -174,12 +175,21 @@ def test_clip_and_scale_solve_the_qp_when_a_row_excludes_the_origin(models):
         assert "solved as the QP" in sol.reason and sol.backend == "daqp"
 
 
-def test_fallback_with_rows_holds_still_when_nothing_else_is_safe(models):
+def test_fallback_with_rows_holds_still_when_nothing_else_is_safe(models, monkeypatch):
+    """Two rows that exclude each other are relaxed (``qpik.relaxation``); only when no
+    backend answers at all does the configured policy decide: raise, or hold still."""
     model = models["ur5e"]
     cfg, task = _reach(model, "ur5e", [0.2, 0.1, -0.2])
     a, b = np.zeros(6), np.zeros(6)
     a[0], b[0] = 1.0, -1.0  # q̇₀ ≤ −0.3 and q̇₀ ≥ 0.3: infeasible
     limits = [_Plane(a, -0.3), _Plane(b, -0.3)]
+    sol = qpik.Solver([task], limits).solve(cfg, 0.01)
+    assert sol.status == "relaxed" and sol.qdot[0] == pytest.approx(0.0, abs=1e-9)
+    monkeypatch.setattr(
+        BackendChain,
+        "solve",
+        lambda self, P, x0: chain.Answer(None, "failed", "daqp", np.inf, "boom"),
+    )
     with pytest.raises(qpik.SolverError):
         qpik.Solver([task], limits).solve(cfg, 0.01)
     sol = qpik.Solver([task], limits, fallback="clip").solve(cfg, 0.01)
@@ -257,8 +267,9 @@ def test_the_same_pose_as_a_weighted_task_drifts():
 
 def test_primary_level_is_feasible_when_constraints_are_not(models):
     """A target far away: as a hard constraint the tool's v* = K e exceeds the speed
-    limits (infeasible: the tick fails); as the primary level it is the best feasible
-    motion, and the secondary task keeps out of its way."""
+    limits (infeasible: the constraint is relaxed to the best the limits allow, and the
+    tick says so); as the primary level it is the best feasible motion, and the
+    secondary task keeps out of its way."""
     model = models["panda"]
     cfg = qpik.Configuration.from_keyframe(model, "home")
     tool = qpik.FrameTask(SITE["panda"], orientation_cost=0.0, gain=50.0, name="tool")
@@ -269,9 +280,13 @@ def test_primary_level_is_feasible_when_constraints_are_not(models):
     posture = qpik.PostureTask(model, 0.1, name="posture")
     posture.set_target(cfg.q + 0.3)
     limits = [qpik.VelocityLimit(model)]
-    with pytest.raises(qpik.SolverError):
-        qpik.Solver([posture], limits, constraints=[tool]).solve(cfg, 0.01)
+    hard = qpik.Solver([posture], limits, constraints=[tool]).solve(cfg, 0.01)
+    assert hard.status == "relaxed" and "constraints tool (by " in hard.reason
     level1 = qpik.Solver([tool], limits).solve(cfg, 0.01)
+    # Relaxed, the constraint is met as closely as the limits permit: level 1's motion.
+    np.testing.assert_allclose(
+        level1.task_jacobian @ hard.qdot, level1.task_jacobian @ level1.qdot, atol=1e-6
+    )
     sol = qpik.Solver([posture], limits, primary=[tool]).solve(cfg, 0.01)
     J = level1.task_jacobian
     np.testing.assert_allclose(J @ sol.qdot, J @ level1.qdot, atol=1e-9)
