@@ -496,7 +496,7 @@ def test_rows_constraints_and_priorities_from_a_file():
         collision = solver.limits[1]
         assert collision.gain == 0.5
         assert len(collision.geom_id_pairs) == len(qpik.limits.collision_pairs(ctrl.model))
-        assert solver.limits[2].row_names() == ["collision: hand–floor"]
+        assert solver.limits[2].row_names()[0] == "collision: hand–floor"  # then its corners
         assert ctrl.step().status == "optimal"
     bad = [
         ({"constraints": ["nope"]}, "constraints[0]"),

@@ -20,13 +20,33 @@ from ..configuration import Configuration
 from ..exceptions import InvalidValueError
 from ..validation import check_scalar, is_real_number
 from .base import check_model
-from .collision_pairs import GeomPairs, _build_pairs, _geom_name, _pair_record, collision_pairs
+from .collision_pairs import (
+    GeomPairs,
+    _build_pairs,
+    _geom_name,
+    _Pair,
+    _pair_record,
+    collision_pairs,
+)
 from .rows import RowLimit, write_inactive
 
 __all__ = ["CollisionAvoidanceLimit", "collision_pairs"]
 # Below this |d| (m) the witness points (p2 - p1 = d·n) are too close to give a normal
 # to 1e-6; the pair's previous normal is used instead.
 _NORMAL_MIN_DISTANCE = 1e-10
+SUPPORT_BAND = 0.005
+"""A flat pair writes its support rows when it is within this much (m) of its safety
+distance (farther out its row cannot bind: closing the gap at the damper's rate would
+take speeds no arm has), and only for points at most this much farther from the plane
+than the deepest one (a point higher than that cannot become the deepest within a tick
+at the joints' speeds, ω·r·dt ≈ 1 mm; the next tick looks again)."""
+_SAME_POINT = 1e-3  # a support point this close (m) to the witness point is its row
+_CAPSULE, _CYLINDER, _BOX = (
+    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
+    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
+    int(mujoco.mjtGeom.mjGEOM_BOX),
+)
+_SUPPORT_COUNTS = {_CAPSULE: 2, _CYLINDER: 6, _BOX: 8}
 
 
 # -- the limit ----------------------------------------------------------------------------
@@ -88,6 +108,19 @@ class CollisionAvoidanceLimit(RowLimit):
     55 mm into it with :math:`v_{\mathrm{sep}} = 0.1` m/s and stayed within 0.9 mm of
     :math:`d_s` from 0.25 m/s on; the default is twice that.
 
+    A pair of a plane and a capsule, cylinder or box (a **flat pair**) therefore has
+    **support rows** besides its own: one per support point of the geom — a capsule's
+    two end caps at their lowest point, a cylinder's two rims at three fixed angles
+    each, a box's eight corners — with the same damper on the point's own distance to
+    the plane. The distance is the minimum over these smooth pieces (a cylinder's rim
+    between its samples is the pair's own row), so every support row holds whenever the
+    pair does: exact, never stricter. With them the QP sees every side of the face at
+    once and can no longer rock it from one point onto another each tick (a disk on
+    its rim, a box between corners): a wrist held against the floor by a position task
+    otherwise flips its command between the speed limits on every tick. The rows are
+    written while the pair is within ``SUPPORT_BAND`` of d_s, for the points within
+    ``SUPPORT_BAND`` of the deepest, other than the witness point itself.
+
     **Units.** Bounds are speeds (m/s) on :math:`\dot q`. ``mink.solve_ik`` solves for
     :math:`\Delta q = \dot q\,\Delta t` with the same :math:`h`, so the same arguments
     there allow an approach :math:`1/\Delta t` times faster than written here.
@@ -120,7 +153,8 @@ class CollisionAvoidanceLimit(RowLimit):
         name: Label of the limit; rows are named ``"<name>: <geom>–<geom>"``.
 
     Attributes:
-        geom_id_pairs: The pairs, ``(geom1, geom2)`` ids, one per row.
+        geom_id_pairs: The pairs, ``(geom1, geom2)`` ids, in the order of the first
+            rows (one per pair).
         distances: The signed distance of each pair at the last tick (m), ``+inf`` for
             a pair at :math:`d_i` or beyond (inactive); overwritten every tick.
 
@@ -178,6 +212,11 @@ class CollisionAvoidanceLimit(RowLimit):
             f"{name}: {_geom_name(model, g1)}–{_geom_name(model, g2)}"
             for g1, g2 in self.geom_id_pairs
         ]
+        self._names += [
+            f"{name}: {_geom_name(model, g1)}–{_geom_name(model, g2)} (point {i + 1})"
+            for (g1, g2), pair in zip(self.geom_id_pairs, self._pairs)
+            for i in range(_support_count(model, pair))
+        ]
         n = len(self._pairs)
         self.distances = np.full(n, np.inf)
         # Per-tick buffers: the witness points, one Jacobian per geom, each pair's normal.
@@ -187,6 +226,19 @@ class CollisionAvoidanceLimit(RowLimit):
         self._jac2 = np.zeros((3, model.nv))
         self._normal = np.zeros(3)
         self._last_normals: list[tuple[float, float, float] | None] = [None] * n
+        # Flat pairs (a plane and a capsule, cylinder or box): their support rows
+        # follow the n first rows, as many per pair as its geom has support points.
+        self._flat: dict[int, int] = {}
+        row = n
+        for k, pair in enumerate(self._pairs):
+            count = _support_count(model, pair)
+            if count:
+                self._flat[k] = row
+                row += count
+        self._num_rows = row
+        self._support = np.zeros((8, 3))
+        self._second_pts = (np.zeros(3), np.zeros(3))  # a support row's p1, p2 (world)
+        self._dt = 1.0
         self._init_broadphase(model)
 
     # -- RowLimit ----------------------------------------------------------------------
@@ -207,11 +259,12 @@ class CollisionAvoidanceLimit(RowLimit):
         self.distances.fill(np.inf)
 
     def num_rows(self, model: mujoco.MjModel) -> int:
-        """One row per geom pair."""
-        return len(self._pairs)
+        """One row per geom pair, then the flat pairs' support rows."""
+        return self._num_rows
 
     def row_names(self) -> list[str]:
-        """``"<name>: <geom1>–<geom2>"`` per pair (``geom<id>`` for an unnamed geom)."""
+        """``"<name>: <geom1>–<geom2>"`` per pair (``geom<id>`` for an unnamed geom),
+        then ``"… (point i)"`` per support row of a flat pair."""
         return list(self._names)
 
     def compute_rows(
@@ -233,36 +286,92 @@ class CollisionAvoidanceLimit(RowLimit):
         cap = -self.max_separation_speed
         relaxation = self.bound_relaxation
         fromto, p1, p2 = self._fromto, self._p1, self._p2
-        jac1, jac2, normal = self._jac1, self._jac2, self._normal
         pairs = self._pairs
         plane_normals = self._plane_normals(data)
+        self._dt = dt
         for k in self._candidates(data, plane_normals):
-            g1, g2, body1, body2, moves1, moves2, plane, plane_sign = pairs[k]
+            g1, g2, _, _, _, _, plane, plane_sign = pairs[k]
             d = mujoco.mj_geomDistance(model, data, g1, g2, distmax, fromto)
             if d >= distmax:
                 continue
             distances[k] = d
             # n̂: the direction, from geom 1 to geom 2, in which d grows.
             if plane >= 0:  # the plane's normal, exact at any depth
-                nx, ny, nz = plane_normals[plane]
-                n0, n1, n2 = plane_sign * nx, plane_sign * ny, plane_sign * nz
+                z = plane_normals[plane]
+                n = (plane_sign * z[0], plane_sign * z[1], plane_sign * z[2])
             else:
-                n0, n1, n2 = self._witness_normal(k, d, data, g1, g2)
-            # G_k = -ḋ/q̇ = n̂ᵀ (J1 - J2); a body that no joint moves has J = 0.
-            if moves1:
-                mujoco.mj_jac(model, data, jac1, None, p1, body1)
-                jac = jac1
-                if moves2:
-                    mujoco.mj_jac(model, data, jac2, None, p2, body2)
-                    jac1 -= jac2
-            else:  # geom 2 moves (a pair that no joint moves is never made)
-                mujoco.mj_jac(model, data, jac2, None, p2, body2)
-                jac = jac2
-                n0, n1, n2 = -n0, -n1, -n2
-            normal[0], normal[1], normal[2] = n0, n1, n2
-            np.dot(normal, jac, out=G[k])
+                n = self._witness_normal(k, d, data, g1, g2)
+            self._write_gradient(model, data, pairs[k], p1, p2, n, G[k])
             bound = rate * (d - d_s)
             h[k] = (bound if bound >= cap else cap) + relaxation
+            if k in self._flat and d - d_s <= SUPPORT_BAND:
+                self._support_rows(k, model, data, z, n, d, G, h)
+
+    def _write_gradient(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        pair: _Pair,
+        p1: np.ndarray,
+        p2: np.ndarray,
+        n: tuple[float, float, float],
+        row: np.ndarray,
+    ) -> None:
+        """``row = -ḋ/q̇ = n̂ᵀ (J1 - J2)``: the translational Jacobians at ``p1`` (on geom 1)
+        and ``p2`` (on geom 2); a body that no joint moves has J = 0."""
+        jac1, jac2, normal = self._jac1, self._jac2, self._normal
+        n0, n1, n2 = n
+        if pair.moves1:
+            mujoco.mj_jac(model, data, jac1, None, p1, pair.body1)
+            jac = jac1
+            if pair.moves2:
+                mujoco.mj_jac(model, data, jac2, None, p2, pair.body2)
+                jac1 -= jac2
+        else:  # geom 2 moves (a pair that no joint moves is never made)
+            mujoco.mj_jac(model, data, jac2, None, p2, pair.body2)
+            jac = jac2
+            n0, n1, n2 = -n0, -n1, -n2
+        normal[0], normal[1], normal[2] = n0, n1, n2
+        np.dot(normal, jac, out=row)
+
+    # -- the support points of a flat pair -----------------------------------------------
+
+    def _support_rows(
+        self,
+        k: int,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        z: tuple[float, float, float],
+        n: tuple[float, float, float],
+        d: float,
+        G: np.ndarray,
+        h: np.ndarray,
+    ) -> None:
+        """Flat pair ``k``'s support-point rows (see the class docstring): one per point
+        of the geom within ``SUPPORT_BAND`` of the deepest one, closer than d_i and not
+        the witness point itself; the others stay inactive."""
+        pair = self._pairs[k]
+        plane_first = pair.plane == pair.geom1
+        geom = pair.geom2 if plane_first else pair.geom1
+        witness = self._p2 if plane_first else self._p1
+        points = self._support[: _support_points(model, data, geom, z, self._support)]
+        plane_at = data.geom_xpos[pair.plane].tolist()
+        distmax = self.collision_detection_distance
+        d_s, rate = self.minimum_distance_from_collisions, self.gain / self._dt
+        cap, relaxation = -self.max_separation_speed, self.bound_relaxation
+        foot, point = self._second_pts if plane_first else self._second_pts[::-1]
+        first = self._flat[k]
+        for i, p in enumerate(points.tolist()):
+            dp = z[0] * (p[0] - plane_at[0]) + z[1] * (p[1] - plane_at[1])
+            dp += z[2] * (p[2] - plane_at[2])
+            if dp >= distmax or dp - d > SUPPORT_BAND or not _farther(p, witness, _SAME_POINT):
+                continue
+            point[0], point[1], point[2] = p
+            foot[0], foot[1], foot[2] = p[0] - dp * z[0], p[1] - dp * z[1], p[2] - dp * z[2]
+            p1, p2 = self._second_pts
+            self._write_gradient(model, data, pair, p1, p2, n, G[first + i])
+            bound = rate * (dp - d_s)
+            h[first + i] = (bound if bound >= cap else cap) + relaxation
 
     # -- the normal ----------------------------------------------------------------------
 
@@ -359,6 +468,63 @@ class CollisionAvoidanceLimit(RowLimit):
                 if nx * (x[b] - ox) + ny * (x[b + 1] - oy) + nz * (x[b + 2] - oz) <= reach:
                     near.append(k)
         return near
+
+
+def _farther(a: Sequence[float], b: np.ndarray, distance: float) -> bool:
+    """Whether points ``a`` and ``b`` are more than ``distance`` apart."""
+    dx, dy, dz = a[0] - float(b[0]), a[1] - float(b[1]), a[2] - float(b[2])
+    return dx * dx + dy * dy + dz * dz > distance * distance
+
+
+def _support_count(model: mujoco.MjModel, pair: _Pair) -> int:
+    """How many support points the pair's geom has against its plane (0: not a flat
+    pair — no plane, or a smooth or general geom)."""
+    if pair.plane < 0:
+        return 0
+    geom = pair.geom2 if pair.plane == pair.geom1 else pair.geom1
+    return _SUPPORT_COUNTS.get(int(model.geom_type[geom]), 0)
+
+
+def _support_points(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geom: int,
+    z: tuple[float, float, float],
+    out: np.ndarray,
+) -> int:
+    """Write the support points of ``geom`` against a plane of normal ``z`` (world, m)
+    into ``out`` and return how many: a capsule's two end caps at their lowest point, a
+    cylinder's two rims at three fixed angles each (0°, 120°, 240° about its axis), a
+    box's eight corners."""
+    kind = int(model.geom_type[geom])
+    size = model.geom_size[geom]
+    x = data.geom_xpos[geom]
+    R = data.geom_xmat[geom].reshape(3, 3)  # columns: the geom's axes
+    if kind == _CAPSULE:
+        r, half = float(size[0]), float(size[1])
+        out[0] = x + half * R[:, 2]
+        out[1] = x - half * R[:, 2]
+        out[:2] -= r * np.asarray(z)
+        return 2
+    if kind == _CYLINDER:
+        r, half = float(size[0]), float(size[1])
+        rim = r * (R[:, :2] @ _RIM_DIRECTIONS)  # 3 × 3: one column per angle
+        out[0:3] = (x + half * R[:, 2]) + rim.T
+        out[3:6] = (x - half * R[:, 2]) + rim.T
+        return 6
+    out[:] = x + (_BOX_CORNERS * size) @ R.T
+    return 8
+
+
+_RIM_DIRECTIONS = np.array(
+    [
+        [np.cos(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
+        [np.sin(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
+    ]
+)
+_BOX_CORNERS = np.array(
+    [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
+)
 
 
 # -- construction helpers -------------------------------------------------------------------

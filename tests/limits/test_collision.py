@@ -12,7 +12,11 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.limits.collision_avoidance_limit import CollisionAvoidanceLimit, collision_pairs
+from qpik.limits.collision_avoidance_limit import (
+    CollisionAvoidanceLimit,
+    _support_points,
+    collision_pairs,
+)
 
 from helpers import pose_matrix, random_q, slow_but
 
@@ -145,15 +149,18 @@ def test_pairs_from_groups_names_and_ids():
     floor, wrist_3 = geom_id(model, "floor"), geom_id(model, "wrist_3")
     limit = CollisionAvoidanceLimit(model, [(["floor"], UR5E_LINKS)])
     assert limit.geom_id_pairs == [(floor, geom_id(model, g)) for g in UR5E_LINKS]
-    assert limit.num_rows(model) == 6 and len(limit.distances) == 6
-    assert limit.row_names()[-1] == "collision: floor–wrist_3"
+    # One row per pair, then the support rows: two per capsule, six per cylinder.
+    assert limit.num_rows(model) == 6 + 2 + 6 + 2 + 3 * 6 and len(limit.distances) == 6
+    assert limit.row_names()[5] == "collision: floor–wrist_3"
+    assert limit.row_names()[-1] == "collision: floor–wrist_3 (point 6)"
     # ids, bare names, (b, a) duplicates and overlapping groups count once
     same = CollisionAvoidanceLimit(
         model, [([floor], UR5E_LINKS), ("wrist_3", "floor"), (UR5E_LINKS[-2:], [floor])]
     )
     assert same.geom_id_pairs == limit.geom_id_pairs
     named = CollisionAvoidanceLimit(model, [(floor, wrist_3)], name="floor")
-    assert named.row_names() == ["floor: floor–wrist_3"]
+    points = [f"floor: floor–wrist_3 (point {i})" for i in range(1, 7)]
+    assert named.row_names() == ["floor: floor–wrist_3", *points]
 
 
 def test_self_collision_group_drops_same_and_adjacent_bodies():
@@ -436,9 +443,14 @@ def test_rows_beyond_the_detection_distance_are_inactive():
     d = all_distances(model, cfg.data, pairs)
     limit = CollisionAvoidanceLimit(model, pairs, collision_detection_distance=0.1)
     G, h = rows(limit, cfg)
-    near = d < 0.1
-    assert 0 < near.sum() < len(pairs)
-    assert np.array_equal(np.isfinite(h), near) and np.array_equal(G.any(axis=1), near)
+    near, n = d < 0.1, len(pairs)
+    assert 0 < near.sum() < n
+    assert np.array_equal(np.isfinite(h[:n]), near) and np.array_equal(G[:n].any(axis=1), near)
+    # a support row is active only for a near flat pair
+    support = limit._flat
+    for k, first in support.items():
+        if not near[k]:
+            assert np.all(h[first : first + 2] == np.inf)
     assert limit.distances[near] == pytest.approx(d[near]) and np.all(
         limit.distances[~near] == np.inf
     )
@@ -473,10 +485,11 @@ def test_rows_are_written_into_views_and_overwrite_them():
     )
     cfg = qpik.Configuration.from_keyframe(model, "home")
     G_ref, h_ref = rows(limit, cfg)
-    big_G, big_h = np.full((10, model.nv), 3.0), np.full(10, 3.0)
-    limit.compute_rows(cfg, DT, np.zeros(model.nv), big_G[2:8], big_h[2:8])
-    assert np.array_equal(big_G[2:8], G_ref) and np.array_equal(big_h[2:8], h_ref)
-    assert np.all(big_G[:2] == 3.0) and np.all(big_h[8:] == 3.0)
+    n = limit.num_rows(model)
+    big_G, big_h = np.full((n + 4, model.nv), 3.0), np.full(n + 4, 3.0)
+    limit.compute_rows(cfg, DT, np.zeros(model.nv), big_G[2 : n + 2], big_h[2 : n + 2])
+    assert np.array_equal(big_G[2 : n + 2], G_ref) and np.array_equal(big_h[2 : n + 2], h_ref)
+    assert np.all(big_G[:2] == 3.0) and np.all(big_h[n + 2 :] == 3.0)
 
 
 def test_one_limit_serves_several_configurations():
@@ -664,3 +677,138 @@ def test_solver_reset_forgets_the_limits_memory():
     limit.distances[0] = 0.1
     solver.reset()
     assert limit._last_normals[0] is None and np.isinf(limit.distances).all()
+
+
+# -- flat contacts: support rows -------------------------------------------------------------
+
+TILTED = """
+<mujoco>
+  <worldbody>
+    <geom name="floor" type="plane" size="1 1 0.1"/>
+    <body name="holder" pos="0 0 0.05">
+      <inertial pos="0 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
+      <joint name="z" type="slide" axis="0 0 1"/>
+      <body name="tilted">
+        <joint name="tilt_x" axis="1 0 0"/>
+        <joint name="tilt_y" axis="0 1 0"/>
+        <geom name="{kind}" type="{kind}" size="{size}" euler="{euler}"/>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+FLAT_GEOMS = {  # lying flat: size, orientation, support points, those on the floor side
+    "cylinder": ("0.04 0.02", "0 0 0", 6, 3),
+    "capsule": ("0.02 0.05", "0 90 0", 2, 2),
+    "box": ("0.05 0.03 0.02", "0 0 0", 8, 4),
+}
+
+
+def tilted_model(kind):
+    size, euler, _, _ = FLAT_GEOMS[kind]
+    return mujoco.MjModel.from_xml_string(TILTED.format(kind=kind, size=size, euler=euler))
+
+
+def support_distances(limit, cfg, dt=DT):
+    """Each row's distance (m) from its bound: ``h = γ (d − d_s) / dt`` (not capped)."""
+    G, h = rows(limit, cfg, dt)
+    return G, (
+        h - limit.bound_relaxation
+    ) * dt / limit.gain + limit.minimum_distance_from_collisions
+
+
+@pytest.mark.parametrize("kind", FLAT_GEOMS)
+def test_support_rows_are_exact_derivatives_and_never_stricter(kind):
+    """A geom lying almost flat near a plane: one row per support point (capsule 2,
+    cylinder 6, box 8) besides the pair's own. Each row is the derivative of its point's
+    distance to the plane (finite differences), and no point is closer than the pair's
+    distance: every support row holds whenever the pair does."""
+    model = tilted_model(kind)
+    _, _, count, low = FLAT_GEOMS[kind]
+    limit = CollisionAvoidanceLimit(
+        model, [("floor", kind)], collision_detection_distance=0.2, max_separation_speed=math.inf
+    )
+    assert limit.num_rows(model) == 1 + count
+    rng = np.random.default_rng(4)
+    eps = 1e-7
+    for _ in range(10):
+        q = np.array([rng.uniform(-0.025, -0.02), *rng.uniform(-1e-3, 1e-3, 2)])
+        cfg = qpik.Configuration(model, q)
+        G, d = support_distances(limit, cfg)
+        active = np.isfinite(d)
+        # flat: the points on the floor side are in the band (one may be the witness)
+        assert active[0] and active[1:].sum() >= low - 1
+        assert np.all(d[active] >= d[0] - 1e-12)
+        for j in range(model.nv):
+            step = np.zeros(model.nv)
+            step[j] = eps
+            _, d_plus = support_distances(limit, qpik.Configuration(model, q + step))
+            _, d_minus = support_distances(limit, qpik.Configuration(model, q - step))
+            both = active & np.isfinite(d_plus) & np.isfinite(d_minus)
+            fd = (d_plus[both] - d_minus[both]) / (2 * eps)
+            np.testing.assert_allclose(-G[both, j], fd, atol=1e-6)
+    # The deepest support point is the pair's witness: for a box its corner (exact),
+    # for a capsule its lower cap; for a cylinder a rim point at most r(1 − cos 60°) above.
+    for q in ([-0.02, 0.01, -0.02], [-0.01, 0.3, 0.2]):
+        cfg = qpik.Configuration(model, np.array(q))
+        rows(limit, cfg)
+        points = np.zeros((8, 3))
+        n = _support_points(model, cfg.data, 1, (0.0, 0.0, 1.0), points)
+        deepest = points[:n, 2].min()
+        if kind == "cylinder":
+            assert limit.distances[0] <= deepest <= limit.distances[0] + 0.5 * 0.04 + 1e-12
+        else:
+            assert deepest == pytest.approx(limit.distances[0], abs=1e-9)
+
+
+def test_support_rows_outside_the_band_or_range_are_inactive():
+    """Tilted far from flat, only the deepest points are within ``SUPPORT_BAND``; beyond
+    the detection distance the pair writes nothing."""
+    from qpik.limits.collision_avoidance_limit import SUPPORT_BAND
+
+    model = tilted_model("cylinder")
+    limit = CollisionAvoidanceLimit(
+        model, [("floor", "cylinder")], collision_detection_distance=0.2
+    )
+    cfg = qpik.Configuration(model, np.array([0.0, 0.6, 0.0]))  # tilted by 0.6 rad
+    _, d = support_distances(limit, cfg)
+    assert np.all(d[1:][np.isfinite(d[1:])] - d[0] <= SUPPORT_BAND)
+    assert np.isfinite(d[1:]).sum() < 6
+    far = qpik.Configuration(model, np.array([0.5, 0.0, 0.0]))
+    G, h = rows(limit, far)
+    assert not G.any() and np.all(h == np.inf)
+
+
+@pytest.mark.parametrize("damping", [0.01, 0.05])
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_a_wrist_pressed_onto_the_floor_settles(scene, damping):
+    """A position-only task pulls the tool 0.2 m under the floor: the wrist lands on a
+    flat face and stops. From 0.2 s after the first contact no joint's command flips
+    sign between ticks at more than 10 % of its speed limit on both sides, and the
+    command dies out."""
+    model = load(scene)
+    pairs = collision_pairs(model)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    tool = qpik.scenes.facts(scene).tool_frame
+    task = qpik.FrameTask(tool, orientation_cost=0.0, model=model)
+    x, y, _ = cfg.data.site(tool).xpos
+    task.set_target(pose_matrix(np.array([x + 0.1, y, -0.2])))
+    limit = CollisionAvoidanceLimit(model, pairs)
+    solver = qpik.Solver(
+        [task], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model), limit], damping=damping
+    )
+    speed = qpik.scenes.velocity_limits(model)
+    commands, contact = [], None
+    for t in range(1500):
+        sol = solver.solve(cfg, DT)
+        commands.append(sol.qdot.copy())
+        cfg.integrate_inplace(sol.qdot, DT)
+        if contact is None and np.isfinite(limit.distances).any():
+            contact = t
+    assert contact is not None and contact < 1000
+    q = np.array(commands[contact + 100 :])  # 0.2 s after the first contact
+    fast = np.abs(q) > 0.1 * speed
+    flips = (np.sign(q[1:]) != np.sign(q[:-1])) & fast[1:] & fast[:-1]
+    assert not flips.any(), np.argwhere(flips)[:5]
+    assert np.abs(q[-50:]).max() < 0.05 * speed.min()
+    assert all_distances(model, cfg.data, pairs).min() >= D_S - 1e-3
