@@ -1,25 +1,25 @@
 r"""Cartesian speed limit on a frame: linear and angular speed bounds as linear rows.
 
 A norm bound is not linear, so the ball :math:`\|v\| \le v_{\max}` is replaced by a
-polytope that contains it: rows :math:`n_k^\top J_v \dot q \le v_{\max}` over unit
-directions :math:`n_k`. Each row is a half-space that contains the ball, so the rows
-never forbid a speed below :math:`v_{\max}`; how far they let the speed *exceed* it
-depends on the directions (:func:`polytope_directions`):
+polytope *inside* it: rows :math:`n_k^\top J_v \dot q \le c_k\,v_{\max}` over unit
+directions :math:`n_k`, with bounds :math:`c_k \le 1` chosen so that every vertex of the
+polytope lies on or inside the unit ball (:func:`inscribed_bounds`). A command that
+meets the rows therefore never moves the frame faster than :math:`v_{\max}` — in any
+direction, on any tick, to rounding and the QP backend's accuracy on rows.
 
-- **26 fixed directions** — the 13 axes of a cube (3 through its faces, 6 through its
-  edges, 4 through its vertices), both signs. The largest speed they allow, in any
-  direction, is :math:`v_{\max}/\cos\theta` with the covering angle
-  :math:`\theta = 27.57°` (:data:`COVERING_ANGLE`): the polytope's farthest vertices are
-  the 48 sign and axis permutations of :math:`v_{\max}\,(1,\ \sqrt2 - 1,\ \sqrt3 - \sqrt2)`,
-  at :math:`v_{\max}\sqrt{9 - 2\sqrt2 - 2\sqrt6} = 1.1281\,v_{\max}`
-  (:data:`MAX_OVERSHOOT`: 12.8 % over).
-- **34 directions around the current motion** :math:`d = J_v \dot q_{\mathrm{prev}} /
-  \|J_v \dot q_{\mathrm{prev}}\|` (the direction in which the previous command moves
-  the frame now): :math:`d` itself, so that motion along :math:`d` is bounded at exactly
-  :math:`v_{\max}`, and four rings of directions tilted from :math:`d` (see below). From
-  rest (:math:`\|J_v \dot q_{\mathrm{prev}}\| \le 10^{-6} v_{\max}`) these rows are
-  inactive and only the fixed polytope bounds the speed, by at most
-  :math:`v_{\max}/\cos\theta`.
+**The directions** are laid out around :math:`d = J_v \dot q_{\mathrm{prev}} /
+\|J_v \dot q_{\mathrm{prev}}\|`, the direction in which the previous command moves the
+frame now (world +z from rest, :math:`\|J_v \dot q_{\mathrm{prev}}\| \le 10^{-6}
+v_{\max}`): :math:`d` itself, then rings of directions tilted from :math:`d`
+(:data:`RINGS`) — fine near :math:`d`, coarse far from it, every other ring turned by
+half a step — down to the opposite side. The polytope reaches
+
+- at least :math:`0.993\,v_{\max}` within 16° of :math:`d` — the cap
+  (:data:`CAP_TILT`), whose rows are tangent to one sphere of that radius, so that an
+  answer near :math:`d` slides toward the wish as on the ball itself,
+- at least :math:`0.97\,v_{\max}` within 28°,
+- at least :math:`0.885\,v_{\max}` in any direction (the nearest facet plane) — what
+  the first tick after a jump from rest, or a sharp turn, can get.
 
 **Why rings, not a single row along d.** The rows sit in a least-squares QP: the answer
 is (in task space, up to damping) the point of the polytope nearest the task's wish
@@ -29,25 +29,12 @@ of :math:`v^*`: for :math:`u` at a small angle :math:`\alpha` from :math:`d` the
 answer's direction lies at :math:`\arctan(s \sin\alpha / v_{\max}) \approx
 (s/v_{\max})\,\alpha` from :math:`d`, i.e. :math:`(s/v_{\max} - 1)\,\alpha` past
 :math:`u` on the other side. That is the next tick's :math:`d`: the direction error
-shrinks only when the wish exceeds the limit by less than 2×; beyond, it grows until
-the fixed polytope catches it (errors of 20° and 12 % over the speed at 4×). The rings
-give the polytope curvature around :math:`d` — a piecewise-linear model of the sphere —
-so that, for a wish up to a few times the limit, the answer settles on the small
-central facet (the row :math:`d` active, the ring at 1.5° around it), whose points are
-at most :math:`0.87°` (:data:`CENTRAL_FACET_ANGLE`) from :math:`d` and at most
-:math:`1.00011\,v_{\max}` long; there it slides toward the wish tick by tick.
-
-The rings (:data:`CAP_RINGS`): 6 directions at 1.5°, 6 at 6°, 9 at 16° and 12 at 28°
-from :math:`d`, every other ring turned by half a step. Measured on the task-space
-projection (random :math:`u`, 8+ ticks after a jump from rest;
-tests/limits/test_frame_velocity_limit.py runs the same claim through the Solver): for a
-wish up to 4× the limit the speed stays within 0.02 % of :math:`v_{\max}` and the
-direction within 0.7° of :math:`u`; for any larger wish within 0.15 % and 3°. Through
-the Solver (UR5e and Panda, a 1 m/s wish under a 0.25 m/s limit): the first tick from
-rest reaches up to :math:`1.128\,v_{\max}`, up to 18° off the wish; the second is within
-0.7 %; from the fifth on, within 0.01 % and 0.6°. Whatever the wish, the 26 fixed rows
-bound the speed by :math:`v_{\max}/\cos\theta`. That makes 60 rows per bounded quantity
-(:data:`ROWS_PER_BOUND`).
+shrinks only when the wish exceeds the limit by less than 2×. The rings give the
+polytope curvature around :math:`d` — a piecewise-linear model of the sphere — so that,
+for a wish up to a few times the limit, the answer settles on the small facets around
+:math:`d`, where it slides toward the wish tick by tick. Through the Solver (UR5e and
+Panda, a 1 m/s wish under a 0.25 m/s limit, every backend): the first tick from rest
+reaches 0.97 of the limit, 15° off the wish; from the third on, 0.993 and within 0.6°.
 
 The angular rows are the same construction on :math:`\omega = J_\omega \dot q` with
 :math:`\omega_{\max}`.
@@ -55,11 +42,12 @@ The angular rows are the same construction on :math:`\omega = J_\omega \dot q` w
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from scipy.spatial import HalfspaceIntersection
 
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import InvalidValueError, UnknownNameError
@@ -67,39 +55,24 @@ from ..tasks.frame_task import _JAC_FUNC
 from ..validation import check_scalar
 from .rows import RowLimit
 
-
-def _cube_axes() -> list[tuple[int, int, int]]:
-    """The 13 axes of a cube as integer vectors: faces, edges, vertices."""
-    faces = [(1, 0, 0), (0, 1, 0), (0, 0, 1)]
-    edges = [(1, 1, 0), (1, -1, 0), (1, 0, 1), (1, 0, -1), (0, 1, 1), (0, 1, -1)]
-    vertices = [(1, 1, 1), (1, 1, -1), (1, -1, 1), (1, -1, -1)]
-    return faces + edges + vertices
-
-
-def _axis_label(axis: Sequence[int]) -> str:
-    """``(1, -1, 0)`` -> ``"+x-y"``."""
-    return "".join(("+" if c > 0 else "-") + xyz for c, xyz in zip(axis, "xyz") if c)
-
-
-_AXES = _cube_axes() + [tuple(-c for c in a) for a in _cube_axes()]
-FIXED_DIRECTIONS = np.array([np.array(a) / np.linalg.norm(a) for a in _AXES])
-"""The 26 fixed unit directions ``(26, 3)``: the cube's 13 axes, then their negatives."""
-FIXED_DIRECTIONS.setflags(write=False)
-
-MAX_OVERSHOOT = math.sqrt(9.0 - 2.0 * math.sqrt(2.0) - 2.0 * math.sqrt(6.0))
-"""1/cos θ = 1.1281: the largest speed the fixed rows allow, in units of the limit."""
-COVERING_ANGLE = math.acos(1.0 / MAX_OVERSHOOT)
-"""θ = 27.57° (in rad): every unit vector is within θ of one of the fixed directions."""
-
-CAP_RINGS = ((1.5, 6, 0.0), (6.0, 6, 0.5), (16.0, 9, 0.0), (28.0, 12, 0.5))
+RINGS = (
+    (1.5, 6, 0.0),
+    (6.0, 6, 0.5),
+    (16.0, 9, 0.0),
+    (28.0, 12, 0.5),
+    (50.0, 8, 0.0),
+    (85.0, 9, 0.5),
+    (120.0, 7, 0.0),
+    (155.0, 4, 0.5),
+)
 """The rings around the direction of motion: ``(tilt from d in degrees, count, azimuth
 offset in steps)``."""
 
 
-def _cap_local() -> np.ndarray:
-    """The cap's directions in the basis ``(d, e1, e2)``: ``d``, then the rings."""
+def _local_directions() -> np.ndarray:
+    """The unit row normals in the basis ``(d, e1, e2)``: ``d``, then the rings."""
     rows = [(1.0, 0.0, 0.0)]
-    for tilt_deg, count, offset in CAP_RINGS:
+    for tilt_deg, count, offset in RINGS:
         tilt = math.radians(tilt_deg)
         for i in range(count):
             azimuth = 2.0 * math.pi * (i + offset) / count
@@ -108,21 +81,67 @@ def _cap_local() -> np.ndarray:
     return np.array(rows)
 
 
-_CAP_LOCAL = _cap_local()
-_CAP_LOCAL.setflags(write=False)
-NUM_FIXED, NUM_CAP = len(FIXED_DIRECTIONS), len(_CAP_LOCAL)
-ROWS_PER_BOUND = NUM_FIXED + NUM_CAP
-"""Rows per bounded quantity (linear or angular): 26 fixed + 34 around the motion."""
+LOCAL_DIRECTIONS = _local_directions()
+"""The row normals in the basis ``(d, e1, e2)`` of the direction of motion, ``(62, 3)``."""
+LOCAL_DIRECTIONS.setflags(write=False)
+ROWS_PER_BOUND = len(LOCAL_DIRECTIONS)
+"""Rows per bounded quantity (linear or angular): 62."""
 
-_first_tilt, _first_count = math.radians(CAP_RINGS[0][0]), CAP_RINGS[0][1]
-CENTRAL_FACET_ANGLE = math.atan(math.tan(_first_tilt / 2) / math.cos(math.pi / _first_count))
-"""0.87° (in rad): the angular radius of the central facet (the row along ``d``, cut by
-the first ring); a speed on it is at most ``v_max / cos`` of it (1.00011 v_max)."""
 
-# Below this fraction of the limit the previous command carries no direction: the rows
-# around it are written inactive. (Any unit d would still be safe — every row contains
-# the ball — the threshold only keeps a round-off direction from being used.)
+def polytope_vertices(normals: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """The vertices of the polytope ``normals @ v ≤ bounds`` (bounds > 0: it holds the
+    origin), by Qhull's half-space intersection."""
+    halfspaces = np.hstack([normals, -np.asarray(bounds, dtype=float)[:, None]])
+    return HalfspaceIntersection(halfspaces, np.zeros(3)).intersections
+
+
+CAP_TILT = 16.0
+"""Rows tilted at most this much (degrees) from d form the cap, whose bounds are one
+number: tangent planes of one sphere, so that near d the polytope is curved like the
+ball and an answer slides toward the wish instead of sticking to d."""
+
+
+@functools.cache
+def inscribed_bounds() -> np.ndarray:
+    r"""The bounds :math:`c_k \le 1` of :data:`LOCAL_DIRECTIONS` for which the polytope
+    :math:`n_k^\top v \le c_k` is inscribed in the unit ball: its farthest vertex at
+    radius 1 (to rounding).
+
+    Start from the tangent planes (:math:`c_k = 1`); while a vertex lies outside the
+    ball, divide each row's bound by the square root of the largest radius among its
+    vertices — the cap's rows (:data:`CAP_TILT`) all by their largest, so that they stay
+    tangent to one sphere; finally scale all bounds by one factor, so the farthest vertex
+    is on the ball. Computed once, on first use (tens of milliseconds)."""
+    N = LOCAL_DIRECTIONS
+    cap = N[:, 0] >= math.cos(math.radians(CAP_TILT)) - 1e-12
+    c = np.ones(len(N))
+    for _ in range(200):
+        V = polytope_vertices(N, c)
+        radius = np.linalg.norm(V, axis=1)
+        if radius.max() <= 1.0 + 1e-12:
+            break
+        on = np.abs(V @ N.T - c) <= 1e-9 * c  # (vertex, row): the vertex lies on the row
+        worst = np.array([radius[on[:, k]].max(initial=1.0) for k in range(len(N))])
+        worst[cap] = worst[cap].max()
+        c /= np.sqrt(np.maximum(worst, 1.0))
+    c /= max(1.0, float(np.linalg.norm(polytope_vertices(N, c), axis=1).max()))
+    c.setflags(write=False)
+    return c
+
+
+def reach(bounds: np.ndarray, normals: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """How far the polytope ``normals @ v ≤ bounds`` reaches along each unit row of
+    ``u``: :math:`\\min_k c_k / (n_k^\\top u)` over the rows facing ``u``."""
+    P = u @ normals.T
+    with np.errstate(divide="ignore"):
+        return np.min(np.where(P > 0.0, bounds / P, np.inf), axis=1)
+
+
+# Below this fraction of the limit the previous command carries no direction: the
+# polytope is laid around world +z. (Any unit d is safe — the polytope is inscribed —
+# the threshold only keeps a round-off direction from being used.)
 _REST_FRACTION = 1e-6
+_AT_REST = (0.0, 0.0, 1.0)
 
 
 def _basis(d: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
@@ -139,20 +158,17 @@ def _basis(d: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
 
 
 def polytope_directions(direction: np.ndarray | None) -> np.ndarray:
-    """The unit row normals of one bounded quantity: the 26 fixed directions, then (if
-    ``direction`` is given and nonzero) the 34 around it, ``(26 or 60, 3)``.
+    """The unit row normals of one bounded quantity, ``(62, 3)``, laid around
+    ``direction`` (world +z when it is None or zero); the rows' bounds are
+    :func:`inscribed_bounds` times the limit.
 
     The reference for :meth:`FrameVelocityLimit.compute_rows`, whose rows of one
-    quantity are ``polytope_directions(J q̇_prev) @ J`` (the cap rows zero when at rest).
+    quantity are ``polytope_directions(J q̇_prev) @ J``.
     """
-    if direction is None:
-        return FIXED_DIRECTIONS.copy()
-    d = np.asarray(direction, dtype=float)
+    d = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
     norm = float(np.linalg.norm(d))
-    if norm == 0.0:
-        return FIXED_DIRECTIONS.copy()
-    B = np.array(_basis(tuple((d / norm).tolist())))
-    return np.vstack([FIXED_DIRECTIONS, _CAP_LOCAL @ B])
+    unit = _AT_REST if norm == 0.0 else tuple((d / norm).tolist())
+    return LOCAL_DIRECTIONS @ np.array(_basis(unit))  # type: ignore[arg-type]
 
 
 class FrameVelocityLimit(RowLimit):
@@ -170,21 +186,20 @@ class FrameVelocityLimit(RowLimit):
 
     .. math::
 
-        n_k^\top J_x \dot q \le x_{\max}, \quad k = 1 \dots 26, \qquad
-        m_j^\top J_x \dot q \le x_{\max}, \quad j = 1 \dots 34,
+        m_k^\top J_x \dot q \le c_k\,x_{\max}, \quad k = 1 \dots 62,
 
-    with :math:`n_k` the fixed directions (:data:`FIXED_DIRECTIONS`) and :math:`m_j` the
-    directions around :math:`d = J_x \dot q_{\mathrm{prev}}/\|J_x \dot q_{\mathrm{prev}}\|`
-    (:func:`polytope_directions`), inactive (zeros, :math:`+\infty`) from rest. Any
-    command meeting them has :math:`\|J_x \dot q\| \le 1.1281\,x_{\max}`
-    (:data:`MAX_OVERSHOOT`), exactly :math:`x_{\max}` along :math:`d`.
+    with :math:`m_k` the directions around :math:`d = J_x \dot q_{\mathrm{prev}}/\|J_x
+    \dot q_{\mathrm{prev}}\|` (:func:`polytope_directions`) and :math:`c_k` the
+    inscribed bounds (:func:`inscribed_bounds`). Any command meeting them has
+    :math:`\|J_x \dot q\| \le x_{\max}`; near :math:`d` it may reach
+    :math:`0.993\,x_{\max}`.
 
     Args:
         frame_name: Name of the frame in the model.
         frame_type: "site", "body" or "geom" (as :class:`qpik.FrameTask`).
         max_linear: :math:`v_{\max} > 0` (m/s), or None for no linear bound.
         max_angular: :math:`\omega_{\max} > 0` (rad/s), or None for no angular bound.
-        name: Label; rows are named ``"<name> linear (+x)"`` and so on. Default
+        name: Label; rows are named ``"<name> linear (motion)"`` and so on. Default
             ``"frame speed: <frame_name>"``.
         model: Optional model, to check the frame name at construction.
 
@@ -233,9 +248,10 @@ class FrameVelocityLimit(RowLimit):
         self._names = [
             f"{self.name} {label} ({text})" for label, _, _ in self._bounds for text in _row_texts()
         ]
-        # Each quantity's row normals (fixed, then the cap, rewritten every tick): one
-        # product N @ J writes all its rows.
-        self._normals = [np.vstack([FIXED_DIRECTIONS, _CAP_LOCAL]) for _ in self._bounds]
+        # Each quantity's row normals (rewritten every tick): one product N @ J writes
+        # all its rows; their bounds are fixed.
+        self._normals = [np.zeros((ROWS_PER_BOUND, 3)) for _ in self._bounds]
+        self._h = [bound * inscribed_bounds() for _, bound, _ in self._bounds]
         self._model: mujoco.MjModel | None = None
         self._fid = -1
         if model is not None:
@@ -265,12 +281,12 @@ class FrameVelocityLimit(RowLimit):
         self._model = model
 
     def num_rows(self, model: mujoco.MjModel) -> int:
-        """60 rows per bounded quantity (26 fixed, 34 around the motion): 60 or 120."""
+        """62 rows per bounded quantity: 62 or 124."""
         return ROWS_PER_BOUND * len(self._bounds)
 
     def row_names(self) -> list[str]:
-        """``"<name> linear (+x)"``, ..., ``"<name> linear (motion)"``,
-        ``"<name> linear (motion, 1.5° ring 1/6)"``, ..., then the angular rows."""
+        """``"<name> linear (motion)"``, ``"<name> linear (motion, 1.5° ring 1/6)"``,
+        ..., then the angular rows."""
         return list(self._names)
 
     def compute_rows(
@@ -281,27 +297,23 @@ class FrameVelocityLimit(RowLimit):
         G: np.ndarray,
         h: np.ndarray,
     ) -> None:
-        """Write the rows of each bounded quantity: the 26 fixed ones, then the 34
-        around the motion of ``qdot_prev`` (inactive from rest)."""
+        """Write the rows of each bounded quantity, laid around the motion of
+        ``qdot_prev`` (around world +z from rest)."""
         model = configuration.model
         if model is not self._model:
             self.bind(model)
         self._jac_func(model, configuration.data, self._jacp, self._jacr, self._fid)
         row = 0
-        for (_, bound, rows), N in zip(self._bounds, self._normals):
+        for (_, bound, rows), N, bounds in zip(self._bounds, self._normals, self._h):
             J = self._jac[rows]
             part = slice(row, row + ROWS_PER_BOUND)
             vx, vy, vz = (J @ qdot_prev).tolist()
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if speed > _REST_FRACTION * bound:  # the caller checked qdot_prev finite
-                B = np.array(_basis((vx / speed, vy / speed, vz / speed)))
-                np.matmul(_CAP_LOCAL, B, out=N[NUM_FIXED:])
-                h[part] = bound
-            else:  # zero normals: the cap's rows are zeros, with h = +inf
-                N[NUM_FIXED:] = 0.0
-                h[row : row + NUM_FIXED] = bound
-                h[row + NUM_FIXED : part.stop] = np.inf
+            moving = speed > _REST_FRACTION * bound  # the caller checked qdot_prev finite
+            d = (vx / speed, vy / speed, vz / speed) if moving else _AT_REST
+            np.matmul(LOCAL_DIRECTIONS, np.array(_basis(d)), out=N)
             np.matmul(N, J, out=G[part])
+            h[part] = bounds
             row += ROWS_PER_BOUND
 
     def __repr__(self) -> str:
@@ -318,8 +330,7 @@ def _bound(value: object, name: str) -> float:
 
 def _row_texts() -> list[str]:
     """The per-row part of the labels of one bounded quantity."""
-    texts = [_axis_label(a) for a in _AXES]
-    texts.append("motion")
-    for tilt, count, _ in CAP_RINGS:
+    texts = ["motion"]
+    for tilt, count, _ in RINGS:
         texts += [f"motion, {tilt:g}° ring {i + 1}/{count}" for i in range(count)]
     return texts

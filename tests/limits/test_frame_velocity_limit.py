@@ -17,13 +17,15 @@ import qpik
 from qpik import backends
 from qpik.exceptions import InvalidFrameError, InvalidValueError, UnknownNameError
 from qpik.limits.frame_velocity_limit import (
-    CENTRAL_FACET_ANGLE,
-    COVERING_ANGLE,
-    FIXED_DIRECTIONS,
-    MAX_OVERSHOOT,
+    CAP_TILT,
+    LOCAL_DIRECTIONS,
+    RINGS,
     ROWS_PER_BOUND,
     FrameVelocityLimit,
+    inscribed_bounds,
     polytope_directions,
+    polytope_vertices,
+    reach,
 )
 from qpik.problem import build_problem
 from qpik.speed_scaling import SingularitySpeedScaling
@@ -100,87 +102,77 @@ def unit_vectors(rng, count):
 # -- the polytope -------------------------------------------------------------------------
 
 
-def test_fixed_directions_are_the_cube_axes_both_signs():
-    N = FIXED_DIRECTIONS
-    assert N.shape == (26, 3)
+def test_directions_are_unit_rings_around_d():
+    """62 unit normals in the basis (d, e1, e2): d, then each ring at its tilt."""
+    N = LOCAL_DIRECTIONS
+    assert N.shape == (ROWS_PER_BOUND, 3) == (62, 3)
     np.testing.assert_allclose(np.linalg.norm(N, axis=1), 1.0, rtol=0, atol=1e-15)
-    np.testing.assert_array_equal(N[13:], -N[:13])
-    # Faces, edges, vertices: |components| all in {0, 1/√k} with k nonzero components.
-    counts = sorted(int(np.count_nonzero(np.abs(n) > 1e-12)) for n in N[:13])
-    assert counts == [1] * 3 + [2] * 6 + [3] * 4
-    assert len({tuple(np.round(n, 12)) for n in N}) == 26
+    np.testing.assert_array_equal(N[0], [1.0, 0.0, 0.0])
+    tilts = np.degrees(np.arccos(np.clip(N[1:, 0], -1, 1)))
+    expected = [t for t, count, _ in RINGS for _ in range(count)]
+    np.testing.assert_allclose(tilts, expected, atol=1e-9)
+    assert len({tuple(np.round(n, 12)) for n in N}) == 62
 
 
-def test_covering_angle_is_the_farthest_vertex():
-    """The largest speed the 26 rows allow is at a vertex of the polytope (a convex
-    norm is largest at a vertex): enumerate every vertex (three independent active
-    rows, feasible) and compare with the closed form √(9 − 2√2 − 2√6) = 1/cos θ."""
-    N = FIXED_DIRECTIONS
+def test_the_polytope_is_inscribed_in_the_ball():
+    """Every vertex of ``N v ≤ c`` (Qhull, and by brute force over triples of rows) is
+    on or inside the unit ball, and the farthest is on it: no velocity that meets the
+    rows is faster than the limit."""
+    N, c = LOCAL_DIRECTIONS, inscribed_bounds()
+    assert np.all((c > 0) & (c <= 1))
+    radius = np.linalg.norm(polytope_vertices(N, c), axis=1)
+    assert radius.max() == pytest.approx(1.0, abs=1e-14) and radius.max() <= 1.0 + 1e-15
     best = 0.0
-    for rows in itertools.combinations(range(26), 3):
+    for rows in itertools.combinations(range(len(N)), 3):
         M = N[list(rows)]
         if abs(np.linalg.det(M)) < 1e-9:
             continue
-        x = np.linalg.solve(M, np.ones(3))
-        if np.all(N @ x <= 1.0 + 1e-12):
+        x = np.linalg.solve(M, c[list(rows)])
+        if np.all(N @ x <= c + 1e-12):
             best = max(best, float(np.linalg.norm(x)))
-    assert best == pytest.approx(MAX_OVERSHOOT, rel=1e-12)
-    assert pytest.approx(1.1280928, abs=1e-7) == MAX_OVERSHOOT
-    assert math.degrees(COVERING_ANGLE) == pytest.approx(27.569, abs=1e-3)
-    vertex = np.array([1.0, math.sqrt(2) - 1.0, math.sqrt(3) - math.sqrt(2)])
-    assert np.all(N @ vertex <= 1.0 + 1e-12)
-    assert np.linalg.norm(vertex) == pytest.approx(MAX_OVERSHOOT, rel=1e-12)
-    # θ covers the sphere: every unit vector is within θ of a fixed direction.
-    u = unit_vectors(np.random.default_rng(0), 20_000)
-    nearest = np.arccos(np.clip(np.max(u @ N.T, axis=1), -1.0, 1.0))
-    assert nearest.max() <= COVERING_ANGLE + 1e-12
-    assert nearest.max() >= COVERING_ANGLE - 0.02  # and it is close to tight
+    assert best <= 1.0 + 1e-12
+    # The cap's rows are tangent to one sphere; its radius and the nearest facet.
+    cap = N[:, 0] >= math.cos(math.radians(CAP_TILT)) - 1e-12
+    assert np.ptp(c[cap]) == 0.0 and c[cap][0] == pytest.approx(0.9932, abs=1e-4)
+    assert c.min() == pytest.approx(0.8853, abs=1e-4)
 
 
-@pytest.mark.parametrize("with_motion", [False, True])
-def test_overshoot_bound_over_random_directions(with_motion):
-    """Any velocity meeting the rows (of v_max = 1) has ‖v‖ ≤ 1/cos θ, with or without
-    the rows around a direction of motion; along that direction exactly 1, and within
-    the central facet at most 1/cos(0.87°)."""
+def test_reach_along_the_motion_and_everywhere():
+    """The polytope reaches ≥ 0.993 of the limit within 16° of d, ≥ 0.97 within 28°,
+    ≥ 0.885 anywhere, and never beyond 1 — checked on random velocities too."""
     rng = np.random.default_rng(1)
-    for _ in range(20):
-        d = rng.normal(size=3) if with_motion else None
+    c = inscribed_bounds()
+    for _ in range(5):
+        d = rng.normal(size=3)
         N = polytope_directions(d)
-        assert N.shape == ((60, 3) if with_motion else (26, 3))
-        np.testing.assert_allclose(np.linalg.norm(N, axis=1), 1.0, rtol=0, atol=1e-12)
-        u = unit_vectors(rng, 5_000)
-        assert radial(N, u).max() <= MAX_OVERSHOOT * (1 + 1e-12)
-        # The literal claim: random v in a ball of radius 1.3 that meet every row.
-        v = u * 1.3 * rng.uniform(0, 1, (len(u), 1)) ** (1 / 3)
-        inside = v[np.all(v @ N.T <= 1.0, axis=1)]
-        assert len(inside) > 100
-        assert np.linalg.norm(inside, axis=1).max() <= MAX_OVERSHOOT * (1 + 1e-12)
-        if with_motion:
-            d_unit = d / np.linalg.norm(d)
-            assert radial(N, d_unit[None])[0] == pytest.approx(1.0, abs=1e-12)
-            # Directions within the central facet's radius of d.
-            e = np.cross(d_unit, unit_vectors(rng, 500))
-            e /= np.linalg.norm(e, axis=1, keepdims=True)
-            tilt = CENTRAL_FACET_ANGLE * rng.uniform(0, 1, (500, 1))
-            near = np.cos(tilt) * d_unit + np.sin(tilt) * e
-            assert radial(N, near).max() <= 1 / math.cos(CENTRAL_FACET_ANGLE) + 1e-12
-            assert 1 / math.cos(CENTRAL_FACET_ANGLE) < 1.0002
+        d /= np.linalg.norm(d)
+        u = unit_vectors(rng, 20_000)
+        r = reach(c, N, u)
+        tilt = np.degrees(np.arccos(np.clip(u @ d, -1, 1)))
+        assert r.max() <= 1.0 + 1e-12
+        assert r[tilt <= 16].min() >= 0.993 and r[tilt <= 28].min() >= 0.97
+        assert r.min() >= 0.885
+        assert reach(c, N, d[None])[0] == pytest.approx(c[0], rel=1e-12)
+        v = u * 1.3 * rng.uniform(0, 1, (len(u), 1)) ** (1 / 3)  # the literal claim
+        inside = v[np.all(v @ N.T <= c, axis=1)]
+        assert len(inside) > 1000 and np.linalg.norm(inside, axis=1).max() <= 1.0 + 1e-12
+    np.testing.assert_allclose(polytope_directions(None)[0], [0.0, 0.0, 1.0])  # from rest
 
 
-def _project(N, target):
-    """The point of ``N v ≤ 1`` nearest ``target`` (a 3-variable QP)."""
+def _project(N, bounds, target):
+    """The point of ``N v ≤ bounds`` nearest ``target`` (a 3-variable QP)."""
     quadprog = pytest.importorskip("quadprog")
-    return quadprog.solve_qp(np.eye(3), target, -N.T, -np.ones(len(N)))[0]
+    return quadprog.solve_qp(np.eye(3), target, -N.T, -bounds)[0]
 
 
-def _track(rng, directions, wish, ticks=16, count=40):
+def _track(rng, polytope, wish, ticks=16, count=40):
     """Worst speed and angle (deg) from tick 8 on, for a wish ``wish·u`` (v_max = 1)
-    projected onto ``directions(previous answer)`` tick after tick from rest."""
+    projected onto ``polytope(previous answer)`` tick after tick from rest."""
     worst_speed, worst_angle = 0.0, 0.0
     for u in unit_vectors(rng, count):
-        v = _project(FIXED_DIRECTIONS, wish * u)
+        v = _project(*polytope(None), wish * u)
         for tick in range(ticks):
-            v = _project(directions(v), wish * u)
+            v = _project(*polytope(v), wish * u)
             if tick >= 7:
                 speed = float(np.linalg.norm(v))
                 angle = math.degrees(math.acos(min(1.0, float(v @ u) / speed)))
@@ -190,16 +182,24 @@ def _track(rng, directions, wish, ticks=16, count=40):
 
 def test_a_single_row_along_the_motion_does_not_keep_the_direction():
     """Why the rings (module docstring): in task space, with a wish of 4× the limit,
-    the single row along the previous direction lets the direction error grow (the
-    tangent plane keeps the whole tangential part of the wish) up to the fixed
-    polytope's vertices; the rings keep speed and direction."""
-    single = lambda v: np.vstack([FIXED_DIRECTIONS, v / np.linalg.norm(v)])  # noqa: E731
-    speed, angle = _track(np.random.default_rng(2), single, 4.0)
-    assert angle > 10.0 and speed > 1.05
-    speed, angle = _track(np.random.default_rng(2), polytope_directions, 4.0)
-    assert speed <= 1.0002 and angle <= 0.7
-    speed, angle = _track(np.random.default_rng(3), polytope_directions, 100.0)
-    assert speed <= 1.0015 and angle <= 3.0
+    the single row along the previous direction (beside the coarse rings) lets the
+    direction error grow; the rings keep speed and direction."""
+    c = inscribed_bounds()
+    far = LOCAL_DIRECTIONS[:, 0] < math.cos(math.radians(CAP_TILT)) - 1e-12
+
+    def single(v):
+        N = polytope_directions(v)
+        keep = far.copy()
+        keep[0] = True
+        return N[keep], np.where(keep[keep] & ~far[keep], 1.0, c[keep])
+
+    _, drift = _track(np.random.default_rng(2), single, 4.0)
+    full = lambda v: (polytope_directions(v), c)  # noqa: E731
+    speed, angle = _track(np.random.default_rng(2), full, 4.0)
+    assert 0.993 <= speed <= 1.0 and angle <= 0.7
+    assert drift > 5.0 and drift > 10 * angle
+    speed, angle = _track(np.random.default_rng(3), full, 100.0)
+    assert 0.97 <= speed <= 1.0 and angle <= 3.0
 
 
 # -- the rows -------------------------------------------------------------------------------
@@ -226,8 +226,8 @@ def test_rows_match_finite_differences(scene, frame_type):
         lin, ang = G[:ROWS_PER_BOUND], G[ROWS_PER_BOUND:]
         np.testing.assert_allclose(lin @ qdot, polytope_directions(v_prev) @ v, atol=1e-6)
         np.testing.assert_allclose(ang @ qdot, polytope_directions(w_prev) @ w, atol=1e-6)
-        np.testing.assert_array_equal(h[:ROWS_PER_BOUND], 0.3)
-        np.testing.assert_array_equal(h[ROWS_PER_BOUND:], 1.2)
+        np.testing.assert_array_equal(h[:ROWS_PER_BOUND], 0.3 * inscribed_bounds())
+        np.testing.assert_array_equal(h[ROWS_PER_BOUND:], 1.2 * inscribed_bounds())
         # And exactly the reference: polytope_directions(J q̇_prev) @ J (MuJoCo's J).
         Jv, Jw = jacobians(model, cfg, frame_type, fid)
         np.testing.assert_allclose(lin, polytope_directions(Jv @ qdot_prev) @ Jv, atol=1e-12)
@@ -235,13 +235,14 @@ def test_rows_match_finite_differences(scene, frame_type):
 
 
 @pytest.mark.parametrize("scene", list(FRAMES))
-def test_motion_row_bounds_the_own_direction_at_exactly_the_limit(scene):
-    """The row along d = J q̇_prev/‖J q̇_prev‖: q̇_prev scaled to the speed v_max meets
-    every row with that one active; 1e-6 faster breaks it."""
+def test_the_rows_bound_the_speed_in_the_direction_of_motion(scene):
+    """q̇_prev scaled to the polytope's reach along d = J q̇_prev/‖J q̇_prev‖ meets every
+    row with the one along d active; 1e-6 faster breaks it; the speed there is c₀ v_max."""
     model = load(scene)
     site = FRAMES[scene]["site"]
     v_max = 0.25
     limit = FrameVelocityLimit(site, max_linear=v_max, model=model)
+    c0 = inscribed_bounds()[0]
     rng = np.random.default_rng(5)
     for _ in range(10):
         cfg = qpik.Configuration(model, random_q(model, rng))
@@ -249,48 +250,44 @@ def test_motion_row_bounds_the_own_direction_at_exactly_the_limit(scene):
         G, h = rows_of(limit, cfg, qdot_prev)
         Jv, _ = jacobians(model, cfg, "site", model.site(site).id)
         speed = float(np.linalg.norm(Jv @ qdot_prev))
-        assert G[26] @ qdot_prev == pytest.approx(speed, rel=1e-12)
-        assert limit.row_names()[26] == f"frame speed: {site} linear (motion)"
-        at_limit = qdot_prev * (v_max / speed)
+        assert G[0] @ qdot_prev == pytest.approx(speed, rel=1e-12)
+        assert limit.row_names()[0] == f"frame speed: {site} linear (motion)"
+        at_limit = qdot_prev * (c0 * v_max / speed)
         slack = h - G @ at_limit
-        assert slack.min() >= -1e-12 and abs(slack[26]) <= 1e-12
-        assert (G @ (at_limit * (1 + 1e-6)))[26] > v_max
+        assert slack.min() >= -1e-12 and abs(slack[0]) <= 1e-12
+        assert (G @ (at_limit * (1 + 1e-6)))[0] > h[0]
 
 
-def test_rows_around_the_motion_are_inactive_from_rest(ur5e):
+def test_from_rest_the_rows_lie_around_world_z(ur5e):
+    """A previous speed below 1e-6 of the limit carries no direction: the rows are laid
+    around world +z; above, around the motion. Every row is active either way."""
     model, cfg, _ = ur5e
     v_max = 0.25
     limit = FrameVelocityLimit("attachment_site", max_linear=v_max, max_angular=1.0, model=model)
-    fixed = np.r_[0:26, 60:86]
-    cap = np.r_[26:60, 86:120]
+    Jv, _Jw = jacobians(model, cfg, "site", model.site("attachment_site").id)
     G, h = rows_of(limit, cfg, np.zeros(model.nv))
-    np.testing.assert_array_equal(G[cap], 0.0)
-    assert np.all(h[cap] == np.inf)
-    assert np.all(np.isfinite(h[fixed])) and np.all(np.linalg.norm(G[fixed], axis=1) > 0)
-    # A previous speed below 1e-6 of the limit carries no direction; above, it does.
-    Jv, _ = jacobians(model, cfg, "site", model.site("attachment_site").id)
+    assert np.all(np.isfinite(h)) and np.all(np.linalg.norm(G, axis=1) > 0)
+    np.testing.assert_allclose(G[:62], polytope_directions(None) @ Jv, atol=1e-15)
     qdot = np.linalg.pinv(Jv) @ np.array([1.0, 0.0, 0.0])  # the frame at 1 m/s along x
-    for speed, active in ((0.5e-6 * v_max, False), (2e-6 * v_max, True)):
-        G, h = rows_of(limit, cfg, qdot * speed)
-        assert np.isfinite(h[26]) == active
-        assert bool(np.any(G[26:60])) == active
+    for speed, along_x in ((0.5e-6 * v_max, False), (2e-6 * v_max, True)):
+        G, _ = rows_of(limit, cfg, qdot * speed)
+        d = np.array([1.0, 0.0, 0.0]) if along_x else np.array([0.0, 0.0, 1.0])
+        np.testing.assert_allclose(G[0], d @ Jv, atol=1e-9)
 
 
 def test_row_names_and_counts(ur5e):
     model, cfg, _ = ur5e
     both = FrameVelocityLimit("attachment_site", max_linear=0.2, max_angular=1.0, model=model)
-    assert both.num_rows(model) == 120 == len(both.row_names())
+    assert both.num_rows(model) == 124 == len(both.row_names())
     names = both.row_names()
-    assert names[0] == "frame speed: attachment_site linear (+x)"
-    assert names[3] == "frame speed: attachment_site linear (+x+y)"
-    assert names[13] == "frame speed: attachment_site linear (-x)"
-    assert names[26] == "frame speed: attachment_site linear (motion)"
-    assert names[27] == "frame speed: attachment_site linear (motion, 1.5° ring 1/6)"
-    assert names[60] == "frame speed: attachment_site angular (+x)"
-    assert len(set(names)) == 120
+    assert names[0] == "frame speed: attachment_site linear (motion)"
+    assert names[1] == "frame speed: attachment_site linear (motion, 1.5° ring 1/6)"
+    assert names[61] == "frame speed: attachment_site linear (motion, 155° ring 4/4)"
+    assert names[62] == "frame speed: attachment_site angular (motion)"
+    assert len(set(names)) == 124
     angular = FrameVelocityLimit("attachment_site", max_angular=1.0, name="wrist")
-    assert angular.num_rows(model) == 60
-    assert angular.row_names()[0] == "wrist angular (+x)"
+    assert angular.num_rows(model) == 62
+    assert angular.row_names()[0] == "wrist angular (motion)"
     assert angular.max_linear is None and angular.max_angular == 1.0
     assert angular.uses_previous_command
     # Bound lazily on the first tick (no model at construction).
@@ -517,26 +514,26 @@ CASES = [
 
 @pytest.mark.parametrize(("scene", "backend", "jump"), CASES)
 def test_jump_runs_at_the_set_speed_along_the_target_direction(scene, backend, jump):
-    """Speed never above v_max/cos θ (the first tick, from rest, reaches it, up to 18° off
-    the target direction with only the fixed rows active), within 1 % of v_max from the third
-    tick on while the task asks for more than 1.02 v_max (measured: 0.7 % on the second
-    tick, 0.01 % from the fifth), and along the target direction to within 1° from the
-    fifth tick (measured: 0.6°): the answer then sits on the central facet around the
-    previous direction (0.87° radius), where it slides toward the wish."""
+    """Speed never above v_max (to 1e-9 relative, from the very first tick, from rest),
+    at least 0.97 v_max on the first tick and 0.993 v_max from the third on while the task
+    asks for more than 1.02 v_max, and along the target direction to within 1° from the
+    fifth tick (measured: 0.6°): the answer then sits on the cap around the previous
+    direction, where it slides toward the wish."""
     run = jump_run(scene, backend, JUMPS[jump])
     speed, wish, angle = run.T
     tick = np.arange(len(run))
-    assert speed.max() <= V_MAX * MAX_OVERSHOOT * (1 + 1e-5)
+    assert speed.max() <= V_MAX * (1 + 1e-9)
     busy = wish > 1.02 * V_MAX
     assert busy.sum() >= 85
-    np.testing.assert_allclose(speed[busy & (tick >= 2)], V_MAX, rtol=0.01)
+    assert speed[0] >= 0.97 * V_MAX
+    assert speed[busy & (tick >= 2)].min() >= 0.993 * V_MAX
     assert angle[busy & (tick >= 4)].max() <= 1.0
 
 
 def test_angular_jump_runs_at_the_set_speed():
     """The angular rows through the Solver: a pose task whose target turns 1 rad (first
-    asking for 4 rad/s) under ``max_angular=1`` rad/s: ‖ω‖ within 1 % of the limit from
-    the third tick while the task asks for more, never above 1/cos θ times it."""
+    asking for 4 rad/s) under ``max_angular=1`` rad/s: ‖ω‖ at least 0.99 of the limit
+    from the third tick while the task asks for more, never above it."""
     model = load("ur5e")
     cfg = qpik.Configuration.from_keyframe(model, "home")
     sid = model.site(SITE).id
@@ -557,10 +554,10 @@ def test_angular_jump_runs_at_the_set_speed():
             speeds.append(float(np.linalg.norm(Jw @ sol.qdot)))
             cfg.integrate_inplace(sol.qdot, 0.01)
     speeds, wishes = np.array(speeds), np.array(wishes)
-    assert speeds.max() <= MAX_OVERSHOOT * (1 + 1e-5)
+    assert speeds.max() <= 1.0 + 1e-9
     busy = (np.arange(60) >= 2) & (wishes > 1.02)
     assert busy.sum() >= 40
-    np.testing.assert_allclose(speeds[busy], 1.0, rtol=0.01)
+    assert speeds[busy].min() >= 0.99
 
 
 def test_solver_stops_before_the_singularity_and_leaves_it():
