@@ -13,6 +13,7 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
                               # else "home" if the model has it, else its qpos0
     fallback = "clip"         # omit to raise qpik.SolverError on a backend failure
     always_qp = false         # "qp" mode: call the backend even when not needed
+    curvature = 1.0           # κ of the Solver's curvature term (0: plain DLS)
     singular_tasks = ["tool"] # task names adaptive damping and diagnostics read;
                               # default: the frame tasks
     constraints = ["tool"]    # task names met exactly (Solver(constraints=...))
@@ -302,6 +303,8 @@ def _solver(
     options: dict[str, Any] = {}
     if desc.damping is not None:  # else the Solver's default λ (see DEFAULT_DAMPING)
         options["damping"] = _damping(desc.damping)
+    if desc.curvature is not None:  # checked by the Solver (a number >= 0)
+        options["curvature"] = desc.curvature
     if desc.singular_tasks is not None:
         options["singular_tasks"] = [tasks[n] for n in desc.singular_tasks]
     held = {*desc.constraints, *desc.primary}

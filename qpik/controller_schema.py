@@ -32,6 +32,7 @@ TOP = {
     "start": (str,),
     "fallback": (str,),
     "always_qp": (bool,),
+    "curvature": _NUM,
     "singular_tasks": (list,),
     "constraints": (list,),
     "primary": (list,),
@@ -126,6 +127,7 @@ class Description:
     fallback: str | None
     always_qp: bool
     dt: float
+    curvature: float | None = None  # None: the Solver's default κ
 
 
 def check(cfg: Mapping[str, Any], has_model: bool = False) -> Description:
@@ -172,6 +174,7 @@ def check(cfg: Mapping[str, Any], has_model: bool = False) -> Description:
         fallback=cfg.get("fallback"),
         always_qp=cfg.get("always_qp", False),
         dt=float(cfg.get("dt", DEFAULT_DT)),
+        curvature=float(cfg["curvature"]) if "curvature" in cfg else None,
     )
 
 

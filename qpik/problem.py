@@ -321,6 +321,7 @@ def build_problem(
     singular_tasks: Sequence[Task] | None = None,
     out: Problem | None = None,
     constraints: Sequence[Task] = (),
+    residual_damping: float = 0.0,
 ) -> Problem:
     """Assemble the tick's problem. Stateless: reads the configuration, tasks and limits.
 
@@ -342,6 +343,8 @@ def build_problem(
         out: A problem returned by an earlier call with the *same* task list, to be
             overwritten (no allocation); ignored when it does not fit.
         constraints: Row tasks to be met exactly: their rows go to ``E q̇ = f``.
+        residual_damping: μ ≥ 0 added to λ² (the Solver's curvature term, see
+            :class:`~qpik.Solver`): ``D = (λ² + μ) I +`` the diagonal tasks.
 
     Returns:
         The problem (``out`` when it fitted).
@@ -370,7 +373,7 @@ def build_problem(
         t.fill(configuration, dt, A_rows, b_rows)
 
     # Damping -> D = λ² I + diagonal tasks.
-    _write_damping(P, layout, schedule)
+    _write_damping(P, layout, schedule, residual_damping)
 
     # Limits -> one box, by the priority of their kinds.
     prev = layout.zeros if previous_command is None else previous_command
@@ -384,9 +387,10 @@ def build_problem(
     return P
 
 
-def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule) -> None:
-    """λ from the schedule (with the watched rows' singular values when it reads them)
-    and ``D = λ² I +`` the diagonal tasks, rewritten only when λ changed."""
+def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule, mu: float) -> None:
+    """λ from the schedule (with the watched rows' singular values when it reads them),
+    raised to ``sqrt(λ² + μ)``, and ``D = λ² I +`` the diagonal tasks, rewritten only
+    when λ changed."""
     if schedule.needs_singular_values:
         if layout.monitored is None:
             P.svd = np.linalg.svd(P.A, full_matrices=False)
@@ -398,6 +402,8 @@ def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule) -> Non
     else:
         P.svd = P.singular_values = None
         lam = float(schedule(None))
+    if mu > 0.0:
+        lam = math.sqrt(lam * lam + mu)
     if lam != P._written_lam:  # D changes only with λ
         np.add(layout.diagonal, lam * lam, out=P.diag)
         P._written_lam = lam

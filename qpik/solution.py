@@ -57,7 +57,8 @@ class Solution:
         kkt_residual: The checked relative KKT residual of a QP answer
             (:func:`qpik.optimality.kkt_residual`), None on ticks without a QP (the
             closed form inside the box is the exact minimiser by construction).
-        damping: The λ used this tick.
+        damping: The λ used this tick (the schedule's, raised by the Solver's curvature
+            term: ``sqrt(λ² + μ)``).
         lower, upper: The tick's velocity box (rad/s).
         speed_factor: The factor of ``Solver(speed_scaling=...)`` applied to the
             command (1.0 when none, or none was needed).

@@ -29,18 +29,23 @@ from .relaxation import RELAXATION, Relaxer
 from .solution import Solution, Status
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
-from .validation import all_finite, check_vector
+from .validation import all_finite, check_scalar, check_vector
 
 LIMIT_MODES = ("qp", "clip", "scale")
 FALLBACKS = (None, "clip")
+CURVATURE = 1.0
+"""κ when none is given: a bound on the second derivative of the watched tasks' maps
+(m/rad² for a frame's position: the distance from a joint axis to the frame, which is
+below 1 m on the shipped arms; rad/rad² = 1 for its orientation)."""
 DEFAULT_DAMPING = 1e-3
 """λ when none is given (task units per rad/s). λ² = 1e-6 makes ``H = AᵀA + λ²I``
 positive definite, so every QP backend (quadprog included) takes the problem of a
 redundant arm with a position-only task, and the closed form stays bounded at a
 singularity (gain ≤ 1/(2λ)); for σ ≥ 0.032 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
-Pass ``damping=0`` for the undamped pseudoinverse. On a redundant arm H is still
-ill-conditioned (κ ≈ 1e6): first-order backends (osqp, clarabel) then drift in the null
-space from tick to tick — add a PostureTask, which also says where that drift goes."""
+Pass ``damping=0`` (and ``curvature=0``) for the undamped pseudoinverse. On a redundant
+arm H is still ill-conditioned (condition number ≈ 1e6): first-order backends (osqp,
+clarabel) then drift in the null space from tick to tick — add a PostureTask, which also
+says where that drift goes."""
 _BINDING_TOL = 1e-12
 
 
@@ -131,6 +136,20 @@ class Solver:
       command (``reason`` says so). A level-1 status other than "optimal" (fallback,
       inaccurate) is the tick's status, with its reason.
 
+    **The curvature term.** The tick's least squares is the Gauss–Newton model of the
+    tasks' error over one tick: it leaves out the tasks' second derivative, weighted by
+    what the command does not achieve. Where a task stays unmet — an unreachable target,
+    a frame held back by a limit — the left-out term is what stops the discrete step
+    from overshooting along a near-null direction (a stretched arm, a wrist on the
+    floor or at the Cartesian speed limit otherwise flips its command between the speed
+    limits every tick: the step is stable only for :math:`\lambda^2 \ge \tfrac12 \kappa
+    \Delta t \|r\|`). So each tick's damping is :math:`\sqrt{\lambda^2 + \mu}` with
+    :math:`\mu = \tfrac12 \kappa\,\Delta t\,\|A \dot q - b\|` of the previous tick on
+    the watched rows (``singular_tasks``). It vanishes with the residual — on a first
+    tick, and where the tasks are met it adds only what damping itself leaves unmet
+    (about 1 % to λ = 1e-3 at the UR5e's home) — and :meth:`reset` forgets it. κ is
+    ``curvature``; ``curvature=0`` gives the plain DLS and pseudoinverse answers.
+
     **When the limits exclude each other** (collision rows that ask a fast arm to stop
     sooner than its acceleration limit allows, a pair inside its safety distance that
     the speed limits cannot separate as fast as asked, a constraint beyond the limits)
@@ -164,6 +183,8 @@ class Solver:
         speed_scaling: Optional
             :class:`~qpik.speed_scaling.SingularitySpeedScaling`: the command is
             multiplied by its ``factor`` (≤ 1) after the solve (``Solution.speed_factor``).
+        curvature: κ ≥ 0 of the curvature term (see above), default :data:`CURVATURE`
+            (task units per rad²: m/rad² for positions).
 
     Use::
 
@@ -186,8 +207,12 @@ class Solver:
         constraints: Sequence[Task] = (),
         primary: Sequence[Task] = (),
         speed_scaling: SingularitySpeedScaling | None = None,
+        *,
+        curvature: float = CURVATURE,
     ):
         tasks, constraints, primary = list(tasks), list(constraints), list(primary)
+        self.curvature = check_scalar(curvature, "curvature")
+        self._mu = 0.0  # the curvature term of the next tick (see the class docstring)
         _check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
         self._schedule = as_schedule(damping)
         self._backend = _backends.make(backend, **dict(backend_settings or {}))
@@ -218,6 +243,7 @@ class Solver:
                 always_qp,
                 model,
                 constraints=constraints,
+                curvature=curvature,
             )
         self.limit_mode = limit_mode
         self.fallback = fallback
@@ -289,6 +315,7 @@ class Solver:
         """Forget the previous command (AccelerationLimit), backend warm starts and what
         row limits keep between ticks."""
         self._qdot_prev = None
+        self._mu = 0.0
         self._chain.reset()
         self._skip_next = self.always_qp
         for limit in self._limits:
@@ -341,6 +368,7 @@ class Solver:
             self._singular_tasks,
             self._problem,
             self._constraints,
+            self._mu,
         )
         if level1 is not None:  # keep the primary tasks' velocity as level 1 achieved it
             # build_problem's P has its layout
@@ -360,6 +388,8 @@ class Solver:
                 reason += f"speed scaled by {factor:.3g} near a singularity"
         if self._needs_prev:
             self._qdot_prev = qdot.copy()
+        if self.curvature:
+            self._mu = self._curvature_term(P, qdot, dt)
         return Solution(
             qdot,
             status,
@@ -377,6 +407,14 @@ class Solver:
             (P.G.copy(), P.h.copy()) if len(P.h) else None,
             factor,
         )
+
+    def _curvature_term(self, P: Problem, qdot: np.ndarray, dt: float) -> float:
+        """μ = ½ κ dt ‖r‖ for the next tick, from this tick's unmet residual
+        ``r = A q̇ − b`` of the watched rows."""
+        monitored = None if P.layout is None else P.layout.monitored
+        A, b = (P.A, P.b) if monitored is None else (P.A[monitored], P.b[monitored])
+        r = A @ qdot - b
+        return 0.5 * self.curvature * dt * math.sqrt(float(r @ r))
 
     def _command(self, P: Problem) -> tuple[np.ndarray, Status, str, str]:
         """``(qdot, status, backend used, reason)`` by the limit mode."""

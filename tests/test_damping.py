@@ -58,7 +58,8 @@ def test_schedule_reads_the_frame_task_not_the_posture_rows():
     np.testing.assert_allclose(per_task["posture"], 0.01, rtol=1e-12)
     # The config file says the same.
     ctrl = qpik.load_controller(EXAMPLES / "configs" / "panda_osqp.toml")
-    assert max(ctrl.step().damping for _ in range(50)) == 0.0
+    # (The curvature term adds √(½ κ Δt ‖r‖) for the tool's unmet residual: ~1e-19.)
+    assert max(ctrl.step().damping for _ in range(50)) <= 1e-9
 
 
 def test_singular_tasks_are_selectable():

@@ -2,6 +2,8 @@
 statuses, the "skip the closed form while bounds bind" policy, the defaults a new user
 meets, and bad input."""
 
+import math
+
 import mujoco
 import numpy as np
 import pytest
@@ -567,3 +569,32 @@ def test_floating_base_and_unlimited_joints():
         assert -0.5 - 1e-9 <= cfg.q[7] <= 0.5 + 1e-9  # j1's qpos address is 7
     assert np.linalg.norm(task.compute_error(cfg)) < 1e-3
     np.testing.assert_allclose(np.linalg.norm(cfg.q[3:7]), 1.0, atol=1e-12)  # unit quat
+
+
+def test_curvature_term_damps_an_unmet_task_and_nothing_else(ur5e):
+    """The curvature term: the first tick (no previous residual) equals plain DLS; with
+    the task held back by the speed limits the next tick's λ is √(λ² + ½ κ Δt ‖r‖) of
+    the previous residual; a met task adds next to nothing; reset forgets it; κ is
+    checked."""
+    model, cfg, task = ur5e
+    p = cfg.data.site(task.frame_name).xpos.copy()
+    task.set_target(pose_matrix(p + np.array([0.5, 0.0, 0.0])))
+    lam, dt = 1e-3, 0.002
+    slow = [qpik.VelocityLimit(model, 0.05)]  # the task cannot be met
+    solver = qpik.Solver([task], slow, damping=lam)
+    plain = qpik.Solver([task], slow, damping=lam, curvature=0.0)
+    first = solver.solve(cfg, dt)
+    np.testing.assert_array_equal(first.qdot, plain.solve(cfg, dt).qdot)
+    r = first.task_jacobian @ first.qdot - first._b  # the watched rows' unmet residual
+    second = solver.solve(cfg, dt)
+    assert second.damping == pytest.approx(math.sqrt(lam**2 + 0.5 * dt * np.linalg.norm(r)))
+    assert second.damping > 10 * lam
+    solver.reset()
+    assert solver.solve(cfg, dt).damping == lam
+    met = qpik.Solver([task], damping=lam)  # no limit: only what damping leaves unmet
+    met.solve(cfg, dt)
+    assert lam < met.solve(cfg, dt).damping < 1.02 * lam
+    with pytest.raises(qpik.InvalidValueError, match="curvature"):
+        qpik.Solver([task], curvature=-1.0)
+    with pytest.raises(qpik.InvalidValueError, match="curvature"):
+        qpik.Solver([task], curvature="1")

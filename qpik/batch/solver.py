@@ -20,7 +20,9 @@ for the members where it is not the box QP's answer — by the batched, KKT-cert
 active set of :mod:`qpik.batch.box_qp`, else the same checked QP backend chain as
 ``Solver`` on that member's problem (the QP's optimum is unique: the answers agree).
 Every member's answer equals a separate ``Solver.solve`` on it
-(``tests/batch/test_batch.py``, to 1e-9).
+(``tests/batch/test_batch.py``, to 1e-9), of a Solver without the curvature term
+(``curvature=0``): each call here is one tick of independent members, with no previous
+tick's residual to carry.
 
 Scope: frame tasks (pose or position-only) and posture tasks; ConfigurationLimit and
 VelocityLimit; constant damping λ > 0; arms of hinges and slides. Anything else is

@@ -153,6 +153,7 @@ class _Side:
             damping=np.sqrt(LAMBDA2),
             backend=self.backend,
             always_qp=self.impl == "qpik*",
+            curvature=0.0,  # mink's problem, term for term: the trajectories are compared
         )
         self.controller = Controller(self.solver, self.cfg, DT)  # no listeners
         self.problems: list = []

@@ -89,7 +89,8 @@ def lockstep(n: int, repeats: int) -> None:
     rng = np.random.default_rng(0)
     Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
     targets = np.array([_near(model, site, q, rng) for q in Q])
-    batch, solver = BatchSolver(model, [task], limits, damping=0.01), Solver([task], limits, 0.01)
+    batch = BatchSolver(model, [task], limits, damping=0.01)
+    solver = Solver([task], limits, 0.01, curvature=0.0)  # as BatchSolver: no curvature term
     cfgs = [Configuration(model, q) for q in Q]
     tb, ts = [], []
     for _ in range(repeats):  # each side LOCKSTEP_BLOCK ticks in a row: warm, as a fleet runs

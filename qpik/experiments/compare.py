@@ -159,7 +159,10 @@ def make_solver(name: str, sc: Scenario) -> tuple[Solver, FrameTask]:
         "qp": (sc.damping, "qp"),
     }[name]
     damping = cast("float | DampingSchedule", kind[0])
-    solver = Solver([task], limits, damping=damping, limit_mode=kind[1], backend=sc.backend)
+    # The textbook's methods exactly: no curvature term (it would damp pinv's chatter).
+    solver = Solver(
+        [task], limits, damping=damping, limit_mode=kind[1], backend=sc.backend, curvature=0.0
+    )
     return solver, task
 
 

@@ -89,7 +89,7 @@ def test_tiny_damping_members_equal_the_solver_near_singularities(models):
     Q[1::6, 4] = rng.normal(scale=1e-6, size=5)  # ... and at it: κ(A) ~ 1e6
     for lam in (1e-7, 1e-6):  # λ² = 1e-14, 1e-12 (mink's default): the tiny-damping path
         batch = BatchSolver(model, [task], [], damping=lam).solve(Q, 0.002)
-        solver = qpik.Solver([task], damping=lam)
+        solver = qpik.Solver([task], damping=lam, curvature=0.0)  # one tick per member
         for i, q in enumerate(Q):
             qdot = solver.solve(qpik.Configuration(model, q), 0.002).qdot
             # At the singularity the answer moves by ~κ² · 1e-16 with the rows' rounding

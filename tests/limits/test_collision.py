@@ -779,7 +779,7 @@ def test_support_rows_outside_the_band_or_range_are_inactive():
     assert not G.any() and np.all(h == np.inf)
 
 
-@pytest.mark.parametrize("damping", [0.01, 0.05])
+@pytest.mark.parametrize("damping", [1e-3, 0.01, 0.05])
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 def test_a_wrist_pressed_onto_the_floor_settles(scene, damping):
     """A position-only task pulls the tool 0.2 m under the floor: the wrist lands on a

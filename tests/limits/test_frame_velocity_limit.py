@@ -572,7 +572,8 @@ def test_solver_stops_before_the_singularity_and_leaves_it():
     task = qpik.FrameTask(SITE, orientation_cost=0.0, gain=2.0, model=model)
     task.set_target(pose_matrix([start[0], start[1], 1.3]))  # beyond the reach (1.08 m)
     scaling = SingularitySpeedScaling(slowdown=0.05, stop=0.01)
-    solver = qpik.Solver([task], [qpik.VelocityLimit(model)], speed_scaling=scaling)
+    # Without the curvature term: the speed scaling alone slows the approach.
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model)], speed_scaling=scaling, curvature=0.0)
     Jv = np.zeros((3, model.nv))
 
     def sigma():

@@ -189,7 +189,7 @@ def test_frame_costs_can_change_and_rows_follow(models):
     T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
     T[:3, 3] += [0.05, 0.0, 0.0]
     task.set_target(pose_matrix(T[:3, 3]))  # a rotated target: orientation error too
-    solver = qpik.Solver([task], damping=1e-3)
+    solver = qpik.Solver([task], damping=1e-3, curvature=0.0)  # each tick as a fresh one
     assert solver.solve(cfg, 0.01).task_jacobian.shape == (3, 6)
     task.set_orientation_cost(0.5)
     assert task.dim == 6 and solver.solve(cfg, 0.01).task_jacobian.shape == (6, 6)
@@ -198,7 +198,7 @@ def test_frame_costs_can_change_and_rows_follow(models):
     np.testing.assert_allclose(sol.task_jacobian[:3], 2.0 * task.compute_jacobian(cfg)[:3])
     fresh = qpik.FrameTask("attachment_site", position_cost=2.0, orientation_cost=0.5, gain=2.0)
     fresh.set_target(task.target)
-    expected = qpik.Solver([fresh], damping=1e-3).solve(cfg, 0.01).qdot
+    expected = qpik.Solver([fresh], damping=1e-3, curvature=0.0).solve(cfg, 0.01).qdot
     np.testing.assert_allclose(sol.qdot, expected, atol=1e-12)
     with pytest.raises(qpik.InvalidValueError):
         task.set_orientation_cost(-1.0)
