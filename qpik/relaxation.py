@@ -63,10 +63,12 @@ _LISTED = 3
 _Stage = tuple[list[tuple[int, float]], np.ndarray]
 """A stage's ``(index, amount)`` per relaxed item and its answer q̇."""
 
-ROOM = 1e-6
-r"""A relaxed row gives way by this much of its slack more than the least (never past
-:math:`\dot d \ge 0`), so that the relaxed rows leave the tasks a set to move in rather
-than a single vertex of the box."""
+ROOM = 1e-2
+r"""A relaxed row gives way by this much of its slack more than the least (1 %; never
+past :math:`\dot d \ge 0`), so that the relaxed rows leave the tasks, and the later
+stages, a set to move in rather than a sliver at a vertex of the box — which an
+active-set solver can take for empty, and in which the command of a joint the row
+barely sees flips with the sign of its tiny gradient from tick to tick."""
 
 
 @dataclass
@@ -125,14 +127,17 @@ class Relaxer:
         """Relax ``P`` in place (its ``h``, ``f`` and box) so that it is feasible.
 
         Returns what gave way (false when nothing needed to: ``P`` is unchanged and
-        the failure was not infeasibility), or None when a stage problem found no
-        checked answer (``P`` unchanged).
+        the failure was not infeasibility), or None when the rows' stage found no
+        checked answer (``P`` unchanged). When a later stage finds none, what it would
+        relax is relaxed to the command of the stage before (the constraints kept as
+        it achieves them, the acceleration box widened to it): feasible still, if by
+        more than the least.
         """
         before = (P.h.copy(), P.f.copy(), P.lower.copy(), P.upper.copy())
         n_hard = sum(box.kind is not BoxKind.ACCELERATION for box in P.boxes)
         lo, hi = np.empty(P.nv), np.empty(P.nv)
         intersect(P.boxes[:n_hard], lo, hi)
-        point = np.zeros(P.nv)
+        point = np.minimum(np.maximum(0.0, lo), hi)  # a command that meets what is relaxed
         h, f = before[0].copy(), before[1].copy()
         rows: list[tuple[int, float]] = []
         if np.isfinite(h).any():
@@ -144,19 +149,15 @@ class Relaxer:
                 h[i] = min(h[i] + slack * (1.0 + ROOM), max(0.0, h[i]))
         shifts: list[tuple[int, float]] = []
         if len(f):
-            stage = self._equalities(P, lo, hi, h)
-            if stage is None:
-                return None
-            achieved, point = stage
+            # Without a stage answer, the constraints are kept as the point achieves them.
+            achieved, point = self._equalities(P, lo, hi, h) or _as_achieved(P, point)
             shifts = [(i, abs(value - f[i])) for i, value in achieved]
             for i, value in achieved:
                 f[i] = value
         widened: list[tuple[int, float]] = []
         if n_hard < len(P.boxes):
-            stage = self._acceleration(P, lo, hi, h, f)
-            if stage is None:
-                return None
-            widened, point = stage
+            # Without a stage answer, the box is widened to the point.
+            widened, point = self._acceleration(P, lo, hi, h, f) or _outside_box(P, point)
             for j, _ in widened:
                 P.lower[j] = max(lo[j], min(P.lower[j], point[j]))
                 P.upper[j] = min(hi[j], max(P.upper[j], point[j]))
@@ -203,9 +204,7 @@ class Relaxer:
         x = self._solve(S)
         if x is None:
             return None
-        achieved = P.E @ x
-        big = np.abs(achieved - P.f) > NEGLIGIBLE * (1.0 + np.abs(P.f))
-        return [(int(i), float(achieved[i])) for i in np.flatnonzero(big)], x
+        return _as_achieved(P, x)
 
     def _acceleration(
         self, P: Problem, lo: np.ndarray, hi: np.ndarray, h: np.ndarray, f: np.ndarray
@@ -227,9 +226,21 @@ class Relaxer:
         if x is None:
             return None
         q = x[:nv]
-        out = np.maximum(P.lower - q, q - P.upper)
-        big = out > NEGLIGIBLE * (1.0 + np.abs(q))
-        return [(int(j), float(out[j])) for j in np.flatnonzero(big)], q
+        return _outside_box(P, q)
+
+
+def _as_achieved(P: Problem, q: np.ndarray) -> _Stage:
+    """``(row, E q)`` of the equality rows that ``q`` misses, and ``q``."""
+    achieved = P.E @ q
+    big = np.abs(achieved - P.f) > NEGLIGIBLE * (1.0 + np.abs(P.f))
+    return [(int(i), float(achieved[i])) for i in np.flatnonzero(big)], q
+
+
+def _outside_box(P: Problem, q: np.ndarray) -> _Stage:
+    """``(dof, how far outside)`` of the joints where ``q`` leaves the box, and ``q``."""
+    out = np.maximum(P.lower - q, q - P.upper)
+    big = out > NEGLIGIBLE * (1.0 + np.abs(q))
+    return [(int(j), float(out[j])) for j in np.flatnonzero(big)], q
 
 
 # -- words ------------------------------------------------------------------------------------

@@ -71,7 +71,7 @@ def test_rows_that_allow_approach_never_give_way():
     limit = Plane([unit(0), unit(0, value=-1.0)], [-0.5, 0.2])
     sol = qpik.Solver([task], [limit]).solve(cfg, 0.01)
     assert sol.status == "relaxed" and sol.backend == "daqp"
-    assert sol.qdot[0] == pytest.approx(-0.2, abs=1e-6)
+    assert -0.2 - 1e-9 <= sol.qdot[0] <= -0.2 + ROOM * 0.3 + 1e-9  # the second row holds
     assert "rows plane[0] (by 0.3)" in sol.reason and "plane[1]" not in sol.reason
     assert sol.kkt_residual <= 1e-8  # the relaxed problem's answer, checked
 
