@@ -39,6 +39,7 @@ from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLim
 from ..solution import Solution, Status
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
+from . import soak_edges
 
 if TYPE_CHECKING:
     from ..problem import Problem
@@ -54,15 +55,22 @@ BOX_M = 1.2
 TOL = 1e-9
 """Largest limit excess counted as rounding (rad, rad/s)."""
 MODES = ("qp", "clip", "scale")
-SCENARIOS = ("jumps", "stretch")
+SCENARIOS = ("jumps", "stretch", *soak_edges.SCENARIOS)
 """``jumps``: the scenario above. ``stretch``: the same with targets in a cube three
 times as large (mostly out of reach: the arm stretches into its ranges), no posture
 task and no damping (λ = 0) — singular H on the redundant Panda, where quadprog fails
-and daqp rescues, and the range and acceleration limits bind."""
+and daqp rescues, and the range and acceleration limits bind. ``collide`` and
+``collide-accel``: the edges of the constraint set — collisions, a Cartesian speed
+limit, starts in penetration, without and with the acceleration limit
+(:mod:`qpik.experiments.soak_edges`)."""
 VERIFY_EVERY = 10
 """Every this many QP ticks, the tick's problem is solved again by a cold daqp and the
 command's relative objective gap to that optimum must be within the tolerance of the
 backend that produced the command (an independent check of "optimal")."""
+
+
+EDGE_FAILURES = ("approach", "entering", "cartesian", "chatter")
+"""What the collide scenarios count as a failure (:mod:`~qpik.experiments.soak_edges`)."""
 
 
 @dataclass
@@ -88,6 +96,8 @@ class Report:
     worst_gap: float = 0.0
     yields: int = 0
     range_ticks: int = 0
+    relaxed: int = 0
+    worst_cartesian: float = 0.0
     scenario: str = "jumps"
     first_problem: str = ""
     seconds: float = 0.0
@@ -105,7 +115,7 @@ class Report:
             or self.non_finite
             or self.violations
             or self.kkt_failures
-            or self.counts.get("gap_failures", 0)
+            or any(self.counts.get(k, 0) for k in ("gap_failures", *EDGE_FAILURES))
         )
 
     def note(self, what: str) -> None:
@@ -143,6 +153,8 @@ def make_controller(
     scene: str, backend: str, mode: str, scenario: str = "jumps"
 ) -> tuple[Controller, FrameTask]:
     """The soak's controller for one case (see :data:`SCENARIOS`)."""
+    if scenario in soak_edges.SCENARIOS:
+        return soak_edges.make_controller(scene, backend, mode, scenario, DT, ACCEL)
     model = scenes.load(scene)
     facts = scenes.facts(scene)
     cfg = Configuration.from_keyframe(model, facts.home_keyframe)
@@ -163,6 +175,8 @@ def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> tuple[float, in
     where that acceleration range meets the speed and range boxes, and the number of
     joints where it does not — there those win by the priority rule, and the command
     must sit on their edge nearest to it (a miss counts as excess)."""
+    if not any(box.kind is BoxKind.ACCELERATION for box in sol.boxes):
+        return 0.0, 0
     lo, hi = np.full(len(prev), -np.inf), np.full(len(prev), np.inf)
     for box in sol.boxes:
         if box.kind is not BoxKind.ACCELERATION:
@@ -214,6 +228,10 @@ def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarra
         report.note(f"non-finite qdot {sol.qdot.tolist()}")
         return
     accel, yields = _accel_excess(sol, prev, ctrl.dt)
+    if sol.status is Status.RELAXED:  # the policy of qpik.relaxation, said in the reason
+        report.relaxed += 1
+        if "acceleration limit" in sol.reason:
+            accel = 0.0
     excess = _excess(ctrl, sol, accel)
     report.worst_range = max(report.worst_range, excess["range"])
     report.worst_speed = max(report.worst_speed, excess["speed"])
@@ -271,17 +289,23 @@ def run_case(
     """Soak one (scene, backend, limit mode) for ``ticks`` ticks; see the module docs."""
     ctrl, tool = make_controller(scene, backend, mode, scenario)
     _SPEED[id(ctrl.model)] = scenes.velocity_limits(ctrl.model)
-    box = BOX_M if scenario == "jumps" else 3.0 * BOX_M
-    targets = _Targets(np.random.default_rng(seed), tool_pose(ctrl, tool), box)
     report = Report(scene, backend, mode, scenario=scenario)
+    rng = np.random.default_rng(seed)
+    jump, follow = _target_driver(ctrl, tool, scenario, rng)
+    edges = soak_edges.EdgeChecks(ctrl, tool) if scenario in soak_edges.SCENARIOS else None
     reference = backends.make(RESCUE, **RESCUE_SETTINGS)  # takes a semidefinite H
     jump_every = round(JUMP_S / DT)
     prev = np.zeros(ctrl.model.nv)
     start = time.perf_counter()
     for k in range(ticks):
-        if k % jump_every == 0:
-            targets.jump()
-        tool.set_target(*targets.pose(ctrl.time))
+        jumped = k % jump_every == 0
+        if jumped and jump(k // jump_every):  # a new start: nothing carries over
+            prev = np.zeros(ctrl.model.nv)
+            if edges is not None:
+                edges.restart()
+        follow()
+        if edges is not None:
+            edges.before_tick()
         try:
             sol = ctrl.step()
         except Exception as exc:  # counted, reported, and the run goes on
@@ -291,6 +315,10 @@ def run_case(
             prev = np.zeros(ctrl.model.nv)
         else:
             _check_tick(report, ctrl, sol, prev)
+            if edges is not None:
+                words = edges.tick(sol, jumped, TOL)
+                if words:
+                    report.note(words)
             if sol.kkt_residual is not None and report.qp_ticks % VERIFY_EVERY == 0:
                 _verify(report, ctrl, sol, reference)
             prev = sol.qdot
@@ -299,8 +327,43 @@ def run_case(
             progress(1000)
     if progress is not None:
         progress(ticks % 1000)
+    if edges is not None:
+        report.counts.update(edges.counts)
+        report.worst_cartesian = edges.worst["cartesian"]
     report.seconds = time.perf_counter() - start
     return report
+
+
+def _target_driver(
+    ctrl: Controller, tool: FrameTask, scenario: str, rng: np.random.Generator
+) -> tuple[Callable[[int], bool], Callable[[], None]]:
+    """``(jump, follow)`` of the scenario's target: ``jump(n)`` at the n-th jump (True
+    when it also put the arm somewhere new, the solver reset), ``follow()`` every tick."""
+    T0 = tool_pose(ctrl, tool)
+    if scenario in soak_edges.SCENARIOS:
+        targets = soak_edges.EdgeTargets(rng, ctrl.model, ctrl.configuration.q)
+
+        def jump_edges(n: int) -> bool:
+            T = T0.copy()
+            T[:3, 3] = targets.next_target()
+            tool.set_target(T)
+            if n == 0 or n % soak_edges.PENETRATE_EVERY:
+                return False
+            ctrl.configuration.update(targets.penetrating_start())
+            ctrl.solver.reset()
+            return True
+
+        return jump_edges, lambda: None
+    moving = _Targets(rng, T0, BOX_M if scenario == "jumps" else 3.0 * BOX_M)
+
+    def jump_free(n: int) -> bool:
+        moving.jump()
+        return False
+
+    def follow() -> None:  # the target moves with its feedforward
+        tool.set_target(*moving.pose(ctrl.time))
+
+    return jump_free, follow
 
 
 def tool_pose(ctrl: Controller, tool: FrameTask) -> np.ndarray:

@@ -28,7 +28,7 @@ def format_table(reports: Sequence[Report]) -> str:
         f"{'scene':<7}{'backend':<18}{'mode':<6}{'ticks':>9}{'QP':>9}{'rescued':>8}"
         f"{'fallb.':>7}{'inacc.':>7}{'exc.':>5}{'NaN':>5}{'range':>9}{'speed':>9}"
         f"{'accel':>9}{'worst KKT':>11}{'checked':>8}{'worst gap':>11}{'yields':>7}"
-        f"{'at range':>9}{'s':>7}  verdict"
+        f"{'at range':>9}{'relaxed':>8}{'cart.':>9}{'chatter':>8}{'s':>7}  verdict"
     )
     lines = [head, "-" * len(head)]
     for r in reports:
@@ -38,7 +38,8 @@ def format_table(reports: Sequence[Report]) -> str:
             f"{r.rescued:>8}{r.fallbacks:>7}{r.inaccurate:>7}{r.exceptions:>5}"
             f"{r.non_finite:>5}{r.worst_range:>9.1e}{r.worst_speed:>9.1e}"
             f"{r.worst_accel:>9.1e}{r.worst_kkt:>11.1e}{r.verified:>8}{r.worst_gap:>11.1e}"
-            f"{r.yields:>7}{r.range_ticks:>9}{r.seconds:>7.1f}  {verdict}"
+            f"{r.yields:>7}{r.range_ticks:>9}{r.relaxed:>8}{r.worst_cartesian:>9.1e}"
+            f"{r.counts.get('chatter', 0):>8}{r.seconds:>7.1f}  {verdict}"
         )
     return "\n".join(lines)
 

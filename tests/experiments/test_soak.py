@@ -3,9 +3,10 @@ jumping targets with feedforward, range, speed and acceleration limits; clip and
 modes too. Nothing may give: 0 violations > 1e-9, 0 NaN, 0 exceptions, every answer
 within its backend's KKT tolerance. ``qpik soak --ticks 1000000`` is the long run."""
 
+import numpy as np
 import pytest
 
-from qpik.experiments import soak
+from qpik.experiments import soak, soak_edges
 
 from helpers import installed
 
@@ -35,11 +36,18 @@ def test_a_short_soak_holds(scenario):
     assert report.qp_ticks > 0
 
 
+EDGES = soak_edges.SCENARIOS
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", soak.SCENARIOS)
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_soak_qp(scene, backend, scenario):
+    if scenario in EDGES and backend != "daqp":
+        return _soak_edges(scene, backend, scenario, 2_000)
+    if scenario in EDGES:
+        return _soak_edges(scene, backend, scenario, TICKS)
     report = soak.run_case(scene, backend, "qp", TICKS, seed=11, scenario=scenario)
     assert_held(report)
     # The limits bind: this soaks the QP path, not the closed form ...
@@ -56,6 +64,17 @@ def test_soak_qp(scene, backend, scenario):
         assert report.range_ticks > 0 and report.yields > 0
         if backend == "quadprog" and scene == "panda":  # singular H: daqp rescues
             assert report.rescued > TICKS // 10
+
+
+def _soak_edges(scene, backend, scenario, ticks):
+    """The collide scenarios: everything the soak holds, and the edges met — relaxed
+    ticks (starts in penetration), pairs inside their safety distance that never came
+    closer, the tool at its Cartesian speed limit and never beyond, no chatter."""
+    report = soak.run_case(scene, backend, "qp", ticks, seed=11, scenario=scenario)
+    assert_held(report, ticks)
+    for what in soak.EDGE_FAILURES:
+        assert report.counts[what] == 0, report.first_problem
+    assert report.relaxed > 0 and report.worst_cartesian <= soak.TOL
 
 
 @pytest.mark.slow
@@ -83,3 +102,29 @@ def test_soak_command_fails_on_a_violation(monkeypatch, capsys):
     code, out = soak_cli("qp", "clip")
     assert code == 0 and "all 2 cases held" in out
     assert cli.main(["soak", "--backends", "gurobi"]) == 2
+
+
+class _Command:
+    """What the edge checks read of a Solution."""
+
+    def __init__(self, qdot):
+        self.qdot = np.asarray(qdot, dtype=float)
+
+
+def test_edge_checks_catch_chatter_and_cartesian_excess():
+    """The collide scenarios' checks fire: three sign flips in a row at more than 10 %
+    of the speed limit are chatter, one reversal is not; a tool faster than the
+    Cartesian limit is counted."""
+    ctrl, tool = soak_edges.make_controller("ur5e", "daqp", "qp", "collide", soak.DT, 30.0)
+    checks = soak_edges.EdgeChecks(ctrl, tool)
+    checks.before_tick()
+    for sign in (1, 1, -1, -1, -1):  # one reversal
+        assert "chatter" not in checks.tick(_Command([0, 0, 0, sign * 2.0, 0, 0]), False, 1e-9)
+    for sign in (1, -1, 1, -1):
+        words = checks.tick(_Command([0, 0, 0, sign * 2.0, 0, 0]), False, 1e-9)
+    assert "chatter on dof [3]" in words and checks.counts["chatter"] == 2  # its ticks
+    J = checks.jac
+    fast = np.linalg.pinv(J) @ np.array([soak_edges.CARTESIAN * 1.01, 0.0, 0.0])
+    assert "Cartesian speed limit" in checks.tick(_Command(fast), True, 1e-9)
+    assert checks.counts["cartesian"] == 1
+    assert checks.worst["cartesian"] == pytest.approx(0.01, rel=1e-6)
