@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 import viser
 
+from .access import Access
 from .drawing import RobotDrawing
 from .loop import ControllerLoop
 from .page import ControlPanel
@@ -61,6 +62,8 @@ class TeleopApp:
         port: TCP port (0: any free one; a busy one: the next free one).
         model: Use this model instead of loading the description's scene.
         title: Heading of the control panel (default: the description's scene).
+        token: The access token a tab must enter before it changes anything
+            (:mod:`qpik.web.access`), or None: every tab may.
 
     Raises:
         ConfigError: the description is wrong.
@@ -74,9 +77,11 @@ class TeleopApp:
         model: mujoco.MjModel | None = None,
         title: str | None = None,
         dynamics: bool = False,
+        token: str | None = None,
     ):
         self.loop = ControllerLoop(description, model, dynamics)
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.access = Access(self.server, token)
         self._reach: np.ndarray | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -89,13 +94,14 @@ class TeleopApp:
             "/target", scale=self._gizmo_scale(), position=T[:3, 3], wxyz=_wxyz(T[:3, :3])
         )
         self._gizmo_pose = (self.gizmo.position.copy(), self.gizmo.wxyz.copy())
-        self.gizmo.on_update(lambda _: self._follow_gizmo())
+        self.gizmo.on_update(self._gizmo_moved)
         self.panel = ControlPanel(
             self.server.gui,
             self.loop,
             title or str(description.get("scene", "")),
             on_reset=self.reset_home,
             on_out_of_reach=self.go_out_of_reach,
+            access=self.access,
         )
         self._place_camera()
         self.drawing.update(self.loop.snapshot().q)
@@ -128,6 +134,13 @@ class TeleopApp:
         T[:3, 3] = self._reach
         self.move_target(T)
 
+    def _gizmo_moved(self, event: Any) -> None:
+        """A tab dragged the gizmo: follow it, or put it back when that tab may not."""
+        if self.access.allows(event):
+            self._follow_gizmo()
+        else:
+            self.gizmo.position, self.gizmo.wxyz = self._gizmo_pose
+
     def _follow_gizmo(self) -> None:
         """Send the gizmo's pose to the controller when it moved (a drag in a tab, or
         an assignment through viser's Python API)."""
@@ -141,8 +154,11 @@ class TeleopApp:
     # -- display ------------------------------------------------------------------
     def refresh(self, text: bool = False) -> None:
         """One display frame: gizmo → target, robot drawn at the latest q, plot and
-        the readouts' text (every third frame, or now with ``text``)."""
-        self._follow_gizmo()
+        the readouts' text (every third frame, or now with ``text``). With a token, only
+        the tabs' drags move the target (a frame could read a locked tab's drag before
+        its callback puts the gizmo back)."""
+        if self.access.token is None:
+            self._follow_gizmo()
         snap = self.loop.snapshot()
         r = readout(self.loop.model, snap)
         self.history.add(time.perf_counter(), r.position_error, r.speed_ratio)

@@ -11,6 +11,8 @@ import ipaddress
 import sys
 
 from .. import scenes
+from ..exceptions import InvalidValueError
+from .access import new_token
 
 DEFAULT_PORT = 8080
 
@@ -35,15 +37,39 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def exposure_warning(host: str) -> str | None:
+def choose_token(host: str, given: str | None, refused: bool) -> str | None:
+    """The page's access token: the one given, a random one for ``--token`` alone or
+    beyond loopback, or None (loopback without ``--token``, or ``--no-token``).
+
+    Raises:
+        InvalidValueError: ``--token`` and ``--no-token`` together.
+    """
+    if refused:
+        if given is not None:
+            raise InvalidValueError("--token and --no-token exclude each other")
+        return None
+    if given:
+        return given
+    if given == "" or not is_loopback(host):
+        return new_token()
+    return None
+
+
+def exposure_warning(host: str, token: bool = False) -> str | None:
     """The warning ``qpik teleop`` prints when it binds beyond loopback, else None."""
     if is_loopback(host):
         return None
+    guard = (
+        "only a tab that enters the access token can change a control, but every tab "
+        "sees the arm, and the token travels unencrypted (plain HTTP)"
+        if token
+        else "anyone who can reach the port can watch the arm and change every control "
+        "(no authentication: --no-token)"
+    )
     return (
-        f"qpik teleop: WARNING: listening on {host}, beyond this machine: anyone who can "
-        "reach the port can watch the arm and change every control (the page has no "
-        "authentication). Bind 127.0.0.1 and reach it through an SSH tunnel "
-        "(ssh -L PORT:127.0.0.1:PORT) instead, unless this network is yours alone."
+        f"qpik teleop: WARNING: listening on {host}, beyond this machine: {guard}. Bind "
+        "127.0.0.1 and reach it through an SSH tunnel (ssh -L PORT:127.0.0.1:PORT) "
+        "instead, unless this network is yours alone."
     )
 
 
@@ -61,6 +87,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)"
+    )
+    parser.add_argument(
+        "--token",
+        nargs="?",
+        const="",
+        default=None,
+        help="require this access token before a tab may change anything; --token "
+        "alone: a random one, printed with the URL (the default when --host is beyond "
+        "loopback; --no-token turns it off)",
+    )
+    parser.add_argument(
+        "--no-token",
+        action="store_true",
+        help="no access token even beyond loopback (anyone who reaches the port may drive)",
     )
     parser.add_argument(
         "--dynamics",
@@ -97,14 +137,17 @@ def main(args: argparse.Namespace) -> int:
     else:
         scene = args.scene or "ur5e"
         description, model, title = scene_description(scene), None, scene
-    warning = exposure_warning(args.host)
+    token = choose_token(args.host, args.token, args.no_token)
+    warning = exposure_warning(args.host, token is not None)
     if warning is not None:
         print(warning, file=sys.stderr)
     app = TeleopApp(
         description, host=args.host, port=args.port, model=model, title=title,
-        dynamics=args.dynamics,
+        dynamics=args.dynamics, token=token,
     )  # fmt: skip
     print(f"qpik teleop: {app.url}  (controller at {1.0 / app.loop.dt:.0f} Hz; Ctrl-C stops)")
+    if token is not None:
+        print(f"qpik teleop: access token {token}  (enter it in the page to take control)")
     sys.stdout.flush()
     app.serve_forever()
     print("qpik teleop: stopped")

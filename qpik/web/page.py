@@ -20,6 +20,7 @@ import viser.uplot
 from .. import backends
 from ..exceptions import QpikError
 from ..solver import LIMIT_MODES
+from .access import Access
 from .loop import ControllerLoop
 from .readouts import History, Readout
 from .settings import SCHEDULES, Settings
@@ -38,6 +39,8 @@ class ControlPanel:
 
     Args:
         gui: ``server.gui`` (every tab sees the same inputs).
+        access: Which tabs may change the inputs (:class:`~qpik.web.access.Access`);
+            None: every tab.
         loop: The controller loop the inputs change.
         title: Heading of the panel.
         on_reset: Called by "reset to home" (moves arm, target and gizmo).
@@ -51,8 +54,10 @@ class ControlPanel:
         title: str,
         on_reset: Callable[[], None],
         on_out_of_reach: Callable[[], None],
+        access: Access | None = None,
     ):
         self.loop = loop
+        self.access = access
         self._reverting = threading.local()
         self._changing = threading.RLock()  # one change at a time, whichever tab sent it
         gui.add_markdown(f"**qpik teleop** · {title}")
@@ -63,15 +68,25 @@ class ControlPanel:
         self.reach_button = gui.add_button(
             "go out of reach", hint="target 5 cm outside the workspace"
         )
-        self.reset_button.on_click(lambda _: self._guarded(on_reset))
-        self.reach_button.on_click(lambda _: self._guarded(on_out_of_reach))
+        self.reset_button.on_click(lambda event: self._guarded(on_reset, event))
+        self.reach_button.on_click(lambda event: self._guarded(on_out_of_reach, event))
         for name, handle in self.inputs.items():
-            handle.on_update(lambda event, name=name: self.change(name, event.target.value))
+            handle.on_update(lambda event, name=name: self._changed(name, event))
         with gui.add_folder("Readouts"):
             self.readouts = gui.add_markdown("waiting for the first tick")
             self.plot = _add_plot(gui)
 
     # -- inputs -------------------------------------------------------------------
+    def _allowed(self, event: Any) -> bool:
+        return self.access is None or self.access.allows(event)
+
+    def _changed(self, name: str, event: Any) -> None:
+        """An input changed in a tab: take it, or put it back when that tab may not."""
+        if self._allowed(event):
+            self.change(name, event.target.value)
+        elif not getattr(self._reverting, "active", False):
+            self._revert(name)
+
     def change(self, name: str, value: Any) -> bool:
         """Set one setting; on refusal show why and put the input back. Returns
         whether the value was taken."""
@@ -98,7 +113,9 @@ class ControlPanel:
         finally:
             self._reverting.active = False
 
-    def _guarded(self, action: Callable[[], None]) -> None:
+    def _guarded(self, action: Callable[[], None], event: Any = None) -> None:
+        if not self._allowed(event):
+            return
         try:
             action()
         except QpikError as exc:

@@ -166,3 +166,34 @@ def test_a_bad_value_typed_on_the_page_is_refused_visibly(app, page):
     assert app.loop.controller.tasks[app.loop.tool_name].gain == 10.0
     ticks = app.loop.ticks
     assert wait_until(lambda: app.loop.ticks > ticks + 10)  # the controller keeps running
+
+
+def test_a_locked_tab_changes_nothing_until_it_gives_the_token(browser):
+    """``TeleopApp(token=...)``: a new tab is told the page is locked; its slider press
+    is put back (the page shows the running λ again) and the solver keeps its λ; after
+    the tab enters the token, the same press reaches the solver."""
+    app = TeleopApp(scene_description("ur5e"), host="127.0.0.1", port=0, token="s3cret")
+    app.start()
+    try:
+        page = open_page(browser, app.url)
+        sync_api.expect(page.get_by_text("locked")).to_be_visible(timeout=WAIT_MS)
+        start = app.loop.solver.damping.lam
+        slider = page.get_by_role("slider")
+        slider.focus()
+        slider.press("ArrowRight")
+        sync_api.expect(slider).to_have_attribute("aria-valuenow", str(start), timeout=WAIT_MS)
+        assert app.loop.solver.damping.lam == start
+        # viser's text input is not tied to its label (``for`` names another id):
+        # the input in the label's row.
+        row = "//label[text()='access token']/ancestor::div[contains(@class, 'Flex-root')][1]"
+        field = page.locator(f"xpath={row}//input")
+        field.fill("s3cret")
+        field.press("Enter")
+        sync_api.expect(page.get_by_text("unlocked")).to_be_visible(timeout=WAIT_MS)
+        slider.focus()
+        slider.press("ArrowRight")
+        expected = round(start + 0.001, 6)
+        assert wait_until(lambda: app.loop.solver.damping.lam == pytest.approx(expected))
+        page.close()
+    finally:
+        app.stop(timeout=5.0)

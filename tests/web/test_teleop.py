@@ -325,11 +325,65 @@ def test_cli_options():
     [("127.0.0.1", False), ("127.0.1.1", False), ("::1", False), ("localhost", False),
      ("0.0.0.0", True), ("::", True), ("192.168.1.7", True), ("robot.lab", True)],
 )  # fmt: skip
-def test_binding_beyond_loopback_warns_loudly(host, exposed):
+def test_binding_beyond_loopback_warns_loudly_and_takes_a_token(host, exposed):
     warning = cli.exposure_warning(host)
     assert (warning is not None) == exposed
     if exposed:
         assert "WARNING" in warning and host in warning and "no authentication" in warning
+        assert "access token" in cli.exposure_warning(host, token=True)
+    # Beyond loopback a token is made unless refused; --token alone makes one anywhere.
+    made = cli.choose_token(host, None, False)
+    assert (made is not None) == exposed
+    assert len(cli.choose_token(host, "", False)) >= 20
+    assert cli.choose_token(host, "s3cret", False) == "s3cret"
+    assert cli.choose_token(host, None, True) is None
+    with pytest.raises(qpik.InvalidValueError, match="exclude"):
+        cli.choose_token(host, "s3cret", True)
+
+
+class _Event:
+    """What a viser callback reads of an event: the tab and the handle."""
+
+    def __init__(self, client_id, target=None):
+        self.client_id, self.target = client_id, target
+
+
+def _send(handle, value, client_id):
+    """A tab's change of ``handle``: the value lands, then the callbacks run (viser)."""
+    handle._impl.value = value
+    for callback in list(handle._impl.update_cb):
+        callback(_Event(client_id, handle))
+
+
+def test_with_a_token_only_tabs_that_gave_it_change_anything(make_app):
+    """A locked tab's input is put back and changes nothing, its gizmo drag is undone,
+    its buttons do nothing; once it presents the token (and not a wrong one), it
+    drives. The page's own code is never locked out."""
+    app = make_app(scene_description("ur5e"), token="s3cret")
+    lam = app.loop.solver.damping.lam
+    slider = app.panel.inputs["damping"]
+    _send(slider, 0.2, client_id=7)
+    assert app.loop.solver.damping.lam == lam and slider.value == pytest.approx(lam)
+    target = app.loop.target_pose().copy()
+    app.gizmo.position = target[:3, 3] + 0.1  # the drag lands, then its callbacks run
+    for callback in list(app.gizmo._impl_aux.update_cb):
+        callback(_Event(7))
+    np.testing.assert_allclose(app.loop.target_pose(), target)
+    np.testing.assert_allclose(app.gizmo.position, target[:3, 3])
+    app.refresh()  # a display frame does not take the locked drag either
+    np.testing.assert_allclose(app.loop.target_pose(), target)
+    assert not app.access.present(7, "wrong") and not app.access.present(7, None)
+    _send(slider, 0.2, client_id=7)
+    assert app.loop.solver.damping.lam == lam
+    assert app.access.present(7, "s3cret")
+    _send(slider, 0.2, client_id=7)
+    assert app.loop.solver.damping.lam == pytest.approx(0.2)
+    _send(slider, 0.3, client_id=8)  # another tab is still locked
+    assert app.loop.solver.damping.lam == pytest.approx(0.2)
+    app.panel.inputs["damping"].value = 0.05  # the page's own code
+    assert app.loop.solver.damping.lam == pytest.approx(0.05)
+    with pytest.raises(qpik.InvalidValueError, match="token"):
+        make_app(scene_description("ur5e"), token="")
 
 
 def test_dynamics_runs_the_arm_in_physics_under_the_servo(make_app):
