@@ -19,10 +19,16 @@ per member, vectorised), or ``"qp"``: the closed form where it is inside the box
 for the members where it is not the box QP's answer — by the batched, KKT-certified
 active set of :mod:`qpik.batch.box_qp`, else the same checked QP backend chain as
 ``Solver`` on that member's problem (the QP's optimum is unique: the answers agree).
-Every member's answer equals a separate ``Solver.solve`` on it
-(``tests/batch/test_batch.py``, to 1e-9), of a Solver without the curvature term
-(``curvature=0``): each call here is one tick of independent members, with no previous
-tick's residual to carry.
+Every member's answer equals a separate ``Solver.solve`` on it, of a Solver without the
+curvature term (``curvature=0``: each call here is one tick of independent members, with
+no previous tick's residual to carry), to :math:`\max(10^{-9}, 10^{-15}\kappa)` relative,
+where :math:`\kappa = (\sigma_{max}^2 + \lambda^2)/(\sigma_{min}^2 + \lambda^2)` is the
+condition number of the member's :math:`A^T A + \lambda^2 I` (the two compute the rows
+apart, and rounding moves the answer by κ times it). One exception: a member whose box
+QP a backend solved, with κ > 1e6 (a tiny λ at a singularity), is the same optimum to
+the backend's tolerance — the objectives agree to 1e-8 — but its command may differ
+along the directions the objective barely sees (at λ ≤ 1e-6 on a singularity, by up to
+the speed limits). ``tests/batch/test_batch.py`` holds both.
 
 Scope: frame tasks (pose or position-only) and posture tasks; ConfigurationLimit and
 VelocityLimit; constant damping λ > 0; arms of hinges and slides. Anything else is

@@ -78,24 +78,52 @@ def test_every_member_equals_a_separate_solver(models, scene, position_only, pos
         }
 
 
-def test_tiny_damping_members_equal_the_solver_near_singularities(models):
+@pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
+def test_members_near_singularities_agree_with_the_solver_as_documented(models, mode):
+    """The module docstring's tolerance: commands equal to 1e-15 κ(H) relative (κ(H) =
+    (σ_max² + λ²)/(σ_min² + λ²)); a QP answer where κ(H) > 1e6 may differ along what H
+    barely sees, but is the same optimum: objectives equal to 1e-8, both in the box."""
     model = models["ur5e"]
     task = qpik.FrameTask(SITE["ur5e"], gain=2.0, model=model)
     home = qpik.Configuration.from_keyframe(model, "home")
-    task.set_target(home.get_transform_frame_to_world(SITE["ur5e"], "site").as_matrix())
+    T = home.get_transform_frame_to_world(SITE["ur5e"], "site").as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]  # m: far enough that the speed limits bind
+    task.set_target(T)
     rng = np.random.default_rng(6)
-    Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(30)])
-    Q[::3, 4] = rng.normal(scale=1e-3, size=10)  # wrist 2 near 0: the wrist singularity
-    Q[1::6, 4] = rng.normal(scale=1e-6, size=5)  # ... and at it: κ(A) ~ 1e6
-    for lam in (1e-7, 1e-6):  # λ² = 1e-14, 1e-12 (mink's default): the tiny-damping path
-        batch = BatchSolver(model, [task], [], damping=lam).solve(Q, 0.002)
-        solver = qpik.Solver([task], damping=lam, curvature=0.0)  # one tick per member
+    lo, hi = model.jnt_range.T
+    Q = rng.uniform(0.8 * lo, 0.8 * hi, size=(40, model.nq))
+    Q[:, 4] = np.concatenate(  # wrist 2 at, next to and away from the wrist singularity
+        [np.zeros(10), rng.normal(scale=1e-7, size=10), rng.normal(scale=1e-3, size=10),
+         rng.normal(scale=0.5, size=10)]
+    )  # fmt: skip
+    ill = 0
+    for lam in (1e-7, 1e-6, 1e-4, 1e-2):  # λ² ≤ 1e-10: the SVD path, as the closed form
+        limits = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model)]
+        batcher = BatchSolver(model, [task], limits, damping=lam, limit_mode=mode)
+        batch = batcher.solve(Q, 0.002)
+        A, b = batcher._rows(Q, {})
+        s = np.linalg.svd(A, compute_uv=False)
+        kappa = (s[:, 0] ** 2 + lam**2) / (s[:, -1] ** 2 + lam**2)
+        solver = qpik.Solver([task], limits, damping=lam, curvature=0.0, limit_mode=mode)
         for i, q in enumerate(Q):
             qdot = solver.solve(qpik.Configuration(model, q), 0.002).qdot
-            # At the singularity the answer moves by ~κ² · 1e-16 with the rows' rounding
-            # (the two compute them apart); the normal equations missed by 1e-4 there.
-            rtol = 1e-9 if abs(q[4]) > 1e-5 else 1e-6
-            np.testing.assert_allclose(batch.qdot[i], qdot, rtol=0, atol=rtol * np.abs(qdot).max())
+            x = batch.qdot[i]
+            scale = max(1.0, np.abs(qdot).max())
+            if np.abs(x - qdot).max() <= max(1e-9, 1e-15 * kappa[i]) * scale:
+                continue
+            assert mode == "qp" and kappa[i] > 1e6, (lam, i, x, qdot, kappa[i])
+            ill += 1
+
+            fx, fq = (_objective(A[i], b[i], lam, v) for v in (x, qdot))
+            assert abs(fx - fq) <= 1e-8 * (1.0 + fq), (lam, i, fx, fq)
+            assert np.all((batch.lower[i] <= x) & (x <= batch.upper[i]))
+    if mode == "qp":  # the case the rule is for happened
+        assert ill > 0
+
+
+def _objective(A, b, lam, v):
+    """The tick's cost ½‖A v − b‖² + ½ λ² ‖v‖² (the QP's objective)."""
+    return 0.5 * np.sum((A @ v - b) ** 2) + 0.5 * lam**2 * v @ v
 
 
 def test_rows_equal_the_tasks_rows_near_and_far_from_the_target(models):
