@@ -20,7 +20,7 @@ them, and the Solver accepts a closed form only when it meets every row.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import cast
 
 import mujoco
@@ -322,6 +322,7 @@ def build_problem(
     out: Problem | None = None,
     constraints: Sequence[Task] = (),
     residual_damping: float = 0.0,
+    wish: Callable[[Problem], np.ndarray] | None = None,
 ) -> Problem:
     """Assemble the tick's problem. Stateless: reads the configuration, tasks and limits.
 
@@ -345,6 +346,10 @@ def build_problem(
         constraints: Row tasks to be met exactly: their rows go to ``E q̇ = f``.
         residual_damping: μ ≥ 0 added to λ² (the Solver's curvature term, see
             :class:`~qpik.Solver`): ``D = (λ² + μ) I +`` the diagonal tasks.
+        wish: The tick's wish from the problem's written ``A, b, D`` (the Solver's
+            unconstrained closed form), given to the row limits that
+            :attr:`~qpik.limits.rows.RowLimit.uses_wish`; None: they get the previous
+            command too.
 
     Returns:
         The problem (``out`` when it fitted).
@@ -383,7 +388,7 @@ def build_problem(
 
     # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
     if P._row_views or P._eq_views:
-        _write_rows(P, configuration, dt, prev)
+        _write_rows(P, configuration, dt, prev, wish)
     return P
 
 
@@ -410,11 +415,24 @@ def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule, mu: fl
     P.damping = lam
 
 
-def _write_rows(P: Problem, configuration: Configuration, dt: float, prev: np.ndarray) -> None:
-    """The row limits' ``G, h`` and the constraint tasks' ``E, f``, then a check that no
-    row limit wrote a non-finite G or a NaN / −inf h."""
+def _write_rows(
+    P: Problem,
+    configuration: Configuration,
+    dt: float,
+    prev: np.ndarray,
+    wish: Callable[[Problem], np.ndarray] | None,
+) -> None:
+    """The row limits' ``G, h`` (given ``prev``, or the tick's wish for a limit that uses
+    it) and the constraint tasks' ``E, f``, then a check that no row limit wrote a
+    non-finite G or a NaN / −inf h."""
+    wished = None
     for limit, G_rows, h_rows in P._row_views:
-        limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
+        given = prev
+        if limit.uses_wish and wish is not None:
+            if wished is None:  # A, b and D are written
+                wished = wish(P)
+            given = wished
+        limit.compute_rows(configuration, dt, given, G_rows, h_rows)
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
     # build_problem's P has its layout

@@ -369,6 +369,7 @@ class Solver:
             self._problem,
             self._constraints,
             self._mu,
+            solve_unconstrained,
         )
         if level1 is not None:  # keep the primary tasks' velocity as level 1 achieved it
             # build_problem's P has its layout

@@ -31,11 +31,12 @@ from mink import SO3
 
 from .. import backends, scenes
 from ..backends import Backend
-from ..backends.base import APPROXIMATE_TOLERANCE
+from ..backends.base import APPROXIMATE_TOLERANCE, EXACT_TOLERANCE
 from ..backends.chain import RESCUE, RESCUE_SETTINGS
 from ..configuration import Configuration
 from ..controller import Controller
 from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLimit
+from ..relaxation import RELAXATION
 from ..solution import Solution, Status
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
@@ -58,8 +59,8 @@ MODES = ("qp", "clip", "scale")
 SCENARIOS = ("jumps", "stretch", *soak_edges.SCENARIOS)
 """``jumps``: the scenario above. ``stretch``: the same with targets in a cube three
 times as large (mostly out of reach: the arm stretches into its ranges), no posture
-task and no damping (λ = 0) — singular H on the redundant Panda, where quadprog fails
-and daqp rescues, and the range and acceleration limits bind. ``collide`` and
+task and no damping (λ = 0, no curvature term) — singular H on the redundant Panda,
+where quadprog fails and daqp rescues, and the range and acceleration limits bind. ``collide`` and
 ``collide-accel``: the edges of the constraint set — collisions, a Cartesian speed
 limit, starts in penetration, without and with the acceleration limit
 (:mod:`qpik.experiments.soak_edges`)."""
@@ -165,8 +166,10 @@ def make_controller(
         posture.set_target_from_configuration(cfg)
         tasks.append(posture)
     limits = [VelocityLimit(model), ConfigurationLimit(model), AccelerationLimit(model, ACCEL)]
-    damping = 0.01 if scenario == "jumps" else 0.0
-    solver = Solver(tasks, limits, damping=damping, backend=backend, limit_mode=mode)
+    if scenario == "jumps":
+        solver = Solver(tasks, limits, damping=0.01, backend=backend, limit_mode=mode)
+    else:  # λ = 0 on every tick: no curvature term either
+        solver = Solver(tasks, limits, damping=0.0, curvature=0.0, backend=backend, limit_mode=mode)
     return Controller(solver, cfg, DT), tool
 
 
@@ -220,6 +223,16 @@ def _tolerance(sol: Solution) -> float:
     if sol.backend not in _TOLERANCE:
         _TOLERANCE[sol.backend] = backends.make(sol.backend).tolerance
     return _TOLERANCE[sol.backend]
+
+
+def _row_tolerance(sol: Solution) -> float:
+    """How far (relative) a row may be exceeded: ``TOL`` for an exact backend's answer,
+    an approximate one's stated tolerance (rows, unlike boxes, cannot be projected onto
+    exactly)."""
+    if sol.backend == RELAXATION:  # the relaxation's own least-violating point
+        return TOL
+    tol = _tolerance(sol)
+    return TOL if tol <= EXACT_TOLERANCE else tol
 
 
 def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarray) -> None:
@@ -316,7 +329,7 @@ def run_case(
         else:
             _check_tick(report, ctrl, sol, prev)
             if edges is not None:
-                words = edges.tick(sol, jumped, TOL)
+                words = edges.tick(sol, jumped, _row_tolerance(sol))
                 if words:
                     report.note(words)
             if sol.kkt_residual is not None and report.qp_ticks % VERIFY_EVERY == 0:

@@ -15,7 +15,8 @@ reset, as a new start). Limits: the scene's speed limits and joint ranges, a
   (``APPROACH_TOL`` per tick for the linearisation);
 - **no entering**: a pair at or beyond d_s comes no closer than d_s − ``ENTER_TOL``;
 - **Cartesian speed**: ‖J_v q̇‖ of the tool ≤ ``CARTESIAN`` (to the soak's ``TOL``,
-  relative);
+  relative; to its stated tolerance for an approximate backend's answer, osqp's, which
+  meets rows only to that);
 - **no chatter**: no joint's command flips sign on ``CHATTER_RUN`` ticks in a row at
   more than 10 % of its speed limit each time — a sustained alternation, as a row
   rocking a face between its edges makes (a reversal or a one-tick blip, as when the

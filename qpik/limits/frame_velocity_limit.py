@@ -7,34 +7,37 @@ polytope lies on or inside the unit ball (:func:`inscribed_bounds`). A command t
 meets the rows therefore never moves the frame faster than :math:`v_{\max}` — in any
 direction, on any tick, to rounding and the QP backend's accuracy on rows.
 
-**The directions** are laid out around :math:`d = J_v \dot q_{\mathrm{prev}} /
-\|J_v \dot q_{\mathrm{prev}}\|`, the direction in which the previous command moves the
-frame now (world +z from rest, :math:`\|J_v \dot q_{\mathrm{prev}}\| \le 10^{-6}
-v_{\max}`): :math:`d` itself, then rings of directions tilted from :math:`d`
-(:data:`RINGS`) — fine near :math:`d`, coarse far from it, every other ring turned by
-half a step — down to the opposite side. The polytope reaches
+**The directions** are laid out around :math:`d = J_v \dot q^* / \|J_v \dot q^*\|`,
+the direction in which the tick's *wish* :math:`\dot q^*` moves the frame — the tasks'
+unconstrained damped least-squares command, which the Solver computes before the QP
+(:attr:`~qpik.limits.rows.RowLimit.uses_wish`; world +z when the wish barely moves
+the frame, :math:`\|J_v \dot q^*\| \le 10^{-6} v_{\max}`): :math:`d` itself, then rings
+of directions tilted from :math:`d` (:data:`RINGS`) — fine near :math:`d`, coarse far
+from it, every other ring turned by half a step — down to the opposite side. The
+polytope reaches
 
 - at least :math:`0.993\,v_{\max}` within 16° of :math:`d` — the cap
   (:data:`CAP_TILT`), whose rows are tangent to one sphere of that radius, so that an
-  answer near :math:`d` slides toward the wish as on the ball itself,
+  answer near :math:`d` lies where it would on the ball itself,
 - at least :math:`0.97\,v_{\max}` within 28°,
 - at least :math:`0.885\,v_{\max}` in any direction (the nearest facet plane) — what
-  the first tick after a jump from rest, or a sharp turn, can get.
+  an answer that other limits turn far from the wish (a tool sliding along a surface
+  it was sent into) can get.
 
-**Why rings, not a single row along d.** The rows sit in a least-squares QP: the answer
-is (in task space, up to damping) the point of the polytope nearest the task's wish
-:math:`v^* = s\,u` (speed :math:`s`, unit direction :math:`u`). With the single row
-:math:`d^\top v \le v_{\max}` near :math:`d`, that point keeps the whole tangential part
-of :math:`v^*`: for :math:`u` at a small angle :math:`\alpha` from :math:`d` the
-answer's direction lies at :math:`\arctan(s \sin\alpha / v_{\max}) \approx
-(s/v_{\max})\,\alpha` from :math:`d`, i.e. :math:`(s/v_{\max} - 1)\,\alpha` past
-:math:`u` on the other side. That is the next tick's :math:`d`: the direction error
-shrinks only when the wish exceeds the limit by less than 2×. The rings give the
-polytope curvature around :math:`d` — a piecewise-linear model of the sphere — so that,
-for a wish up to a few times the limit, the answer settles on the small facets around
-:math:`d`, where it slides toward the wish tick by tick. Through the Solver (UR5e and
-Panda, a 1 m/s wish under a 0.25 m/s limit, every backend): the first tick from rest
-reaches 0.97 of the limit, 15° off the wish; from the third on, 0.993 and within 0.6°.
+**Why the wish, not the previous motion.** The wish is known before solving and does
+not depend on the answer, so the polytope cannot chase its own answers: laid around the
+previous tick's motion instead, the answer of a tick, pushed off the cap by another
+limit, becomes the next tick's :math:`d`, and with a wish far beyond the limit the two
+can alternate between two directions tick after tick (a joint's command flipping sign).
+Around the wish, the first tick after a jump already moves along it at 0.993 of the
+limit.
+
+**Why rings, not a single row along d.** The answer is the point of the polytope
+nearest the task's wish in the tasks' metric, which is not the task-space one: with
+damping, a second task or another limit it lies off :math:`d`. The rings give the
+polytope the ball's curvature around :math:`d` — a piecewise-linear model of the
+sphere — so that an answer a few degrees off :math:`d` still reaches 0.993 of the
+limit, where a single flat row along :math:`d` would let it run along the row's plane.
 
 The angular rows are the same construction on :math:`\omega = J_\omega \dot q` with
 :math:`\omega_{\max}`.
@@ -137,8 +140,8 @@ def reach(bounds: np.ndarray, normals: np.ndarray, u: np.ndarray) -> np.ndarray:
         return np.min(np.where(P > 0.0, bounds / P, np.inf), axis=1)
 
 
-# Below this fraction of the limit the previous command carries no direction: the
-# polytope is laid around world +z. (Any unit d is safe — the polytope is inscribed —
+# Below this fraction of the limit the wish carries no direction: the polytope is laid
+# around world +z. (Any unit d is safe — the polytope is inscribed —
 # the threshold only keeps a round-off direction from being used.)
 _REST_FRACTION = 1e-6
 _AT_REST = (0.0, 0.0, 1.0)
@@ -163,7 +166,7 @@ def polytope_directions(direction: np.ndarray | None) -> np.ndarray:
     :func:`inscribed_bounds` times the limit.
 
     The reference for :meth:`FrameVelocityLimit.compute_rows`, whose rows of one
-    quantity are ``polytope_directions(J q̇_prev) @ J``.
+    quantity are ``polytope_directions(J q̇*) @ J`` for the tick's wish q̇*.
     """
     d = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
     norm = float(np.linalg.norm(d))
@@ -188,8 +191,8 @@ class FrameVelocityLimit(RowLimit):
 
         m_k^\top J_x \dot q \le c_k\,x_{\max}, \quad k = 1 \dots 62,
 
-    with :math:`m_k` the directions around :math:`d = J_x \dot q_{\mathrm{prev}}/\|J_x
-    \dot q_{\mathrm{prev}}\|` (:func:`polytope_directions`) and :math:`c_k` the
+    with :math:`m_k` the directions around :math:`d = J_x \dot q^*/\|J_x \dot q^*\|`,
+    the motion of the tick's wish :math:`\dot q^*` (:func:`polytope_directions`) and :math:`c_k` the
     inscribed bounds (:func:`inscribed_bounds`). Any command meeting them has
     :math:`\|J_x \dot q\| \le x_{\max}`; near :math:`d` it may reach
     :math:`0.993\,x_{\max}`.
@@ -209,7 +212,7 @@ class FrameVelocityLimit(RowLimit):
         InvalidFrameError: no such frame in ``model`` (the valid names listed).
     """
 
-    uses_previous_command = True
+    uses_wish = True
 
     finite_rows = True  # unit normals times MuJoCo Jacobians
 
@@ -297,8 +300,9 @@ class FrameVelocityLimit(RowLimit):
         G: np.ndarray,
         h: np.ndarray,
     ) -> None:
-        """Write the rows of each bounded quantity, laid around the motion of
-        ``qdot_prev`` (around world +z from rest)."""
+        """Write the rows of each bounded quantity, laid around the frame's motion
+        under ``qdot_prev`` — the tick's wish, given by the Solver (around world +z when
+        it barely moves the frame)."""
         model = configuration.model
         if model is not self._model:
             self.bind(model)
@@ -309,7 +313,8 @@ class FrameVelocityLimit(RowLimit):
             part = slice(row, row + ROWS_PER_BOUND)
             vx, vy, vz = (J @ qdot_prev).tolist()
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            moving = speed > _REST_FRACTION * bound  # the caller checked qdot_prev finite
+            # A non-finite wish (a task's NaN, refused by the Solver) gives no direction.
+            moving = _REST_FRACTION * bound < speed < math.inf
             d = (vx / speed, vy / speed, vz / speed) if moving else _AT_REST
             np.matmul(LOCAL_DIRECTIONS, np.array(_basis(d)), out=N)
             np.matmul(N, J, out=G[part])

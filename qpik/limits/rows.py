@@ -27,11 +27,16 @@ class RowLimit(abc.ABC):
     Attributes:
         name: Label of the limit in diagnostics (``Solution.active_constraints``).
         uses_previous_command: Whether :meth:`compute_rows` reads ``qdot_prev``.
+        uses_wish: Whether :meth:`compute_rows` is given the tick's *wish* as
+            ``qdot_prev`` instead: the tasks' unconstrained damped least-squares
+            command, before any limit (known before the QP is solved, so rows laid
+            around it do not depend on the previous answer).
         finite_rows: See below.
     """
 
     name: str = ""
     uses_previous_command: bool = False
+    uses_wish: bool = False
     finite_rows: bool = False
     """True for a limit whose ``G`` is finite whenever the configuration is (qpik's own:
     Jacobians times unit directions); ``build_problem`` then checks only its ``h``."""
@@ -61,7 +66,8 @@ class RowLimit(abc.ABC):
         Args:
             configuration: Current configuration (kinematics up to date).
             dt: Control period (s).
-            qdot_prev: The previous tick's command (rad/s; zeros at start).
+            qdot_prev: The previous tick's command (rad/s; zeros at start), or the
+                tick's wish for a limit that :attr:`uses_wish`.
             G, h: Views into the problem's rows, to be overwritten.
         """
 

@@ -6,6 +6,8 @@ within its backend's KKT tolerance. ``qpik soak --ticks 1000000`` is the long ru
 import numpy as np
 import pytest
 
+from qpik import backends
+from qpik.backends.base import EXACT_TOLERANCE
 from qpik.experiments import soak, soak_edges
 
 from helpers import installed
@@ -74,7 +76,10 @@ def _soak_edges(scene, backend, scenario, ticks):
     assert_held(report, ticks)
     for what in soak.EDGE_FAILURES:
         assert report.counts[what] == 0, report.first_problem
-    assert report.relaxed > 0 and report.worst_cartesian <= soak.TOL
+    # An approximate backend (osqp) meets rows to its stated tolerance only.
+    stated = backends.make(backend).tolerance
+    tol = soak.TOL if stated <= EXACT_TOLERANCE else stated
+    assert report.relaxed > 0 and report.worst_cartesian <= tol
 
 
 @pytest.mark.slow

@@ -165,43 +165,6 @@ def _project(N, bounds, target):
     return quadprog.solve_qp(np.eye(3), target, -N.T, -bounds)[0]
 
 
-def _track(rng, polytope, wish, ticks=16, count=40):
-    """Worst speed and angle (deg) from tick 8 on, for a wish ``wish·u`` (v_max = 1)
-    projected onto ``polytope(previous answer)`` tick after tick from rest."""
-    worst_speed, worst_angle = 0.0, 0.0
-    for u in unit_vectors(rng, count):
-        v = _project(*polytope(None), wish * u)
-        for tick in range(ticks):
-            v = _project(*polytope(v), wish * u)
-            if tick >= 7:
-                speed = float(np.linalg.norm(v))
-                angle = math.degrees(math.acos(min(1.0, float(v @ u) / speed)))
-                worst_speed, worst_angle = max(worst_speed, speed), max(worst_angle, angle)
-    return worst_speed, worst_angle
-
-
-def test_a_single_row_along_the_motion_does_not_keep_the_direction():
-    """Why the rings (module docstring): in task space, with a wish of 4× the limit,
-    the single row along the previous direction (beside the coarse rings) lets the
-    direction error grow; the rings keep speed and direction."""
-    c = inscribed_bounds()
-    far = LOCAL_DIRECTIONS[:, 0] < math.cos(math.radians(CAP_TILT)) - 1e-12
-
-    def single(v):
-        N = polytope_directions(v)
-        keep = far.copy()
-        keep[0] = True
-        return N[keep], np.where(keep[keep] & ~far[keep], 1.0, c[keep])
-
-    _, drift = _track(np.random.default_rng(2), single, 4.0)
-    full = lambda v: (polytope_directions(v), c)  # noqa: E731
-    speed, angle = _track(np.random.default_rng(2), full, 4.0)
-    assert 0.993 <= speed <= 1.0 and angle <= 0.7
-    assert drift > 5.0 and drift > 10 * angle
-    speed, angle = _track(np.random.default_rng(3), full, 100.0)
-    assert 0.97 <= speed <= 1.0 and angle <= 3.0
-
-
 # -- the rows -------------------------------------------------------------------------------
 
 
@@ -258,9 +221,10 @@ def test_the_rows_bound_the_speed_in_the_direction_of_motion(scene):
         assert (G @ (at_limit * (1 + 1e-6)))[0] > h[0]
 
 
-def test_from_rest_the_rows_lie_around_world_z(ur5e):
-    """A previous speed below 1e-6 of the limit carries no direction: the rows are laid
-    around world +z; above, around the motion. Every row is active either way."""
+def test_a_still_wish_lays_the_rows_around_world_z(ur5e):
+    """A wish moving the frame at less than 1e-6 of the limit carries no direction: the
+    rows are laid around world +z; above, around its motion. Every row is active either
+    way; a non-finite wish gives no direction either."""
     model, cfg, _ = ur5e
     v_max = 0.25
     limit = FrameVelocityLimit("attachment_site", max_linear=v_max, max_angular=1.0, model=model)
@@ -273,6 +237,9 @@ def test_from_rest_the_rows_lie_around_world_z(ur5e):
         G, _ = rows_of(limit, cfg, qdot * speed)
         d = np.array([1.0, 0.0, 0.0]) if along_x else np.array([0.0, 0.0, 1.0])
         np.testing.assert_allclose(G[0], d @ Jv, atol=1e-9)
+    with np.errstate(invalid="ignore"):
+        G, _ = rows_of(limit, cfg, np.full(model.nv, np.inf))
+    np.testing.assert_allclose(G[:62], polytope_directions(None) @ Jv, atol=1e-15)
 
 
 def test_row_names_and_counts(ur5e):
@@ -289,7 +256,7 @@ def test_row_names_and_counts(ur5e):
     assert angular.num_rows(model) == 62
     assert angular.row_names()[0] == "wrist angular (motion)"
     assert angular.max_linear is None and angular.max_angular == 1.0
-    assert angular.uses_previous_command
+    assert angular.uses_wish and not angular.uses_previous_command
     # Bound lazily on the first tick (no model at construction).
     _, h = rows_of(angular, cfg, np.ones(model.nv))
     assert np.all(np.isfinite(h))
@@ -515,19 +482,16 @@ CASES = [
 @pytest.mark.parametrize(("scene", "backend", "jump"), CASES)
 def test_jump_runs_at_the_set_speed_along_the_target_direction(scene, backend, jump):
     """Speed never above v_max (to 1e-9 relative, from the very first tick, from rest),
-    at least 0.97 v_max on the first tick and 0.993 v_max from the third on while the task
-    asks for more than 1.02 v_max, and along the target direction to within 1° from the
-    fifth tick (measured: 0.6°): the answer then sits on the cap around the previous
-    direction, where it slides toward the wish."""
+    at least 0.993 v_max and along the target direction to within 1° on every tick
+    while the task asks for more than 1.02 v_max, the first included: the rows are laid
+    around the wish, which here points at the target."""
     run = jump_run(scene, backend, JUMPS[jump])
     speed, wish, angle = run.T
-    tick = np.arange(len(run))
     assert speed.max() <= V_MAX * (1 + 1e-9)
     busy = wish > 1.02 * V_MAX
-    assert busy.sum() >= 85
-    assert speed[0] >= 0.97 * V_MAX
-    assert speed[busy & (tick >= 2)].min() >= 0.993 * V_MAX
-    assert angle[busy & (tick >= 4)].max() <= 1.0
+    assert busy.sum() >= 85 and busy[0]
+    assert speed[busy].min() >= 0.993 * V_MAX
+    assert angle[busy].max() <= 1.0
 
 
 def test_angular_jump_runs_at_the_set_speed():
