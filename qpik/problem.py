@@ -46,6 +46,10 @@ class Problem:
         lower, upper: The velocity box, ``(nv,)`` (rad/s; ``±inf`` = none).
         G, h: Inequality rows ``G q̇ ≤ h``, ``(k, nv)`` and ``(k,)``, from the row
             limits (``h = +inf`` on a row inactive this tick).
+        live: The rows of ``G`` that may be active this tick (the others are
+            inactive), or None: any of them. Row limits that say which rows they
+            wrote (:meth:`~qpik.limits.rows.RowLimit.live_rows`) let a check of
+            ``G q̇ ≤ h`` skip the rest.
         E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)``, from the constraint
             tasks.
         damping: The λ of this tick.
@@ -65,6 +69,7 @@ class Problem:
         self.upper = np.full(nv, np.inf)
         self.G = np.zeros((k, nv))
         self.h = np.full(k, np.inf)
+        self.live: list[int] | None = None
         self.E = np.zeros((p, nv))
         self.f = np.zeros(p)
         self.damping = 0.0
@@ -117,6 +122,7 @@ class Problem:
         for name in ("A", "b", "diag", "lower", "upper", "G", "h", "E", "f"):
             getattr(p, name)[...] = getattr(self, name)
         p.damping, p.boxes = self.damping, self.boxes
+        p.live = None if self.live is None else list(self.live)
         return p
 
     def __repr__(self) -> str:
@@ -230,7 +236,7 @@ class Layout:
         P = Problem(self.m, self.nv, self.k, self.p)
         P.layout = self
         P._views = [(t, P.A[sl], P.b[sl]) for t, sl in self.row_slices.items()]
-        P._row_views = [(x, P.G[sl], P.h[sl]) for x, sl in self.row_limits.items()]
+        P._row_views = [(x, P.G[sl], P.h[sl], sl.start) for x, sl in self.row_limits.items()]
         P._eq_views = [(t, P.E[sl], P.f[sl]) for t, sl in self.constraints.items()]
         P._written_lam = None
         return P
@@ -426,13 +432,23 @@ def _write_rows(
     it) and the constraint tasks' ``E, f``, then a check that no row limit wrote a
     non-finite G or a NaN / −inf h."""
     wished = None
-    for limit, G_rows, h_rows in P._row_views:
-        given = prev
+    live: list[int] | None = []
+    for limit, G_rows, h_rows, start in P._row_views:
         if limit.uses_wish and wish is not None:
             if wished is None:  # A, b and D are written
                 wished = wish(P)
-            given = wished
-        limit.compute_rows(configuration, dt, given, G_rows, h_rows)
+            limit.compute_rows(configuration, dt, wished, G_rows, h_rows)
+        else:
+            limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
+        if live is not None:
+            rows = limit.live_rows()
+            if rows is None:
+                live = None
+            elif start:
+                live += [start + i for i in rows]
+            else:
+                live += rows
+    P.live = live
     for t, E_rows, f_rows in P._eq_views:
         t.fill(configuration, dt, E_rows, f_rows)
     # build_problem's P has its layout
@@ -457,7 +473,7 @@ def _rows_ok(G: np.ndarray | None, h: np.ndarray) -> bool:
 
 def _raise_bad_rows(P: Problem) -> None:
     """Name the row limit that wrote a non-finite G or a NaN / −inf h."""
-    for limit, G_rows, h_rows in P._row_views:
+    for limit, G_rows, h_rows, _ in P._row_views:
         if not (all_finite(G_rows) and bool(np.all(h_rows > -np.inf))):
             raise InvalidValueError(
                 f"{type(limit).__name__} wrote non-finite rows: G {G_rows.tolist()}, "

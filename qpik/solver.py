@@ -442,7 +442,7 @@ class Solver:
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         if mode != "qp":
             return self._clip_or_scale(P, x)
-        if handling.inside(xs, lo, hi) and (not len(P.h) or handling.rows_met(x, P.G, P.h)):
+        if handling.inside(xs, lo, hi) and (not len(P.h) or handling.rows_met(x, P.G, P.h, P.live)):
             return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
         return self._qp(P, x)
 

@@ -219,6 +219,7 @@ class CollisionAvoidanceLimit(RowLimit):
         ]
         n = len(self._pairs)
         self.distances = np.full(n, np.inf)
+        self._live: list[int] = []  # the rows written on the last tick
         # Per-tick buffers: the witness points, one Jacobian per geom, each pair's normal.
         self._fromto = np.zeros(6)
         self._p1, self._p2 = self._fromto[:3], self._fromto[3:]
@@ -257,10 +258,16 @@ class CollisionAvoidanceLimit(RowLimit):
         m) and distances."""
         self._last_normals = [None] * len(self._pairs)
         self.distances.fill(np.inf)
+        self._live.clear()
 
     def num_rows(self, model: mujoco.MjModel) -> int:
         """One row per geom pair, then the flat pairs' support rows."""
         return self._num_rows
+
+    def live_rows(self) -> list[int]:
+        """The rows the last tick wrote: the pairs within the detection distance and
+        their support rows (the others are inactive)."""
+        return self._live
 
     def row_names(self) -> list[str]:
         """``"<name>: <geom1>–<geom2>"`` per pair (``geom<id>`` for an unnamed geom),
@@ -278,6 +285,8 @@ class CollisionAvoidanceLimit(RowLimit):
         """Write one row per pair: the damper row if :math:`d < d_i`, else inactive."""
         model, data = configuration.model, configuration.data
         write_inactive(G, h)
+        live = self._live
+        live.clear()
         distances = self.distances
         distances.fill(np.inf)
         distmax = self.collision_detection_distance
@@ -304,6 +313,7 @@ class CollisionAvoidanceLimit(RowLimit):
             self._write_gradient(model, data, pairs[k], p1, p2, n, G[k])
             bound = rate * (d - d_s)
             h[k] = (bound if bound >= cap else cap) + relaxation
+            live.append(k)
             if k in self._flat and d - d_s <= SUPPORT_BAND:
                 self._support_rows(k, model, data, z, n, d, G, h)
 
@@ -372,6 +382,7 @@ class CollisionAvoidanceLimit(RowLimit):
             self._write_gradient(model, data, pair, p1, p2, n, G[first + i])
             bound = rate * (dp - d_s)
             h[first + i] = (bound if bound >= cap else cap) + relaxation
+            self._live.append(first + i)
 
     # -- the normal ----------------------------------------------------------------------
 

@@ -19,7 +19,7 @@ r"""How limit boxes become one box, and how a command is made to fit it.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from operator import attrgetter, le
+from operator import attrgetter, le, mul
 from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
@@ -106,10 +106,16 @@ def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: fl
     return all(a + tol < v < b - tol for v, a, b in zip(x.tolist(), lower.tolist(), upper.tolist()))
 
 
-def rows_met(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> bool:
-    """Whether ``G x ≤ h`` on every row (exactly; a NaN never meets a row)."""
+def rows_met(
+    x: np.ndarray, G: np.ndarray, h: np.ndarray, live: Sequence[int] | None = None
+) -> bool:
+    """Whether ``G x ≤ h`` on every row (exactly; a NaN never meets a row), or on the
+    rows ``live`` only when the others are known to be inactive (``0 ≤ +inf``)."""
     # On a few rows, plain floats beat a numpy reduction (as in ``inside``).
-    return all(map(le, (G @ x).tolist(), h.tolist()))
+    if live is None:
+        return all(map(le, (G @ x).tolist(), h.tolist()))
+    xs = x.tolist()
+    return all(sum(map(mul, G[i].tolist(), xs)) <= h[i] for i in live)
 
 
 def scale_to_rows(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, bool] | None:

@@ -71,6 +71,12 @@ class RowLimit(abc.ABC):
             G, h: Views into the problem's rows, to be overwritten.
         """
 
+    def live_rows(self) -> Sequence[int] | None:
+        """The rows the last :meth:`compute_rows` wrote active (indices into this
+        limit's rows, in any order; every other row inactive), or None: any may be. A limit
+        that leaves most rows inactive saves the tick's row checks by saying so."""
+        return None
+
     @abc.abstractmethod
     def row_names(self) -> Sequence[str]:
         """One label per row (after :meth:`bind`), e.g. ``"collision: wrist_3–floor"``."""

@@ -478,6 +478,31 @@ def test_broadphase_changes_nothing(scene):
     assert active > 0
 
 
+@pytest.mark.parametrize("scene", SCENES)
+def test_live_rows_are_the_rows_written_active(scene):
+    """``live_rows()`` lists exactly the rows with a finite bound (the pairs within the
+    detection distance and their support rows; the rest are 0·q̇ ≤ inf), so a check of
+    G q̇ ≤ h over them alone is the check over every row."""
+    from qpik.limits.handling import rows_met
+
+    model = load(scene)
+    limit = CollisionAvoidanceLimit(model, collision_pairs(model), collision_detection_distance=0.1)
+    rng = np.random.default_rng(2)
+    cfg = qpik.Configuration(model)
+    supported = 0
+    for _ in range(100):
+        cfg.update(random_q(model, rng, shrink=1.0))
+        G, h = rows(limit, cfg)
+        live = limit.live_rows()
+        assert sorted(live) == np.flatnonzero(h < np.inf).tolist()
+        assert not G[h == np.inf].any()
+        supported += sum(i >= len(limit.geom_id_pairs) for i in live)
+        for _ in range(5):
+            x = rng.normal(scale=2.0, size=model.nv)
+            assert rows_met(x, G, h, live) == rows_met(x, G, h)
+    assert supported > 0 or scene == "two_link"
+
+
 def test_rows_are_written_into_views_and_overwrite_them():
     model = load("ur5e")
     limit = CollisionAvoidanceLimit(
