@@ -19,6 +19,7 @@ from . import (
     backends,
     batch,
     damping,
+    ik,
     limits,
     sampling,
     scenes,
@@ -27,7 +28,6 @@ from . import (
     urdf,
     workspace,
 )
-from .batch import solve_ik_batch
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -50,8 +50,7 @@ from .exceptions import (
     UnknownNameError,
     UnknownSceneError,
 )
-from .ik import IKResult, solve_ik
-from .ik_branches import solve_ik_all
+from .ik import IKResult, IKTuning, solve_ik, solve_ik_all, solve_ik_batch
 from .limits import (
     AccelerationLimit,
     Box,
@@ -86,6 +85,7 @@ __all__ = [
     "FrameTask",
     "FrameVelocityLimit",
     "IKResult",
+    "IKTuning",
     "InvalidFrameError",
     "InvalidJointError",
     "InvalidValueError",
@@ -121,6 +121,7 @@ __all__ = [
     "build_problem",
     "damping",
     "frame_id",
+    "ik",
     "limits",
     "load_controller",
     "load_solver",

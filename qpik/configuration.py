@@ -25,7 +25,8 @@ _FRAME_OBJ = {
     "site": mujoco.mjtObj.mjOBJ_SITE,
     "geom": mujoco.mjtObj.mjOBJ_GEOM,
 }
-_SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+"""The joint types with one coordinate (``nq = nv = 1``): hinges and slides."""
 _FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
 _JOINT_DOFS = {
     int(mujoco.mjtJoint.mjJNT_FREE): 6,
@@ -38,6 +39,12 @@ _JOINT_DOFS = {
 def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
     names = (mujoco.mj_id2name(model, obj, i) for i in range(count))
     return [n for n in names if n]
+
+
+def has_scalar_joints(model: mujoco.MjModel) -> bool:
+    """Whether every joint is a hinge or a slide (then ``nq == nv`` and ``q ⊕ Δq = q + Δq``):
+    the models the fast paths and the lockstep code take."""
+    return all(int(t) in SCALAR_JOINTS for t in model.jnt_type) and model.nq == model.nv
 
 
 def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
@@ -73,7 +80,7 @@ def dof_name(model: mujoco.MjModel, dof: int) -> str:
     free joint (``"root[3]"``); ``"joint <id>"`` for an unnamed joint."""
     joint = int(model.dof_jntid[dof])
     name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"joint {joint}"
-    if int(model.jnt_type[joint]) in _SCALAR:
+    if int(model.jnt_type[joint]) in SCALAR_JOINTS:
         return name
     return f"{name}[{dof - int(model.jnt_dofadr[joint])}]"
 
@@ -106,7 +113,7 @@ def joint_dof_indices(model: mujoco.MjModel, joint_names: Sequence[str]) -> list
     for name, (dof, width) in zip(joint_names, joint_dof_spans(model, joint_names)):
         if width != 1:
             valid = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
-            scalar = [n for n in valid if int(model.jnt_type[model.joint(n).id]) in _SCALAR]
+            scalar = [n for n in valid if int(model.jnt_type[model.joint(n).id]) in SCALAR_JOINTS]
             raise InvalidJointError("scalar (hinge/slide) joint", name, scalar)
         dofs.append(dof)
     return dofs

@@ -12,7 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from .configuration import frame_id
+from .configuration import SCALAR_JOINTS, frame_id
 from .exceptions import InvalidValueError
 
 
@@ -92,9 +92,8 @@ def support_point(
 
 
 def _check_scalar_joints(model: mujoco.MjModel) -> None:
-    scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
     types = [int(t) for t in model.jnt_type]
-    others = [model.joint(j).name for j, t in enumerate(types) if t not in scalar]
+    others = [model.joint(j).name for j, t in enumerate(types) if t not in SCALAR_JOINTS]
     if others:
         raise InvalidValueError(
             f"support_point needs a model with hinge/slide joints only; free/ball joints: {others}"

@@ -1,4 +1,4 @@
-"""Many configurations of one model at once (issue "scale"): lockstep ticks.
+"""Many configurations of one model at once: lockstep ticks.
 
 >>> solver = qpik.batch.BatchSolver(model, [task], [qpik.ConfigurationLimit(model),
 ...                                  qpik.VelocityLimit(model)], damping=1e-2)
@@ -7,11 +7,28 @@
     kinematics.py  MuJoCo's pose and Jacobian of a frame, per member, stacked
     rows.py        the frame and posture tasks' rows over all members
     boxes.py       the limits' boxes over all members, intersected as Solver does
+    box_qp.py      the box QP of many members: a batched, KKT-certified active set
     solver.py      BatchSolver: DLS batched, clip / scale / QP per member
-    ik.py          solve_ik_batch: batch IK for many targets in lockstep
+
+Batch IK for many targets (:func:`qpik.solve_ik_batch`) is the whole-configuration
+search's (:mod:`qpik.ik.batch`), built on these; ``qpik.batch.solve_ik_batch`` and
+``qpik.batch.BatchIKResult`` remain as aliases of it for one release.
 """
 
-from .ik import BatchIKResult, solve_ik_batch
+from typing import Any
+
 from .solver import BatchSolution, BatchSolver
 
-__all__ = ["BatchIKResult", "BatchSolution", "BatchSolver", "solve_ik_batch"]
+__all__ = ["BatchSolution", "BatchSolver"]
+
+_MOVED = {"solve_ik_batch", "BatchIKResult"}
+
+
+def __getattr__(name: str) -> Any:
+    """The aliases of the batched search (resolved on use: :mod:`qpik.ik` is the layer
+    above this one)."""
+    if name in _MOVED:
+        from .. import ik
+
+        return getattr(ik, name)
+    raise AttributeError(f"module 'qpik.batch' has no attribute {name!r}")

@@ -47,9 +47,9 @@ from .. import backends
 from ..backends.base import ResultStatus
 from ..backends.chain import BackendChain
 from ..backends.closed_form import TINY_DAMPING
+from ..configuration import has_scalar_joints
 from ..damping import ConstantDamping
 from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
-from ..ik_iteration import has_scalar_joints
 from ..limits import VelocityLimit
 from ..problem import Problem
 from ..solution import AT_LIMIT_RTOL, Status

@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from .. import scenes
-from ..ik_branches import ATTEMPTS, solve_ik_all
+from ..ik.branches import ATTEMPTS, solve_ik_all
 
 REFERENCE_FACTOR = 10
 """The reference search runs this many times the default attempts."""

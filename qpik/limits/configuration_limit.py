@@ -5,7 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..configuration import Configuration
+from ..configuration import SCALAR_JOINTS, Configuration
 from ..exceptions import InvalidValueError
 from ..validation import check_scalar
 from .base import Box, BoxKind, Limit, check_model
@@ -42,11 +42,10 @@ class ConfigurationLimit(Limit):
         self.gain = gain  # read every tick
         self._margin = check_scalar(margin, "margin")
         self.nv = model.nv
-        scalar = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
         joints = [
             j
             for j in range(model.njnt)
-            if model.jnt_limited[j] and int(model.jnt_type[j]) in scalar
+            if model.jnt_limited[j] and int(model.jnt_type[j]) in SCALAR_JOINTS
         ]
         self.dof_indices = np.array([model.jnt_dofadr[j] for j in joints], dtype=int)
         self.qpos_indices = np.array([model.jnt_qposadr[j] for j in joints], dtype=int)

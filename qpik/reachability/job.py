@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import scenes
-from ..batch import solve_ik_batch
 from ..batch.kinematics import FrameKinematics
 from ..exceptions import InvalidValueError
+from ..ik import solve_ik_batch
 from ..validation import check_scalar
 from . import grid
 from .store import chunk_path, chunk_problem, read_chunk

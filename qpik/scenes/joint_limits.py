@@ -18,6 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..configuration import SCALAR_JOINTS
 from ..exceptions import InvalidValueError
 from .files import load
 
@@ -30,7 +31,6 @@ _DOFS = {
     int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
     int(mujoco.mjtJoint.mjJNT_HINGE): 1,
 }
-_SCALAR = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 def _model(model_or_name: mujoco.MjModel | str) -> mujoco.MjModel:
@@ -115,7 +115,7 @@ def actuator_velocity_limits(model: mujoco.MjModel) -> np.ndarray:
         j = int(model.actuator_trnid[a, 0])
         lo, hi = model.actuator_ctrlrange[a]
         gear = abs(float(model.actuator_gear[a, 0]))
-        if int(model.jnt_type[j]) not in _SCALAR or not lo < 0.0 < hi or gear == 0.0:
+        if int(model.jnt_type[j]) not in SCALAR_JOINTS or not lo < 0.0 < hi or gear == 0.0:
             continue
         dof = int(model.jnt_dofadr[j])
         out[dof] = min(out[dof], min(-lo, hi) / gear)

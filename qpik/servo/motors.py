@@ -23,10 +23,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ..configuration import SCALAR_JOINTS
 from ..exceptions import InvalidValueError
 from ..scenes.joint_limits import dof_names
-
-_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 def _is_motor(model: mujoco.MjModel, a: int) -> bool:
@@ -82,7 +81,7 @@ def _check_joints(model: mujoco.MjModel) -> None:
     bad = [
         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}"
         for j in range(model.njnt)
-        if int(model.jnt_type[j]) not in _SCALAR_JOINTS
+        if int(model.jnt_type[j]) not in SCALAR_JOINTS
     ]
     if bad:
         raise InvalidValueError(

@@ -219,7 +219,7 @@ def test_batch_ik_solves_every_reachable_pose_within_the_ranges(models, scene):
     answer does not depend on the other members."""
     import mujoco
 
-    from qpik.batch import solve_ik_batch
+    from qpik.ik import solve_ik_batch
 
     model, site = models[scene], SITE[scene]
     T, Q0 = _poses(model, site, 60, 4)
@@ -243,7 +243,7 @@ def test_batch_ik_solves_every_reachable_pose_within_the_ranges(models, scene):
 
 
 def test_batch_ik_position_targets_and_one_out_of_reach(models):
-    from qpik.batch import solve_ik_batch
+    from qpik.ik import solve_ik_batch
 
     model, site = models["ur5e"], SITE["ur5e"]
     T, _ = _poses(model, site, 5, 8)
@@ -268,7 +268,7 @@ def test_a_task_without_a_target_is_named(models):
 
 
 def test_batch_ik_bad_input(models):
-    from qpik.batch import solve_ik_batch
+    from qpik.ik import solve_ik_batch
 
     model, site = models["ur5e"], SITE["ur5e"]
     for bad, match in [

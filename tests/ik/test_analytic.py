@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.analytic import two_link_ik
+from qpik.ik import two_link_ik
 
 L1, L2 = qpik.scenes.facts("two_link").link_lengths
 

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.analytic import two_link_ik
-from qpik.ik import IKResult, solve_ik
+from qpik.ik import IKResult, solve_ik, two_link_ik
 from qpik.sampling import random_configuration
 
 from helpers import SITE
@@ -147,8 +146,8 @@ def test_bad_input(models, kwargs, match):
 
 
 def test_all_branches_are_distinct_solutions_sorted_by_distance(models):
-    from qpik.ik_branches import solve_ik_all
-    from qpik.ik_iteration import Wrap
+    from qpik.ik import solve_ik_all
+    from qpik.ik.joints import Wrap
 
     model, site = models["ur5e"], SITE["ur5e"]
     wrap = Wrap(model)
@@ -180,7 +179,7 @@ def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene, exact
     (qpik's Solver: FrameTask + ConfigurationLimit, limit_mode "clip", or "qp" for the
     exact step) to 1e-9 rad — with the box binding on some (random far targets, small
     damping) and not on others."""
-    from qpik.ik_iteration import FastIteration, SolverIteration
+    from qpik.ik.iteration import FastIteration, SolverIteration
 
     model, site = models[scene], SITE[scene]
     rng = np.random.default_rng(8)
@@ -209,7 +208,7 @@ def test_the_fast_iteration_takes_the_plain_iterations_step(models, scene, exact
 def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):
     """Angles ± 2π on the wrapping hinges are the same pose; the iteration keeps them in
     c ± π, and an answer takes the representative nearest the posture, in range."""
-    from qpik.ik_iteration import Wrap
+    from qpik.ik.joints import Wrap
 
     model, site = models["ur5e"], SITE["ur5e"]
     wrap = Wrap(model)
@@ -233,7 +232,7 @@ def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):
 def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
     """With candidates > 1 the answer is the nearest of several successes to the posture:
     never farther than the first success, and the search costs more iterations."""
-    from qpik.ik_iteration import Wrap
+    from qpik.ik.joints import Wrap
 
     model, site = models["ur5e"], SITE["ur5e"]
     wrap, home = Wrap(model), model.key("home").qpos
@@ -255,7 +254,7 @@ def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch):
     """Not only the answer: each step of every attempt lands inside the joint ranges."""
-    from qpik.ik_iteration import FastIteration
+    from qpik.ik.iteration import FastIteration
 
     model, site = models[scene], SITE[scene]
     lo, hi = model.jnt_range.T
@@ -269,10 +268,10 @@ def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch):
         kinds.add(exact)
 
     monkeypatch.setattr(FastIteration, "step", checked_step)
-    monkeypatch.setattr(qpik.ik, "CLIPPED_ATTEMPTS", 1)  # exact steps from the 1st restart
+    tuning = qpik.IKTuning(clipped_attempts=1)  # exact steps from the 1st restart
     rng = np.random.default_rng(21)
     for i in range(30):
         T = pose_of(model, random_configuration(model, rng), site)
-        solve_ik(model, site, T, q0=random_configuration(model, rng), seed=i)
+        solve_ik(model, site, T, q0=random_configuration(model, rng), seed=i, tuning=tuning)
     assert len(seen) > 200 and all(seen)
     assert kinds == {False, True}  # clipped steps, and the exact ones of later attempts

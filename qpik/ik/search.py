@@ -4,7 +4,7 @@ r"""Batch IK: a whole configuration :math:`q` with :math:`f(q) = x_d`, for plann
 1 (so that :math:`v^* = e`, a full Gauss–Newton step), the
 :class:`~qpik.ConfigurationLimit` and the damped least-squares problem — with an
 *iteration step* :math:`\Delta t = 1` instead of a control period
-(:mod:`qpik.ik_iteration`: the plain version through :class:`~qpik.Solver`, and its
+(:mod:`qpik.ik.iteration`: the plain version through :class:`~qpik.Solver`, and its
 fast path for arms of hinges and slides):
 
 .. math::
@@ -14,25 +14,26 @@ fast path for arms of hinges and slides):
     e(q_k))\|^2 + \tfrac12 \lambda_k^2 \|\Delta q\|^2\Big),
 
 the damped least-squares step clipped joint by joint into the ConfigurationLimit's box
-(the Solver's ``limit_mode="clip"``) on the first :data:`CLIPPED_ATTEMPTS` attempts, and
-the box QP's exact step (``"qp"``) on the later ones (:mod:`qpik.ik_iteration`): the
-clipped step is cheaper, the exact one more robust near the limits.
+(the Solver's ``limit_mode="clip"``) on the first ``clipped_attempts`` attempts, and
+the box QP's exact step (``"qp"``) on the later ones (:mod:`qpik.ik.iteration`): the
+clipped step is cheaper, the exact one more robust near the limits. The settings named
+below are those of :class:`~qpik.ik.IKTuning` (the ``tuning`` argument).
 
 The damping adapts to the error, Levenberg–Marquardt style (as in Chan & Lawrence's
 and Sugihara's methods): :math:`\lambda_k^2 = c\,\|W e(q_k)\|^2 + \lambda_0^2`
-(:data:`LM_WEIGHT`, :data:`BASE_DAMPING`), large far from the target (short, safe steps)
+(``lm_weight``, ``base_damping``), large far from the target (short, safe steps)
 and vanishing near it (fast final convergence). Every iterate stays inside the joint
 ranges (the ConfigurationLimit at gain 0.95 lets a step use 95% of the room left).
 Hinges whose range spans 2π or more are kept within π of their range's centre
-(:class:`~qpik.ik_iteration.Wrap`: the same pose), so the iteration never sticks at
+(:class:`~qpik.ik.joints.Wrap`: the same pose), so the iteration never sticks at
 such a limit — on the UR5e this halved the failed attempts.
 
 **Termination rule.** An attempt stops when both errors are within their tolerances
 (success), after ``max_iterations`` iterations, or when it stalls: the weighted error
-fell by less than 5% over the last 3 iterations (:data:`STALL_WINDOW`,
-:data:`STALL_DECREASE`). A failed attempt restarts
+fell by less than 5% over the last 3 iterations (``stall_decrease``,
+``stall_window``). A failed attempt restarts
 from a random configuration within the ranges (``numpy`` generator seeded by ``seed``;
-the first restarts from the middle of the ranges, :data:`RESTART_SPREAD`), at most
+the first restarts from the middle of the ranges, ``restart_spread``), at most
 ``restarts`` times. So a call runs at most ``(restarts + 1) · max_iterations``
 iterations — bounded, whatever the target — and the same arguments give the same
 answer. Unreachable targets end with ``success=False`` and the closest configuration
@@ -66,44 +67,15 @@ import mink
 import mujoco
 import numpy as np
 
-from .configuration import Configuration
-from .exceptions import InvalidValueError
-from .ik_iteration import Wrap, make_iteration, ranges
-from .ik_search import BASE_DAMPING as BASE_DAMPING
-from .ik_search import LM_WEIGHT as LM_WEIGHT
-from .ik_search import STALL_DECREASE as STALL_DECREASE
-from .ik_search import STALL_WINDOW as STALL_WINDOW
-from .ik_search import IKResult, Search
-from .sampling import ConfigurationSampler
-from .tasks import FrameTask
-from .validation import as_float_array, check_scalar
-
-RESTART_SPREAD = (0.4, 0.2)
-"""``(s₁, Δs)``: restart k draws each joint from the middle ``min(1, s₁ + (k − 1) Δs)``
-of its range (:func:`~qpik.sampling.random_configuration`'s ``shrink``) — the first
-restarts away from the limits, where an attempt fails less often, and from the fourth on
-the whole range. On 300 random reachable poses from random starts this cut the p95
-iterations from 57 to 36 (Panda) and 40 to 25 (UR5e) against uniform restarts (with the
-earlier stall rule); a fixed 0.2–0.3 lost some poses."""
-
-
-CLIPPED_ATTEMPTS = 10
-"""Attempts whose steps are clipped into the range box; the later ones take the box QP's
-exact step. A clipped step costs about half an exact one on the Panda, whose ranges bind
-on most steps, and solves typical poses in fewer milliseconds; the exact step has the
-larger basins near the limits, where a pose that clipped steps reached once in ~15
-attempts needed up to 85 restarts (2000 random Panda poses, 1 left unsolved after 100),
-against 27 with exact steps throughout. Same-run A/Bs on 1500 random Panda poses,
-median / p95 ms: exact only 1.25 / 4.8 against 0.84 / 4.7 after 5 clipped attempts;
-after 5 against after 10: 0.60 / 3.5 vs 0.59 / 3.1, 0.54 / 3.4 vs 0.53 / 2.7; exact only
-0.87 / 3.2 against clipped only 0.51 / 2.5 (both left poses unsolved on that seed, 1 and
-2, as did the hybrid: 2 — each solved on other restart seeds)."""
-
-
-def _spread(attempt: int) -> float:
-    first, growth = RESTART_SPREAD
-    return min(1.0, first + (attempt - 1) * growth)
-
+from ..configuration import Configuration
+from ..exceptions import InvalidValueError
+from ..sampling import ConfigurationSampler
+from ..tasks import FrameTask
+from ..validation import as_float_array, check_scalar
+from .attempt import IKResult, Search
+from .iteration import make_iteration
+from .joints import Wrap, ranges
+from .tuning import IKTuning, check_tuning
 
 _SCRATCH = threading.local()
 """Per thread, the last few models' workspaces (an MjData costs ~0.5 ms to make, a
@@ -121,12 +93,14 @@ class _Workspace:
         self.ranges = ranges(model)
         self.wrap = Wrap(model)
         self.sampler = ConfigurationSampler(model)
-        self._iterations: dict[tuple[str, str, bool], tuple[FrameTask, object]] = {}
+        self._iterations: dict[tuple[str, str, bool, float], tuple[FrameTask, object]] = {}
 
-    def iteration(self, frame_name: str, frame_type: str, T: np.ndarray, position_only: bool):
-        """``(task, iteration)`` of this frame and kind of target, the task's target set to
-        ``T`` (checked; an unknown frame raises as FrameTask does)."""
-        key = (frame_name, frame_type, position_only)
+    def iteration(
+        self, frame_name: str, frame_type: str, T: np.ndarray, position_only: bool, gain: float
+    ):
+        """``(task, iteration)`` of this frame, kind of target and range gain, the task's
+        target set to ``T`` (checked; an unknown frame raises as FrameTask does)."""
+        key = (frame_name, frame_type, position_only, gain)
         entry = self._iterations.get(key)
         if entry is None:
             task = FrameTask(
@@ -137,7 +111,8 @@ class _Workspace:
                 model=self.model,
             )
             task.set_target(T)
-            entry = self._iterations[key] = (task, make_iteration(self.cfg, task))
+            iteration = make_iteration(self.cfg, task, range_gain=gain)
+            entry = self._iterations[key] = (task, iteration)
         else:
             entry[0].set_target(T)
         return entry
@@ -171,6 +146,7 @@ def solve_ik(
     seed: int = 0,
     check_collisions: bool = False,
     candidates: int = 1,
+    tuning: IKTuning | None = None,
 ) -> IKResult:
     """A configuration that puts frame ``frame_name`` at ``target`` (module docstring).
 
@@ -195,6 +171,8 @@ def solve_ik(
         candidates: Successes to collect (within the attempts) before returning the one
             nearest the posture; 1 returns the first (fastest), more trade time for a
             nearer branch (module docstring, "Which solution").
+        tuning: How the search steps, stalls and restarts (:class:`~qpik.ik.IKTuning`;
+            None: the default).
 
     Raises:
         InvalidValueError, InvalidFrameError, UnknownNameError: bad input (the message
@@ -206,18 +184,19 @@ def solve_ik(
         check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
     )
     budget = (
-        _count(max_iterations, "max_iterations", 1),
-        _count(restarts, "restarts", 0),
-        _count(seed, "seed", 0),
-        _count(candidates, "candidates", 1),
+        count(max_iterations, "max_iterations", 1),
+        count(restarts, "restarts", 0),
+        count(seed, "seed", 0),
+        count(candidates, "candidates", 1),
     )
     if not isinstance(check_collisions, bool):
         raise InvalidValueError(f"check_collisions must be True or False, got {check_collisions!r}")
+    tuning = check_tuning(tuning)
     T, position_only = _target_pose(target)
     ws = _workspace(model)
-    task, iteration = ws.iteration(frame_name, frame_type, T, position_only)
-    start, reference = _start(model, q0, posture, current, ws.ranges)
-    search = Search(iteration, task, position_only, tolerances, check_collisions)
+    task, iteration = ws.iteration(frame_name, frame_type, T, position_only, tuning.range_gain)
+    start, reference = start_and_reference(model, q0, posture, current, ws.ranges)
+    search = Search(iteration, task, position_only, tolerances, check_collisions, tuning)
     return _attempts(search, ws, start, reference, *budget)
 
 
@@ -244,11 +223,13 @@ def _attempts(
     or the budget runs out (module docstring, "Termination rule", "Which solution")."""
     best: IKResult | None = None
     found: list[IKResult] = []
+    tuning = search.tuning
     for attempt in range(restarts + 1):
         if attempt == 1:
             rng = np.random.default_rng(seed)  # made only when needed (~15 µs)
-        q = start if attempt == 0 else ws.sampler.draw(rng, _spread(attempt))
-        result = search.attempt(q, max_iterations, exact=attempt >= CLIPPED_ATTEMPTS)
+        q = start if attempt == 0 else ws.sampler.draw(rng, tuning.spread(attempt))
+        exact = attempt >= tuning.clipped_attempts
+        result = search.attempt(q, max_iterations, exact=exact)
         if result.success:
             found.append(result)
             if len(found) == candidates:
@@ -279,12 +260,18 @@ def _target_pose(target: object) -> tuple[np.ndarray, bool]:
     )
 
 
-def _start(model, q0, posture, start, bounds=None) -> tuple[np.ndarray, np.ndarray]:
+def start_and_reference(
+    model: mujoco.MjModel,
+    q0: np.ndarray | None,
+    posture: np.ndarray | None,
+    start: np.ndarray | None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """``(start, reference)``: the first attempt's configuration (``q0``, else the
     configuration's ``start``, else ``posture``, else the ``home`` keyframe, else
     ``qpos0``) and the one solutions are chosen near (``posture``, else the start), both
     clipped into the limited joints' ranges (``bounds``:
-    :func:`~qpik.ik_iteration.ranges` of the model, if at hand)."""
+    :func:`~qpik.ik.joints.ranges` of the model, if at hand)."""
     for name, value in (("q0", q0), ("posture", posture)):
         if value is not None:
             q = as_float_array(value, name)
@@ -293,16 +280,18 @@ def _start(model, q0, posture, start, bounds=None) -> tuple[np.ndarray, np.ndarr
                 raise InvalidValueError(
                     f"{name} must be {model.nq} finite numbers (nq), got {shown}"
                 )
-    q = q0 if q0 is not None else start if start is not None else posture
-    if q is None:
+    given = q0 if q0 is not None else start if start is not None else posture
+    if given is None:
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        q = model.key_qpos[key] if key >= 0 else model.qpos0
+        given = model.key_qpos[key] if key >= 0 else model.qpos0
     lo, hi = ranges(model) if bounds is None else bounds
-    q = np.minimum(np.maximum(np.asarray(q, dtype=float), lo), hi)
-    return q, q if posture is None else np.minimum(np.maximum(posture, lo), hi)
+    first = np.minimum(np.maximum(np.asarray(given, dtype=float), lo), hi)
+    return first, first if posture is None else np.minimum(np.maximum(posture, lo), hi)
 
 
-def _count(value: object, name: str, minimum: int) -> int:
+def count(value: object, name: str, minimum: int) -> int:
+    """``value`` as an int if it is an integer ≥ ``minimum`` (a bool is not), else
+    refused by name."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
         raise InvalidValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)

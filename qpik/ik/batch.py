@@ -1,8 +1,9 @@
 r"""Batch IK for many targets at once: :func:`qpik.solve_ik`'s iteration, vectorised.
 
-Every target's search is :func:`qpik.solve_ik`'s (:mod:`qpik.ik`): the FrameTask's rows
-with gain 1, Levenberg–Marquardt damping :math:`\lambda^2 = c\|We\|^2 + \lambda_0^2`,
-the ConfigurationLimit's box at gain ``RANGE_GAIN`` (every iterate inside the ranges:
+Every target's search is :func:`qpik.solve_ik`'s (:mod:`qpik.ik.search`), with the same
+:class:`~qpik.ik.IKTuning`: the FrameTask's rows with gain 1, Levenberg–Marquardt
+damping :math:`\lambda^2 = c\|We\|^2 + \lambda_0^2`, the ConfigurationLimit's box at
+the tuning's range gain (every iterate inside the ranges:
 the step clipped into it on a member's first attempts, the box QP's exact step after),
 wrapping hinges kept within π of their centre, the same stall rule, restarts from the
 middle of the ranges first, the same termination bound. The members iterate in
@@ -27,19 +28,19 @@ import mujoco
 import numpy as np
 
 from .. import backends
-from .. import ik as _ik
 from ..backends.chain import BackendChain
+from ..batch.box_qp import solve_box_batch
+from ..batch.kinematics import FrameKinematics
+from ..batch.rows import frame_rows, pose_targets
 from ..exceptions import InvalidValueError
-from ..ik import _count
-from ..ik_iteration import RANGE_GAIN, Wrap, has_scalar_joints, ranges
 from ..limits import handling
 from ..problem import Problem
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
 from ..validation import as_float_array, check_members_finite, check_model, check_scalar
-from .box_qp import solve_box_batch
-from .kinematics import FrameKinematics
-from .rows import frame_rows, pose_targets
+from .joints import Wrap, has_scalar_joints, ranges
+from .search import count
+from .tuning import IKTuning, check_tuning
 
 
 @dataclass
@@ -74,6 +75,7 @@ def solve_ik_batch(
     max_iterations: int = 100,
     restarts: int = 50,
     seed: int = 0,
+    tuning: IKTuning | None = None,
 ) -> BatchIKResult:
     """Configurations putting the frame at each of ``targets`` (module docstring).
 
@@ -83,8 +85,8 @@ def solve_ik_batch(
         targets: N poses (N × 4 × 4, m) or N positions (N × 3, m; position only).
         q0: Start (``nq``, for all, or N × nq), clipped into the ranges; default the
             ``home`` keyframe (else ``qpos0``).
-        position_tolerance, orientation_tolerance, max_iterations, restarts, seed: as
-            for :func:`qpik.solve_ik`.
+        position_tolerance, orientation_tolerance, max_iterations, restarts, seed,
+            tuning: as for :func:`qpik.solve_ik`.
 
     Raises:
         InvalidValueError, InvalidFrameError: bad input, named (never for a target
@@ -97,10 +99,11 @@ def solve_ik_batch(
         check_scalar(position_tolerance, "position_tolerance", strict=True),
         check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
     )
-    budget = (_count(max_iterations, "max_iterations", 1), _count(restarts, "restarts", 0))
+    budget = (count(max_iterations, "max_iterations", 1), count(restarts, "restarts", 0))
+    tuning = check_tuning(tuning)
     (p_d, R_d), position_only = _targets(targets)
-    search = _BatchSearch(model, frame_name, frame_type, position_only, tol, budget)
-    return search.run(_starts(model, q0, len(p_d)), p_d, R_d, _count(seed, "seed", 0))
+    search = _BatchSearch(model, frame_name, frame_type, position_only, tol, budget, tuning)
+    return search.run(_starts(model, q0, len(p_d)), p_d, R_d, count(seed, "seed", 0))
 
 
 def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:
@@ -135,8 +138,8 @@ class _BatchSearch:
 
     kinematics: FrameKinematics
 
-    def __init__(self, model, frame_name, frame_type, position_only, tol, budget):
-        self.model = model
+    def __init__(self, model, frame_name, frame_type, position_only, tol, budget, tuning):
+        self.model, self.tuning = model, tuning
         self.kinematics = FrameKinematics(model, frame_name, frame_type)
         self.task = FrameTask(
             frame_name, frame_type, orientation_cost=0.0 if position_only else 1.0, gain=1.0
@@ -155,7 +158,7 @@ class _BatchSearch:
         self.start = Q
         self.Q, self.p_d, self.R_d, self.seed = Q.copy(), p_d, R_d, seed
         self.wrap.central_rows(self.Q)
-        self.history = np.full((n, _ik.STALL_WINDOW + 1), np.inf)
+        self.history = np.full((n, self.tuning.stall_window + 1), np.inf)
         self.step_no = np.zeros(n, dtype=int)  # iterations of the current attempt
         self.attempt = np.zeros(n, dtype=int)
         self.iterations = np.zeros(n, dtype=int)
@@ -185,8 +188,8 @@ class _BatchSearch:
         hist = self.history[act]
         hist[:, :-1], hist[:, -1] = hist[:, 1:], ew
         self.history[act] = hist
-        stalled = (self.step_no[act] >= _ik.STALL_WINDOW) & (
-            ew > (1.0 - _ik.STALL_DECREASE) * hist[:, 0]
+        stalled = (self.step_no[act] >= self.tuning.stall_window) & (
+            ew > (1.0 - self.tuning.stall_decrease) * hist[:, 0]
         )
         ended = ~converged & (stalled | (self.step_no[act] >= self.max_iterations))
         self._restart_or_stop(act[ended])
@@ -218,7 +221,7 @@ class _BatchSearch:
             rng = self.rngs.get(i)
             if rng is None:
                 rng = self.rngs[i] = np.random.default_rng([self.seed, i])
-            self.Q[i] = self.sampler.draw(rng, _ik._spread(attempt))
+            self.Q[i] = self.sampler.draw(rng, self.tuning.spread(attempt))
         Q = self.Q[again]
         self.wrap.central_rows(Q)
         self.Q[again] = Q
@@ -227,20 +230,21 @@ class _BatchSearch:
 
     def _step(self, idx: np.ndarray, A: np.ndarray, b: np.ndarray, ew: np.ndarray) -> None:
         """The damped Gauss–Newton step of the members ``idx``, kept in the box as
-        ``solve_ik`` keeps it: clipped on a member's first ``CLIPPED_ATTEMPTS``
+        ``solve_ik`` keeps it: clipped on a member's first ``clipped_attempts``
         attempts, the box QP's exact step after."""
         if not len(idx):
             return
         nv = self.model.nv
-        lam2 = _ik.LM_WEIGHT * ew * ew + _ik.BASE_DAMPING**2
+        t = self.tuning
+        lam2 = t.lm_weight * ew * ew + t.base_damping**2
         H = np.matmul(A.transpose(0, 2, 1), A)
         H[:, np.arange(nv), np.arange(nv)] += lam2[:, None]
         g = np.einsum("nki,nk->ni", A, b)
         x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         Q = self.Q[idx]
-        lower, upper = RANGE_GAIN * (self.lo - Q), RANGE_GAIN * (self.hi - Q)
+        lower, upper = t.range_gain * (self.lo - Q), t.range_gain * (self.hi - Q)
         outside = ~np.all((lower <= x) & (x <= upper), axis=1)
-        exact = np.flatnonzero(outside & (self.attempt[idx] >= _ik.CLIPPED_ATTEMPTS))
+        exact = np.flatnonzero(outside & (self.attempt[idx] >= t.clipped_attempts))
         if len(exact):
             y, solved = solve_box_batch(H[exact], g[exact], lower[exact], upper[exact], x[exact])
             x[exact] = y

@@ -1,10 +1,11 @@
 """One attempt of :func:`qpik.solve_ik`'s search, and what a search returns.
 
-An attempt iterates from one start (:mod:`qpik.ik_iteration`'s step, the damping set
+An attempt iterates from one start (:mod:`qpik.ik.iteration`'s step, the damping set
 from the error each step) until both errors are within their tolerances, the weighted
-error stalls (:data:`STALL_WINDOW`, :data:`STALL_DECREASE`) or the iterations run out;
-a converged configuration is then checked for collisions when asked. :mod:`qpik.ik`
-chooses the starts and the attempts' order (restarts, candidates).
+error stalls (the :class:`~qpik.ik.IKTuning`'s stall rule) or the iterations run out;
+a converged configuration is then checked for collisions when asked.
+:mod:`qpik.ik.search` chooses the starts and the attempts' order (restarts,
+candidates).
 """
 
 from __future__ import annotations
@@ -15,27 +16,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .ik_iteration import lm_damping
-from .limits.collision_pairs import _geom_name, collision_pairs
-
-STALL_WINDOW = 3
-"""Iterations over which the weighted error must fall by :data:`STALL_DECREASE` (else
-the attempt stalls)."""
-STALL_DECREASE = 0.05
-"""The fraction by which the weighted error must fall over :data:`STALL_WINDOW`
-iterations. Iterations per solve on 1000 random reachable poses from random starts
-(every pose solved either way), mean / p95, UR5e | Panda: 3 and 5% → 12.4 / 29 | 15.5 /
-42; 5 and 1% → 12.0 / 28 | 17.2 / 47 (on 300 other poses: 12.1 / 25 | 13.7 / 30 against
-12.0 / 25 | 15.3 / 36; 3 and 10% lost on the UR5e, 2 on both)."""
-LM_WEIGHT = 0.02
-r"""c of the damping :math:`\lambda^2 = c\,\|W e\|^2 + \lambda_0^2`. Iterations per solve
-on 300 random reachable poses from random starts (every pose solved in each case),
-mean / p95, UR5e | Panda: c = 0.005 → 13.5 / 30 | 16.7 / 43; c = 0.02 → 12.0 / 25 |
-15.3 / 36; c = 0.05 → 13.1 / 34 | 15.8 / 36 (with the earlier stall rule, 1% over 5). Chan &
-Lawrence's c = ½ takes short steps far from the target and was slower still."""
-BASE_DAMPING = 1e-4
-"""λ₀ of the error-adaptive damping (task units per rad): keeps a step bounded at a
-singularity even at zero error."""
+from ..limits.collision_pairs import _geom_name, collision_pairs
+from .tuning import DEFAULT_TUNING, IKTuning
 
 
 @dataclass(frozen=True)
@@ -66,8 +48,11 @@ class IKResult:
 class Search:
     """One attempt's iteration, and how results compare."""
 
-    def __init__(self, iteration, task, position_only, tolerances, collisions):
+    def __init__(
+        self, iteration, task, position_only, tolerances, collisions, tuning=DEFAULT_TUNING
+    ):
         self.iteration, self.cfg = iteration, iteration.configuration
+        self.tuning: IKTuning = tuning
         self.weights = task.weights
         self.unit_weights = bool(np.all(self.weights == 1.0))
         self.position_only = position_only
@@ -94,7 +79,9 @@ class Search:
         of each step is set from the error at its iterate. A failed attempt reports its
         iterate of least weighted error (far from the target, undamped Gauss–Newton
         steps need not decrease it)."""
-        iteration, history, keep = self.iteration, [], 1.0 - STALL_DECREASE
+        tuning = self.tuning
+        window, keep = tuning.stall_window, 1.0 - tuning.stall_decrease
+        iteration, history = self.iteration, []
         iteration.restart(q)
         best = (math.inf, q, 0.0, 0.0)  # the attempt's lowest weighted error: (ew, q, ep, er)
         for step in range(max_iterations + 1):
@@ -104,10 +91,10 @@ class Search:
             if ew < best[0]:
                 best = (ew, self.cfg.data.qpos.copy(), ep, er)
             history.append(ew)
-            stalled = len(history) > STALL_WINDOW and ew > keep * history[-1 - STALL_WINDOW]
+            stalled = len(history) > window and ew > keep * history[-1 - window]
             if step == max_iterations or stalled:
                 return self._result(best[1], best[2], best[3], converged=False)
-            iteration.step(lm_damping(ew, LM_WEIGHT, BASE_DAMPING), exact)
+            iteration.step(tuning.damping(ew), exact)
             self.iterations += 1
         raise AssertionError("unreachable")  # the loop returns on its last step
 

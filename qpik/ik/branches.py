@@ -9,11 +9,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from .exceptions import InvalidValueError, UnknownNameError
-from .ik import IKResult, _count, _start, solve_ik
-from .ik_iteration import Wrap
-from .sampling import random_configuration
-from .validation import check_model, check_scalar
+from ..exceptions import InvalidValueError, UnknownNameError
+from ..sampling import random_configuration
+from ..validation import check_model, check_scalar
+from .joints import Wrap
+from .search import IKResult, count, solve_ik, start_and_reference
 
 ATTEMPTS = 128
 """Default starts of :func:`solve_ik_all` (see its docstring for what they find)."""
@@ -58,11 +58,11 @@ def solve_ik_all(
     """
     check_model(model, "solve_ik_all")
     _check_options(options)
-    attempts = _count(attempts, "attempts", 1)
+    attempts = count(attempts, "attempts", 1)
     distinct = check_scalar(distinct, "distinct", strict=True)
-    _, reference = _start(model, None, posture, None)
+    _, reference = start_and_reference(model, None, posture, None)
     wrap = Wrap(model)
-    rng = np.random.default_rng(_count(seed, "seed", 0))
+    rng = np.random.default_rng(count(seed, "seed", 0))
     found: list[IKResult] = []
     closest: IKResult | None = None
     for i in range(attempts):

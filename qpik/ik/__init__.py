@@ -1,0 +1,28 @@
+"""Whole-configuration IK, for planning: a configuration q with f(q) = x_d.
+
+search.py     solve_ik: one target, restarts and candidates (the public entry)
+attempt.py    one attempt from one start, and the IKResult it returns
+iteration.py  one damped Gauss–Newton step inside the ranges (plain and fast path)
+joints.py     the joint ranges, scalar-joint models, the hinges that wrap
+tuning.py     IKTuning: how the searches step, stall and restart (one object)
+branches.py   solve_ik_all: every solution branch of a target
+batch.py      solve_ik_batch: many targets in lockstep, the same search vectorised
+two_link.py   the planar two-link arm in closed form (both branches)
+"""
+
+from .batch import BatchIKResult, solve_ik_batch
+from .branches import solve_ik_all
+from .search import IKResult, solve_ik
+from .tuning import DEFAULT_TUNING, IKTuning
+from .two_link import two_link_ik
+
+__all__ = [
+    "DEFAULT_TUNING",
+    "BatchIKResult",
+    "IKResult",
+    "IKTuning",
+    "solve_ik",
+    "solve_ik_all",
+    "solve_ik_batch",
+    "two_link_ik",
+]
