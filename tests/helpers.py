@@ -137,3 +137,20 @@ FLOATING = """
   </worldbody>
 </mujoco>
 """
+
+
+def finite_difference_jacobian(task, cfg, h=1e-6):
+    """The task's Jacobian by central differences of ``-compute_error`` (h in rad)."""
+    q0 = cfg.q.copy()
+    cols = []
+    for i in range(cfg.model.nv):
+        dq = np.zeros(cfg.model.nv)
+        dq[i] = h
+        cfg.update(cfg.integrate(dq, 1.0))
+        e_plus = task.compute_error(cfg)
+        cfg.update(q0)
+        cfg.update(cfg.integrate(-dq, 1.0))
+        e_minus = task.compute_error(cfg)
+        cfg.update(q0)
+        cols.append(-(e_plus - e_minus) / (2 * h))
+    return np.array(cols).T

@@ -302,7 +302,7 @@ def test_nothing_is_built_before_the_damping_table_is_checked(monkeypatch):
     def no_scene(*_):
         raise AssertionError("the scene was loaded")
 
-    monkeypatch.setattr(controller_file, "_scene", no_scene)
+    monkeypatch.setattr(controller_file.builder, "_scene", no_scene)
     with pytest.raises(qpik.ConfigError, match=r"damping\.eps"):
         _load(damping={"type": "sigma", "lambda_max": 0.1, "eps": 0.1})
 

@@ -19,8 +19,11 @@ import numpy as np
 
 from ..exceptions import InvalidValueError
 from ..limits import ConfigurationLimit, VelocityLimit, handling
+from ..registry import LIMITS, lockstep_names, lockstep_types
 
-SUPPORTED = (ConfigurationLimit, VelocityLimit)
+SUPPORTED = lockstep_types(LIMITS)
+"""The limit types the lockstep code takes (:data:`qpik.registry.LIMITS`); each has its
+branch in :func:`box`."""
 
 
 def check_limits(limits: Sequence[object]) -> list[ConfigurationLimit | VelocityLimit]:
@@ -28,7 +31,7 @@ def check_limits(limits: Sequence[object]) -> list[ConfigurationLimit | Velocity
     for limit in limits:
         if not isinstance(limit, SUPPORTED):
             raise InvalidValueError(
-                f"batch solving takes ConfigurationLimit and VelocityLimit, got {limit!r}; "
+                f"batch solving takes {lockstep_names(LIMITS)}, got {limit!r}; "
                 "use qpik.Solver per configuration for the others"
             )
     return handling.by_priority(list(cast("Sequence[ConfigurationLimit | VelocityLimit]", limits)))

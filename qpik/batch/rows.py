@@ -110,14 +110,15 @@ def frame_rows(
     K, vel = task.gain, task.target_velocity
     if targets is None:
         # The target is set before solving (the batch solver's precondition; not checked).
-        p_d, R_d = cast("mink.SE3", task.target).as_matrix()[:3, 3], task._R_d
+        p_d = cast("mink.SE3", task.target).translation()
+        R_d = cast("np.ndarray", task.target_rotation)
     else:
         p_d, R_d = targets
     n, nv = len(p), J.shape[2]
     A, b = np.empty((n, 6, nv)), np.empty((n, 6))
     A[:, :3] = J[:, :3]
     b[:, :3] = K * (p_d - p) + vel[:3]
-    if task._use_rotation:
+    if task.uses_rotation:
         e = rotation_error(R_d, R)
         Jr_inv = right_jacobian_inv(e)
         np.matmul(Jr_inv, J[:, 3:], out=A[:, 3:])
@@ -126,7 +127,7 @@ def frame_rows(
             b[:, 3:] += np.einsum("nji,j->ni", Jr_inv, vel[3:])
     else:
         A[:, 3:], b[:, 3:] = 0.0, 0.0
-    rows, w = task._rows, task._weights
+    rows, w = task.kept_rows, task.weights
     if len(rows) == 6 and bool(np.all(w == 1.0)):  # every row, unit weights: as they are
         return A, b
     return A[:, rows] * w[:, None], b[:, rows] * w
@@ -135,7 +136,7 @@ def frame_rows(
 def posture_rows(task: PostureTask, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(A (N, k, nv), b (N, k))`` of a posture task at the configurations ``Q``
     (hinges and slides: :math:`q_d \\ominus q = q_d - q`)."""
-    rows, w = task._rows, task._weights
+    rows, w = task.kept_rows, task.weights
     n, nv = len(Q), task.model.nv
     A = np.zeros((n, len(rows), nv))
     A[:, np.arange(len(rows)), rows] = w

@@ -52,9 +52,10 @@ from ..damping import ConstantDamping
 from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
 from ..limits import VelocityLimit
 from ..problem import Problem
+from ..registry import TASKS, lockstep_names, lockstep_types
 from ..solution import AT_LIMIT_RTOL, Status
 from ..solver import LIMIT_MODES
-from ..tasks import FrameTask, PostureTask
+from ..tasks import FrameTask
 from ..validation import as_float_array, check_dt, check_members_finite, check_model
 from . import boxes
 from .box_qp import solve_box_batch
@@ -304,9 +305,9 @@ def _check_tasks(tasks: Sequence[object]) -> list:
     if not tasks:
         raise InvalidValueError("batch solving needs at least one task")
     for t in tasks:
-        if not isinstance(t, FrameTask | PostureTask):
+        if not isinstance(t, lockstep_types(TASKS)):
             raise InvalidValueError(
-                f"batch solving takes FrameTask and PostureTask, got {t!r}; "
+                f"batch solving takes {lockstep_names(TASKS)}, got {t!r}; "
                 "use qpik.Solver per configuration for the others"
             )
     return tasks

@@ -100,6 +100,7 @@ class FrameTask(Task):
         rows = np.flatnonzero(weights > 0)
         if len(rows) != self.dim:
             layout_changed()  # problems laid out for the old row count are rebuilt
+        rows.setflags(write=False)  # read through kept_rows
         self._rows = rows
         self.dim = len(rows)
         self._weights = weights[rows]
@@ -123,6 +124,27 @@ class FrameTask(Task):
     def weights(self) -> np.ndarray:
         """Weights of the kept rows, ``[position_cost, orientation_cost]`` without zeros."""
         return self._weights.copy()
+
+    @property
+    def kept_rows(self) -> np.ndarray:
+        """Which of the six rows ``[position xyz, orientation xyz]`` are kept (the
+        nonzero costs), ascending (read-only)."""
+        return self._rows
+
+    @property
+    def uses_rotation(self) -> bool:
+        """Whether an orientation row is kept (else the task is position-only)."""
+        return self._use_rotation
+
+    @property
+    def target_rotation(self) -> np.ndarray | None:
+        """The target's rotation ``R_d`` (3×3, read-only view), or None before
+        :meth:`set_target`."""
+        if not self._has_target:
+            return None
+        view = self._R_d.view()
+        view.setflags(write=False)
+        return view
 
     # -- set-up -------------------------------------------------------------------
     def bind(self, model: mujoco.MjModel) -> None:

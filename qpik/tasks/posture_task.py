@@ -39,6 +39,7 @@ class PostureTask(Task):
         self.cost = check_costs(cost, model.nv, "cost")
         self.cost.setflags(write=False)  # the rows are laid out from it: fixed
         self._rows = np.flatnonzero(self.cost > 0)
+        self._rows.setflags(write=False)  # read through kept_rows
         self.dim = len(self._rows)
         self._weights = self.cost[self._rows]
         self._all = self.dim == model.nv
@@ -51,6 +52,12 @@ class PostureTask(Task):
     def weights(self) -> np.ndarray:
         """Weights of the kept rows (the nonzero costs)."""
         return self._weights.copy()
+
+    @property
+    def kept_rows(self) -> np.ndarray:
+        """The degrees of freedom whose rows are kept (nonzero cost), ascending
+        (read-only)."""
+        return self._rows
 
     def bind(self, model: mujoco.MjModel) -> None:
         if model is not self.model and (model.nq, model.nv) != (self.model.nq, self.model.nv):

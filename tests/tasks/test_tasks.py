@@ -10,23 +10,15 @@ import qpik
 from qpik import _so3
 from qpik.tasks.base import Task
 
-from helpers import SCENES, SITE, pose_matrix, random_pose, random_q, random_rotation
-
-
-def finite_difference_jacobian(task, cfg, h=1e-6):
-    q0 = cfg.q.copy()
-    cols = []
-    for i in range(cfg.model.nv):
-        dq = np.zeros(cfg.model.nv)
-        dq[i] = h
-        cfg.update(cfg.integrate(dq, 1.0))
-        e_plus = task.compute_error(cfg)
-        cfg.update(q0)
-        cfg.update(cfg.integrate(-dq, 1.0))
-        e_minus = task.compute_error(cfg)
-        cfg.update(q0)
-        cols.append(-(e_plus - e_minus) / (2 * h))
-    return np.array(cols).T
+from helpers import (
+    SCENES,
+    SITE,
+    finite_difference_jacobian,
+    pose_matrix,
+    random_pose,
+    random_q,
+    random_rotation,
+)
 
 
 @pytest.mark.parametrize("name", SCENES)

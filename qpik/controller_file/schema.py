@@ -1,6 +1,7 @@
 """Checking a controller description before anything is built from it.
 
-The format (every key) is in :mod:`qpik.controller_file`. :func:`check` reads the whole
+The format (every key) is in :mod:`qpik.controller_file`; the task and limit types and
+their keys are :mod:`qpik.registry`'s. :func:`check` reads the whole
 description — unknown keys, value types, required keys, names and choices — and hands
 back a :class:`Description` whose tables are known to be well formed, so the builder
 only meets values a constructor may still refuse (a negative cost, an unknown joint);
@@ -15,14 +16,15 @@ from typing import Any, cast
 
 import numpy as np
 
-from . import backends, scenes
-from .configuration import FRAME_TYPES
-from .controller import MAX_DT
-from .exceptions import ConfigError, InvalidFrameError, InvalidJointError, UnknownNameError
-from .solver import FALLBACKS, LIMIT_MODES
+from .. import backends, scenes
+from ..configuration import FRAME_TYPES
+from ..controller import MAX_DT
+from ..exceptions import ConfigError, InvalidFrameError, InvalidJointError, UnknownNameError
+from ..registry import LIMITS as LIMIT_KINDS
+from ..registry import NUMBER as _NUM
+from ..registry import TASKS as TASK_KINDS
+from ..solver import FALLBACKS, LIMIT_MODES
 
-_NUM = (int, float)
-_VEC = (int, float, list)
 TOP = {
     "scene": (str,),
     "backend": (str,),
@@ -40,36 +42,10 @@ TOP = {
     "tasks": (list,),
     "limits": (list,),
 }
-TASKS: dict[str, dict[str, tuple[type, ...]]] = {
-    "FrameTask": {
-        "frame_name": (str,),
-        "frame_type": (str,),
-        "position_cost": _VEC,
-        "orientation_cost": _VEC,
-        "gain": _NUM,
-    },
-    "PostureTask": {"cost": _VEC, "gain": _NUM, "target": (str, list)},
-    "DampingTask": {"cost": _VEC},
-}
-LIMITS: dict[str, dict[str, tuple[type, ...]]] = {
-    "VelocityLimit": {"limits": (int, float, list, dict)},
-    "ConfigurationLimit": {"gain": _NUM, "margin": _NUM},
-    "AccelerationLimit": {"limits": (int, float, list, dict)},
-    "CollisionAvoidanceLimit": {
-        "geom_pairs": (str, list),
-        "gain": _NUM,
-        "minimum_distance_from_collisions": _NUM,
-        "collision_detection_distance": _NUM,
-        "bound_relaxation": _NUM,
-        "max_separation_speed": _NUM,
-    },
-    "FrameVelocityLimit": {
-        "frame_name": (str,),
-        "frame_type": (str,),
-        "max_linear": _NUM,
-        "max_angular": _NUM,
-    },
-}
+TASKS: dict[str, Mapping[str, tuple[type, ...]]] = {n: k.keys for n, k in TASK_KINDS.items()}
+"""The keys of each ``[[tasks]]`` type (:data:`qpik.registry.TASKS`)."""
+LIMITS: dict[str, Mapping[str, tuple[type, ...]]] = {n: k.keys for n, k in LIMIT_KINDS.items()}
+"""The keys of each ``[[limits]]`` type (:data:`qpik.registry.LIMITS`)."""
 DAMPING = {
     "constant": {"lambda": _NUM},
     "manipulability": {"lambda_max": _NUM, "w0": _NUM},
@@ -77,12 +53,7 @@ DAMPING = {
 }
 # Every key of every damping table is required: a schedule has no sensible default.
 _REQUIRED = {
-    "FrameTask": ("frame_name",),
-    "PostureTask": ("cost",),
-    "DampingTask": ("cost",),
-    "AccelerationLimit": ("limits",),
-    "CollisionAvoidanceLimit": ("geom_pairs",),
-    "FrameVelocityLimit": ("frame_name",),
+    **{name: kind.required for name, kind in {**TASK_KINDS, **LIMIT_KINDS}.items()},
     **{kind: tuple(schema) for kind, schema in DAMPING.items()},
 }
 _CHOICES = {"frame_type": FRAME_TYPES}
@@ -233,7 +204,11 @@ def _require(where: str, kind: str, table: Mapping[str, Any], scene: str | None)
 
 
 def _entry(
-    kinds: Mapping[str, dict], where: str, item: Any, named: bool = False, scene: str | None = None
+    kinds: Mapping[str, Mapping],
+    where: str,
+    item: Any,
+    named: bool = False,
+    scene: str | None = None,
 ) -> Entry:
     """One ``[[tasks]]`` / ``[[limits]]`` table, checked (``named``: it may have a ``name``;
     its default name is filled in by :func:`_tasks`)."""

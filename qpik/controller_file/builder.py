@@ -1,135 +1,39 @@
-"""Controllers described in TOML or a mapping, built with one call.
-
-A file, every key shown (all optional except ``scene`` and ``tasks``)::
-
-    scene = "ur5e"            # a name of qpik.scenes.names(), or an MJCF file "arm.xml"
-                              # (relative to this file's folder; for a mapping, to cwd)
-    backend = "daqp"          # a name of qpik.backends.available(); default "daqp"
-    damping = 0.01            # λ (task units per rad/s); default qpik.solver.DEFAULT_DAMPING
-    limit_mode = "qp"         # "qp" | "clip" | "scale"; default "qp"
-    dt = 0.002                # control period (s); default 0.002
-    start = "home"            # keyframe of the initial configuration; default: a
-                              # shipped scene's home keyframe (qpik.scenes.facts),
-                              # else "home" if the model has it, else its qpos0
-    fallback = "clip"         # omit to raise qpik.SolverError on a backend failure
-    always_qp = false         # "qp" mode: call the backend even when not needed
-    curvature = 1.0           # κ of the Solver's curvature term (0: plain DLS)
-    singular_tasks = ["tool"] # task names adaptive damping and diagnostics read;
-                              # default: the frame tasks
-    constraints = ["tool"]    # task names met exactly (Solver(constraints=...))
-    primary = ["tool"]        # or: the first priority level (Solver(primary=...))
-
-    [damping]                 # instead of a number, one of:
-    type = "manipulability"   # lambda_max (required), w0 (required)
-    # type = "sigma"          # lambda_max (required), epsilon (required)
-    # type = "constant"       # lambda (required)
-
-    [backend_settings]        # the backend's own settings, checked when loading
-    eps_abs = 1e-7            # e.g. for osqp; a wrong name lists the valid ones
-
-    [[tasks]]                 # one table per task, in order
-    type = "FrameTask"        # FrameTask | PostureTask | DampingTask
-    name = "tool"             # controller.tasks["tool"]; default "<type><index>",
-                              # e.g. "FrameTask0"; names must be unique
-    frame_name = "attachment_site"  # required (a shipped scene's tool frame:
-                              # qpik.scenes.facts(scene).tool_frame)
-    frame_type = "site"       # "site" | "body" | "geom"
-    position_cost = 1.0       # 1/m, a number or 3 numbers
-    orientation_cost = 1.0    # 1/rad, a number or 3 numbers (0: position only)
-    gain = 1.0                # 1/s
-    [[tasks]]
-    type = "PostureTask"
-    cost = 0.01               # required; a number or nv numbers
-    gain = 1.0                # 1/s
-    target = "home"           # a keyframe or nq numbers; default: the start
-    [[tasks]]
-    type = "DampingTask"
-    cost = 0.001              # required; a number or nv numbers
-
-    [[limits]]                # omitted: ConfigurationLimit + VelocityLimit (scene's)
-    type = "VelocityLimit"    # limits = 2.0 | [nv numbers] | {joint = value} (rad/s);
-                              # omitted: the model's custom numeric "velocity_limits"
-    [[limits]]
-    type = "ConfigurationLimit"   # gain, margin
-    [[limits]]
-    type = "AccelerationLimit"    # limits (rad/s², required)
-    [[limits]]
-    type = "CollisionAvoidanceLimit"  # geom_pairs (required): "all" (every pair of
-                              # qpik.limits.collision_pairs) or [[["a", "b"], ["floor"]]]
-                              # (pairs of geom-name groups); gain, minimum_distance_from_
-                              # collisions, collision_detection_distance (m),
-                              # bound_relaxation, max_separation_speed (m/s)
-    [[limits]]
-    type = "FrameVelocityLimit"   # frame_name (required), frame_type, max_linear (m/s),
-                              # max_angular (rad/s)
-
-Every mistake raises :class:`~qpik.ConfigError` whose message starts with the key
-where it is (``scene``, ``tasks[1].name``, ``tasks[0].frame_type``, ``damping.w0``,
-``limits[0].limits``, ``backend_settings``, ...) and keeps the original reason (valid
-choices included). Nothing is built before the whole description has been checked
-(:mod:`qpik.controller_schema`); then the objects are built in the order of the file.
-A FrameTask starts with its target at the frame's current pose and a PostureTask at the
-start configuration.
-"""
+"""Building a controller from a checked description (the format is in
+:mod:`qpik.controller_file`): the model, the start, the tasks and limits of
+:mod:`qpik.registry` in the order of the file, the damping and the solver; a refusal by
+a constructor is reported at the key it is about."""
 
 from __future__ import annotations
 
 import contextlib
 import os
 import sys
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, cast
 
 import mujoco
 import numpy as np
 
-from . import backends, scenes
-from .configuration import Configuration
-from .controller import Controller
-from .controller_schema import Description, Entry, check, key_of
-from .damping import (
+from .. import backends, scenes
+from ..configuration import Configuration
+from ..controller import Controller
+from ..damping import (
     ConstantDamping,
     DampingSchedule,
     ManipulabilityDamping,
     SingularValueDamping,
 )
-from .exceptions import ConfigError, InvalidValueError, QpikError
-from .limits import (
-    AccelerationLimit,
-    CollisionAvoidanceLimit,
-    ConfigurationLimit,
-    FrameVelocityLimit,
-    VelocityLimit,
-    collision_pairs,
-)
-from .solver import Solver
-from .tasks import DampingTask, FrameTask, PostureTask
+from ..exceptions import ConfigError, QpikError
+from ..limits import ConfigurationLimit, VelocityLimit
+from ..registry import LIMITS, TASKS
+from ..solver import Solver
+from .schema import Description, Entry, check, key_of
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
-
-
-def _collision_limit(model: mujoco.MjModel, geom_pairs: Any, **params: Any) -> Any:
-    if geom_pairs == "all":
-        geom_pairs = [([a], [b]) for a, b in collision_pairs(model)]
-    elif isinstance(geom_pairs, str):
-        raise InvalidValueError(
-            f'geom_pairs must be "all" or a list of [group_a, group_b], got {geom_pairs!r}'
-        )
-    return CollisionAvoidanceLimit(model, geom_pairs, **params)
-
-
-_LIMIT_TYPES: dict[str, Callable[..., Any]] = {
-    "VelocityLimit": VelocityLimit,
-    "ConfigurationLimit": ConfigurationLimit,
-    "AccelerationLimit": AccelerationLimit,
-    "CollisionAvoidanceLimit": _collision_limit,
-    "FrameVelocityLimit": lambda model, **params: FrameVelocityLimit(model=model, **params),
-}
-_TASK_TYPES = {"FrameTask": FrameTask, "PostureTask": PostureTask, "DampingTask": DampingTask}
 
 
 def load_controller(
@@ -139,7 +43,7 @@ def load_controller(
 
     Args:
         config: Path of a TOML file, or the same content as a mapping (the format is in
-            this module's docstring).
+            :mod:`qpik.controller_file`).
         model: Use this model instead of loading ``scene``.
 
     Returns:
@@ -244,15 +148,14 @@ def _start(model: mujoco.MjModel, start: str | None) -> Configuration:
     return configuration
 
 
-def _task(
-    entry: Entry, model: mujoco.MjModel, configuration: Configuration
-) -> FrameTask | PostureTask | DampingTask:
-    """One task, its target at the start configuration unless the table gives one."""
+def _task(entry: Entry, model: mujoco.MjModel, configuration: Configuration) -> Any:
+    """One task, its target at the start configuration unless the table gives one (a
+    type without a target, a DampingTask, as built)."""
     params = dict(entry.params)
     target = params.pop("target", None)
     with _blamed(entry.where, params):
-        task = _TASK_TYPES[entry.kind](model=model, name=entry.name, **params)
-    if isinstance(task, DampingTask):
+        task = TASKS[entry.kind].make(model, name=entry.name, **params)
+    if not hasattr(task, "set_target_from_configuration"):
         return task
     if target is None:
         task.set_target_from_configuration(configuration)
@@ -278,7 +181,7 @@ def _limits(entries: list[Entry] | None, model: mujoco.MjModel) -> list:
     limits = []
     for entry in entries:
         with _blamed(entry.where, entry.params):
-            limits.append(_LIMIT_TYPES[entry.kind](model, **entry.params))
+            limits.append(LIMITS[entry.kind].make(model, **entry.params))
     return limits
 
 
