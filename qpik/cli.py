@@ -141,7 +141,7 @@ COMMANDS = (
     ),
     (
         "bench",
-        ".experiments.bench",
+        ".benchmarks.cli",
         "per-tick time of qpik vs mink, per backend; 'bench ik': whole IK vs its peers",
     ),
     (
@@ -161,17 +161,17 @@ COMMANDS = (
 BENCH_COMMANDS = (
     (
         "ik",
-        ".experiments.bench_ik",
+        ".benchmarks.ik",
         "whole-configuration IK: qpik vs a mink loop, TRAC-IK and RTB's ik_LM",
     ),
     (
         "scale",
-        ".experiments.bench_scale",
+        ".benchmarks.scale",
         "lockstep ticks, batch IK and reachability maps vs one at a time",
     ),
     (
         "servo",
-        ".experiments.bench_servo",
+        ".benchmarks.servo",
         "a physics step under the joint servo vs a bare mj_step loop",
     ),
 )

@@ -6,7 +6,7 @@ every 0.5 s (a teleop-style step, so that the speed limits bind for a few ticks)
 2 ms. The ``panda-reach`` case holds a target 0.7 m beyond the hand, out of reach, so
 that joints run into their ranges (the range-violation column); ``ur5e-collide`` adds
 a collision-avoidance limit on ten geom pairs to both sides and lowers the circle
-toward the floor (:mod:`qpik.experiments.bench_cases`). ``ur5e``: one pose
+toward the floor (:mod:`qpik.benchmarks.cases`). ``ur5e``: one pose
 FrameTask + ConfigurationLimit + VelocityLimit. ``panda``: FrameTask + PostureTask
 (cost 1e-2, target the scene's home keyframe) + the same limits. Both start at the
 home keyframe (:func:`qpik.scenes.facts`). Damping λ² = 1e-4 on both sides (mink's
@@ -51,7 +51,8 @@ import numpy as np
 
 from .. import backends
 from ..exceptions import UnknownBackendError
-from .bench_cases import (  # noqa: F401 - the scenario's names, read by tests as bench.X
+from ..experiments.progress import progress_bar
+from .cases import (  # noqa: F401 - the scenario's names, read by tests as bench.X
     BLOCK,
     CASES,
     DT,
@@ -61,15 +62,14 @@ from .bench_cases import (  # noqa: F401 - the scenario's names, read by tests a
     rescued,
     run_case,
 )
-from .bench_replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table
-from .progress import progress_bar
+from .replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table
 
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
 RATIO_TARGET = 0.40
-"""Single-tick target (issue #6): median qpik/mink with daqp, same run."""
+"""Single-tick target: median qpik/mink with daqp, same run."""
 RATIO_TARGET_COLLISION = 0.5
-"""The same with a collision-avoidance limit on 10 geom pairs on both sides (issue #8)."""
+"""The same with a collision-avoidance limit on 10 geom pairs on both sides."""
 
 
 def checked_backends(names: Sequence[str]) -> list[str]:

@@ -9,8 +9,9 @@ import pytest
 
 import qpik
 from qpik import cli
-from qpik.experiments import bench_ik
-from qpik.experiments import bench_ik_peers as peers
+from qpik.benchmarks import ik as bench_ik
+from qpik.benchmarks import ik_peers as peers
+from qpik.benchmarks import targets
 from qpik.urdf import to_urdf
 
 TOL = peers.Tolerances(bench_ik.POSITION_TOL, bench_ik.ORIENTATION_TOL)
@@ -71,9 +72,9 @@ def test_bad_options_are_cli_errors(argv, message, capsys):
 def test_bench_without_ik_is_still_the_tick_bench():
     parser = cli.build_parser()
     tick = parser.parse_args(["bench", "--ticks", "3", "--check"])
-    assert tick.func.module == ".experiments.bench" and tick.ticks == 3 and tick.check
+    assert tick.func.module == ".benchmarks.cli" and tick.ticks == 3 and tick.check
     ik = parser.parse_args(["bench", "ik", "--poses", "7", "--peers"])
-    assert ik.func.module == ".experiments.bench_ik" and ik.poses == 7 and ik.peers == []
+    assert ik.func.module == ".benchmarks.ik" and ik.poses == 7 and ik.peers == []
     assert not ik.check
 
 
@@ -101,7 +102,7 @@ def test_check_fails_on_a_wrong_answer_claimed_or_on_the_success_rate(monkeypatc
 
 
 def _target(scene, seed=3):
-    T, _, _ = bench_ik.poses(scene, 1, seed)[0]
+    T, _, _ = targets.poses(scene, 1, seed)[0]
     model = qpik.scenes.load(scene)
     q_target = qpik.sampling.random_configuration(model, np.random.default_rng(seed))
     return model, T, q_target

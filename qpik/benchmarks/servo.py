@@ -9,7 +9,7 @@ every step, the period's bookkeeping, the configuration updated to the measured 
 and, from the same state with the same ``ctrl`` held, a bare loop of four
 ``mujoco.mj_step`` calls — the cost of a step depends on the state (contacts, limits),
 so both see the same ones. The IK solve is not timed. Figures are medians per physics
-step; the ratio is the issue's target (≤ 2×). Timings are figures, never a test.
+step; the ratio's target is ≤ 2× (:data:`TARGET_RATIO`). Timings are figures, never a test.
 """
 
 from __future__ import annotations
@@ -27,14 +27,14 @@ from ..limits import ConfigurationLimit, VelocityLimit
 from ..servo import JointServo, PhysicsPlant
 from ..solver import Solver
 from ..tasks import FrameTask
-from .bench import run_environment
+from .cli import run_environment
 
 PHYSICS_DT = 0.0005
 """s: physics at 2 kHz."""
 CONTROL_DT = 0.002
 """s: control at 500 Hz."""
 TARGET_RATIO = 2.0
-"""Servo step / bare ``mj_step`` (issue "servo")."""
+"""Servo step / bare ``mj_step``: the target ratio."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

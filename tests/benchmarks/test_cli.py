@@ -9,7 +9,7 @@ import pytest
 
 import qpik
 from qpik import cli
-from qpik.experiments import bench
+from qpik.benchmarks import cli as bench
 
 from helpers import needs
 
@@ -145,17 +145,3 @@ def test_check_fails_on_any_limit_violation(kind):
     assert len(failures) == 1 and "qpik: limit exceeded" in failures[0]
     sides, ref = fake_sides(kind, v_scale=1.0)
     assert bench._case_row("ur5e", "daqp", sides, ref)[1] == []
-
-
-def test_bench_servo_reports_both_costs_and_the_ratio(capsys):
-    assert cli.main(["bench", "servo", "--ticks", "30"]) == 0
-    out = capsys.readouterr().out
-    for scene in ("ur5e", "panda"):
-        row = next(line for line in out.splitlines() if line.startswith(scene))
-        servo_us, bare_us, ratio = (float(x) for x in row.split()[1:])
-        assert servo_us > 0 and bare_us > 0
-        # the three figures are printed to 0.01: the ratio of the printed two within
-        # their rounding (whatever the timings)
-        rounding = 0.005 + (servo_us / bare_us) * (0.005 / servo_us + 0.005 / bare_us)
-        assert ratio == pytest.approx(servo_us / bare_us, abs=1.01 * rounding)
-        assert f"a bare mj_step on {scene}:" in out

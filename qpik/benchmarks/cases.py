@@ -1,4 +1,4 @@
-"""The scenario of ``qpik bench`` (see :mod:`qpik.experiments.bench`): the target's
+"""The scenario of ``qpik bench`` (see :mod:`qpik.benchmarks.cli`): the target's
 path, and one implementation (mink, qpik, qpik*) running it tick by tick, timed.
 
 The ``-collide`` cases add a collision-avoidance limit on the same ``COLLISION_PAIRS``
@@ -25,7 +25,7 @@ from ..limits.collision_avoidance_limit import CollisionAvoidanceLimit
 from ..solution import Solution
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask, Task
-from .bench_replay import REFERENCE, qpsolvers_name
+from .replay import REFERENCE, qpsolvers_name
 
 if TYPE_CHECKING:
     from ..problem import Problem

@@ -9,7 +9,7 @@ time path measured in the same run.
 - **Tiny damping**: the closed form of N UR5e tick problems at λ² = 1e-12 and 1e-4, and
   the SVD on the same problems (what λ² ≤ 1e-10 cost before the checked Cholesky).
 - **Batch IK**: the IK bench's random reachable poses from random starts
-  (:func:`qpik.experiments.bench_ik.poses`): :func:`qpik.solve_ik_batch` on all of them
+  (:func:`qpik.benchmarks.targets.poses`): :func:`qpik.solve_ik_batch` on all of them
   against a loop of :func:`qpik.solve_ik` and a loop of TRAC-IK (when ``pytracik`` is
   installed), ms per pose; success judged by MuJoCo's FK as in the IK bench.
 - **Reachability map**: the same small UR5e map with the local engine on 1 and 2
@@ -44,12 +44,13 @@ from ..reachability import engines, job
 from ..sampling import random_configuration, random_quaternion
 from ..solver import Solver
 from ..tasks import FrameTask
-from . import bench_ik_peers as peers
-from .bench import run_environment
-from .bench_ik import ORIENTATION_TOL, POSITION_TOL, _Judge, poses
+from . import ik_peers as peers
+from .cli import run_environment
+from .ik import ORIENTATION_TOL, POSITION_TOL, _Judge
+from .targets import poses
 
 LOCKSTEP_TARGET_US = 5.0
-"""µs per robot-tick, N = 256 (issue "scale")."""
+"""µs per robot-tick, N = 256: the lockstep target."""
 LOCKSTEP_BLOCK = 5
 """Ticks each side runs in a row before the other takes over (as the tick bench's
 blocks): one batch tick right after N ``Solver.solve`` calls ran cold, 10-20% slower."""
@@ -117,7 +118,7 @@ def tiny_damping(n: int, repeats: int) -> None:
     """Print the tiny-damping line: the closed form of N UR5e tick problems (random
     configurations, targets near the tool) at λ² = 1e-12 (mink's default) against
     λ² = 1e-4, and the SVD path on the same problems — what λ² ≤ 1e-10 cost before
-    (issue "scale", in passing)."""
+    the checked Cholesky."""
     model = scenes.load("ur5e")
     site = scenes.facts("ur5e").tool_frame
     task = FrameTask(site, gain=2.0, model=model)

@@ -1,15 +1,16 @@
 """``qpik bench ik``: whole-configuration IK of qpik against its peers, in the same run.
 
-Poses (seeded, the same for every solver): per scene, ``--poses`` N configurations
-``q_target`` drawn by :func:`qpik.sampling.random_configuration` (uniform in the ranges)
-and the tool site's pose at each by MuJoCo's FK — reachable by construction — each with
-a start ``q_start`` drawn the same way and a restart seed; every solver gets the same
-target, start and seed. Solvers (:mod:`qpik.experiments.bench_ik_peers`): ``qpik``
-(:func:`qpik.solve_ik`, its defaults) and the peers of ``--peers``: ``mink`` (a plain
-mink loop with qpik's damping law and iteration budget), ``tracik`` (TRAC-IK through
-``pytracik``), ``rtb`` (the Robotics Toolbox's C++ ``ik_LM``, Chan's damping); the
-last two read the URDF of :func:`qpik.urdf.to_urdf` and are skipped, with the reason on
-one line, when their package is not installed (``pip install 'qpik[bench]'``).
+Poses (seeded, the same for every solver; :func:`qpik.benchmarks.targets.poses`): per
+scene, ``--poses`` N configurations ``q_target`` drawn by
+:func:`qpik.sampling.random_configuration` (uniform in the ranges) and the tool site's
+pose at each by MuJoCo's FK — reachable by construction — each with a start ``q_start``
+drawn the same way and a restart seed; every solver gets the same target, start and
+seed. Solvers (:mod:`qpik.benchmarks.ik_peers`): ``qpik`` (:func:`qpik.solve_ik`, its
+defaults) and the peers of ``--peers``: ``mink`` (a plain mink loop with qpik's damping
+law and iteration budget), ``tracik`` (TRAC-IK through ``pytracik``), ``rtb`` (the
+Robotics Toolbox's C++ ``ik_LM``, Chan's damping); the last two read the URDF of
+:func:`qpik.urdf.to_urdf` and are skipped, with the reason on one line, when their
+package is not installed (``pip install 'qpik[bench]'``).
 
 Timing: one solve is the adapter's ``solve`` call, measured with ``time.perf_counter``
 with the garbage collector off; the solvers take turns in blocks of :data:`BLOCK` poses
@@ -45,17 +46,18 @@ import mujoco
 import numpy as np
 
 from .. import scenes
-from ..sampling import random_configuration
-from . import bench_ik_peers as peers
-from .bench import run_environment
-from .progress import progress_bar
+from ..experiments.progress import progress_bar
+from . import ik_peers as peers
+from .branches import branch_lines
+from .cli import run_environment
+from .targets import poses, site_id
 
 POSITION_TOL = 1e-4
 """m: the tolerance every solver is judged by (``qpik.solve_ik``'s default)."""
 ORIENTATION_TOL = 1e-3
 """rad: the same for the orientation."""
 SUCCESS_TARGET = 0.999
-"""qpik's success rate target (issue "batch IK", item 5)."""
+"""qpik's success rate target."""
 MEDIAN_TARGET_MS = 1.0
 """ms: qpik's median time per solve, target."""
 P95_TARGET_MS = 3.0
@@ -152,8 +154,6 @@ def main(args: argparse.Namespace) -> int:
         failures += _failures(scene, runs["qpik"])
     bar.close()
     if args.branches:
-        from .bench_branches import branch_lines
-
         print()
         print("\n".join(branch_lines(args.branches, args.seed)))
     print()
@@ -177,20 +177,6 @@ def _available(names: dict[str, None]) -> list[str]:
             out.append(name)
         else:
             print(f"peer {name} skipped: {reason}")
-    return out
-
-
-def poses(scene: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, int]]:
-    """N ``(T target 4×4, q_start, restart seed)`` of ``scene`` (module docstring)."""
-    model, site = scenes.load(scene), scenes.facts(scene).tool_frame
-    data, sid = mujoco.MjData(model), _site_id(model, site)
-    rng, out = np.random.default_rng(seed), []
-    for _ in range(n):
-        data.qpos[:] = random_configuration(model, rng)
-        mujoco.mj_kinematics(model, data)
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = data.site_xmat[sid].reshape(3, 3), data.site_xpos[sid]
-        out.append((T, random_configuration(model, rng), int(rng.integers(2**31))))
     return out
 
 
@@ -238,7 +224,7 @@ class _Judge:
     """Success by MuJoCo's FK and the ranges (module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, site: str) -> None:
-        self.model, self.data, self.site = model, mujoco.MjData(model), _site_id(model, site)
+        self.model, self.data, self.site = model, mujoco.MjData(model), site_id(model, site)
         limited = model.jnt_limited.astype(bool)
         self.adr = model.jnt_qposadr[limited]
         self.lo, self.hi = model.jnt_range[limited].T
@@ -327,7 +313,3 @@ def _failures(scene: str, q: Runs) -> list[str]:
     if q.success() < SUCCESS_TARGET:
         out.append(f"{scene}: qpik solved {100 * q.success():.1f} % < {100 * SUCCESS_TARGET:g} %")
     return out
-
-
-def _site_id(model: mujoco.MjModel, site: str) -> int:
-    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)

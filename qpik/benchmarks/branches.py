@@ -1,14 +1,14 @@
 """``qpik bench ik --branches N``: does :func:`qpik.solve_ik_all` find every branch?
 
-N seeded random reachable UR5e poses (FK of random configurations, as the IK bench
-draws them). Each is solved twice: with ``solve_ik_all``'s default budget
-(``attempts`` = 128) and with :data:`REFERENCE_FACTOR` times as many attempts, the
-reference for "every branch" (a generic UR5e pose has 8 solutions, but poses near the
-workspace's inner and outer limits have fewer — 4 or 2 — and no closed form of the UR5e
-ships here to count them). Reported: how many poses have 8 branches, and on how many
-the default search finds the reference's count (complete) — the issue's target is
-every branch on ≥ :data:`COMPLETE_TARGET` of the poses. Timings are the default search's
-(median ms per pose). Never part of ``--check``: a figure, not a gate.
+N seeded random reachable UR5e poses (FK of random configurations, as the IK bench draws
+them: :func:`qpik.benchmarks.targets.poses`). Each is solved twice: with
+``solve_ik_all``'s default budget (``attempts`` = 128) and with :data:`REFERENCE_FACTOR`
+times as many attempts, the reference for "every branch" (a generic UR5e pose has 8
+solutions, but poses near the workspace's inner and outer limits have fewer — 4 or 2 —
+and no closed form of the UR5e ships here to count them). Reported: how many poses have
+8 branches, and on how many the default search finds the reference's count (complete) —
+the target is every branch on ≥ :data:`COMPLETE_TARGET` of the poses. Timings are the
+default search's (median ms per pose). Never part of ``--check``: a figure, not a gate.
 """
 
 from __future__ import annotations
@@ -19,18 +19,17 @@ import numpy as np
 
 from .. import scenes
 from ..ik_branches import ATTEMPTS, solve_ik_all
+from .targets import poses
 
 REFERENCE_FACTOR = 10
 """The reference search runs this many times the default attempts."""
 COMPLETE_TARGET = 0.95
-"""Share of poses on which the default search finds every branch (issue "batch IK")."""
+"""Share of poses on which the default search finds every branch (the target)."""
 SCENE = "ur5e"
 
 
 def branch_lines(n: int, seed: int, attempts: int = ATTEMPTS) -> list[str]:
     """The report's lines (module docstring) on ``n`` poses from ``seed``."""
-    from .bench_ik import poses
-
     model, site = scenes.load(SCENE), scenes.facts(SCENE).tool_frame
     counts, times = [], []
     for i, (T, _, pose_seed) in enumerate(poses(SCENE, n, seed)):

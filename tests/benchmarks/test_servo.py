@@ -1,0 +1,20 @@
+"""`qpik bench servo` prints both costs per physics step and their ratio (timings are
+never asserted, only that the printed figures agree)."""
+
+import pytest
+
+from qpik import cli
+
+
+def test_bench_servo_reports_both_costs_and_the_ratio(capsys):
+    assert cli.main(["bench", "servo", "--ticks", "30"]) == 0
+    out = capsys.readouterr().out
+    for scene in ("ur5e", "panda"):
+        row = next(line for line in out.splitlines() if line.startswith(scene))
+        servo_us, bare_us, ratio = (float(x) for x in row.split()[1:])
+        assert servo_us > 0 and bare_us > 0
+        # the three figures are printed to 0.01: the ratio of the printed two within
+        # their rounding (whatever the timings)
+        rounding = 0.005 + (servo_us / bare_us) * (0.005 / servo_us + 0.005 / bare_us)
+        assert ratio == pytest.approx(servo_us / bare_us, abs=1.01 * rounding)
+        assert f"a bare mj_step on {scene}:" in out
