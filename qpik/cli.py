@@ -12,42 +12,7 @@ from typing import Any, cast
 import numpy as np
 
 from . import __version__
-from .exceptions import InvalidValueError
-
-
-def number(minimum: float | None = None, *, strict: bool = False, unit: str = ""):
-    """An argparse ``type``: a finite float, ``> minimum`` if ``strict`` else ``>=``.
-
-    A bad value (``nan``, ``inf``, ``0`` where ``> 0`` is needed) ends the command with
-    argparse's usage line and the reason, exit code 2, before anything runs.
-    """
-    bound = "" if minimum is None else f" {'>' if strict else '>='} {minimum:g}"
-    unit_text = f" ({unit})" if unit else ""
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        low = minimum is not None and (value <= minimum if strict else value < minimum)
-        if not math.isfinite(value) or low:
-            raise argparse.ArgumentTypeError(
-                f"must be a finite number{bound}{unit_text}, got {text!r}"
-            )
-        return value
-
-    parse.__name__ = "number"  # argparse names the type in some messages
-    return parse
-
-
-def ticks_for(duration: float, dt: float) -> int:
-    """Whole ticks of ``dt`` (s) in ``duration`` (s); an error when ``dt > duration > 0``
-    (not one tick would run) — the check every command with both options shares."""
-    if duration > 0 and dt > duration:
-        raise InvalidValueError(
-            f"dt ({dt:g} s) must not exceed duration ({duration:g} s): no tick would run"
-        )
-    return round(duration / dt)
+from .terminal import number, ticks_for
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -24,7 +24,9 @@ import numpy as np
 import qpsolvers
 
 from ..exceptions import InvalidValueError, UnknownBackendError, UnknownNameError
+from ..problem import Problem
 from .base import Backend, BackendResult, ResultStatus
+from .chain import check
 from .closed_form import ClosedFormBackend
 from .qpsolvers_backend import QpsolversBackend
 
@@ -114,9 +116,6 @@ given a bool is refused (``float(True)`` would pass as 1)."""
 def test_qp(backend: Backend, name: str) -> None:
     """Solve min ½‖x − (2, 0.5)‖² + ½·1e-4‖x‖² on [−1, 1]² (x₀ ends on its bound)
     and check the answer as the Solver would; raise if the backend cannot."""
-    from ..problem import Problem
-    from .chain import check
-
     P = Problem(2, 2)
     P.A[...] = np.eye(2)
     P.b[...] = (2.0, 0.5)

@@ -32,6 +32,7 @@ from .base import (
     failed,
 )
 from .closed_form import TINY_DAMPING
+from .daqp_backend import DaqpBackend
 
 RESCUE = "daqp"
 """The backend that retries a failed problem (exact, active set, takes zero-width
@@ -142,9 +143,7 @@ class BackendChain:
         iterations (``RESCUE_SETTINGS``, for a semidefinite H)."""
         key = "proximal" if proximal else "plain"
         if key not in self._rescuers:
-            from . import make  # the registry imports this module
-
-            self._rescuers[key] = make(RESCUE, **(RESCUE_SETTINGS if proximal else {}))
+            self._rescuers[key] = DaqpBackend(**(RESCUE_SETTINGS if proximal else {}))
         rescuer = self._rescuers[key]
         rescuer.reset()  # cold: the rescue depends on this problem only
         return rescuer

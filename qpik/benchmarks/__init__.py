@@ -11,6 +11,6 @@ Robotics Toolbox in the same run; timings are figures, ``--check`` gates correct
     scale.py     ``qpik bench scale``: lockstep ticks, batch IK and reachability maps
     servo.py     ``qpik bench servo``: a physics step under the joint servo vs mj_step
 
-Benchmarks may import :mod:`qpik.experiments` (its progress bar); experiments never
-import benchmarks.
+Benchmarks and :mod:`qpik.experiments` are applications of the same layer and import
+neither each other (``tests/test_layout.py``).
 """

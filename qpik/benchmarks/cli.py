@@ -51,7 +51,7 @@ import numpy as np
 
 from .. import backends
 from ..exceptions import UnknownBackendError
-from ..experiments.progress import progress_bar
+from ..terminal import progress_bar
 from .cases import (  # noqa: F401 - the scenario's names, read by tests as bench.X
     BLOCK,
     CASES,

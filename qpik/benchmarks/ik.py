@@ -46,7 +46,7 @@ import mujoco
 import numpy as np
 
 from .. import scenes
-from ..experiments.progress import progress_bar
+from ..terminal import progress_bar
 from . import ik_peers as peers
 from .branches import branch_lines
 from .cli import run_environment

@@ -58,9 +58,9 @@ from ..sampling import random_configuration
 from ..urdf import ROOT_LINK, chain_joints, to_urdf
 
 LM_WEIGHT = 0.02
-"""mink's ``lm_damping``: c of λ² = c‖W e‖² + λ₀², qpik's value (``qpik.ik.LM_WEIGHT``)."""
+"""mink's ``lm_damping``: c of λ² = c‖W e‖² + λ₀², qpik's value (``qpik.IKTuning.lm_weight``)."""
 BASE_DAMPING = 1e-4
-"""λ₀ (task units per rad), qpik's value (``qpik.ik.BASE_DAMPING``); mink's ``damping``
+"""λ₀ (task units per rad), qpik's value (``qpik.IKTuning.base_damping``); mink's ``damping``
 is λ₀²."""
 RANGE_GAIN = 0.95
 """The ConfigurationLimit's gain, qpik's value (and mink's default)."""

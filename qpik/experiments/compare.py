@@ -33,8 +33,8 @@ from ..exceptions import InvalidValueError, UnknownNameError
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..solver import Solver
 from ..tasks import FrameTask
+from ..terminal import progress_bar
 from ..workspace import support_point
-from .progress import progress_bar
 
 CONTROLLERS = ("pinv-clip", "dls-clip", "pinv-scale", "dls-adaptive", "qp")
 DESCRIPTIONS = {

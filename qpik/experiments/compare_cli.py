@@ -10,7 +10,7 @@ from typing import cast
 
 import numpy as np
 
-from ..cli import number, ticks_for
+from ..terminal import number, ticks_for
 from .compare import CONTROLLERS, DESCRIPTIONS, Scenario, format_table, run, save
 
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .. import scenes
 from ..exceptions import QpikError
-from ..experiments.progress import progress_bar
+from ..terminal import progress_bar
 from . import engines, job
 from .plots import slice_plot
 from .store import locked

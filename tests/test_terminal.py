@@ -3,7 +3,7 @@
 import io
 import sys
 
-from qpik.experiments.progress import progress_bar
+from qpik.terminal import progress_bar
 
 
 def test_silent_when_stderr_is_not_a_terminal(monkeypatch):

@@ -1,0 +1,116 @@
+"""The package's layers (docs/design.md, "The layout"): every module imports only its
+own layer and those below, and no module imports itself back through others — imports
+inside functions included. The one exception is named: a deprecation alias."""
+
+import ast
+from pathlib import Path
+
+import qpik
+
+PACKAGE = Path(qpik.__file__).parent
+
+LAYERS = (
+    ("base", {"exceptions", "validation", "_so3", "pose", "terminal"}),
+    ("model", {"configuration", "scenes", "sampling"}),
+    (
+        "the tick's parts",
+        {
+            "tasks",
+            "limits",
+            "damping",
+            "problem",
+            "optimality",
+            "backends",
+            "relaxation",
+            "solution",
+            "speed_scaling",
+        },
+    ),
+    ("the tick", {"solver", "controller"}),
+    (
+        "over the tick",
+        {
+            "registry",
+            "batch",
+            "ik",
+            "servo",
+            "workspace",
+            "urdf",
+            "telemetry",
+            "video",
+            "controller_file",
+        },
+    ),
+    ("applications", {"reachability", "web", "experiments", "benchmarks", "cli", "analytic"}),
+)
+"""Bottom to top: the top-level modules and packages of qpik (``qpik/__init__.py``, the
+public face, may import everything)."""
+
+ALIASES = {("qpik.batch", "qpik.ik")}
+"""Imports a deprecation alias makes on use: ``qpik.batch.solve_ik_batch`` is
+:func:`qpik.ik.solve_ik_batch` (the layer above) for one release."""
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports() -> dict[str, set[str]]:
+    """Every qpik module → the qpik modules it imports (resolved to modules: a name
+    imported from a package counts as its submodule when there is one)."""
+    paths = {_module(p): p for p in PACKAGE.rglob("*.py")}
+    graph = {}
+    for name, path in paths.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                found |= {a.name for a in node.names if a.name.startswith("qpik")}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    module = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    module = node.module or ""
+                if module.startswith("qpik"):
+                    subs = {f"{module}.{a.name}" for a in node.names} & set(paths)
+                    found |= subs or {module}
+        graph[name] = {m for m in found if m in paths and m != name}
+    return graph
+
+
+def _layer(module: str) -> int:
+    unit = module.split(".")[1] if "." in module else "__init__"
+    for i, (_, units) in enumerate(LAYERS):
+        if unit in units:
+            return i
+    raise AssertionError(f"{module} is in no layer of LAYERS: add it where it belongs")
+
+
+def test_every_module_imports_only_its_layer_and_below():
+    upward = [
+        f"{a} ({LAYERS[_layer(a)][0]}) imports {b} ({LAYERS[_layer(b)][0]})"
+        for a, targets in imports().items()
+        if a != "qpik"
+        for b in targets
+        if b != "qpik" and _layer(b) > _layer(a) and (a, b) not in ALIASES
+    ]
+    assert not upward, "\n".join(upward)
+
+
+def test_no_import_cycle_anywhere():
+    graph = imports()
+    edges = {a: {b for b in bs if (a, b) not in ALIASES and b != "qpik"} for a, bs in graph.items()}
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]) -> None:
+        assert name not in path, " -> ".join([*path[path.index(name) :], name])
+        if name not in done:
+            for other in sorted(edges[name]):
+                visit(other, [*path, name])
+            done.add(name)
+
+    for name in sorted(edges):
+        visit(name, [])
+    assert {"qpik.solver", "qpik.ik.search", "qpik.benchmarks.cli"} <= set(graph)
