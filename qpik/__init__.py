@@ -29,6 +29,7 @@ from . import (
     workspace,
 )
 from .configuration import Configuration, frame_id
+from .batch import BatchSolver
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
 from .damping import (
@@ -55,6 +56,7 @@ from .limits import (
     AccelerationLimit,
     Box,
     BoxKind,
+    BoxLimit,
     CollisionAvoidanceLimit,
     ConfigurationLimit,
     FrameVelocityLimit,
@@ -64,6 +66,7 @@ from .limits import (
     VelocityLimit,
 )
 from .problem import Problem, build_problem
+from .servo import PhysicsPlant
 from .solution import Solution, Status
 from .solver import LIMIT_MODES, Solver
 from .speed_scaling import SingularitySpeedScaling
@@ -72,8 +75,10 @@ from .tasks import DampingTask, FrameTask, MinkTask, PostureTask, Task
 __all__ = [
     "LIMIT_MODES",
     "AccelerationLimit",
+    "BatchSolver",
     "Box",
     "BoxKind",
+    "BoxLimit",
     "CollisionAvoidanceLimit",
     "ConfigError",
     "Configuration",
@@ -94,6 +99,7 @@ __all__ = [
     "ManipulabilityDamping",
     "MinkLimit",
     "MinkTask",
+    "PhysicsPlant",
     "Plant",
     "PostureTask",
     "Problem",
@@ -135,3 +141,15 @@ __all__ = [
     "urdf",
     "workspace",
 ]
+
+_LAZY = ("reachability", "telemetry", "video")
+"""Subpackages made reachable as ``qpik.<name>`` on first use (importing them costs
+time that ``import qpik`` does not need to spend: Ray, imageio)."""
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'qpik' has no attribute {name!r}")

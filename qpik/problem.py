@@ -29,7 +29,7 @@ import numpy as np
 from .configuration import Configuration
 from .damping import DampingSchedule, as_schedule
 from .exceptions import InvalidValueError
-from .limits.base import Box, Limit
+from .limits.base import Box, BoxLimit
 from .limits.handling import by_priority, intersect
 from .limits.rows import RowLimit
 from .tasks.base import DiagonalTask, Task, layout_epoch
@@ -151,7 +151,7 @@ class Layout:
         self,
         model: mujoco.MjModel,
         tasks: Sequence[Task | DiagonalTask],
-        limits: Sequence[Limit | RowLimit] = (),
+        limits: Sequence[BoxLimit | RowLimit] = (),
         singular_tasks: Sequence[Task] | None = None,
         constraints: Sequence[Task] = (),
     ):
@@ -163,7 +163,7 @@ class Layout:
         self.tasks, self.given_limits = tuple(tasks), tuple(limits)
         self.given_constraints = tuple(constraints)
         self.given_singular = None if singular_tasks is None else tuple(singular_tasks)
-        self.limits = by_priority([x for x in limits if isinstance(x, Limit)])
+        self.limits = by_priority([x for x in limits if isinstance(x, BoxLimit)])
         self.zeros = np.zeros(nv)
         self.zeros.setflags(write=False)
         self.nv = nv
@@ -290,7 +290,7 @@ def check_lists(
                 f"constraints and primary tasks must be row tasks with an error to meet, got {t!r}"
             )
     for limit in limits:
-        if not isinstance(limit, Limit | RowLimit):
+        if not isinstance(limit, BoxLimit | RowLimit):
             raise InvalidValueError(
                 f"not a qpik limit: {limit!r} (wrap mink limits in qpik.MinkLimit)"
             )
@@ -321,7 +321,7 @@ def build_problem(
     configuration: Configuration,
     tasks: Sequence[Task | DiagonalTask],
     damping: float | DampingSchedule,
-    limits: Sequence[Limit | RowLimit],
+    limits: Sequence[BoxLimit | RowLimit],
     dt: float,
     previous_command: np.ndarray | None = None,
     singular_tasks: Sequence[Task] | None = None,
@@ -492,7 +492,7 @@ def check_box(problem: Problem) -> None:
         _raise_bad_box(problem.boxes, limits)
 
 
-def _raise_bad_box(boxes: Sequence[Box], limits: Sequence[Limit]) -> None:
+def _raise_bad_box(boxes: Sequence[Box], limits: Sequence[BoxLimit]) -> None:
     for box, limit in zip(boxes, limits):
         if np.isnan(box.lower).any() or np.isnan(box.upper).any() or np.any(box.lower > box.upper):
             raise InvalidValueError(

@@ -22,7 +22,7 @@ from .configuration import Configuration
 from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, SolverError, UnknownNameError
 from .limits import handling
-from .limits.base import Limit
+from .limits.base import BoxLimit
 from .limits.rows import RowLimit
 from .problem import Layout, Problem, build_problem, check_box, check_lists
 from .relaxation import RELAXATION, Relaxer
@@ -195,7 +195,7 @@ class Solver:
     def __init__(
         self,
         tasks: Sequence[Task | DiagonalTask],
-        limits: Sequence[Limit | RowLimit] = (),
+        limits: Sequence[BoxLimit | RowLimit] = (),
         damping: float | DampingSchedule = DEFAULT_DAMPING,
         backend: str = "daqp",
         limit_mode: str = "qp",
@@ -266,7 +266,7 @@ class Solver:
         return self._tasks
 
     @property
-    def limits(self) -> tuple[Limit | RowLimit, ...]:
+    def limits(self) -> tuple[BoxLimit | RowLimit, ...]:
         """The limits (fixed at construction)."""
         return self._limits
 

@@ -20,7 +20,7 @@ import numpy as np
 from .. import backends, scenes
 from ..configuration import Configuration
 from ..controller import Controller
-from ..limits import ConfigurationLimit, Limit, RowLimit, VelocityLimit
+from ..limits import BoxLimit, ConfigurationLimit, RowLimit, VelocityLimit
 from ..limits.collision_avoidance_limit import CollisionAvoidanceLimit
 from ..solution import Solution
 from ..solver import Solver
@@ -143,7 +143,7 @@ class _Side:
             task = PostureTask(model, cost=1e-2, gain=ALPHA / DT)
             task.set_target(posture)
             tasks.append(task)
-        limits: list[Limit | RowLimit] = [ConfigurationLimit(model), VelocityLimit(model)]
+        limits: list[BoxLimit | RowLimit] = [ConfigurationLimit(model), VelocityLimit(model)]
         if self.kind == "collide":
             pairs = COLLISION_PAIRS[self.scene]
             limits.append(CollisionAvoidanceLimit(model, pairs, **COLLISION_SETTINGS))

@@ -39,7 +39,7 @@ from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
 from ..validation import as_float_array, check_members_finite, check_model, check_scalar
 from .joints import Wrap, has_scalar_joints, ranges
-from .search import count
+from .search import check_frame_name, count
 from .tuning import IKTuning, check_tuning
 
 
@@ -93,6 +93,7 @@ def solve_ik_batch(
             out of reach: that member ends with ``success=False``).
     """
     check_model(model, "solve_ik_batch")
+    check_frame_name(frame_name, "solve_ik_batch")
     if not has_scalar_joints(model):
         raise InvalidValueError("batch IK needs an arm of hinges and slides only")
     tol = (

@@ -179,6 +179,7 @@ def solve_ik(
             names it); never for a target that cannot be reached.
     """
     model, current = _model_and_start(model_or_configuration)
+    check_frame_name(frame_name, "solve_ik")
     tolerances = (
         check_scalar(position_tolerance, "position_tolerance", strict=True),
         check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
@@ -198,6 +199,20 @@ def solve_ik(
     start, reference = start_and_reference(model, q0, posture, current, ws.ranges)
     search = Search(iteration, task, position_only, tolerances, check_collisions, tuning)
     return _attempts(search, ws, start, reference, *budget)
+
+
+def check_frame_name(frame_name: object, caller: str) -> None:
+    """Refuse a ``frame_name`` that is not a string — saying what to call instead when
+    the call looks like mink's ``solve_ik(configuration, tasks, dt, ...)``, one control
+    tick, which is :meth:`qpik.Solver.solve` here."""
+    if isinstance(frame_name, str):
+        return
+    raise InvalidValueError(
+        f"{caller}: frame_name must be the name of a frame, got {frame_name!r}. qpik.{caller} "
+        "is whole-configuration IK (a configuration that puts the frame at a target, for "
+        "planning); for one control tick, as mink.solve_ik(configuration, tasks, dt, ...) "
+        "computes, use qpik.Solver(tasks, limits).solve(configuration, dt)"
+    )
 
 
 def _model_and_start(obj: object) -> tuple[mujoco.MjModel, np.ndarray | None]:

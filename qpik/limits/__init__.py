@@ -1,8 +1,9 @@
-"""Limits: per-tick boxes on the joint velocity (``Limit``), rows ``G q̇ ≤ h`` (``RowLimit``),
-and how boxes are combined (``handling``)."""
+"""Limits: per-tick boxes on the joint velocity (``BoxLimit``), rows ``G q̇ ≤ h``
+(``RowLimit``, what mink calls a ``Limit``), and how boxes are combined (``handling``).
+``Limit`` is ``BoxLimit``'s former name, kept for one release."""
 
 from .acceleration_limit import AccelerationLimit
-from .base import Box, BoxKind, Limit
+from .base import Box, BoxKind, BoxLimit, Limit
 from .collision_avoidance_limit import CollisionAvoidanceLimit
 from .collision_pairs import collision_pairs
 from .configuration_limit import ConfigurationLimit
@@ -15,6 +16,7 @@ __all__ = [
     "AccelerationLimit",
     "Box",
     "BoxKind",
+    "BoxLimit",
     "CollisionAvoidanceLimit",
     "ConfigurationLimit",
     "FrameVelocityLimit",

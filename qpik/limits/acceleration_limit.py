@@ -6,10 +6,10 @@ import mujoco
 import numpy as np
 
 from ..configuration import Configuration
-from .base import Box, BoxKind, Limit, check_model, per_dof
+from .base import Box, BoxKind, BoxLimit, check_model, per_dof
 
 
-class AccelerationLimit(Limit):
+class AccelerationLimit(BoxLimit):
     r"""Box :math:`|\dot q_i - \dot q_{\mathrm{prev},i}| \le a_{\max,i}\,dt`.
 
     :math:`\dot q_{\mathrm{prev}}` is the solver's previous command (zeros after

@@ -1,4 +1,5 @@
-"""Limit interface: every limit gives a named box on the joint velocity for this tick."""
+"""Box limits: each gives a named box on the joint velocity for this tick (unlike mink's
+``Limit``, which writes rows: qpik's rows are :class:`~qpik.limits.rows.RowLimit`)."""
 
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ class Box(NamedTuple):
     kind: BoxKind
 
 
-class Limit(abc.ABC):
+class BoxLimit(abc.ABC):
     """A per-tick :class:`Box` on the joint velocity (see ``qpik.limits.handling`` for
     how boxes of different kinds are combined)."""
 
@@ -61,7 +62,7 @@ class Limit(abc.ABC):
         """Check that the limit was built for a model of this size."""
 
 
-def check_model(limit: Limit, nv: int, model: mujoco.MjModel) -> None:
+def check_model(limit: BoxLimit, nv: int, model: mujoco.MjModel) -> None:
     """Raise if ``limit`` (built for ``nv`` degrees of freedom) meets another model."""
     if model.nv != nv:
         raise InvalidValueError(
@@ -100,3 +101,8 @@ def _number(value: object, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise InvalidValueError(f"{name} must be a number, got {value!r}")
     return float(value)
+
+
+Limit = BoxLimit
+"""The former name of :class:`BoxLimit`, kept for one release (mink's ``Limit`` is a
+row limit: :class:`~qpik.limits.rows.RowLimit`)."""

@@ -8,10 +8,10 @@ import numpy as np
 from ..configuration import SCALAR_JOINTS, Configuration
 from ..exceptions import InvalidValueError
 from ..validation import check_scalar
-from .base import Box, BoxKind, Limit, check_model
+from .base import Box, BoxKind, BoxLimit, check_model
 
 
-class ConfigurationLimit(Limit):
+class ConfigurationLimit(BoxLimit):
     r"""Keep every limited hinge/slide joint inside its range at the next tick.
 
     For joint :math:`i` with range :math:`[q_{\min}, q_{\max}]` shrunk by ``margin``:

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
-from .base import Box, Limit
+from .base import Box, BoxLimit
 
 if TYPE_CHECKING:  # numpy's stubs leave the clip ufunc out of numpy._core.umath
     _clip: np.ufunc
@@ -35,7 +35,7 @@ else:
         from numpy.core.umath import clip as _clip
 
 _by_kind = attrgetter("kind")
-_LimitT = TypeVar("_LimitT", bound=Limit)
+_LimitT = TypeVar("_LimitT", bound=BoxLimit)
 
 
 def by_priority(limits: Sequence[_LimitT]) -> list[_LimitT]:

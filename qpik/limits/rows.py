@@ -1,6 +1,6 @@
 r"""Row limits: linear inequalities :math:`G \dot q \le h` on the joint velocity.
 
-A box (:class:`~qpik.limits.base.Limit`) bounds each joint on its own; a row limit
+A box (:class:`~qpik.limits.base.BoxLimit`) bounds each joint on its own; a row limit
 bounds combinations of joints — a distance between two geoms (collision avoidance), a
 frame's Cartesian speed, a mink limit. Each tick it writes a *fixed* number of rows
 (:meth:`RowLimit.num_rows`), so QP workspaces keep their size; a row that does not

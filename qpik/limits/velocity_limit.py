@@ -7,10 +7,10 @@ import numpy as np
 
 from .. import scenes
 from ..configuration import Configuration
-from .base import Box, BoxKind, Limit, check_model, per_dof
+from .base import Box, BoxKind, BoxLimit, check_model, per_dof
 
 
-class VelocityLimit(Limit):
+class VelocityLimit(BoxLimit):
     r"""Box :math:`|\dot q_i| \le \dot q_{\max,i}` (rad/s for hinges, m/s for slides).
 
     Args:

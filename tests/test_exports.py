@@ -1,0 +1,50 @@
+"""The public face: even exports, the subpackages reachable from ``import qpik`` without
+importing them up front, the renamed box limit, and the advice a mink-style call gets."""
+
+import subprocess
+import sys
+
+import mink
+import pytest
+
+import qpik
+
+
+def test_each_entry_point_exports_its_siblings():
+    assert (
+        qpik.solve_ik_batch is qpik.ik.solve_ik_batch and qpik.BatchSolver is qpik.batch.BatchSolver
+    )
+    assert qpik.KinematicPlant and qpik.PhysicsPlant is qpik.servo.PhysicsPlant
+    assert qpik.BoxLimit is qpik.limits.BoxLimit is qpik.Limit  # the former name, an alias
+    assert issubclass(qpik.VelocityLimit, qpik.BoxLimit)
+    assert not issubclass(qpik.CollisionAvoidanceLimit, qpik.BoxLimit)
+    for name in ("BatchSolver", "BoxLimit", "IKTuning", "PhysicsPlant"):
+        assert name in qpik.__all__
+    assert qpik.analytic.two_link_ik is qpik.ik.two_link_ik  # the former module, an alias
+    assert qpik.batch.solve_ik_batch is qpik.ik.solve_ik_batch
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        qpik.batch.nope  # noqa: B018
+
+
+def test_the_subpackages_are_reachable_and_not_imported_up_front():
+    code = (
+        "import sys, qpik; "
+        "assert not any(m in sys.modules for m in "
+        "('qpik.reachability', 'qpik.telemetry', 'qpik.video')), 'imported up front'; "
+        "assert callable(qpik.telemetry.save) and qpik.video.Video and qpik.reachability; "
+        "print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.stdout.strip() == "ok", out.stderr
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        qpik.nope  # noqa: B018
+
+
+def test_a_mink_style_call_to_solve_ik_is_told_what_to_call(models):
+    model = models["ur5e"]
+    cfg = qpik.Configuration(model)
+    task = mink.FrameTask("attachment_site", "site", position_cost=1.0, orientation_cost=1.0)
+    for call in (qpik.solve_ik, qpik.solve_ik_batch):
+        first = cfg if call is qpik.solve_ik else model
+        with pytest.raises(qpik.InvalidValueError, match=r"qpik.Solver\(tasks, limits\).solve"):
+            call(first, [task], 0.002, "daqp")
