@@ -28,8 +28,8 @@ from . import (
     urdf,
     workspace,
 )
-from .configuration import Configuration, frame_id
 from .batch import BatchSolver
+from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
 from .damping import (

@@ -15,19 +15,14 @@ from collections.abc import Sequence
 import mink
 import mujoco
 import numpy as np
+from mink.constants import FRAME_TO_COUNT_ATTR, FRAME_TO_ENUM
 
 from .exceptions import InvalidFrameError, InvalidJointError, UnknownNameError
 from .validation import check_dt, check_vector
 
 FRAME_TYPES = ("body", "site", "geom")
-_FRAME_OBJ = {
-    "body": mujoco.mjtObj.mjOBJ_BODY,
-    "site": mujoco.mjtObj.mjOBJ_SITE,
-    "geom": mujoco.mjtObj.mjOBJ_GEOM,
-}
 SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 """The joint types with one coordinate (``nq = nv = 1``): hinges and slides."""
-_FRAME_COUNT = {"body": "nbody", "site": "nsite", "geom": "ngeom"}
 _JOINT_DOFS = {
     int(mujoco.mjtJoint.mjJNT_FREE): 6,
     int(mujoco.mjtJoint.mjJNT_BALL): 3,
@@ -47,6 +42,13 @@ def has_scalar_joints(model: mujoco.MjModel) -> bool:
     return all(int(t) in SCALAR_JOINTS for t in model.jnt_type) and model.nq == model.nv
 
 
+def home_qpos(model: mujoco.MjModel) -> np.ndarray:
+    """The model's ``home`` keyframe's ``qpos``, else its ``qpos0`` (a view, not a
+    copy): the configuration a search or a servo starts from when given none."""
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    return model.key_qpos[key] if key >= 0 else model.qpos0
+
+
 def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
     """Id of frame ``frame_name`` of type ``frame_type`` ("body", "site" or "geom").
 
@@ -55,16 +57,16 @@ def frame_id(model: mujoco.MjModel, frame_name: str, frame_type: str) -> int:
         InvalidFrameError: no such frame; the message lists the valid names and, when
             a frame of another type has that name, says so.
     """
-    if frame_type not in _FRAME_OBJ:
+    if frame_type not in FRAME_TYPES:
         raise UnknownNameError("frame type", frame_type, FRAME_TYPES)
-    obj = _FRAME_OBJ[frame_type]
+    obj = FRAME_TO_ENUM[frame_type]
     fid = mujoco.mj_name2id(model, obj, frame_name)
     if fid < 0:
-        count = getattr(model, _FRAME_COUNT[frame_type])
+        count = getattr(model, FRAME_TO_COUNT_ATTR[frame_type])
         others = [
             kind
-            for kind, other in _FRAME_OBJ.items()
-            if kind != frame_type and mujoco.mj_name2id(model, other, frame_name) >= 0
+            for kind in FRAME_TYPES
+            if kind != frame_type and mujoco.mj_name2id(model, FRAME_TO_ENUM[kind], frame_name) >= 0
         ]
         err = InvalidFrameError(frame_type, frame_name, _names(model, obj, count))
         if others:

@@ -63,7 +63,10 @@ def rescued(sol: Solution, backend: str) -> bool:
     return sol.backend != backend or (bool(sol.reason) and sol.status == "optimal")
 
 
-def _target(center: np.ndarray, R: np.ndarray, t: float, kind: str = "") -> np.ndarray:
+def moving_target(center: np.ndarray, R: np.ndarray, t: float, kind: str = "") -> np.ndarray:
+    """The scenario's target pose at time ``t`` (s), orientation ``R``: a circle about
+    ``center`` with 3 cm jumps (lowered toward the floor for ``collide``), or a point
+    0.7 m ahead, out of reach (``reach``)."""
     T = np.eye(4)
     T[:3, :3] = R
     if kind == "reach":  # 0.7 m ahead: out of reach, the arm stretches into its ranges
@@ -77,7 +80,9 @@ def _target(center: np.ndarray, R: np.ndarray, t: float, kind: str = "") -> np.n
     return T
 
 
-def _limits_violation(model, q_hist: np.ndarray, v_hist: np.ndarray) -> tuple[float, float]:
+def limits_violation(model, q_hist: np.ndarray, v_hist: np.ndarray) -> tuple[float, float]:
+    """The worst excess of a run (ticks × nq, ticks × nv) over the joint ranges (rad) and
+    the speed limits (rad/s)."""
     lo, hi = model.jnt_range[:, 0], model.jnt_range[:, 1]
     vmax = scenes.velocity_limits(model)
     dq = max(float(np.max(lo - q_hist)), float(np.max(q_hist - hi)), 0.0)
@@ -85,7 +90,7 @@ def _limits_violation(model, q_hist: np.ndarray, v_hist: np.ndarray) -> tuple[fl
     return dq, dv
 
 
-class _Side:
+class Side:
     """One implementation running the scenario: its configuration, tick, records."""
 
     task: mink.FrameTask | FrameTask  # mink's or qpik's, by impl
@@ -159,7 +164,7 @@ class _Side:
         self.problems: list = []
 
     def tick(self, k: int, record_problem: bool = False) -> None:
-        T = _target(self.center, self.R, k * DT, self.kind)
+        T = moving_target(self.center, self.R, k * DT, self.kind)
         cfg = self.cfg
         if self.impl == "mink":
             self.task.set_target(mink.SE3.from_matrix(T))
@@ -203,7 +208,7 @@ class _Side:
 
 def run_case(case: str, backend: str, ticks: int) -> dict:
     """Run ``case`` ("ur5e", "panda", or "<scene>-reach") on every implementation."""
-    sides = {impl: _Side(case, impl, backend, ticks) for impl in ("mink", "qpik", "qpik*")}
+    sides = {impl: Side(case, impl, backend, ticks) for impl in ("mink", "qpik", "qpik*")}
     order = list(sides.values())
     gc.collect()
     gc.disable()  # for every side alike: no collector pauses inside a timed tick

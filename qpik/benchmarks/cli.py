@@ -56,13 +56,13 @@ from .cases import (  # noqa: F401 - the scenario's names, read by tests as benc
     BLOCK,
     CASES,
     DT,
-    _limits_violation,
-    _Side,
-    _target,
+    Side,
+    limits_violation,
+    moving_target,
     rescued,
     run_case,
 )
-from .replay import EXACT_TOL, GAP_TOL, REFERENCE, _replay_table
+from .replay import EXACT_TOL, GAP_TOL, REFERENCE, replay_table
 
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
@@ -137,7 +137,7 @@ def _main(args: argparse.Namespace) -> int:
     ratios, problems, failures = _case_table(args.scenes, names, args.ticks)
     speedups: dict[str, float] = {}
     if problems:
-        speedups, replay_failures = _replay_table(problems, names)
+        speedups, replay_failures = replay_table(problems, names)
         failures += replay_failures
     print()
     _print_targets(ratios, speedups)
@@ -198,7 +198,7 @@ def _case_row(
     m_med, m_p95 = _stats(s["mink"].times)
     q_med, q_p95 = _stats(s["qpik"].times)
     a_med, a_p95 = _stats(s["qpik*"].times)
-    viol = {k: _limits_violation(v.model, v.q, v.v) for k, v in s.items()}
+    viol = {k: limits_violation(v.model, v.q, v.v) for k, v in s.items()}
     for impl in ("qpik", "qpik*"):
         if max(viol[impl]) > LIMIT_TOL:
             failures.append(f"{case}/{backend}/{impl}: limit exceeded by {max(viol[impl]):.1e}")

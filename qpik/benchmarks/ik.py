@@ -194,7 +194,7 @@ def run_scene(scene: str, names: list[str], n: int, seed: int, tick=None) -> dic
     model, site = scenes.load(scene), scenes.facts(scene).tool_frame
     tol = peers.Tolerances(POSITION_TOL, ORIENTATION_TOL)
     solvers = [peers.make(name, model, site, tol) for name in names]
-    judge = _Judge(model, site)
+    judge = Judge(model, site)
     runs = {name: Runs() for name in names}
     cases = poses(scene, n, seed)
     for b, start in enumerate(range(0, n, BLOCK)):
@@ -220,7 +220,7 @@ def _timed(solver: peers.Solver, T: np.ndarray, q: np.ndarray, seed: int):
         gc.enable()
 
 
-class _Judge:
+class Judge:
     """Success by MuJoCo's FK and the ranges (module docstring)."""
 
     def __init__(self, model: mujoco.MjModel, site: str) -> None:

@@ -62,7 +62,7 @@ def replay(
     return [(n, float(np.median(times[n])), error[n], gap[n], rejected[n]) for n in backends_]
 
 
-def _replay_table(problems: list, names: Sequence[str]) -> tuple[dict[str, float], list[str]]:
+def replay_table(problems: list, names: Sequence[str]) -> tuple[dict[str, float], list[str]]:
     """Replay the reference run's QPs through each solver's native and qpsolvers paths;
     print them, ``(speed-up of the persistent path, failures)``."""
     print()

@@ -46,7 +46,7 @@ from ..solver import Solver
 from ..tasks import FrameTask
 from . import ik_peers as peers
 from .cli import run_environment
-from .ik import ORIENTATION_TOL, POSITION_TOL, _Judge
+from .ik import ORIENTATION_TOL, POSITION_TOL, Judge
 from .targets import poses
 
 LOCKSTEP_TARGET_US = 5.0
@@ -166,7 +166,7 @@ def batch_ik(scene: str, n: int) -> list[str]:
     t0 = time.perf_counter()
     r = solve_ik_batch(model, site, T, q0=Q0)
     t_batch = time.perf_counter() - t0
-    judge = _Judge(model, site)
+    judge = Judge(model, site)
     ok = np.array([judge(q, t)[0] for q, t in zip(r.q, T)])
     m = min(n, 300)  # the one-at-a-time loops on a prefix (they are slower)
     t0 = time.perf_counter()

@@ -21,7 +21,7 @@ from ..configuration import FRAME_TYPES
 from ..controller import MAX_DT
 from ..exceptions import ConfigError, InvalidFrameError, InvalidJointError, UnknownNameError
 from ..registry import LIMITS as LIMIT_KINDS
-from ..registry import NUMBER as _NUM
+from ..registry import NUMBER
 from ..registry import TASKS as TASK_KINDS
 from ..solver import FALLBACKS, LIMIT_MODES
 
@@ -30,11 +30,11 @@ TOP = {
     "backend": (str,),
     "damping": (int, float, dict),
     "limit_mode": (str,),
-    "dt": _NUM,
+    "dt": NUMBER,
     "start": (str,),
     "fallback": (str,),
     "always_qp": (bool,),
-    "curvature": _NUM,
+    "curvature": NUMBER,
     "singular_tasks": (list,),
     "constraints": (list,),
     "primary": (list,),
@@ -47,9 +47,9 @@ TASKS: dict[str, Mapping[str, tuple[type, ...]]] = {n: k.keys for n, k in TASK_K
 LIMITS: dict[str, Mapping[str, tuple[type, ...]]] = {n: k.keys for n, k in LIMIT_KINDS.items()}
 """The keys of each ``[[limits]]`` type (:data:`qpik.registry.LIMITS`)."""
 DAMPING = {
-    "constant": {"lambda": _NUM},
-    "manipulability": {"lambda_max": _NUM, "w0": _NUM},
-    "sigma": {"lambda_max": _NUM, "epsilon": _NUM},
+    "constant": {"lambda": NUMBER},
+    "manipulability": {"lambda_max": NUMBER, "w0": NUMBER},
+    "sigma": {"lambda_max": NUMBER, "epsilon": NUMBER},
 }
 # Every key of every damping table is required: a schedule has no sensible default.
 _REQUIRED = {

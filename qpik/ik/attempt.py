@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from ..limits.collision_pairs import _geom_name, collision_pairs
+from ..limits.collision_pairs import collision_pairs, geom_name
 from .tuning import DEFAULT_TUNING, IKTuning
 
 
@@ -115,7 +115,7 @@ class Search:
         for c in data.contact[: data.ncon]:
             pair = (int(c.geom1), int(c.geom2))
             if c.dist < 0.0 and frozenset(pair) in allowed:
-                hits.append(f"{_geom_name(model, pair[0])}–{_geom_name(model, pair[1])}")
+                hits.append(f"{geom_name(model, pair[0])}–{geom_name(model, pair[1])}")
         return tuple(dict.fromkeys(hits))
 
     def key(self, r: IKResult) -> tuple[bool, bool, float]:

@@ -32,6 +32,7 @@ from ..backends.chain import BackendChain
 from ..batch.box_qp import solve_box_batch
 from ..batch.kinematics import FrameKinematics
 from ..batch.rows import frame_rows, pose_targets
+from ..configuration import home_qpos
 from ..exceptions import InvalidValueError
 from ..limits import handling
 from ..problem import Problem
@@ -122,8 +123,7 @@ def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:
 def _starts(model: mujoco.MjModel, q0: object, n: int) -> np.ndarray:
     lo, hi = ranges(model)
     if q0 is None:
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        q0 = model.key_qpos[key] if key >= 0 else model.qpos0
+        q0 = home_qpos(model)
     what = f"{model.nq} or {n} x {model.nq} finite numbers (rad)"
     Q = as_float_array(q0, "q0", what, copy=False)
     if Q.shape == (model.nq,):

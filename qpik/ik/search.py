@@ -67,7 +67,7 @@ import mink
 import mujoco
 import numpy as np
 
-from ..configuration import Configuration
+from ..configuration import Configuration, home_qpos
 from ..exceptions import InvalidValueError
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
@@ -297,8 +297,7 @@ def start_and_reference(
                 )
     given = q0 if q0 is not None else start if start is not None else posture
     if given is None:
-        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        given = model.key_qpos[key] if key >= 0 else model.qpos0
+        given = home_qpos(model)
     lo, hi = ranges(model) if bounds is None else bounds
     first = np.minimum(np.maximum(np.asarray(given, dtype=float), lo), hi)
     return first, first if posture is None else np.minimum(np.maximum(posture, lo), hi)

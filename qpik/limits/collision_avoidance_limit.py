@@ -22,11 +22,11 @@ from ..validation import check_scalar, is_real_number
 from .base import check_model
 from .collision_pairs import (
     GeomPairs,
-    _build_pairs,
-    _geom_name,
-    _Pair,
-    _pair_record,
+    PairRecord,
     collision_pairs,
+    geom_name,
+    pair_record,
+    resolve_geom_pairs,
 )
 from .rows import RowLimit, write_inactive
 
@@ -203,17 +203,17 @@ class CollisionAvoidanceLimit(RowLimit):
 
         self._nv = model.nv
         self._ngeom = model.ngeom
-        self.geom_id_pairs = _build_pairs(model, geom_pairs)
-        self._pairs = [_pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
+        self.geom_id_pairs = resolve_geom_pairs(model, geom_pairs)
+        self._pairs = [pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
         self._planes = sorted({pair.plane for pair in self._pairs if pair.plane >= 0})
         self._viewed: mujoco.MjData | None = None
         self._view_arrays: tuple[np.ndarray, list[np.ndarray]] = (np.empty(0), [])
         self._names = [
-            f"{name}: {_geom_name(model, g1)}–{_geom_name(model, g2)}"
+            f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)}"
             for g1, g2 in self.geom_id_pairs
         ]
         self._names += [
-            f"{name}: {_geom_name(model, g1)}–{_geom_name(model, g2)} (point {i + 1})"
+            f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)} (point {i + 1})"
             for (g1, g2), pair in zip(self.geom_id_pairs, self._pairs)
             for i in range(_support_count(model, pair))
         ]
@@ -321,7 +321,7 @@ class CollisionAvoidanceLimit(RowLimit):
         self,
         model: mujoco.MjModel,
         data: mujoco.MjData,
-        pair: _Pair,
+        pair: PairRecord,
         p1: np.ndarray,
         p2: np.ndarray,
         n: tuple[float, float, float],
@@ -487,7 +487,7 @@ def _farther(a: Sequence[float], b: np.ndarray, distance: float) -> bool:
     return dx * dx + dy * dy + dz * dz > distance * distance
 
 
-def _support_count(model: mujoco.MjModel, pair: _Pair) -> int:
+def _support_count(model: mujoco.MjModel, pair: PairRecord) -> int:
     """How many support points the pair's geom has against its plane (0: not a flat
     pair — no plane, or a smooth or general geom)."""
     if pair.plane < 0:

@@ -109,7 +109,8 @@ def collision_pairs(model: mujoco.MjModel) -> list[tuple[int, int]]:
     ]
 
 
-def _geom_name(model: mujoco.MjModel, geom: int) -> str:
+def geom_name(model: mujoco.MjModel, geom: int) -> str:
+    """A geom's name, or ``geom<id>`` for an unnamed one (as messages show it)."""
     return mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, geom) or f"geom{geom}"
 
 
@@ -133,7 +134,7 @@ def _geom_ids(model: mujoco.MjModel, group: object, where: str) -> list[int]:
     return ids
 
 
-class _Pair(NamedTuple):
+class PairRecord(NamedTuple):
     """What the per-tick loop needs about one geom pair (all ints)."""
 
     geom1: int
@@ -146,7 +147,7 @@ class _Pair(NamedTuple):
     plane_sign: float  # +1 if geom1 is the plane (n = its z axis), -1 if geom2 is
 
 
-def _build_pairs(model: mujoco.MjModel, geom_pairs: object) -> list[tuple[int, int]]:
+def resolve_geom_pairs(model: mujoco.MjModel, geom_pairs: object) -> list[tuple[int, int]]:
     """The geom id pairs of ``geom_pairs``, filtered and deduplicated, in first-seen
     order (each pair oriented as given: geom 1 from group a)."""
     if isinstance(geom_pairs, str) or not isinstance(geom_pairs, Sequence | np.ndarray):
@@ -172,7 +173,7 @@ def _build_pairs(model: mujoco.MjModel, geom_pairs: object) -> list[tuple[int, i
             if reason is None:
                 pairs.append((g1, g2))
             else:
-                dropped.append(f"{_geom_name(model, g1)}–{_geom_name(model, g2)}: {reason}")
+                dropped.append(f"{geom_name(model, g1)}–{geom_name(model, g2)}: {reason}")
     if not pairs:
         shown = "; ".join(dropped[:6]) + ("; ..." if len(dropped) > 6 else "")
         raise InvalidValueError(
@@ -183,7 +184,8 @@ def _build_pairs(model: mujoco.MjModel, geom_pairs: object) -> list[tuple[int, i
     return pairs
 
 
-def _pair_record(model: mujoco.MjModel, geom1: int, geom2: int) -> _Pair:
+def pair_record(model: mujoco.MjModel, geom1: int, geom2: int) -> PairRecord:
+    """The :class:`PairRecord` of geoms ``geom1``, ``geom2`` (ids)."""
     body1, body2 = int(model.geom_bodyid[geom1]), int(model.geom_bodyid[geom2])
     if model.geom_type[geom1] == _PLANE:
         plane, sign = geom1, 1.0
@@ -191,7 +193,7 @@ def _pair_record(model: mujoco.MjModel, geom1: int, geom2: int) -> _Pair:
         plane, sign = geom2, -1.0
     else:
         plane, sign = -1, 0.0
-    return _Pair(
+    return PairRecord(
         geom1=geom1,
         geom2=geom2,
         body1=body1,

@@ -50,11 +50,11 @@ import math
 
 import mujoco
 import numpy as np
+from mink.constants import FRAME_TO_JAC_FUNC
 from scipy.spatial import HalfspaceIntersection
 
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import InvalidValueError, UnknownNameError
-from ..tasks.frame_task import _JAC_FUNC
 from ..validation import check_scalar
 from .rows import RowLimit
 
@@ -280,7 +280,7 @@ class FrameVelocityLimit(RowLimit):
         self._jac = np.zeros((6, model.nv))
         self._jacp = self._jac[:3] if self._max_linear is not None else None
         self._jacr = self._jac[3:] if self._max_angular is not None else None
-        self._jac_func = _JAC_FUNC[self.frame_type]
+        self._jac_func = FRAME_TO_JAC_FUNC[self.frame_type]
         self._model = model
 
     def num_rows(self, model: mujoco.MjModel) -> int:

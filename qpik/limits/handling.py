@@ -26,13 +26,26 @@ import numpy as np
 
 from .base import Box, BoxLimit
 
+
+def _public_clip(a: np.ndarray, lo: np.ndarray, hi: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``min(max(a, lo), hi)`` into ``out`` by public ufuncs (safe when ``out`` is
+    ``lo`` or ``hi``)."""
+    return np.minimum(np.maximum(a, lo), hi, out=out)
+
+
 if TYPE_CHECKING:  # numpy's stubs leave the clip ufunc out of numpy._core.umath
-    _clip: np.ufunc
+    _clip = _public_clip
 else:
-    try:  # the clip ufunc itself: one C call (np.clip's Python wrapper costs more than the work)
+    # NumPy's clip ufunc itself, where a release has it: one C call, half the cost of the
+    # two public ufuncs on a joint vector (np.clip's Python wrapper costs five times as
+    # much), twice a tick; a NumPy without it gets the public version.
+    try:
         from numpy._core.umath import clip as _clip
-    except ImportError:  # numpy 1.x
-        from numpy.core.umath import clip as _clip
+    except ImportError:
+        try:  # numpy 1.x
+            from numpy.core.umath import clip as _clip
+        except ImportError:
+            _clip = _public_clip
 
 _by_kind = attrgetter("kind")
 _LimitT = TypeVar("_LimitT", bound=BoxLimit)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..configuration import Configuration, dof_name
 from ..exceptions import InvalidValueError, QpikError
-from .collision_pairs import _geom_name
+from .collision_pairs import geom_name
 from .rows import RowLimit, write_inactive
 
 _ACCEPTED = (
@@ -187,7 +187,7 @@ def _row_details(limit: object, model: mujoco.MjModel, rows: int) -> list[str] |
                 and model.jnt_limited[j]
             ]
     elif isinstance(limit, mink.CollisionAvoidanceLimit):
-        details = [f"{_geom_name(model, a)}–{_geom_name(model, b)}" for a, b in limit.geom_id_pairs]
+        details = [f"{geom_name(model, a)}–{geom_name(model, b)}" for a, b in limit.geom_id_pairs]
     elif isinstance(limit, mink.FreeJointVelocityLimit):
         body = model.body(limit.base_body_id).name
         parts = [("linear", limit.linear_max), ("angular", limit.angular_max)]

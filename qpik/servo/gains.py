@@ -31,6 +31,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..configuration import home_qpos
 from ..exceptions import InvalidValueError
 from ..validation import as_float_array, check_scalar
 
@@ -64,10 +65,7 @@ def mass_matrix(model: mujoco.MjModel, q: np.ndarray | None = None) -> np.ndarra
     """The joint-space inertia :math:`M(q)` (kg·m², kg; ``nv×nv``), armature included,
     at ``q`` (default: the ``home`` keyframe, else ``qpos0``)."""
     data = mujoco.MjData(model)
-    if q is not None:
-        data.qpos[:] = q
-    elif mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home") >= 0:
-        data.qpos[:] = model.key("home").qpos
+    data.qpos[:] = home_qpos(model) if q is None else q
     mujoco.mj_fwdPosition(model, data)  # kinematics, then M (composite rigid bodies)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)

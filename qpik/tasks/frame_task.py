@@ -7,9 +7,10 @@ from typing import TYPE_CHECKING, cast
 import mink
 import mujoco
 import numpy as np
+from mink.constants import FRAME_TO_JAC_FUNC, FRAME_TO_POS_ATTR, FRAME_TO_XMAT_ATTR
 
 from .. import _so3
-from ..configuration import Configuration, frame_id
+from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import TargetNotSetError, UnknownNameError
 from ..pose import checked_pose
 from ..validation import check_costs, check_vector
@@ -22,10 +23,6 @@ if TYPE_CHECKING:
     _Route: TypeAlias = tuple[
         np.ndarray, np.ndarray, bool, np.ndarray, np.ndarray | None, np.ndarray
     ]
-
-_JAC_FUNC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
-_POS_ATTR = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
-_MAT_ATTR = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
 
 
 class FrameTask(Task):
@@ -72,8 +69,8 @@ class FrameTask(Task):
         name: str | None = None,
     ):
         super().__init__(gain, name)
-        if frame_type not in _JAC_FUNC:
-            raise UnknownNameError("frame type", frame_type, _JAC_FUNC)
+        if frame_type not in FRAME_TYPES:
+            raise UnknownNameError("frame type", frame_type, FRAME_TYPES)
         self.frame_name = str(frame_name)
         self.frame_type = frame_type
         self.dim = 0
@@ -161,9 +158,9 @@ class FrameTask(Task):
         self._quat = np.empty(4)
         self._Jr_inv = np.empty((3, 3))
         self._Jr_inv_flat = self._Jr_inv.reshape(-1)  # a view: entries written here
-        self._jac_func = _JAC_FUNC[self.frame_type]
-        self._pos_attr = _POS_ATTR[self.frame_type]
-        self._mat_attr = _MAT_ATTR[self.frame_type]
+        self._jac_func = FRAME_TO_JAC_FUNC[self.frame_type]
+        self._pos_attr = FRAME_TO_POS_ATTR[self.frame_type]
+        self._mat_attr = FRAME_TO_XMAT_ATTR[self.frame_type]
 
     def set_target(
         self, T_world_target: mink.SE3 | np.ndarray, velocity: np.ndarray | None = None

@@ -36,7 +36,7 @@ def test_bench_sides_follow_the_same_scenario():
     facts = qpik.scenes.facts("ur5e")
     for side in case.values():
         assert np.all(side.times > 0)
-        T = bench._target(side.center, side.R, 399 * bench.DT)
+        T = bench.moving_target(side.center, side.R, 399 * bench.DT)
         tool = side.cfg.get_transform_frame_to_world(facts.tool_frame, facts.tool_frame_type)
         assert np.linalg.norm(T[:3, 3] - tool.translation()) < 5e-3
     # The qpik sides time Controller.step with nothing else attached.

@@ -120,7 +120,7 @@ def fk(judge, q):
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
 def test_judge_wants_mujoco_fk_within_tolerances_and_inside_the_ranges(scene):
     model, T, q = _target(scene)  # T is the FK of q (the first draw of the same seed)
-    judge = bench_ik._Judge(model, qpik.scenes.facts(scene).tool_frame)
+    judge = bench_ik.Judge(model, qpik.scenes.facts(scene).tool_frame)
     ok, (ep, er) = judge(q, T)
     assert ok and ep < 1e-12 and er < 1e-7
     assert judge(None, T)[0] is False
@@ -148,7 +148,7 @@ def test_each_adapter_solves_from_near_the_answer(name, scene):
     lo, hi = model.jnt_range.T
     start = np.clip(q + 0.05 * np.random.default_rng(1).choice([-1, 1], model.nq), lo, hi)
     answer = solver.solve(T, start, 0)
-    ok, errors = bench_ik._Judge(model, site)(answer.q, T)
+    ok, errors = bench_ik.Judge(model, site)(answer.q, T)
     assert ok, (answer, errors)
     assert answer.claimed
 
@@ -162,7 +162,7 @@ def test_mink_loop_budget_is_qpiks_default():
 def test_pose_errors_are_distance_and_angle():
     model = qpik.scenes.load("ur5e")
     site = qpik.scenes.facts("ur5e").tool_frame
-    judge = bench_ik._Judge(model, site)
+    judge = bench_ik.Judge(model, site)
     q = model.key_qpos[0]
     R = fk(judge, q)[:3, :3]
     for angle in (0.0, 1e-6, 0.3, np.pi - 1e-6):

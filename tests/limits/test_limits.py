@@ -423,3 +423,20 @@ def test_acceleration_limit_bounds_the_change_of_command():
     solver.reset()
     sol = solver.solve(cfg, dt)
     assert np.all(np.abs(sol.qdot) <= a * dt + 1e-9)
+
+
+def test_the_clip_ufunc_equals_its_public_twin():
+    """``handling``'s clip (NumPy's ufunc where it exists) against the public version,
+    also written into one of its bounds."""
+    from qpik.limits import handling
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a, lo = rng.normal(size=7), rng.normal(size=7) - 1.0
+        hi = lo + rng.uniform(0.0, 2.0, size=7)
+        expected = np.minimum(np.maximum(a, lo), hi)
+        for fn in (handling._clip, handling._public_clip):
+            np.testing.assert_array_equal(fn(a, lo, hi, out=np.empty(7)), expected)
+            into = hi.copy()
+            fn(a, lo, into, out=into)
+            np.testing.assert_array_equal(into, expected)
