@@ -29,6 +29,7 @@ from . import (
     workspace,
 )
 from .batch import BatchSolver
+from .command import LimitMode
 from .configuration import Configuration, frame_id
 from .controller import Controller, KinematicPlant, Plant, Recorder, Tick
 from .controller_file import load_controller, load_solver
@@ -96,6 +97,7 @@ __all__ = [
     "InvalidValueError",
     "KinematicPlant",
     "Limit",
+    "LimitMode",
     "ManipulabilityDamping",
     "MinkLimit",
     "MinkTask",

@@ -12,7 +12,7 @@ from .configuration import dof_name
 from .limits.base import Box, BoxKind
 
 if TYPE_CHECKING:
-    from .problem import Layout
+    from .problem import Layout, Problem
 
 AT_LIMIT_RTOL = 1e-9
 """A joint is "at" a bound when within this much of it, relative to ``1 + |qdot|``."""
@@ -97,6 +97,7 @@ class Solution:
         self,
         qdot: np.ndarray,
         status: Status,
+        *,
         backend: str,
         damping: float,
         lower: np.ndarray,
@@ -126,6 +127,37 @@ class Solution:
         self._b = b
         self._rows = rows
         self.speed_factor = speed_factor
+
+    @classmethod
+    def from_problem(
+        cls,
+        P: Problem,
+        qdot: np.ndarray,
+        status: Status,
+        backend: str,
+        reason: str = "",
+        kkt_residual: float | None = None,
+        speed_factor: float = 1.0,
+    ) -> Solution:
+        """The solution of a tick whose problem was ``P``: its arrays copied (the next
+        tick overwrites them), its boxes, layout and singular values kept."""
+        return cls(
+            qdot,
+            status,
+            backend=backend,
+            damping=P.damping,
+            lower=P.lower.copy(),
+            upper=P.upper.copy(),
+            boxes=P.boxes,
+            A=P.A.copy(),
+            layout=P.layout,
+            singular_values=P.singular_values,
+            reason=reason,
+            kkt_residual=kkt_residual,
+            b=P.b.copy(),
+            rows=(P.G.copy(), P.h.copy()) if len(P.h) else None,
+            speed_factor=speed_factor,
+        )
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))

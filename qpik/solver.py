@@ -1,13 +1,15 @@
 """The per-tick solver: a thin stateful shell around build_problem → backend → Solution.
 
-What persists between ticks, and nothing else: the backend's workspace and warm start,
-the previous command (for limits that read it), the problem's arrays (overwritten each
-tick), and the policy of :meth:`Solver._skip_closed_form_next`.
+What persists between ticks, and nothing else: the command step's backend workspace,
+warm start and skip policy (:mod:`qpik.command`), the previous command (for limits
+that read it), the curvature term, the problem's arrays (overwritten each tick) and,
+with strict priority, the primary level (:mod:`qpik.priority`).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any, cast
 
@@ -15,23 +17,22 @@ import mujoco
 import numpy as np
 
 from . import backends as _backends
-from .backends.base import ResultStatus
-from .backends.chain import BackendChain
-from .backends.closed_form import solve_unconstrained, solve_with_equalities
+from .backends.closed_form import solve_unconstrained
+from .command import CommandStep, LimitMode
 from .configuration import Configuration
-from .damping import ConstantDamping, DampingSchedule, as_schedule
-from .exceptions import InvalidValueError, SolverError, UnknownNameError
+from .damping import DampingSchedule, as_schedule
+from .exceptions import InvalidValueError, UnknownNameError
 from .limits import handling
 from .limits.base import BoxLimit
 from .limits.rows import RowLimit
-from .problem import Layout, Problem, build_problem, check_box, check_lists
-from .relaxation import RELAXATION, Relaxer
-from .solution import Solution, Status
+from .priority import StrictPriority
+from .problem import Layout, Problem, build_problem, check_lists
+from .solution import Solution
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
-from .validation import all_finite, check_scalar, check_vector
+from .validation import check_scalar, check_vector
 
-LIMIT_MODES = ("qp", "clip", "scale")
+LIMIT_MODES = tuple(mode.value for mode in LimitMode)
 FALLBACKS = (None, "clip")
 CURVATURE = 1.0
 """κ when none is given: a bound on the second derivative of the watched tasks' maps
@@ -46,7 +47,6 @@ Pass ``damping=0`` (and ``curvature=0``) for the undamped pseudoinverse. On a re
 arm H is still ill-conditioned (condition number ≈ 1e6): first-order backends (osqp,
 clarabel) then drift in the null space from tick to tick — add a PostureTask, which also
 says where that drift goes."""
-_BINDING_TOL = 1e-12
 
 
 def _check_options(
@@ -84,10 +84,39 @@ def _check_options(
         )
 
 
-def _on_a_row(x: np.ndarray, P: Problem) -> bool:
-    """Whether ``x`` sits on an active inequality row (within 1e-12 relative)."""
-    h = P.h
-    return bool(np.any((h < np.inf) & (h - P.G @ x <= _BINDING_TOL * (1.0 + np.abs(h)))))
+_OPTION_ORDER = (
+    "damping",
+    "backend",
+    "limit_mode",
+    "backend_settings",
+    "fallback",
+    "always_qp",
+    "model",
+    "singular_tasks",
+    "constraints",
+    "primary",
+    "speed_scaling",
+)
+"""The options' former positional order (after ``tasks, limits``)."""
+
+
+def _positional_options(values: tuple, given: Mapping[str, Any]) -> list[Any]:
+    """The options given by position (the former signature, kept for one release with a
+    warning), merged with those given by name; every option in ``_OPTION_ORDER``."""
+    if len(values) > len(_OPTION_ORDER):
+        raise InvalidValueError(
+            f"Solver takes tasks and limits by position and {len(_OPTION_ORDER)} more "
+            f"options at most; got {2 + len(values)} positional arguments"
+        )
+    names = _OPTION_ORDER[: len(values)]
+    warnings.warn(
+        f"Solver options by position are deprecated; pass them by name: {', '.join(names)}",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    merged = {name: given[name] for name in _OPTION_ORDER}
+    merged.update(zip(names, values))
+    return [merged[name] for name in _OPTION_ORDER]
 
 
 class Solver:
@@ -196,6 +225,7 @@ class Solver:
         self,
         tasks: Sequence[Task | DiagonalTask],
         limits: Sequence[BoxLimit | RowLimit] = (),
+        *positional: Any,
         damping: float | DampingSchedule = DEFAULT_DAMPING,
         backend: str = "daqp",
         limit_mode: str = "qp",
@@ -207,55 +237,56 @@ class Solver:
         constraints: Sequence[Task] = (),
         primary: Sequence[Task] = (),
         speed_scaling: SingularitySpeedScaling | None = None,
-        *,
         curvature: float = CURVATURE,
     ):
+        if positional:  # the options by position: the former signature, for one release
+            given = _positional_options(positional, locals())
+            damping, backend, limit_mode, backend_settings, fallback = given[:5]
+            always_qp, model, singular_tasks, constraints, primary, speed_scaling = given[5:]
         tasks, constraints, primary = list(tasks), list(constraints), list(primary)
         self.curvature = check_scalar(curvature, "curvature")
         self._mu = 0.0  # the curvature term of the next tick (see the class docstring)
         _check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
+        if not isinstance(always_qp, bool):
+            raise InvalidValueError(f"always_qp must be True or False, got {always_qp!r}")
         self._schedule = as_schedule(damping)
-        self._backend = _backends.make(backend, **dict(backend_settings or {}))
-        self._chain = BackendChain(self._backend, backend)
-        if not self._backend.handles_bounds and limit_mode == "qp" and limits:
+        qp_backend = _backends.make(backend, **dict(backend_settings or {}))
+        if not qp_backend.handles_bounds and limit_mode == "qp" and limits:
             raise InvalidValueError(
                 f"backend {backend!r} cannot enforce limits as constraints; use "
                 "limit_mode 'clip' or 'scale', or a QP backend from "
                 f"{[n for n in _backends.available() if n != _backends.CLOSED_FORM]}"
             )
-        self.backend_name = backend
+        self._backend = backend
+        self.limit_mode = LimitMode(limit_mode)
+        self.fallback = fallback
+        self.always_qp = always_qp
+        self._step = CommandStep(
+            qp_backend, backend, self.limit_mode, fallback, always_qp, self._schedule
+        )
         self._tasks = tuple(tasks)
         self._limits = tuple(limits)
         self._constraints = tuple(constraints) + tuple(primary)
-        self._first_primary = primary[0] if primary else None  # its rows of E start level 2's
         self._speed_scaling = speed_scaling
-        self._held_qdot: np.ndarray | None = None
-        self._level1: Solver | None = None
+        self._priority: StrictPriority | None = None
         if primary:
-            self._level1 = Solver(
+            level1 = Solver(
                 primary,
                 limits,
-                damping,
-                backend,
-                "qp",
-                backend_settings,
-                fallback,
-                always_qp,
-                model,
+                damping=damping,
+                backend=backend,
+                backend_settings=backend_settings,
+                fallback=fallback,
+                always_qp=always_qp,
+                model=model,
                 constraints=constraints,
                 curvature=curvature,
             )
-        self.limit_mode = limit_mode
-        self.fallback = fallback
-        if not isinstance(always_qp, bool):
-            raise InvalidValueError(f"always_qp must be True or False, got {always_qp!r}")
-        self.always_qp = always_qp
+            self._priority = StrictPriority(level1, primary[0])
         self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
         self._problem: Problem | None = None
-        self._relaxer: Relaxer | None = None  # made on the first infeasible tick
-        self._skip_next = self.always_qp
         if model is not None:
             self._bind(model)
 
@@ -278,7 +309,13 @@ class Solver:
     @property
     def backend(self) -> str:
         """Name of the backend."""
-        return self.backend_name
+        return self._backend
+
+    @property
+    def backend_name(self) -> str:
+        """Former name of :attr:`backend`, kept for one release."""
+        warnings.warn("Solver.backend_name is Solver.backend", DeprecationWarning, stacklevel=2)
+        return self._backend
 
     @property
     def damping(self) -> DampingSchedule:
@@ -316,34 +353,12 @@ class Solver:
         row limits keep between ticks."""
         self._qdot_prev = None
         self._mu = 0.0
-        self._chain.reset()
-        self._skip_next = self.always_qp
+        self._step.reset()
         for limit in self._limits:
             if isinstance(limit, RowLimit):
                 limit.reset()
-        if self._level1 is not None:
-            self._level1.reset()
-
-    # -- the policy -----------------------------------------------------------------
-    def _skip_closed_form_next(self, binding: bool) -> bool:
-        """Whether the next tick calls the QP backend directly, without trying the closed
-        form first ("qp" mode only; decided after each tick).
-
-        Yes with ``always_qp``. Otherwise yes when this tick's QP answer sits on a bound
-        (``binding``) — bounds tend to keep binding for several ticks, and then the
-        closed form is wasted work — but only for an exact backend with a unique
-        optimum (D > 0): an approximate backend's answer is worse than a feasible closed
-        form, and without damping the closed form's minimum-norm answer is the one
-        wanted. Once an answer leaves every bound, the closed form is tried first again.
-        """
-        if self.always_qp:
-            return True
-        if not (binding and self._backend.exact):
-            return False
-        schedule, P = self._schedule, self._problem
-        if isinstance(schedule, ConstantDamping) and schedule.lam > 0:
-            return True
-        return P is not None and P.layout is not None and bool(np.all(P.layout.diagonal > 0))
+        if self._priority is not None:
+            self._priority.reset()
 
     # -- one tick -------------------------------------------------------------------
     def solve(self, configuration: Configuration, dt: float) -> Solution:
@@ -354,10 +369,9 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
-        level1 = None
-        if self._level1 is not None:  # strict priority: level 1 first, on its own
-            self._level1._qdot_prev = self._qdot_prev  # the same previous command
-            level1 = self._level1.solve(configuration, dt)
+        priority, level1 = self._priority, None
+        if priority is not None:  # strict priority: level 1 first, on its own
+            level1 = priority.solve(configuration, dt, self._qdot_prev)
         P = build_problem(
             configuration,
             self._tasks,
@@ -371,43 +385,24 @@ class Solver:
             self._mu,
             solve_unconstrained,
         )
-        if level1 is not None:  # keep the primary tasks' velocity as level 1 achieved it
-            # build_problem's P has its layout
-            held = slice(cast("Layout", P.layout).constraints[self._first_primary].start, None)
-            np.dot(P.E[held], level1.qdot, out=P.f[held])
         self._problem = P
-        self._kkt: float | None = None
-        self._held_qdot = None if level1 is None else level1.qdot
-        qdot, status, used, reason = self._command(P)
-        if level1 is not None and level1.status != Status.OPTIMAL and status == Status.OPTIMAL:
-            status, reason = level1.status, f"primary level: {level1.reason}"
+        if priority is None or level1 is None:
+            command = self._step(P, self._qdot_prev)
+        else:  # keep the primary tasks' velocity as level 1 achieved it
+            priority.hold(P, level1)
+            command = priority.merge(self._step(P, self._qdot_prev, level1.qdot), level1)
         factor = 1.0
         if self._speed_scaling is not None:
-            qdot, factor = self._scale_speed(configuration, P, qdot)
+            qdot, factor = self._scale_speed(configuration, P, command.qdot)
             if factor < 1.0:
-                reason = f"{reason}; " if reason else ""
+                reason = f"{command.reason}; " if command.reason else ""
                 reason += f"speed scaled by {factor:.3g} near a singularity"
+                command = command._replace(qdot=qdot, reason=reason)
         if self._needs_prev:
-            self._qdot_prev = qdot.copy()
+            self._qdot_prev = command.qdot.copy()
         if self.curvature:
-            self._mu = self._curvature_term(P, qdot, dt)
-        return Solution(
-            qdot,
-            status,
-            used,
-            P.damping,
-            P.lower.copy(),
-            P.upper.copy(),
-            P.boxes,
-            P.A.copy(),
-            P.layout,
-            P.singular_values,
-            reason,
-            self._kkt,
-            P.b.copy(),
-            (P.G.copy(), P.h.copy()) if len(P.h) else None,
-            factor,
-        )
+            self._mu = self._curvature_term(P, command.qdot, dt)
+        return Solution.from_problem(P, *command, speed_factor=factor)
 
     def _curvature_term(self, P: Problem, qdot: np.ndarray, dt: float) -> float:
         """μ = ½ κ dt ‖r‖ for the next tick, from this tick's unmet residual
@@ -416,147 +411,6 @@ class Solver:
         A, b = (P.A, P.b) if monitored is None else (P.A[monitored], P.b[monitored])
         r = A @ qdot - b
         return 0.5 * self.curvature * dt * math.sqrt(float(r @ r))
-
-    def _command(self, P: Problem) -> tuple[np.ndarray, Status, str, str]:
-        """``(qdot, status, backend used, reason)`` by the limit mode."""
-        mode = self.limit_mode
-        if mode == "qp" and self._skip_next:
-            self._check_finite(P)
-            return self._qp(P, None)
-        if len(P.f):  # constraint tasks: the KKT system, when it is regular
-            x = solve_with_equalities(P)
-            if x is None:
-                self._check_finite(P)
-                return self._qp(P, None)
-        else:
-            x = solve_unconstrained(P)
-        xs = x.tolist()  # the two checks below cost less on floats than on the array
-        if not (math.isfinite(sum(xs)) or all_finite(x)):  # NaN/inf in a task
-            raise InvalidValueError(
-                "the tasks produced a non-finite problem (check targets and costs): "
-                f"closed-form qdot = {x.tolist()}"
-            )
-        self._skip_next = self.always_qp
-        lo, hi = P.lower, P.upper
-        if not P.boxes and not P.has_rows:
-            return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
-        if mode != "qp":
-            return self._clip_or_scale(P, x)
-        if handling.inside(xs, lo, hi) and (not len(P.h) or handling.rows_met(x, P.G, P.h, P.live)):
-            return x, Status.OPTIMAL, _backends.CLOSED_FORM, ""
-        return self._qp(P, x)
-
-    @staticmethod
-    def _check_finite(P: Problem) -> None:
-        if not P.is_finite():
-            raise InvalidValueError(
-                "the tasks produced a non-finite problem (check targets and costs)"
-            )
-
-    def _clip_or_scale(self, P: Problem, x: np.ndarray) -> tuple[np.ndarray, Status, str, str]:
-        """Limit modes "clip" and "scale": the closed form made to fit the box joint by
-        joint, then the rows by one common factor (or, when a row excludes the origin,
-        the QP)."""
-        check_box(P)
-        if self.limit_mode == "clip":
-            y = handling.clip(x, P.lower, P.upper)
-            changed, status = not np.array_equal(x, y), Status.CLIPPED
-        else:
-            y, changed = handling.scale(x, P.lower, P.upper)
-            status = Status.SCALED
-        if P.has_rows:
-            fitted = handling.scale_to_rows(y, P.G, P.h)
-            if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
-                # A row excludes q̇ = 0, or the box does (a joint outside its range)
-                # and the factor left it: only the QP meets both.
-                qdot, qp_status, used, reason = self._qp(P, x)
-                why = "no common factor meets the rows inside the box: solved as the QP"
-                why += f"; {reason}" if reason else ""
-                return qdot, qp_status, used, why
-            y, scaled = fitted
-            changed = changed or scaled
-        return y, status if changed else Status.OPTIMAL, _backends.CLOSED_FORM, ""
-
-    def _qp(self, P: Problem, x_closed: np.ndarray | None) -> tuple[np.ndarray, Status, str, str]:
-        """The checked answer of the backend chain; or the fallback."""
-        prev = np.zeros(P.nv) if self._qdot_prev is None else self._qdot_prev
-        answer = self._chain.solve(P, prev)
-        x = answer.x
-        if x is None:  # no checked answer: no residual to report either
-            self._skip_next = self.always_qp
-            if not self._level1_fits(P):
-                relaxed = self._relaxed(P, prev, answer.reason)
-                if relaxed is not None:
-                    return relaxed
-            return self._fallback(P, x_closed, answer.reason)
-        self._kkt = answer.kkt_residual
-        binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL) or (
-            len(P.h) > 0 and _on_a_row(x, P)
-        )
-        self._skip_next = self._skip_closed_form_next(binding)
-        if answer.status is ResultStatus.INACCURATE:
-            return x, Status.INACCURATE, answer.backend, answer.reason
-        return x, Status.OPTIMAL, answer.backend, answer.reason
-
-    def _level1_fits(self, P: Problem) -> bool:
-        """Whether level 1's command (strict priority) meets this tick's box and rows."""
-        held = self._held_qdot
-        return (
-            held is not None
-            and handling.inside(held, P.lower, P.upper)
-            and handling.rows_met(held, P.G, P.h)
-        )
-
-    def _relaxed(
-        self, P: Problem, prev: np.ndarray, reason: str
-    ) -> tuple[np.ndarray, Status, str, str] | None:
-        """After a failed chain: relax ``P`` in place by :mod:`qpik.relaxation`'s policy
-        and solve it; None when nothing needed to give way (the failure was the
-        backend's) or the relaxed problem found no checked answer either."""
-        if self._relaxer is None:
-            self._relaxer = Relaxer()
-        relaxation = self._relaxer.relax(P)
-        if relaxation is None:
-            return None
-        if not relaxation:
-            relaxation.undo(P)
-            return None
-        words = relaxation.describe(P.layout)
-        answer = self._chain.solve(P, prev)
-        if answer.x is None:  # the relaxed set is too thin for the backend
-            point = handling.clip(relaxation.point, P.lower, P.upper)
-            words += "; the tasks had no room left: the least-violating command"
-            return point, Status.RELAXED, RELAXATION, words
-        self._kkt = answer.kkt_residual
-        if answer.reason:
-            words += f" ({answer.reason})"
-        return answer.x, Status.RELAXED, answer.backend, words
-
-    def _fallback(
-        self, P: Problem, x_closed: np.ndarray | None, reason: str
-    ) -> tuple[np.ndarray, Status, str, str]:
-        """After a failed chain: level 1's command (strict priority) if it meets this
-        tick's box and rows; else raise, or the clipped closed form ("clip" fallback),
-        scaled to meet the inequality rows — or, when no factor can, zero velocity
-        clipped into the box (hold still). The equality rows of constraint tasks are
-        not met by a fallback."""
-        check_box(P)  # a NaN box is bad input, not a solver failure
-        held = self._held_qdot
-        if held is not None and self._level1_fits(P):
-            why = f"level 2 failed ({reason}); the primary level's command"
-            return held.copy(), Status.FALLBACK, self.backend_name, why
-        if self.fallback is None:
-            message = f"backend {self.backend_name!r} failed: {reason}"
-            raise SolverError(message, reason, P.copy())
-        x = solve_unconstrained(P) if x_closed is None else x_closed
-        y = handling.clip(x, P.lower, P.upper)
-        if P.has_rows:
-            fitted = handling.scale_to_rows(y, P.G, P.h)
-            if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
-                hold = handling.clip(np.zeros(P.nv), P.lower, P.upper)
-                return hold, Status.FALLBACK, _backends.CLOSED_FORM, f"{reason}; holding still"
-            y = fitted[0]
-        return y, Status.FALLBACK, _backends.CLOSED_FORM, reason
 
     def _scale_speed(
         self, configuration: Configuration, P: Problem, qdot: np.ndarray
@@ -580,6 +434,6 @@ class Solver:
     def __repr__(self) -> str:
         return (
             f"Solver(tasks={self.tasks}, limits={[type(x).__name__ for x in self.limits]}, "
-            f"damping={self._schedule}, backend={self.backend_name!r}, "
-            f"limit_mode={self.limit_mode!r})"
+            f"damping={self._schedule}, backend={self._backend!r}, "
+            f"limit_mode={self.limit_mode.value!r})"
         )

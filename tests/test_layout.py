@@ -19,6 +19,7 @@ LAYERS = (
             "limits",
             "damping",
             "problem",
+            "layout",
             "optimality",
             "backends",
             "relaxation",
@@ -26,7 +27,7 @@ LAYERS = (
             "speed_scaling",
         },
     ),
-    ("the tick", {"solver", "controller"}),
+    ("the tick", {"command", "priority", "solver", "controller"}),
     (
         "over the tick",
         {

@@ -141,7 +141,7 @@ def test_relaxation_leaves_the_problem_as_it_was_when_the_tasks_fail(monkeypatch
     calls = []
 
     def fail_the_main_chain(self, P, x0):
-        if self is solver._chain:
+        if self is solver._step._chain:
             calls.append(P)
             return backends.chain.Answer(None, "failed", "daqp", np.inf, "boom")
         return real(self, P, x0)

@@ -396,13 +396,12 @@ def test_primary_rows_follow_a_constraint_that_changes_its_row_count(models):
     elbow.set_target(T)
     posture = qpik.PostureTask(model, 1e-2)
     posture.set_target(cfg.q)
-    solver = qpik.Solver(
-        [posture], [qpik.VelocityLimit(model, 0.5)], constraints=[hold], primary=[elbow]
-    )
+    limits = [qpik.VelocityLimit(model, 0.5)]
+    solver = qpik.Solver([posture], limits, constraints=[hold], primary=[elbow])
     hold.set_orientation_cost(0.0)  # 6 rows → 3: the primary rows move up in E
     sol = solver.solve(cfg, 0.01)
     P = solver.problem
-    level1 = solver._held_qdot
+    level1 = qpik.Solver([elbow], limits, constraints=[hold]).solve(cfg, 0.01).qdot
     np.testing.assert_allclose(P.E[3:] @ sol.qdot, P.E[3:] @ level1, atol=1e-9)
     assert sol.status == "optimal" and not sol.reason
 

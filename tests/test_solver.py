@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik import solver as solver_module
+from qpik import command as command_module
 from qpik.limits import BoxKind
 from qpik.solver import DEFAULT_DAMPING
 
@@ -48,15 +48,15 @@ def far_panda_task(model):
 
 @pytest.fixture
 def count_closed_form(monkeypatch):
-    """Counts the Solver's calls of the closed form."""
+    """Counts the command step's calls of the closed form."""
     calls = []
-    original = solver_module.solve_unconstrained
+    original = command_module.solve_unconstrained
 
     def counted(P):
         calls.append(1)
         return original(P)
 
-    monkeypatch.setattr(solver_module, "solve_unconstrained", counted)
+    monkeypatch.setattr(command_module, "solve_unconstrained", counted)
     return calls
 
 
@@ -306,7 +306,7 @@ def test_trajectories_with_and_without_the_policy_agree(name, monkeypatch, count
     with_policy, used = run(make(), name)
     tried_with = len(count_closed_form)
     defeated = make()
-    monkeypatch.setattr(defeated, "_skip_closed_form_next", lambda binding: False)
+    monkeypatch.setattr(defeated._step, "_skip_closed_form_next", lambda binding, P: False)
     without, used_without = run(defeated, name)
     tried_without = len(count_closed_form) - tried_with
     np.testing.assert_allclose(with_policy, without, atol=1e-9, rtol=0)
@@ -598,3 +598,48 @@ def test_curvature_term_damps_an_unmet_task_and_nothing_else(ur5e):
         qpik.Solver([task], curvature=-1.0)
     with pytest.raises(qpik.InvalidValueError, match="curvature"):
         qpik.Solver([task], curvature="1")
+
+
+# -- the seams -------------------------------------------------------------------------
+
+
+def test_options_are_keywords_and_the_former_positions_still_work_with_a_warning():
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE["ur5e"], gain=2.0)
+    T = cfg.get_transform_frame_to_world(SITE["ur5e"], "site").as_matrix()
+    T[:3, 3] += [0.05, 0.0, 0.0]
+    task.set_target(T)
+    limits = [qpik.VelocityLimit(model)]
+    named = qpik.Solver([task], limits, damping=0.02, backend="daqp", limit_mode="clip")
+    with pytest.warns(DeprecationWarning, match="damping, backend, limit_mode"):
+        positional = qpik.Solver([task], limits, 0.02, "daqp", "clip")
+    assert positional.limit_mode is qpik.LimitMode.CLIP == "clip" and positional.backend == "daqp"
+    np.testing.assert_array_equal(positional.solve(cfg, 0.01).qdot, named.solve(cfg, 0.01).qdot)
+    with pytest.raises(qpik.InvalidValueError, match="got 14 positional"):
+        qpik.Solver([task], limits, *([None] * 12))
+    with pytest.warns(DeprecationWarning, match="backend_name"):
+        assert named.backend_name == "daqp"
+    assert repr(named).endswith("limit_mode='clip')")
+    assert list(qpik.LimitMode) == ["qp", "clip", "scale"] and qpik.LIMIT_MODES == (
+        "qp",
+        "clip",
+        "scale",
+    )
+
+
+def test_the_command_step_gives_one_named_result_and_the_solution_is_made_from_the_problem():
+    from qpik.command import Command
+
+    model = qpik.scenes.load("panda")
+    cfg, task = far_panda_task(model)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model, 0.2)], damping=1e-2)
+    sol = solver.solve(cfg, 0.01)
+    P = solver.problem
+    command = Command(sol.qdot, sol.status, sol.backend, sol.reason, sol.kkt_residual)
+    again = qpik.Solution.from_problem(P, *command)
+    assert command.backend == "daqp" and command.kkt_residual is not None
+    np.testing.assert_array_equal(again.lower, sol.lower)
+    assert again.active_constraints == sol.active_constraints and again.lower is not P.lower
+    with pytest.raises(TypeError):
+        qpik.Solution(sol.qdot, sol.status, "daqp")  # the rest by keyword only
