@@ -20,6 +20,7 @@ from ..configuration import Configuration
 from ..exceptions import InvalidValueError
 from ..validation import check_scalar, is_real_number
 from .base import check_model
+from .broadphase import BroadPhase
 from .collision_pairs import (
     GeomPairs,
     PairRecord,
@@ -205,9 +206,6 @@ class CollisionAvoidanceLimit(RowLimit):
         self._ngeom = model.ngeom
         self.geom_id_pairs = resolve_geom_pairs(model, geom_pairs)
         self._pairs = [pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
-        self._planes = sorted({pair.plane for pair in self._pairs if pair.plane >= 0})
-        self._viewed: mujoco.MjData | None = None
-        self._view_arrays: tuple[np.ndarray, list[np.ndarray]] = (np.empty(0), [])
         self._names = [
             f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)}"
             for g1, g2 in self.geom_id_pairs
@@ -240,7 +238,8 @@ class CollisionAvoidanceLimit(RowLimit):
         self._support = np.zeros((8, 3))
         self._second_pts = (np.zeros(3), np.zeros(3))  # a support row's p1, p2 (world)
         self._dt = 1.0
-        self._init_broadphase(model)
+        self._broadphase = BroadPhase(model, self._pairs, self.collision_detection_distance)
+        self._all_pairs = range(len(self._pairs))
 
     # -- RowLimit ----------------------------------------------------------------------
 
@@ -296,9 +295,13 @@ class CollisionAvoidanceLimit(RowLimit):
         relaxation = self.bound_relaxation
         fromto, p1, p2 = self._fromto, self._p1, self._p2
         pairs = self._pairs
-        plane_normals = self._plane_normals(data)
+        broadphase = self._broadphase
+        plane_normals = broadphase.plane_normals(data)
         self._dt = dt
-        for k in self._candidates(data, plane_normals):
+        candidates = (
+            broadphase.candidates(data, plane_normals) if self.broadphase else self._all_pairs
+        )
+        for k in candidates:
             g1, g2, _, _, _, _, plane, plane_sign = pairs[k]
             d = mujoco.mj_geomDistance(model, data, g1, g2, distmax, fromto)
             if d >= distmax:
@@ -386,25 +389,6 @@ class CollisionAvoidanceLimit(RowLimit):
 
     # -- the normal ----------------------------------------------------------------------
 
-    def _plane_normals(self, data: mujoco.MjData) -> dict[int, tuple[float, float, float]]:
-        """This tick's normal (the z axis) of every plane in the pairs, by geom id."""
-        normals = {}
-        for plane, xmat in zip(self._planes, self._views(data)[1]):
-            z = xmat.tolist()  # row-major: the z axis is entries 2, 5, 8
-            normals[plane] = (z[2], z[5], z[8])
-        return normals
-
-    def _views(self, data: mujoco.MjData) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Views of ``data`` read every tick: ``geom_xpos`` flat, each plane's
-        ``geom_xmat`` row (made once per MjData: a tick reads them as floats)."""
-        if self._viewed is not data:
-            self._viewed = data
-            self._view_arrays = (
-                data.geom_xpos.reshape(-1),
-                [data.geom_xmat[p] for p in self._planes],
-            )
-        return self._view_arrays
-
     def _witness_normal(
         self, k: int, d: float, data: mujoco.MjData, g1: int, g2: int
     ) -> tuple[float, float, float]:
@@ -428,57 +412,6 @@ class CollisionAvoidanceLimit(RowLimit):
         if length == 0.0:
             return 0.0, 0.0, 1.0
         return gap[0] / length, gap[1] / length, gap[2] / length
-
-    # -- broadphase ----------------------------------------------------------------------
-
-    def _init_broadphase(self, model: mujoco.MjModel) -> None:
-        """Sort the pairs for the broadphase: sphere–sphere, plane–sphere, always tested.
-
-        A pair of bounded geoms (``geom_rbound > 0``: a sphere of that radius about
-        ``geom_xpos`` holds the geom) is out of reach when the centres are more than
-        ``r1 + r2 + d_i`` apart; a plane and a bounded geom when the geom's centre is
-        more than ``r + d_i`` above the plane (a plane is infinite in MuJoCo's
-        collisions). Anything else (an unbounded geom: a height field, two planes) is
-        always tested.
-        """
-        rbound = model.geom_rbound
-        reach = self.collision_detection_distance
-        self._sphere_tests: list[tuple[int, int, int, float]] = []
-        by_plane: dict[int, list[tuple[int, int, float]]] = {}
-        self._always: list[int] = []
-        for k, pair in enumerate(self._pairs):
-            r1, r2 = float(rbound[pair.geom1]), float(rbound[pair.geom2])
-            if r1 > 0.0 and r2 > 0.0:
-                # reach·|reach| so that a negative reach (d_i < -(r1 + r2)) never passes
-                r = r1 + r2 + reach
-                self._sphere_tests.append((k, 3 * pair.geom1, 3 * pair.geom2, r * abs(r)))
-            elif pair.plane >= 0 and (r1 > 0.0 or r2 > 0.0):
-                other = pair.geom2 if pair.plane == pair.geom1 else pair.geom1
-                by_plane.setdefault(pair.plane, []).append((k, 3 * other, max(r1, r2) + reach))
-            else:
-                self._always.append(k)
-        self._plane_tests = [(plane, 3 * plane, tests) for plane, tests in by_plane.items()]
-
-    def _candidates(
-        self, data: mujoco.MjData, plane_normals: dict[int, tuple[float, float, float]]
-    ) -> Sequence[int]:
-        """Indices of the pairs that may be closer than d_i (all of them without the
-        broadphase). Plain floats: for tens of pairs, cheaper than NumPy calls."""
-        if not self.broadphase:
-            return range(len(self._pairs))
-        x = self._views(data)[0].tolist()  # geom g's centre is x[3g : 3g + 3]
-        near = list(self._always)
-        for k, a, b, reach2 in self._sphere_tests:
-            dx, dy, dz = x[a] - x[b], x[a + 1] - x[b + 1], x[a + 2] - x[b + 2]
-            if dx * dx + dy * dy + dz * dz <= reach2:
-                near.append(k)
-        for plane, o, tests in self._plane_tests:
-            nx, ny, nz = plane_normals[plane]
-            ox, oy, oz = x[o], x[o + 1], x[o + 2]
-            for k, b, reach in tests:
-                if nx * (x[b] - ox) + ny * (x[b + 1] - oy) + nz * (x[b + 2] - oz) <= reach:
-                    near.append(k)
-        return near
 
 
 def _farther(a: Sequence[float], b: np.ndarray, distance: float) -> bool:
