@@ -60,6 +60,14 @@ class Command(NamedTuple):
     kkt_residual: float | None = None
 
 
+_new = tuple.__new__
+
+
+def _closed_form(x: np.ndarray) -> Command:
+    """The closed form as the command (built as a plain tuple: the per-tick path)."""
+    return _new(Command, (x, Status.OPTIMAL, _backends.CLOSED_FORM, "", None))
+
+
 def _on_a_row(x: np.ndarray, P: Problem) -> bool:
     """Whether ``x`` sits on an active inequality row (within 1e-12 relative)."""
     h = P.h
@@ -124,13 +132,13 @@ class CommandStep:
             )
         self._skip_next = self.always_qp
         if not P.boxes and not P.has_rows:
-            return Command(x, Status.OPTIMAL, _backends.CLOSED_FORM)
+            return _closed_form(x)
         if self.limit_mode != "qp":
             return self._clip_or_scale(P, x, prev, held)
         if handling.inside(xs, P.lower, P.upper) and (
             not len(P.h) or handling.rows_met(x, P.G, P.h, P.live)
         ):
-            return Command(x, Status.OPTIMAL, _backends.CLOSED_FORM)
+            return _closed_form(x)
         return self._qp(P, x, prev, held)
 
     def _clip_or_scale(

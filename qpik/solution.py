@@ -97,7 +97,6 @@ class Solution:
         self,
         qdot: np.ndarray,
         status: Status,
-        *,
         backend: str,
         damping: float,
         lower: np.ndarray,
@@ -141,23 +140,13 @@ class Solution:
     ) -> Solution:
         """The solution of a tick whose problem was ``P``: its arrays copied (the next
         tick overwrites them), its boxes, layout and singular values kept."""
+        rows = (P.G.copy(), P.h.copy()) if len(P.h) else None
+        # By position: every tick makes one, and keywords cost more than the copies.
         return cls(
-            qdot,
-            status,
-            backend=backend,
-            damping=P.damping,
-            lower=P.lower.copy(),
-            upper=P.upper.copy(),
-            boxes=P.boxes,
-            A=P.A.copy(),
-            layout=P.layout,
-            singular_values=P.singular_values,
-            reason=reason,
-            kkt_residual=kkt_residual,
-            b=P.b.copy(),
-            rows=(P.G.copy(), P.h.copy()) if len(P.h) else None,
-            speed_factor=speed_factor,
-        )
+            qdot, status, backend, P.damping, P.lower.copy(), P.upper.copy(), P.boxes,
+            P.A.copy(), P.layout, P.singular_values, reason, kkt_residual, P.b.copy(), rows,
+            speed_factor,
+        )  # fmt: skip
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))

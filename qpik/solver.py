@@ -402,7 +402,7 @@ class Solver:
             self._qdot_prev = command.qdot.copy()
         if self.curvature:
             self._mu = self._curvature_term(P, command.qdot, dt)
-        return Solution.from_problem(P, *command, speed_factor=factor)
+        return Solution.from_problem(P, *command, factor)
 
     def _curvature_term(self, P: Problem, qdot: np.ndarray, dt: float) -> float:
         """μ = ½ κ dt ‖r‖ for the next tick, from this tick's unmet residual

@@ -641,5 +641,3 @@ def test_the_command_step_gives_one_named_result_and_the_solution_is_made_from_t
     assert command.backend == "daqp" and command.kkt_residual is not None
     np.testing.assert_array_equal(again.lower, sol.lower)
     assert again.active_constraints == sol.active_constraints and again.lower is not P.lower
-    with pytest.raises(TypeError):
-        qpik.Solution(sol.qdot, sol.status, "daqp")  # the rest by keyword only
