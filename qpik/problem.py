@@ -33,7 +33,7 @@ from .limits.base import Box, BoxLimit
 from .limits.handling import intersect
 from .limits.rows import RowLimit
 from .tasks.base import DiagonalTask, Task
-from .validation import all_finite, check_dt
+from .validation import all_finite, check_dt, short_finite
 
 __all__ = [
     "Layout",
@@ -159,7 +159,7 @@ def _check_previous(previous_command: object, nv: int) -> None:
         raise InvalidValueError(
             f"previous_command must be a float array of shape ({nv},), got {p!r}"
         )
-    if not (math.isfinite(sum(p.tolist())) or all_finite(p)):
+    if not short_finite(p):
         raise InvalidValueError(f"previous_command must be finite, got {p.tolist()}")
 
 
@@ -209,7 +209,7 @@ def build_problem(
     if type(dt) is not float or not 0.0 < dt < math.inf:
         dt = check_dt(dt)
     qpos = configuration.data.qpos
-    if not (math.isfinite(sum(qpos.tolist())) or all_finite(qpos)):
+    if not short_finite(qpos):
         raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
     model = configuration.model
     schedule = damping if isinstance(damping, DampingSchedule) else as_schedule(damping)
@@ -309,7 +309,7 @@ def _rows_ok(G: np.ndarray | None, h: np.ndarray) -> bool:
     Fast path on floats: a finite sum settles G (else :func:`all_finite` decides, as an
     overflow of finite entries is no error); the sum of ``h`` is NaN for a NaN (or +inf
     with −inf) and −inf for a −inf alone."""
-    if G is not None and not (math.isfinite(sum(G.ravel().tolist())) or all_finite(G)):
+    if G is not None and not short_finite(G):
         return False
     total = sum(h.tolist())
     if total == total and total != -math.inf:

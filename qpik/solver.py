@@ -3,7 +3,9 @@
 What persists between ticks, and nothing else: the command step's backend workspace,
 warm start and skip policy (:mod:`qpik.command`), the previous command (for limits
 that read it), the curvature term, the problem's arrays (overwritten each tick) and,
-with strict priority, the primary level (:mod:`qpik.priority`).
+with strict priority, the primary level (:mod:`qpik.priority`). Most of the module is
+the class docstring, the Solver's manual: the limit modes, constraints and priorities,
+the curvature term and the relaxation policy.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ import pytest
 
 import qpik
 from qpik.problem import Layout, build_problem
-from qpik.validation import all_finite
+from qpik.validation import all_finite, short_finite
 
 from helpers import SITE, pose_matrix, random_q
 
@@ -166,12 +166,13 @@ def test_layout_of_tasks(models):
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
 def test_all_finite_has_the_right_meaning():
     """A finite sum is the fast proof; an overflowing sum of finite numbers is finite."""
-    assert all_finite(np.array([1e308, 1e308]))
-    assert all_finite(np.full((3, 3), -1e308))
-    assert not all_finite(np.array([1.0, np.nan]))
-    assert not all_finite(np.array([np.inf, -np.inf]))
-    assert not all_finite(np.array([[0.0, 0.0], [np.inf, 1.0]]))
-    assert all_finite(np.zeros(0))
+    for finite in (all_finite, short_finite):  # the reference and the per-tick twin
+        assert finite(np.array([1e308, 1e308]))
+        assert finite(np.full((3, 3), -1e308))
+        assert not finite(np.array([1.0, np.nan]))
+        assert not finite(np.array([np.inf, -np.inf]))
+        assert not finite(np.array([[0.0, 0.0], [np.inf, 1.0]]))
+        assert finite(np.zeros(0))
     model = qpik.scenes.load("two_link")
     cfg = qpik.Configuration(model)
     task = qpik.PostureTask(model, 1.0)

@@ -6,6 +6,10 @@ closer than the detection distance :math:`d_i`. Its gradient comes from MuJoCo: 
 witness points :math:`p_1, p_2` of ``mj_geomDistance``, their Jacobians ``mj_jac``, and
 the unit normal :math:`\hat n` along which :math:`d` grows — the subtle part, because the
 witness points cross when the geoms penetrate (see :class:`CollisionAvoidanceLimit`).
+The module is one concept, the rows of a pair: the damper row, its normal, and the
+support-point rows of a flat pair (one geom resting on a plane), which need the same
+gradient and bound; the pairs' records are :mod:`.collision_pairs`, the broad phase
+:mod:`.broadphase`.
 """
 
 from __future__ import annotations
