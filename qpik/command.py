@@ -40,6 +40,12 @@ class LimitMode(str, enum.Enum):
     SCALE = "scale"
     """The closed form scaled by one common factor."""
 
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
 
 class Command(NamedTuple):
     """One tick's command and how it was made.
@@ -97,7 +103,8 @@ class CommandStep:
         schedule: DampingSchedule,
     ):
         self.backend, self.name = backend, name
-        self.limit_mode, self.fallback, self.always_qp = limit_mode, fallback, always_qp
+        self.limit_mode = LimitMode(limit_mode)
+        self.fallback, self.always_qp = fallback, always_qp
         self.schedule = schedule
         self._chain = BackendChain(backend, name)
         self._relaxer: Relaxer | None = None  # made on the first infeasible tick

@@ -9,6 +9,7 @@ the tick's when level 2 was plainly optimal.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol, cast
 
 import numpy as np
@@ -25,6 +26,9 @@ class _Level(Protocol):
 
     previous_command: np.ndarray | None
 
+    @property
+    def problem(self) -> Problem | None: ...
+
     def solve(self, configuration: Configuration, dt: float) -> Solution: ...
 
     def reset(self) -> None: ...
@@ -37,16 +41,31 @@ class StrictPriority:
         level1: The Solver of the primary tasks (same limits, constraints, backend).
         first_primary: The first primary task: level 2's rows of ``E`` from its rows on
             are the primary tasks' (``Layout.constraints``).
+        own_wish: Level 2's wish when level 1 computed none.
     """
 
-    def __init__(self, level1: _Level, first_primary: Task):
+    def __init__(
+        self,
+        level1: _Level,
+        first_primary: Task,
+        own_wish: Callable[[Problem], np.ndarray],
+    ):
         self.level1 = level1
         self._first = first_primary
+        self._own_wish = own_wish
 
     def solve(self, configuration: Configuration, dt: float, prev: np.ndarray | None) -> Solution:
         """Level 1's tick, from the same previous command as level 2's."""
         self.level1.previous_command = prev
         return self.level1.solve(configuration, dt)
+
+    def wish(self, P: Problem) -> np.ndarray:
+        """Level 2's wish: level 1's, so that the row limits that lay their rows around
+        it write the same rows in both levels (and level 1's command meets level 2's)."""
+        problem = self.level1.problem
+        if problem is not None and problem.wish is not None:
+            return problem.wish
+        return self._own_wish(P)
 
     def hold(self, P: Problem, level1: Solution) -> None:
         """Set level 2's primary rows to ``E q̇ = E q̇₁`` (the velocity level 1 achieved)."""

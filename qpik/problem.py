@@ -61,6 +61,7 @@ class Problem:
             inactive), or None: any of them. Row limits that say which rows they
             wrote (:meth:`~qpik.limits.rows.RowLimit.live_rows`) let a check of
             ``G q̇ ≤ h`` skip the rest.
+        wish: The tick's wish given to the row limits that use it, when one did.
         E, f: Equality rows ``E q̇ = f``, ``(p, nv)`` and ``(p,)``, from the constraint
             tasks.
         damping: The λ of this tick.
@@ -81,6 +82,7 @@ class Problem:
         self.G = np.zeros((k, nv))
         self.h = np.full(k, np.inf)
         self.live: list[int] | None = None
+        self.wish: np.ndarray | None = None
         self.E = np.zeros((p, nv))
         self.f = np.zeros(p)
         self.damping = 0.0
@@ -198,8 +200,8 @@ def build_problem(
         constraints: Row tasks to be met exactly: their rows go to ``E q̇ = f``.
         residual_damping: μ ≥ 0 added to λ² (the Solver's curvature term, see
             :class:`~qpik.Solver`): ``D = (λ² + μ) I +`` the diagonal tasks.
-        wish: The tick's wish from the problem's written ``A, b, D`` (the Solver's
-            unconstrained closed form), given to the row limits that
+        wish: The tick's wish from the problem's written ``A, b, D, E, f`` (the
+            Solver's closed form), given to the row limits that
             :attr:`~qpik.limits.rows.RowLimit.uses_wish`; None: they get the previous
             command too.
 
@@ -274,14 +276,16 @@ def _write_rows(
     prev: np.ndarray,
     wish: Callable[[Problem], np.ndarray] | None,
 ) -> None:
-    """The row limits' ``G, h`` (given ``prev``, or the tick's wish for a limit that uses
-    it) and the constraint tasks' ``E, f``, then a check that no row limit wrote a
-    non-finite G or a NaN / −inf h."""
+    """The constraint tasks' ``E, f``, then the row limits' ``G, h`` (given ``prev``, or
+    the tick's wish — ``P.wish``, computed once — for a limit that uses it), then a
+    check that no row limit wrote a non-finite G or a NaN / −inf h."""
+    for t, E_rows, f_rows in P._eq_views:
+        t.fill(configuration, dt, E_rows, f_rows)
     wished = None
     live: list[int] | None = []
     for limit, G_rows, h_rows, start in P._row_views:
         if limit.uses_wish and wish is not None:
-            if wished is None:  # A, b and D are written
+            if wished is None:  # A, b, D, E and f are written
                 wished = wish(P)
             limit.compute_rows(configuration, dt, wished, G_rows, h_rows)
         else:
@@ -294,9 +298,7 @@ def _write_rows(
                 live += [start + i for i in rows]
             else:
                 live += rows
-    P.live = live
-    for t, E_rows, f_rows in P._eq_views:
-        t.fill(configuration, dt, E_rows, f_rows)
+    P.live, P.wish = live, wished
     # build_problem's P has its layout
     if P._row_views and not _rows_ok(P.G if cast("Layout", P.layout).check_G else None, P.h):
         _raise_bad_rows(P)

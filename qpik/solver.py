@@ -10,6 +10,7 @@ the curvature term and the relaxation policy.
 
 from __future__ import annotations
 
+import inspect
 import math
 import warnings
 from collections.abc import Mapping, Sequence
@@ -19,7 +20,7 @@ import mujoco
 import numpy as np
 
 from . import backends as _backends
-from .backends.closed_form import solve_unconstrained
+from .backends.closed_form import solve_unconstrained, solve_with_equalities
 from .command import CommandStep, LimitMode
 from .configuration import Configuration
 from .damping import DampingSchedule, as_schedule
@@ -32,7 +33,7 @@ from .problem import Layout, Problem, build_problem, check_lists
 from .solution import Solution
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
-from .validation import check_scalar, check_vector
+from .validation import check_scalar, check_vector, short_finite
 
 LIMIT_MODES = tuple(mode.value for mode in LimitMode)
 FALLBACKS = (None, "clip")
@@ -102,15 +103,30 @@ _OPTION_ORDER = (
 """The options' former positional order (after ``tasks, limits``)."""
 
 
+def closed_form_wish(P: Problem) -> np.ndarray:
+    """The tick's wish for the row limits that use it: the closed form of ``P`` — the
+    one meeting the constraint tasks when their KKT system is regular, else the
+    unconstrained one."""
+    if len(P.f):
+        x = solve_with_equalities(P)
+        if x is not None:
+            return x
+    return solve_unconstrained(P)
+
+
 def _positional_options(values: tuple, given: Mapping[str, Any]) -> list[Any]:
     """The options given by position (the former signature, kept for one release with a
     warning), merged with those given by name; every option in ``_OPTION_ORDER``."""
     if len(values) > len(_OPTION_ORDER):
-        raise InvalidValueError(
+        raise TypeError(
             f"Solver takes tasks and limits by position and {len(_OPTION_ORDER)} more "
             f"options at most; got {2 + len(values)} positional arguments"
         )
     names = _OPTION_ORDER[: len(values)]
+    defaults = inspect.signature(Solver.__init__).parameters
+    twice = [n for n in names if given[n] is not defaults[n].default]
+    if twice:
+        raise TypeError(f"Solver got {', '.join(twice)} both by position and by name")
     warnings.warn(
         f"Solver options by position are deprecated; pass them by name: {', '.join(names)}",
         DeprecationWarning,
@@ -260,11 +276,8 @@ class Solver:
                 f"{[n for n in _backends.available() if n != _backends.CLOSED_FORM]}"
             )
         self._backend = backend
-        self.limit_mode = LimitMode(limit_mode)
-        self.fallback = fallback
-        self.always_qp = always_qp
         self._step = CommandStep(
-            qp_backend, backend, self.limit_mode, fallback, always_qp, self._schedule
+            qp_backend, backend, LimitMode(limit_mode), fallback, always_qp, self._schedule
         )
         self._tasks = tuple(tasks)
         self._limits = tuple(limits)
@@ -284,7 +297,7 @@ class Solver:
                 constraints=constraints,
                 curvature=curvature,
             )
-            self._priority = StrictPriority(level1, primary[0])
+            self._priority = StrictPriority(level1, primary[0], closed_form_wish)
         self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
@@ -320,6 +333,41 @@ class Solver:
         return self._backend
 
     @property
+    def limit_mode(self) -> LimitMode:
+        """How the command meets the limits (settable: checked, used from the next tick)."""
+        return self._step.limit_mode
+
+    @limit_mode.setter
+    def limit_mode(self, value: str) -> None:
+        _check_options(
+            list(self._tasks), self._limits, value, self.fallback,
+            list(self._constraints), [], self._speed_scaling,
+        )  # fmt: skip
+        self._step.limit_mode = LimitMode(value)
+
+    @property
+    def fallback(self) -> str | None:
+        """What a backend failure gives (settable: None or ``"clip"``)."""
+        return self._step.fallback
+
+    @fallback.setter
+    def fallback(self, value: str | None) -> None:
+        if value not in FALLBACKS:
+            raise UnknownNameError("fallback", value, ["clip"])
+        self._step.fallback = value
+
+    @property
+    def always_qp(self) -> bool:
+        """Whether "qp" mode calls the backend even when the closed form fits (settable)."""
+        return self._step.always_qp
+
+    @always_qp.setter
+    def always_qp(self, value: bool) -> None:
+        if not isinstance(value, bool):
+            raise InvalidValueError(f"always_qp must be True or False, got {value!r}")
+        self._step.always_qp = value
+
+    @property
     def damping(self) -> DampingSchedule:
         """The damping schedule (a :class:`~qpik.ConstantDamping` for a number)."""
         return self._schedule
@@ -333,10 +381,16 @@ class Solver:
 
     @previous_command.setter
     def previous_command(self, value: np.ndarray | None) -> None:
-        if value is not None:  # the shape is checked against the model at the next tick
-            nv = np.size(value) if self._problem is None else self._problem.nv
-            value = check_vector(value, nv, "previous_command")
-        self._qdot_prev = value
+        if value is None:
+            self._qdot_prev = None
+            return
+        nv = np.size(value) if self._problem is None else self._problem.nv
+        fast = type(value) is np.ndarray and value.shape == (nv,) and value.dtype == np.float64
+        if fast and short_finite(value):  # the per-tick case (a level of strict priority)
+            self._qdot_prev = value.copy()
+            return
+        # the shape is checked against the model at the next tick
+        self._qdot_prev = check_vector(value, nv, "previous_command")
 
     @property
     def problem(self) -> Problem | None:
@@ -385,7 +439,7 @@ class Solver:
             self._problem,
             self._constraints,
             self._mu,
-            solve_unconstrained,
+            closed_form_wish if priority is None else priority.wish,
         )
         self._problem = P
         if priority is None or level1 is None:

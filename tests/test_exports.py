@@ -24,6 +24,8 @@ def test_each_entry_point_exports_its_siblings():
     assert qpik.batch.solve_ik_batch is qpik.ik.solve_ik_batch
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         qpik.batch.nope  # noqa: B018
+    with pytest.warns(DeprecationWarning, match="IKTuning"):
+        assert qpik.IKTuning().clipped_attempts == qpik.ik.CLIPPED_ATTEMPTS
 
 
 def test_the_subpackages_are_reachable_and_not_imported_up_front():
@@ -44,7 +46,11 @@ def test_a_mink_style_call_to_solve_ik_is_told_what_to_call(models):
     model = models["ur5e"]
     cfg = qpik.Configuration(model)
     task = mink.FrameTask("attachment_site", "site", position_cost=1.0, orientation_cost=1.0)
+    plain = mink.Configuration(model)  # mink's own configuration, as a mink user holds it
     for call in (qpik.solve_ik, qpik.solve_ik_batch):
-        first = cfg if call is qpik.solve_ik else model
-        with pytest.raises(qpik.InvalidValueError, match=r"qpik.Solver\(tasks, limits\).solve"):
-            call(first, [task], 0.002, "daqp")
+        for first in (cfg, plain, model):
+            with pytest.raises(qpik.InvalidValueError, match=r"qpik.Solver\(tasks, limits\)"):
+                call(first, [task], 0.002, "daqp")
+    # mink's configuration is taken as a start
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    assert qpik.solve_ik(plain, "attachment_site", T).success

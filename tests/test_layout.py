@@ -75,6 +75,8 @@ def imports() -> dict[str, set[str]]:
                 else:
                     module = node.module or ""
                 if module.startswith("qpik"):
+                    if module == "qpik" and all(a.name == "__version__" for a in node.names):
+                        continue  # the version string, not the package's face
                     subs = {f"{module}.{a.name}" for a in node.names} & set(paths)
                     found |= subs or {module}
         graph[name] = {m for m in found if m in paths and m != name}
@@ -82,27 +84,34 @@ def imports() -> dict[str, set[str]]:
 
 
 def _layer(module: str) -> int:
-    unit = module.split(".")[1] if "." in module else "__init__"
+    if module == "qpik":  # the public face, above every layer
+        return len(LAYERS)
+    unit = module.split(".")[1]
     for i, (_, units) in enumerate(LAYERS):
         if unit in units:
             return i
     raise AssertionError(f"{module} is in no layer of LAYERS: add it where it belongs")
 
 
+def _name(module: str) -> str:
+    i = _layer(module)
+    return "the public face" if i == len(LAYERS) else LAYERS[i][0]
+
+
 def test_every_module_imports_only_its_layer_and_below():
     upward = [
-        f"{a} ({LAYERS[_layer(a)][0]}) imports {b} ({LAYERS[_layer(b)][0]})"
+        f"{a} ({_name(a)}) imports {b} ({_name(b)})"
         for a, targets in imports().items()
         if a != "qpik"
         for b in targets
-        if b != "qpik" and _layer(b) > _layer(a) and (a, b) not in ALIASES
+        if _layer(b) > _layer(a) and (a, b) not in ALIASES
     ]
     assert not upward, "\n".join(upward)
 
 
 def test_no_import_cycle_anywhere():
     graph = imports()
-    edges = {a: {b for b in bs if (a, b) not in ALIASES and b != "qpik"} for a, bs in graph.items()}
+    edges = {a: {b for b in bs if (a, b) not in ALIASES} for a, bs in graph.items()}
     done: set[str] = set()
 
     def visit(name: str, path: list[str]) -> None:

@@ -616,11 +616,23 @@ def test_options_are_keywords_and_the_former_positions_still_work_with_a_warning
         positional = qpik.Solver([task], limits, 0.02, "daqp", "clip")
     assert positional.limit_mode is qpik.LimitMode.CLIP == "clip" and positional.backend == "daqp"
     np.testing.assert_array_equal(positional.solve(cfg, 0.01).qdot, named.solve(cfg, 0.01).qdot)
-    with pytest.raises(qpik.InvalidValueError, match="got 14 positional"):
+    with pytest.raises(TypeError, match="got 14 positional"):
         qpik.Solver([task], limits, *([None] * 12))
+    with pytest.raises(TypeError, match="damping both by position and by name"):
+        qpik.Solver([task], limits, 0.02, damping=0.5)
+    named.limit_mode = "scale"  # the options stay settable, and take effect
+    assert named.limit_mode is qpik.LimitMode.SCALE and named.solve(cfg, 0.01).status in (
+        "scaled",
+        "optimal",
+    )
+    with pytest.raises(qpik.UnknownNameError, match="limit_mode"):
+        named.limit_mode = "bogus"
+    with pytest.raises(qpik.UnknownNameError, match="fallback"):
+        named.fallback = "hold"
+    assert f"{named.limit_mode}" == "scale" == str(named.limit_mode)
     with pytest.warns(DeprecationWarning, match="backend_name"):
         assert named.backend_name == "daqp"
-    assert repr(named).endswith("limit_mode='clip')")
+    assert repr(named).endswith("limit_mode='scale')")
     assert list(qpik.LimitMode) == ["qp", "clip", "scale"] and qpik.LIMIT_MODES == (
         "qp",
         "clip",

@@ -12,5 +12,5 @@ Robotics Toolbox in the same run; timings are figures, ``--check`` gates correct
     servo.py     ``qpik bench servo``: a physics step under the joint servo vs mj_step
 
 Benchmarks and :mod:`qpik.experiments` are applications of the same layer and import
-neither each other (``tests/test_layout.py``).
+neither each other.
 """

@@ -91,7 +91,7 @@ def lockstep(n: int, repeats: int) -> None:
     Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
     targets = np.array([_near(model, site, q, rng) for q in Q])
     batch = BatchSolver(model, [task], limits, damping=0.01)
-    solver = Solver([task], limits, 0.01, curvature=0.0)  # as BatchSolver: no curvature term
+    solver = Solver([task], limits, damping=0.01, curvature=0.0)  # as BatchSolver: no κ term
     cfgs = [Configuration(model, q) for q in Q]
     tb, ts = [], []
     for _ in range(repeats):  # each side LOCKSTEP_BLOCK ticks in a row: warm, as a fleet runs

@@ -16,6 +16,33 @@ from .search import IKResult, solve_ik
 from .tuning import DEFAULT_TUNING, IKTuning
 from .two_link import two_link_ik
 
+_FORMER = {
+    "LM_WEIGHT": "lm_weight",
+    "BASE_DAMPING": "base_damping",
+    "STALL_WINDOW": "stall_window",
+    "STALL_DECREASE": "stall_decrease",
+    "RANGE_GAIN": "range_gain",
+    "RESTART_SPREAD": "restart_spread",
+    "CLIPPED_ATTEMPTS": "clipped_attempts",
+}
+"""The search's former module constants, now :class:`IKTuning`'s settings."""
+
+
+def __getattr__(name: str) -> object:
+    """The former constants, for one release: the default tuning's values (set a
+    :class:`IKTuning` as ``tuning=`` to change them)."""
+    if name in _FORMER:
+        import warnings
+
+        warnings.warn(
+            f"qpik.ik.{name} is qpik.IKTuning().{_FORMER[name]}; pass tuning= to change it",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(DEFAULT_TUNING, _FORMER[name])
+    raise AttributeError(f"module 'qpik.ik' has no attribute {name!r}")
+
+
 __all__ = [
     "DEFAULT_TUNING",
     "BatchIKResult",

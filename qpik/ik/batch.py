@@ -93,8 +93,8 @@ def solve_ik_batch(
         InvalidValueError, InvalidFrameError: bad input, named (never for a target
             out of reach: that member ends with ``success=False``).
     """
-    check_model(model, "solve_ik_batch")
     check_frame_name(frame_name, "solve_ik_batch")
+    check_model(model, "solve_ik_batch")
     if not has_scalar_joints(model):
         raise InvalidValueError("batch IK needs an arm of hinges and slides only")
     tol = (

@@ -173,7 +173,7 @@ class FastIteration:
         DAQP (clipped should DAQP and its rescue both fail); ``q ← q + Δq`` (kept inside
         the ranges against rounding), then the kinematics."""
         P = self._P
-        # The Solver's closed form (λ ≥ the tuning's λ₀: λ² ≥ 1e-8, never "tiny"): the
+        # The Solver's closed form (λ ≥ the tuning's λ₀ > 1e-5: never "tiny"): the
         # smaller normal system — rows × rows for a pose task on 6 or more joints,
         # κ(A)², not the redundant arm's κ of AᵀA + λ²I.
         x = dls(P.A, P.b, lam * lam)

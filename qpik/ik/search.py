@@ -178,8 +178,8 @@ def solve_ik(
         InvalidValueError, InvalidFrameError, UnknownNameError: bad input (the message
             names it); never for a target that cannot be reached.
     """
-    model, current = _model_and_start(model_or_configuration)
     check_frame_name(frame_name, "solve_ik")
+    model, current = _model_and_start(model_or_configuration)
     tolerances = (
         check_scalar(position_tolerance, "position_tolerance", strict=True),
         check_scalar(orientation_tolerance, "orientation_tolerance", strict=True),
@@ -217,11 +217,13 @@ def check_frame_name(frame_name: object, caller: str) -> None:
 
 def _model_and_start(obj: object) -> tuple[mujoco.MjModel, np.ndarray | None]:
     """``(model, its configuration's q or None)`` of solve_ik's first argument."""
-    if isinstance(obj, Configuration):
+    if isinstance(obj, mink.Configuration):  # qpik's or mink's own
         return obj.model, obj.q.copy()
     if isinstance(obj, mujoco.MjModel):
         return obj, None
-    raise InvalidValueError(f"solve_ik needs a mujoco.MjModel or a qpik.Configuration, got {obj!r}")
+    raise InvalidValueError(
+        f"solve_ik needs a mujoco.MjModel or a qpik.Configuration (or mink's), got {obj!r}"
+    )
 
 
 def _attempts(

@@ -28,9 +28,10 @@ class RowLimit(abc.ABC):
         name: Label of the limit in diagnostics (``Solution.active_constraints``).
         uses_previous_command: Whether :meth:`compute_rows` reads ``qdot_prev``.
         uses_wish: Whether :meth:`compute_rows` is given the tick's *wish* as
-            ``qdot_prev`` instead: the tasks' unconstrained damped least-squares
-            command, before any limit (known before the QP is solved, so rows laid
-            around it do not depend on the previous answer).
+            ``qdot_prev`` instead: the Solver's closed form before any limit (meeting
+            the constraint tasks; under strict priority, the primary level's), known
+            before the QP is solved, so rows laid around it do not depend on the
+            previous answer.
         finite_rows: See below.
     """
 

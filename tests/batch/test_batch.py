@@ -80,9 +80,10 @@ def test_every_member_equals_a_separate_solver(models, scene, position_only, pos
 
 @pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
 def test_members_near_singularities_agree_with_the_solver_as_documented(models, mode):
-    """The module docstring's tolerance: commands equal to 1e-15 κ(H) relative (κ(H) =
-    (σ_max² + λ²)/(σ_min² + λ²)); a QP answer where κ(H) > 1e6 may differ along what H
-    barely sees, but is the same optimum: objectives equal to 1e-8, both in the box."""
+    """The module docstring's tolerance: commands equal to max(1e-9, 1e-15 κ(H)) times
+    max(1, |q̇|∞), with κ(H) = (σ_max² + λ²)/(σ_min² + λ²); a QP answer where
+    κ(H) > 1e6 may differ along what H barely sees, but is the same optimum: objectives
+    equal to 1e-8, both in the box."""
     model = models["ur5e"]
     task = qpik.FrameTask(SITE["ur5e"], gain=2.0, model=model)
     home = qpik.Configuration.from_keyframe(model, "home")

@@ -559,3 +559,34 @@ def test_solver_stops_before_the_singularity_and_leaves_it():
         factors.append(sol.speed_factor)
         cfg.integrate_inplace(sol.qdot, 0.01)
     assert all(f == 1.0 for f in factors) and sigma() > 0.05
+
+
+@pytest.mark.parametrize("how", ["primary", "constraints"])
+def test_with_strict_priority_or_constraints_the_speed_limit_stays_a_limit_not_a_conflict(how):
+    """A frame task as the primary level (or as a constraint) under a Cartesian speed limit
+    on the same frame, a posture task beside it. Primary: both levels lay their rows
+    around the same wish, so level 1's command meets level 2's rows and no tick is
+    relaxed. Constraint: asking 1.2 m/s of a 0.25 m/s frame, it gives way (relaxed, by
+    the policy), its rows laid around the wish that meets it. Either way the frame runs
+    at 0.993 of the limit, never above it."""
+    model = load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(SITE, orientation_cost=0.0, gain=4.0, model=model)
+    T = cfg.get_transform_frame_to_world(SITE, "site").as_matrix()
+    T[:3, 3] += [0.25, 0.1, -0.15]  # m: the task first asks for ~1.2 m/s
+    task.set_target(T)
+    posture = qpik.PostureTask(model, cost=1e-2)
+    posture.set_target(cfg.q)
+    limits = [qpik.VelocityLimit(model), FrameVelocityLimit(SITE, max_linear=V_MAX, model=model)]
+    solver = qpik.Solver([posture], limits, **{how: [task]})
+    sid, Jv = model.site(SITE).id, np.zeros((3, model.nv))
+    speeds, statuses = [], set()
+    for _ in range(40):
+        sol = solver.solve(cfg, 0.01)
+        assert how == "primary" or "constraints FrameTask" in sol.reason, sol.reason
+        mujoco.mj_jacSite(model, cfg.data, Jv, None, sid)
+        speeds.append(float(np.linalg.norm(Jv @ sol.qdot)))
+        statuses.add(str(sol.status))
+        cfg.integrate_inplace(sol.qdot, 0.01)
+    assert statuses == ({"optimal"} if how == "primary" else {"relaxed"})
+    assert max(speeds) <= V_MAX * (1 + 1e-9) and min(speeds[:10]) >= 0.99 * V_MAX
