@@ -188,7 +188,9 @@ def test_a_locked_tab_changes_nothing_until_it_gives_the_token(browser):
         row = "//label[text()='access token']/ancestor::div[contains(@class, 'Flex-root')][1]"
         field = page.locator(f"xpath={row}//input")
         field.fill("s3cret")
-        field.press("Enter")
+        # The page may take the token as it is typed and remove the field: Enter goes to
+        # whatever has the focus then.
+        page.keyboard.press("Enter")
         sync_api.expect(page.get_by_text("unlocked")).to_be_visible(timeout=WAIT_MS)
         slider.focus()
         slider.press("ArrowRight")
