@@ -116,11 +116,16 @@ class CommandStep:
         self._skip_next = self.always_qp
 
     def __call__(
-        self, P: Problem, prev: np.ndarray | None, held: np.ndarray | None = None
+        self,
+        P: Problem,
+        prev: np.ndarray | None,
+        held: np.ndarray | None = None,
+        closed_form: np.ndarray | None = None,
     ) -> Command:
         """The command of problem ``P``; ``prev`` the previous command (the QP's warm
         start), ``held`` the primary level's command under strict priority (what a
-        failed level 2 falls back to)."""
+        failed level 2 falls back to), ``closed_form`` the unconstrained closed form of
+        ``P`` when the tick already has it (the wish of the row limits that use one)."""
         if self.limit_mode == "qp" and self._skip_next:
             _check_finite(P)
             return self._qp(P, None, prev, held)
@@ -130,7 +135,7 @@ class CommandStep:
                 _check_finite(P)
                 return self._qp(P, None, prev, held)
         else:
-            x = solve_unconstrained(P)
+            x = solve_unconstrained(P) if closed_form is None else closed_form
         xs = x.tolist()  # the two checks below cost less on floats than on the array
         if not (math.isfinite(sum(xs)) or all_finite(x)):  # NaN/inf in a task
             raise InvalidValueError(

@@ -442,8 +442,8 @@ class Solver:
             closed_form_wish if priority is None else priority.wish,
         )
         self._problem = P
-        if priority is None or level1 is None:
-            command = self._step(P, self._qdot_prev)
+        if priority is None or level1 is None:  # the wish, if any, is P's closed form
+            command = self._step(P, self._qdot_prev, None, P.wish)
         else:  # keep the primary tasks' velocity as level 1 achieved it
             priority.hold(P, level1)
             command = priority.merge(self._step(P, self._qdot_prev, level1.qdot), level1)

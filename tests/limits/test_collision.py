@@ -745,9 +745,10 @@ def support_distances(limit, cfg, dt=DT):
 @pytest.mark.parametrize("kind", FLAT_GEOMS)
 def test_support_rows_are_exact_derivatives_and_never_stricter(kind):
     """A geom lying almost flat near a plane: one row per support point (capsule 2,
-    cylinder 6, box 8) besides the pair's own. Each row is the derivative of its point's
-    distance to the plane (finite differences), and no point is closer than the pair's
-    distance: every support row holds whenever the pair does."""
+    cylinder 6, box 8) besides the pair's own. Each support row is the derivative of its
+    point's distance to the plane (finite differences; the pair's own row to MuJoCo's
+    accuracy), and no point is closer than the pair's distance: every support row holds
+    whenever the pair does."""
     model = tilted_model(kind)
     _, _, count, low = FLAT_GEOMS[kind]
     limit = CollisionAvoidanceLimit(
@@ -770,8 +771,15 @@ def test_support_rows_are_exact_derivatives_and_never_stricter(kind):
             _, d_plus = support_distances(limit, qpik.Configuration(model, q + step))
             _, d_minus = support_distances(limit, qpik.Configuration(model, q - step))
             both = active & np.isfinite(d_plus) & np.isfinite(d_minus)
-            fd = (d_plus[both] - d_minus[both]) / (2 * eps)
-            np.testing.assert_allclose(-G[both, j], fd, atol=1e-6)
+            with np.errstate(invalid="ignore"):  # inf − inf off the active rows
+                fd = (d_plus - d_minus) / (2 * eps)
+            points = both.copy()
+            points[0] = False  # the support rows: exact
+            np.testing.assert_allclose(-G[points, j], fd[points], atol=1e-6)
+            # The pair's own row is as exact as MuJoCo's witness points: to rounding for a
+            # box or a capsule, to its convex solver's tolerance for a cylinder.
+            own = 1e-6 if kind != "cylinder" else 5e-5
+            np.testing.assert_allclose(-G[0, j], fd[0], atol=own)
     # The deepest support point is the pair's witness: for a box its corner (exact),
     # for a capsule its lower cap; for a cylinder a rim point at most r(1 − cos 60°) above.
     for q in ([-0.02, 0.01, -0.02], [-0.01, 0.3, 0.2]):
