@@ -20,7 +20,6 @@ import mujoco
 import numpy as np
 
 from . import backends as _backends
-from .backends.closed_form import solve_unconstrained, solve_with_equalities
 from .command import CommandStep, LimitMode
 from .configuration import Configuration
 from .damping import DampingSchedule, as_schedule
@@ -29,14 +28,20 @@ from .limits import handling
 from .limits.base import BoxLimit
 from .limits.rows import RowLimit
 from .priority import StrictPriority
-from .problem import Layout, Problem, build_problem, check_lists
+from .problem import Layout, Problem, build_problem
 from .solution import Solution
+from .solver_options import FALLBACKS as FALLBACKS  # re-exported: the options' names
+from .solver_options import LIMIT_MODES as LIMIT_MODES
+from .solver_options import (
+    OPTION_ORDER,
+    check_options,
+    closed_form_wish,
+    positional_options,
+)
 from .speed_scaling import SingularitySpeedScaling
 from .tasks.base import DiagonalTask, Task
 from .validation import check_scalar, check_vector, short_finite
 
-LIMIT_MODES = tuple(mode.value for mode in LimitMode)
-FALLBACKS = (None, "clip")
 CURVATURE = 1.0
 """κ when none is given: a bound on the second derivative of the watched tasks' maps
 (m/rad² for a frame's position: the distance from a joint axis to the frame, which is
@@ -50,91 +55,6 @@ Pass ``damping=0`` (and ``curvature=0``) for the undamped pseudoinverse. On a re
 arm H is still ill-conditioned (condition number ≈ 1e6): first-order backends (osqp,
 clarabel) then drift in the null space from tick to tick — add a PostureTask, which also
 says where that drift goes."""
-
-
-def _check_options(
-    tasks: list,
-    limits: Sequence,
-    limit_mode: str,
-    fallback: str | None,
-    constraints: list,
-    primary: list,
-    speed_scaling: object,
-) -> None:
-    """Raise unless the Solver's lists and options fit together (before anything is
-    built)."""
-    if limit_mode not in LIMIT_MODES:
-        raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
-    if fallback not in FALLBACKS:
-        raise UnknownNameError("fallback", fallback, ["clip"])
-    if (constraints or primary) and limit_mode != "qp":
-        raise InvalidValueError(
-            f"constraints and primary tasks need limit_mode 'qp' (got {limit_mode!r}): "
-            "clipping or scaling would break the equalities"
-        )
-    check_lists(tasks, limits, [*constraints, *primary])
-    if speed_scaling is None:
-        return
-    if not callable(getattr(speed_scaling, "factor", None)):
-        raise InvalidValueError(
-            f"speed_scaling must have a factor(configuration, problem, qdot) method "
-            f"(e.g. qpik.SingularitySpeedScaling), got {speed_scaling!r}"
-        )
-    if constraints or primary:
-        raise InvalidValueError(
-            "speed_scaling scales the command, which would break the constraints' "
-            "equalities: use it without constraints and primary tasks"
-        )
-
-
-_OPTION_ORDER = (
-    "damping",
-    "backend",
-    "limit_mode",
-    "backend_settings",
-    "fallback",
-    "always_qp",
-    "model",
-    "singular_tasks",
-    "constraints",
-    "primary",
-    "speed_scaling",
-)
-"""The options' former positional order (after ``tasks, limits``)."""
-
-
-def closed_form_wish(P: Problem) -> np.ndarray:
-    """The tick's wish for the row limits that use it: the closed form of ``P`` — the
-    one meeting the constraint tasks when their KKT system is regular, else the
-    unconstrained one."""
-    if len(P.f):
-        x = solve_with_equalities(P)
-        if x is not None:
-            return x
-    return solve_unconstrained(P)
-
-
-def _positional_options(values: tuple, given: Mapping[str, Any]) -> list[Any]:
-    """The options given by position (the former signature, kept for one release with a
-    warning), merged with those given by name; every option in ``_OPTION_ORDER``."""
-    if len(values) > len(_OPTION_ORDER):
-        raise TypeError(
-            f"Solver takes tasks and limits by position and {len(_OPTION_ORDER)} more "
-            f"options at most; got {2 + len(values)} positional arguments"
-        )
-    names = _OPTION_ORDER[: len(values)]
-    defaults = inspect.signature(Solver.__init__).parameters
-    twice = [n for n in names if given[n] is not defaults[n].default]
-    if twice:
-        raise TypeError(f"Solver got {', '.join(twice)} both by position and by name")
-    warnings.warn(
-        f"Solver options by position are deprecated; pass them by name: {', '.join(names)}",
-        DeprecationWarning,
-        stacklevel=3,
-    )
-    merged = {name: given[name] for name in _OPTION_ORDER}
-    merged.update(zip(names, values))
-    return [merged[name] for name in _OPTION_ORDER]
 
 
 class Solver:
@@ -258,13 +178,13 @@ class Solver:
         curvature: float = CURVATURE,
     ):
         if positional:  # the options by position: the former signature, for one release
-            given = _positional_options(positional, locals())
+            given = positional_options(positional, locals(), _DEFAULTS)
             damping, backend, limit_mode, backend_settings, fallback = given[:5]
             always_qp, model, singular_tasks, constraints, primary, speed_scaling = given[5:]
         tasks, constraints, primary = list(tasks), list(constraints), list(primary)
         self.curvature = check_scalar(curvature, "curvature")
         self._mu = 0.0  # the curvature term of the next tick (see the class docstring)
-        _check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
+        check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
         if not isinstance(always_qp, bool):
             raise InvalidValueError(f"always_qp must be True or False, got {always_qp!r}")
         self._schedule = as_schedule(damping)
@@ -339,7 +259,7 @@ class Solver:
 
     @limit_mode.setter
     def limit_mode(self, value: str) -> None:
-        _check_options(
+        check_options(
             list(self._tasks), self._limits, value, self.fallback,
             list(self._constraints), [], self._speed_scaling,
         )  # fmt: skip
@@ -493,3 +413,11 @@ class Solver:
             f"damping={self._schedule}, backend={self._backend!r}, "
             f"limit_mode={self.limit_mode.value!r})"
         )
+
+
+_DEFAULTS = {
+    name: p.default
+    for name, p in inspect.signature(Solver.__init__).parameters.items()
+    if name in OPTION_ORDER
+}
+"""The options' defaults, to tell an option given by position from one given by name."""

@@ -17,7 +17,7 @@ from qpik.limits.mink_limit import MinkLimit
 from qpik.limits.rows import RowLimit
 from qpik.tasks.mink_task import MinkTask
 
-from helpers import ROOT, SCENES, SITE, random_q
+from helpers import ROOT, SCENES, SITE, finite_difference_jacobian, random_q
 
 # A ball on two slides next to a wall (in reach) and a far wall (out of reach); two
 # bodies, since mink pairs no geom with a geom of its parent body (here the world). A
@@ -341,19 +341,9 @@ def test_sign_of_the_jacobian(models):
     cfg = qpik.Configuration(model, random_q(model, rng))
     task = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.0)
     task.set_target(mink.SE3.from_translation(np.array([0.4, 0.1, 0.5])))
-    adapted, q0 = MinkTask(task), cfg.q.copy()
-    columns = []
-    for i in range(model.nv):
-        step = h * np.eye(model.nv)[i]
-        cfg.update(cfg.integrate(step, 1.0))
-        e_plus = adapted.compute_error(cfg)
-        cfg.update(q0)
-        cfg.update(cfg.integrate(-step, 1.0))
-        e_minus = adapted.compute_error(cfg)
-        cfg.update(q0)
-        columns.append(-(e_plus - e_minus) / (2 * h))
+    adapted = MinkTask(task)
     J = adapted.compute_jacobian(cfg)
-    np.testing.assert_allclose(J, np.array(columns).T, atol=1e-6)
+    np.testing.assert_allclose(J, finite_difference_jacobian(adapted, cfg, h), atol=1e-6)
     np.testing.assert_array_equal(J, task.compute_jacobian(cfg))
     np.testing.assert_array_equal(adapted.compute_error(cfg), -task.compute_error(cfg))
 
