@@ -41,6 +41,7 @@ __all__ = [
     "build_problem",
     "check_box",
     "check_lists",
+    "check_previous",
     "check_tasks",
     "default_singular_tasks",
     "new_problem",
@@ -154,7 +155,7 @@ def new_problem(layout: Layout) -> Problem:
     return P
 
 
-def _check_previous(previous_command: object, nv: int) -> None:
+def check_previous(previous_command: object, nv: int) -> None:
     """The previous command: a finite float vector of shape ``(nv,)``."""
     p = previous_command
     if not (type(p) is np.ndarray and p.dtype == np.float64 and p.shape == (nv,)):
@@ -225,7 +226,7 @@ def build_problem(
     for t in layout.given_constraints:
         t.prepare(configuration)
     if previous_command is not None:
-        _check_previous(previous_command, model.nv)
+        check_previous(previous_command, model.nv)
 
     # Tasks -> stacked rows of A, b.
     for t, A_rows, b_rows in P._views:

@@ -31,6 +31,11 @@ from .closed_form import ClosedFormBackend
 from .qpsolvers_backend import QpsolversBackend
 
 CLOSED_FORM = "closed_form"
+BOX_QP = "box_qp"
+"""The backend name of a command from the compiled tick's own box QP
+(:mod:`qpik.compiled`): an exact active-set answer certified by its KKT conditions."""
+OWN = (CLOSED_FORM, BOX_QP)
+"""The names of the answers the Solver computes itself rather than a QP backend's."""
 
 _NATIVE = {
     "daqp": ("daqp", "qpik.backends.daqp_backend", "DaqpBackend"),

@@ -58,7 +58,7 @@ COLLISION_HEIGHT = 0.12
 def rescued(sol: Solution, backend: str) -> bool:
     """daqp's answer was used because ``backend``'s failed its checks (for daqp itself,
     a cold daqp's: then only ``reason`` tells)."""
-    if sol.backend == backends.CLOSED_FORM:
+    if sol.backend in backends.OWN:
         return False
     return sol.backend != backend or (bool(sol.reason) and sol.status == "optimal")
 

@@ -220,6 +220,8 @@ def _tolerance(sol: Solution) -> float:
     "inaccurate" answer (stopped early, or the chain's regularised last resort)."""
     if sol.status is Status.INACCURATE:
         return APPROXIMATE_TOLERANCE
+    if sol.backend == backends.BOX_QP:
+        return EXACT_TOLERANCE
     if sol.backend not in _TOLERANCE:
         _TOLERANCE[sol.backend] = backends.make(sol.backend).tolerance
     return _TOLERANCE[sol.backend]
@@ -265,7 +267,7 @@ def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarra
         np.abs(sol.qdot - position[0].lower) <= TOL
     ):
         report.range_ticks += 1
-    report.rescued += sol.backend != report.backend and sol.backend != "closed_form"
+    report.rescued += sol.backend != report.backend and sol.backend not in backends.OWN
     report.fallbacks += sol.status is Status.FALLBACK
     report.inaccurate += sol.status is Status.INACCURATE
 
