@@ -37,7 +37,8 @@ def right_jacobian_inv_xyz(x: float, y: float, z: float) -> np.ndarray:
 
 def right_jacobian_inv_entries(x: float, y: float, z: float) -> tuple[float, ...]:
     """The nine entries of :math:`J_r^{-1}(\\phi)`, row by row, as Python floats (the
-    per-tick path writes them into a buffer of its own)."""
+    per-tick path writes them into a buffer of its own). Plain arithmetic on floats, so
+    the compiled tick compiles this very function."""
     theta2 = x * x + y * y + z * z
     if theta2 < 1e-8:
         c = 1.0 / 12.0 + theta2 / 720.0
@@ -48,11 +49,13 @@ def right_jacobian_inv_entries(x: float, y: float, z: float) -> tuple[float, ...
     d = 1.0 - c * theta2
     cxy, cxz, cyz = c * x * y, c * x * z, c * y * z
     hx, hy, hz = 0.5 * x, 0.5 * y, 0.5 * z
+    # fmt: off
     return (
-        *(d + c * x * x, cxy - hz, cxz + hy),
-        *(cxy + hz, d + c * y * y, cyz - hx),
-        *(cxz - hy, cyz + hx, d + c * z * z),
+        d + c * x * x, cxy - hz, cxz + hy,
+        cxy + hz, d + c * y * y, cyz - hx,
+        cxz - hy, cyz + hx, d + c * z * z,
     )
+    # fmt: on
 
 
 def jacobians_inv(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

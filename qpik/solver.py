@@ -20,9 +20,11 @@ import mujoco
 import numpy as np
 
 from . import backends as _backends
-from .command import CommandStep, LimitMode
+from . import compiled
+from .command import Command, CommandStep, LimitMode
+from .compiled import support as compiled_support
 from .configuration import Configuration
-from .damping import DampingSchedule, as_schedule
+from .damping import ConstantDamping, DampingSchedule, as_schedule
 from .exceptions import InvalidValueError, UnknownNameError
 from .limits import handling
 from .limits.base import BoxLimit
@@ -222,6 +224,7 @@ class Solver:
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
         self._problem: Problem | None = None
+        self._choose_path()
         if model is not None:
             self._bind(model)
 
@@ -264,6 +267,7 @@ class Solver:
             list(self._constraints), [], self._speed_scaling,
         )  # fmt: skip
         self._step.limit_mode = LimitMode(value)
+        self._choose_path()
 
     @property
     def fallback(self) -> str | None:
@@ -286,6 +290,7 @@ class Solver:
         if not isinstance(value, bool):
             raise InvalidValueError(f"always_qp must be True or False, got {value!r}")
         self._step.always_qp = value
+        self._choose_path()
 
     @property
     def damping(self) -> DampingSchedule:
@@ -311,6 +316,28 @@ class Solver:
             return
         # the shape is checked against the model at the next tick
         self._qdot_prev = check_vector(value, nv, "previous_command")
+
+    @property
+    def path(self) -> str:
+        """Which code carries the ticks: ``"compiled"`` (:mod:`qpik.compiled`), or
+        ``"reference: <why>"`` (the NumPy reference, and what keeps it there)."""
+        return self._path
+
+    def _choose_path(self) -> None:
+        """The compiled tick when it carries this Solver's parts, else the reference."""
+        why = compiled.disabled_reason() or compiled_support.unsupported(
+            self._tasks, self._limits, self._schedule, self._constraints,
+            self._priority is not None, self._speed_scaling is not None, self.always_qp,
+        )  # fmt: skip
+        self._compiled = None
+        if why is None:
+            from .compiled.tick import CompiledTick  # numba's import, only when used
+
+            self._compiled = CompiledTick(
+                self._tasks, self._limits, self._singular_tasks, self._step,
+                cast("ConstantDamping", self._schedule), self.curvature,
+            )  # fmt: skip
+        self._path = "compiled" if why is None else f"reference: {why}"
 
     @property
     def problem(self) -> Problem | None:
@@ -345,6 +372,30 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
+        mu = None
+        done = None
+        if self._compiled is not None:
+            done = self._compiled.tick(configuration, dt, self._qdot_prev, self._mu)
+        if done is not None:
+            P, command, mu = done
+            self._problem = P
+        else:
+            P, command = self._reference_tick(configuration, dt)
+        factor = 1.0
+        if self._speed_scaling is not None:
+            qdot, factor = self._scale_speed(configuration, P, command.qdot)
+            if factor < 1.0:
+                reason = f"{command.reason}; " if command.reason else ""
+                reason += f"speed scaled by {factor:.3g} near a singularity"
+                command = command._replace(qdot=qdot, reason=reason)
+        if self._needs_prev:
+            self._qdot_prev = command.qdot.copy()
+        if self.curvature:
+            self._mu = self._curvature_term(P, command.qdot, dt) if mu is None else mu
+        return Solution.from_problem(P, *command, factor)
+
+    def _reference_tick(self, configuration: Configuration, dt: float) -> tuple[Problem, Command]:
+        """The tick's problem and command by the NumPy reference."""
         priority, level1 = self._priority, None
         if priority is not None:  # strict priority: level 1 first, on its own
             level1 = priority.solve(configuration, dt, self._qdot_prev)
@@ -363,22 +414,10 @@ class Solver:
         )
         self._problem = P
         if priority is None or level1 is None:  # the wish, if any, is P's closed form
-            command = self._step(P, self._qdot_prev, None, P.wish)
-        else:  # keep the primary tasks' velocity as level 1 achieved it
-            priority.hold(P, level1)
-            command = priority.merge(self._step(P, self._qdot_prev, level1.qdot), level1)
-        factor = 1.0
-        if self._speed_scaling is not None:
-            qdot, factor = self._scale_speed(configuration, P, command.qdot)
-            if factor < 1.0:
-                reason = f"{command.reason}; " if command.reason else ""
-                reason += f"speed scaled by {factor:.3g} near a singularity"
-                command = command._replace(qdot=qdot, reason=reason)
-        if self._needs_prev:
-            self._qdot_prev = command.qdot.copy()
-        if self.curvature:
-            self._mu = self._curvature_term(P, command.qdot, dt)
-        return Solution.from_problem(P, *command, factor)
+            return P, self._step(P, self._qdot_prev, None, P.wish)
+        # keep the primary tasks' velocity as level 1 achieved it
+        priority.hold(P, level1)
+        return P, priority.merge(self._step(P, self._qdot_prev, level1.qdot), level1)
 
     def _curvature_term(self, P: Problem, qdot: np.ndarray, dt: float) -> float:
         """μ = ½ κ dt ‖r‖ for the next tick, from this tick's unmet residual

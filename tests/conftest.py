@@ -7,6 +7,13 @@ import qpik
 from helpers import SCENES
 
 
+@pytest.fixture
+def reference(monkeypatch):
+    """Solvers made under this fixture run the NumPy reference (``QPIK_PURE=1``): for
+    tests of the reference's own command step (its backend calls and skip policy)."""
+    monkeypatch.setenv("QPIK_PURE", "1")
+
+
 @pytest.fixture(scope="session")
 def models():
     """The shipped arms by name, loaded once per session."""

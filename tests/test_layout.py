@@ -27,7 +27,7 @@ LAYERS = (
             "speed_scaling",
         },
     ),
-    ("the tick", {"command", "priority", "solver", "solver_options", "controller"}),
+    ("the tick", {"command", "compiled", "priority", "solver", "solver_options", "controller"}),
     (
         "over the tick",
         {

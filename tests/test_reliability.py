@@ -223,4 +223,4 @@ def test_a_heavy_task_at_rest_passes_the_exact_check():
         for _ in range(20):
             solver.previous_command = rng.uniform(-1.0, 1.0, 7)  # still moving
             sol = solver.solve(cfg, 0.002)
-            assert sol.status == "optimal" and sol.backend in ("daqp", "closed_form")
+            assert sol.status == "optimal" and sol.backend in ("daqp", "box_qp", "closed_form")

@@ -48,7 +48,9 @@ def far_panda_task(model):
 
 @pytest.fixture
 def count_closed_form(monkeypatch):
-    """Counts the command step's calls of the closed form."""
+    """Counts the command step's calls of the closed form (of the reference path, which
+    the Solvers made under this fixture take)."""
+    monkeypatch.setenv("QPIK_PURE", "1")
     calls = []
     original = command_module.solve_unconstrained
 
@@ -195,7 +197,8 @@ def test_status_values_equal_the_old_strings():
 @pytest.mark.parametrize(
     ("mode", "backend", "settings", "status", "used"),
     [
-        ("qp", "daqp", {}, "optimal", "daqp"),
+        ("qp", "daqp", {}, "optimal", "box_qp"),  # the compiled tick's certified box QP
+        ("qp", "osqp", {}, "optimal", "osqp"),  # another backend: that backend's answer
         ("clip", "daqp", {}, "clipped", "closed_form"),
         ("scale", "daqp", {}, "scaled", "closed_form"),
         ("clip", "closed_form", {}, "clipped", "closed_form"),
@@ -203,6 +206,8 @@ def test_status_values_equal_the_old_strings():
     ],
 )
 def test_limit_modes_give_their_status(mode, backend, settings, status, used, failing):
+    if used == "box_qp" and not qpik.compiled.enabled():
+        used = "daqp"  # the reference's own backend answers
     model = qpik.scenes.load("panda")
     cfg, task = far_panda_task(model)
     lim = [qpik.VelocityLimit(model, 0.2)]
@@ -342,8 +347,11 @@ def test_default_damping_solves_redundant_arm_with_position_only_task(backend):
     model = qpik.scenes.load("panda")
     cfg, task = far_panda_task(model)
     lim = [qpik.VelocityLimit(model, 0.2)]
-    sol = qpik.Solver([task], lim, backend=backend).solve(cfg, 0.01)
-    assert sol.status == "optimal" and sol.backend == backend
+    solver = qpik.Solver([task], lim, backend=backend)
+    sol = solver.solve(cfg, 0.01)
+    # daqp's problem, a box QP, is solved by the compiled tick's own when that runs
+    own = "box_qp" if backend == "daqp" and solver.path == "compiled" else backend
+    assert sol.status == "optimal" and sol.backend == own
     assert sol.damping == DEFAULT_DAMPING and sol.active_bounds.any()
     ref = qpik.Solver([task], lim, backend="daqp").solve(cfg, 0.01)
     np.testing.assert_allclose(sol.qdot, ref.qdot, atol=1e-9, rtol=0)
@@ -640,7 +648,9 @@ def test_options_are_keywords_and_the_former_positions_still_work_with_a_warning
     )
 
 
-def test_the_command_step_gives_one_named_result_and_the_solution_is_made_from_the_problem():
+def test_the_command_step_gives_one_named_result_and_the_solution_is_made_from_the_problem(
+    reference,
+):
     from qpik.command import Command
 
     model = qpik.scenes.load("panda")

@@ -1,0 +1,36 @@
+"""The compiled fast path: the tick in one numba-compiled call over MuJoCo's C API.
+
+The NumPy code is the reference; this package carries the common case of a tick
+(:mod:`qpik.compiled.tick`) in compiled code and is held equal to the reference by
+tests. It is used when numba imports and the environment variable ``QPIK_PURE`` is not
+set to a true value (``QPIK_PURE=1`` runs the reference everywhere); what it does not
+support falls back to the reference, and :attr:`qpik.Solver.path` says which runs and
+why. Compiled functions are cached on disk (numba's ``cache=True``): the first use after
+an install compiles them, later processes load them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+__all__ = ["PURE_ENV", "disabled_reason", "enabled"]
+
+PURE_ENV = "QPIK_PURE"
+"""The environment variable that, set to anything but "", "0" or "false", turns the
+compiled path off."""
+
+
+def disabled_reason() -> str | None:
+    """Why the compiled path is off (``QPIK_PURE`` set, or numba missing), or None."""
+    value = os.environ.get(PURE_ENV, "").strip().lower()
+    if value not in ("", "0", "false", "no"):
+        return f"{PURE_ENV}={os.environ[PURE_ENV]} asks for the reference"
+    if importlib.util.find_spec("numba") is None:
+        return "numba is not installed"
+    return None
+
+
+def enabled() -> bool:
+    """Whether the compiled path may run (read from the environment at each call)."""
+    return disabled_reason() is None

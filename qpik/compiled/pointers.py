@@ -1,0 +1,41 @@
+"""Arrays and MuJoCo structs handed to compiled code by address.
+
+Numba passes a NumPy array argument at about 75 ns of unboxing each; the tick reads a
+dozen arrays that live as long as the plan that uses them (MuJoCo's ``MjData`` buffers
+and the problem's arrays never move), so the plan passes their addresses as one
+integer table and the compiled code views them with :func:`view`. Whoever builds such
+a table keeps the arrays alive beside it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import carray, njit, types
+from numba.extending import intrinsic
+
+
+def _as_float_pointer(typingctx, address):  # type: ignore[no-untyped-def]
+    """An int64 address as a ``double*`` (compiled code only)."""
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return types.CPointer(types.float64)(address), codegen
+
+
+_float_pointer: Any = intrinsic(_as_float_pointer)
+
+
+@njit(cache=True, inline="always")
+def view(address: int, n: int) -> np.ndarray:
+    """The ``n`` float64 values at ``address`` as a 1-D array (compiled code only)."""
+    return carray(_float_pointer(address), (n,))
+
+
+def address(array: np.ndarray) -> int:
+    """The address of a C-contiguous float64 array's first element."""
+    if array.dtype != np.float64 or not array.flags.c_contiguous:
+        raise ValueError("a C-contiguous float64 array is needed")
+    return int(array.ctypes.data)

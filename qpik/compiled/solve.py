@@ -1,0 +1,247 @@
+"""The compiled command step: the closed form, the limit modes and the box QP.
+
+The same problem and the same answers as the reference (``qpik.backends.closed_form``,
+``qpik.limits.handling``, ``qpik.command``), computed by loops over the few joints of
+an arm: a Cholesky factorisation of the smaller normal system for the closed form, and
+for the box QP a primal active-set method whose answer is accepted only when the KKT
+conditions certify it (otherwise the tick asks the reference's checked backend chain).
+Rounding differs from LAPACK's, so the two paths agree to about ``1e-15 κ`` relative
+(κ the normal system's condition number), not bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..backends.closed_form import CLAMPED_TOL, TINY_DAMPING
+from ..optimality import SCALE_FLOOR
+
+BOX_QP_PASSES = 32
+"""Active sets the compiled box QP tries before it leaves the problem to the backend
+chain (each pass holds the joints that left the box, or frees the worst multiplier)."""
+
+
+@njit(cache=True)
+def cholesky_solve(G: np.ndarray, r: np.ndarray) -> bool:
+    """Solve ``G x = r`` in place (``r`` becomes ``x``; ``G`` its Cholesky factor, lower
+    triangle) for symmetric positive definite ``G``; False when it is not."""
+    n = G.shape[0]
+    for j in range(n):
+        s = G[j, j]
+        for k in range(j):
+            s -= G[j, k] * G[j, k]
+        if not s > 0.0:
+            return False
+        d = math.sqrt(s)
+        G[j, j] = d
+        for i in range(j + 1, n):
+            t = G[i, j]
+            for k in range(j):
+                t -= G[i, k] * G[j, k]
+            G[i, j] = t / d
+    for i in range(n):  # L y = r
+        t = r[i]
+        for k in range(i):
+            t -= G[i, k] * r[k]
+        r[i] = t / G[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        t = r[i]
+        for k in range(i + 1, n):
+            t -= G[k, i] * r[k]
+        r[i] = t / G[i, i]
+    return True
+
+
+@njit(cache=True)
+def normal_matrix(A: np.ndarray, diag: np.ndarray, H: np.ndarray) -> None:
+    """``H = AᵀA + diag(d)`` (nv × nv)."""
+    m, n = A.shape
+    for i in range(n):
+        for j in range(i, n):
+            s = 0.0
+            for k in range(m):
+                s += A[k, i] * A[k, j]
+            H[i, j] = H[j, i] = s
+        H[i, i] += diag[i]
+
+
+@njit(cache=True)
+def closed_form(
+    A: np.ndarray, b: np.ndarray, diag: np.ndarray, uniform: bool, lam2: float,
+    x: np.ndarray, work: np.ndarray,
+) -> bool:  # fmt: skip
+    """The unconstrained minimiser into ``x``: for ``D = λ² I`` from the smaller normal
+    system, ``Aᵀ(AAᵀ + λ²I)⁻¹b`` or ``(AᵀA + λ²I)⁻¹Aᵀb``; for another diagonal ``D``,
+    ``(AᵀA + D)⁻¹Aᵀb``. False where the reference takes the SVD (D ≤ 1e-10 somewhere)
+    or the system is not positive definite."""
+    m, n = A.shape
+    if m == 0:
+        x[:] = 0.0
+        return True
+    if uniform and not lam2 > TINY_DAMPING:
+        return False
+    if not uniform:
+        for j in range(n):
+            if not diag[j] > 1e-10:
+                return False
+    if uniform and m <= n:  # (AAᵀ + λ²I) y = b, x = Aᵀ y
+        G = work[: m * m].reshape((m, m))
+        for i in range(m):
+            for j in range(i, m):
+                s = 0.0
+                for k in range(n):
+                    s += A[i, k] * A[j, k]
+                G[i, j] = G[j, i] = s
+            G[i, i] += lam2
+        y = work[m * m : m * m + m]
+        y[:] = b
+        if not cholesky_solve(G, y):
+            return False
+        for j in range(n):
+            s = 0.0
+            for i in range(m):
+                s += y[i] * A[i, j]
+            x[j] = s
+        return True
+    H = work[: n * n].reshape((n, n))
+    normal_matrix(A, diag, H)
+    for j in range(n):
+        s = 0.0
+        for i in range(m):
+            s += b[i] * A[i, j]
+        x[j] = s
+    return cholesky_solve(H, x)
+
+
+@njit(cache=True)
+def clip_into(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, y: np.ndarray) -> bool:
+    """``y = min(max(x, l), u)``; whether anything changed."""
+    changed = False
+    for j in range(x.shape[0]):
+        v = min(max(x[j], lower[j]), upper[j])
+        changed |= v != x[j]
+        y[j] = v
+    return changed
+
+
+@njit(cache=True)
+def scale_into(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, y: np.ndarray) -> bool:
+    """``handling.scale``: the largest α ∈ [0, 1] with α x in the box, then clipped
+    (joints whose box excludes 0); whether anything changed."""
+    alpha = 1.0
+    for j in range(x.shape[0]):
+        if x[j] > upper[j] and upper[j] >= 0.0:
+            alpha = min(alpha, upper[j] / x[j])
+        if x[j] < lower[j] and lower[j] <= 0.0:
+            alpha = min(alpha, lower[j] / x[j])
+    changed = False
+    for j in range(x.shape[0]):
+        v = min(max(alpha * x[j], lower[j]), upper[j])
+        changed |= v != x[j]
+        y[j] = v
+    return changed or alpha != 1.0
+
+
+@njit(cache=True)
+def inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """Whether ``l ≤ x ≤ u`` everywhere (a NaN never is)."""
+    for j in range(x.shape[0]):  # noqa: SIM110 - a loop compiles to no generator
+        if not (lower[j] <= x[j] <= upper[j]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def box_qp(
+    A: np.ndarray, b: np.ndarray, diag: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    x: np.ndarray, y: np.ndarray, work: np.ndarray,
+) -> bool:  # fmt: skip
+    """The box QP's minimiser into ``y`` from the unconstrained one ``x``, by the
+    active-set steps of ``closed_form.solve_clamped`` (at most :data:`BOX_QP_PASSES`
+    sets); True only when the KKT conditions certify it."""
+    m, n = A.shape
+    H, K = work[: n * n].reshape((n, n)), work[n * n : 2 * n * n].reshape((n, n))
+    c, side = work[2 * n * n : 2 * n * n + n], work[2 * n * n + n : 2 * n * n + 2 * n]
+    r = work[2 * n * n + 2 * n : 2 * n * n + 3 * n]
+    normal_matrix(A, diag, H)
+    for j in range(n):
+        s = 0.0
+        for i in range(m):
+            s += b[i] * A[i, j]
+        c[j] = -s
+        side[j] = -1.0 if x[j] < lower[j] else (1.0 if x[j] > upper[j] else 0.0)
+    for _ in range(BOX_QP_PASSES):
+        # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C, as one system with the held
+        # rows and columns replaced by the identity.
+        for j in range(n):
+            y[j] = lower[j] if side[j] < 0.0 else (upper[j] if side[j] > 0.0 else 0.0)
+        for i in range(n):
+            if side[i] != 0.0:
+                r[i] = y[i]
+                for j in range(n):
+                    K[i, j] = 1.0 if i == j else 0.0
+                continue
+            t = -c[i]
+            for j in range(n):
+                if side[j] != 0.0:
+                    t -= H[i, j] * y[j]
+                    K[i, j] = 0.0
+                else:
+                    K[i, j] = H[i, j]
+            r[i] = t
+        if not cholesky_solve(K, r):
+            return False
+        left = False
+        for j in range(n):
+            y[j] = r[j]
+            if side[j] == 0.0 and not (lower[j] <= y[j] <= upper[j]):
+                side[j] = -1.0 if y[j] < lower[j] else 1.0
+                left = True
+        if left:
+            continue
+        worst, at, big = 0.0, -1, 1e-300
+        for i in range(n):
+            hy = 0.0
+            for j in range(n):
+                hy += H[i, j] * y[j]
+            big = max(big, abs(hy), abs(c[i]))
+            g = hy + c[i]
+            if not math.isfinite(g):
+                return False
+            wrong = side[i] * g  # > 0: the multiplier −side·g has the wrong sign
+            if side[i] != 0.0 and wrong > worst:
+                worst, at = wrong, i
+        if at < 0 or worst <= CLAMPED_TOL * big:
+            return True
+        side[at] = 0.0
+    return False
+
+
+@njit(cache=True)
+def kkt_residual(
+    A: np.ndarray, b: np.ndarray, diag: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    x: np.ndarray,
+) -> float:  # fmt: skip
+    """``qpik.optimality.kkt_residual`` of a box-only problem: the projected-gradient
+    step ``‖x − clip(x − (Hx + c))‖∞`` relative to ``max(‖Hx‖∞, ‖c‖∞)``."""
+    m, n = A.shape
+    Ax = np.zeros(m)
+    for i in range(m):
+        for j in range(n):
+            Ax[i] += A[i, j] * x[j]
+    r, scale = 0.0, SCALE_FLOOR
+    big_h, big_c = 0.0, 0.0
+    for j in range(n):
+        hx, c = diag[j] * x[j], 0.0
+        for i in range(m):
+            hx += Ax[i] * A[i, j]
+            c -= b[i] * A[i, j]
+        step = min(max(x[j] - (hx + c), lower[j]), upper[j])
+        r = max(r, abs(x[j] - step))
+        big_h, big_c = max(big_h, abs(hx)), max(big_c, abs(c))
+    scale = max(big_h, big_c, SCALE_FLOOR)
+    residual = r / scale
+    return residual if math.isfinite(residual) else np.inf

@@ -1,0 +1,52 @@
+"""Which Solvers the compiled tick carries (no numba needed to ask)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..backends.closed_form import TINY_DAMPING
+from ..damping import ConstantDamping, DampingSchedule
+from ..limits.acceleration_limit import AccelerationLimit
+from ..limits.configuration_limit import ConfigurationLimit
+from ..limits.velocity_limit import VelocityLimit
+from ..tasks.damping_task import DampingTask
+from ..tasks.frame_task import FrameTask
+from ..tasks.posture_task import PostureTask
+
+TASKS = (FrameTask, PostureTask, DampingTask)
+"""The task types the compiled tick computes (exactly these: a subclass may change them)."""
+LIMITS = (VelocityLimit, ConfigurationLimit, AccelerationLimit)
+"""The limit types the compiled tick computes."""
+
+
+def unsupported(
+    tasks: Sequence[object],
+    limits: Sequence[object],
+    schedule: DampingSchedule,
+    constraints: Sequence[object],
+    has_priority: bool,
+    has_speed_scaling: bool,
+    always_qp: bool,
+) -> str | None:
+    """What keeps a Solver with these parts on the reference path, or None."""
+    for t in tasks:
+        if type(t) not in TASKS:
+            return f"task type {type(t).__name__} (compiled: {[c.__name__ for c in TASKS]})"
+    for x in limits:
+        if type(x) not in LIMITS:
+            return f"limit type {type(x).__name__} (compiled: {[c.__name__ for c in LIMITS]})"
+    if constraints or has_priority:
+        return "constraint tasks or strict priority"
+    if has_speed_scaling:
+        return "speed scaling"
+    if always_qp:
+        return "always_qp (a backend answer every tick)"
+    if type(schedule) is not ConstantDamping:
+        return f"damping schedule {type(schedule).__name__} (compiled: constant damping)"
+    lam2 = schedule.lam * schedule.lam
+    diagonal = lam2 + sum((t.diagonal(t.nv) for t in tasks if isinstance(t, DampingTask)), 0.0)
+    if not np.all(diagonal > TINY_DAMPING):
+        return f"damping λ² = {lam2:g} ≤ {TINY_DAMPING:g} on some joint (the closed form by SVD)"
+    return None

@@ -1,0 +1,348 @@
+"""The compiled tick: one numba call builds the tick's problem and its command.
+
+:class:`CompiledTick` carries a Solver's ticks when every task, limit and option is of
+the common case (:func:`unsupported` names what is not): frame, posture and damping
+tasks; constant damping; the speed, range and acceleration boxes; the closed form, the
+three limit modes and the box QP. It writes the very arrays of the reference's
+:class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same object), and
+hands a tick back to the reference where the compiled code would differ from it: a
+closed form the reference takes by SVD, a box QP the compiled active set does not
+certify (then the reference's checked backend chain solves it), and every input the
+reference rejects (it raises its own error). The per-tick input checks run first, as
+in :func:`~qpik.problem.build_problem`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import cast
+
+import numpy as np
+from numba import njit
+
+from ..backends import BOX_QP, CLOSED_FORM
+from ..backends.base import EXACT_TOLERANCE
+from ..command import Command, CommandStep, LimitMode
+from ..configuration import Configuration
+from ..damping import ConstantDamping
+from ..exceptions import InvalidValueError
+from ..layout import Layout
+from ..limits.acceleration_limit import AccelerationLimit
+from ..limits.base import Box
+from ..limits.configuration_limit import ConfigurationLimit
+from ..limits.velocity_limit import VelocityLimit
+from ..problem import Problem, check_previous, new_problem
+from ..solution import Status
+from ..tasks.frame_task import FrameTask
+from ..tasks.posture_task import PostureTask
+from ..validation import check_dt, short_finite
+from . import rows, solve
+from .mujoco_c import ADDRESSES
+from .pointers import address, view
+
+_FRAME_KINDS = {"site": 0, "body": 1, "geom": 2}
+_POSE = {
+    "site": ("site_xpos", "site_xmat"),
+    "body": ("xpos", "xmat"),
+    "geom": ("geom_xpos", "geom_xmat"),
+}
+
+# The kernel's header (int64): sizes, modes and the problem's addresses.
+HEAD = ("nv", "m", "mode", "uniform", "box_qp", "qpos", "A", "b", "diag", "lower",
+        "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
+_H = rows._offsets("Head", HEAD)
+# The kernel's per-tick floats: dt, λ², κ, then one gain per task and per range limit.
+_S_DT, _S_LAM2, _S_CURVATURE, _S_GAINS = 0, 1, 2, 3
+# Return codes of the kernel.
+CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE = range(6)
+
+
+class CompiledTick:
+    """A Solver's ticks in compiled code (see the module docstring).
+
+    Args:
+        tasks, limits, singular_tasks: The Solver's.
+        step: The Solver's command step (its limit mode, backend and chain).
+        schedule: The Solver's constant damping.
+        curvature: κ of the Solver's curvature term.
+    """
+
+    def __init__(
+        self,
+        tasks: tuple,
+        limits: tuple,
+        singular_tasks: tuple | None,
+        step: CommandStep,
+        schedule: ConstantDamping,
+        curvature: float,
+    ):
+        self._tasks, self._limits, self._singular = tasks, limits, singular_tasks
+        self._step, self._lam, self._curvature = step, schedule.lam, curvature
+        self._frames = [t for t in tasks if type(t) is FrameTask]
+        self._postures = [t for t in tasks if type(t) is PostureTask]
+        self._P: Problem | None = None
+        self._key: tuple = ()
+
+    # -- the plan: what the kernel reads, by address ----------------------------------
+    def _stale(self, configuration: Configuration) -> bool:
+        key = self._watch(configuration)
+        return len(key) != len(self._key) or any(a is not b for a, b in zip(key, self._key))
+
+    def _watch(self, configuration: Configuration) -> tuple:
+        """The identities the tables were built from (a new one rebuilds them)."""
+        return (
+            configuration.model, configuration.data, self._step.limit_mode,
+            *[x for t in self._frames for x in (t._weights, t._rows)],
+            *[t._q_d for t in self._postures],
+        )  # fmt: skip
+
+    def _plan(self, configuration: Configuration) -> None:
+        model, data = configuration.model, configuration.data
+        P = self._P
+        if P is None or not cast_layout(P).fits(model, self._tasks, self._limits, self._singular):
+            P = new_problem(Layout(model, self._tasks, self._limits, self._singular))
+        layout = cast_layout(P)
+        nv, m = model.nv, layout.m
+        self._keep: list = [P, data, model]  # every array whose address a table holds
+        self._x, self._work = np.empty(nv), np.empty(4 * max(nv, m) ** 2 + 4 * max(nv, m))
+        monitor = np.zeros(m)
+        monitor[slice(None) if layout.monitored is None else layout.monitored] = 1.0
+        self._keep += [self._x, self._work, monitor, layout.diagonal]
+        self._frame_table = np.array(
+            [self._frame_record(t, layout, data, nv) for t in self._frames], dtype=np.int64
+        ).reshape(-1, rows.FRAME_WIDTH)
+        self._posture_table = self._posture_records(layout, nv)
+        self._box_table, self._dynamic = self._box_records(layout, nv)
+        self._n_dynamic = 2 * sum(1 for d in self._dynamic if not isinstance(d, Box))
+        mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
+        head = dict(
+            nv=nv, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
+            box_qp=int(self._step.name == "daqp"), qpos=address(data.qpos),
+            A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
+            upper=address(P.upper), layout_diag=address(layout.diagonal),
+            monitor=address(monitor), x=address(self._x), work=address(self._work),
+            work_n=len(self._work),
+        )  # fmt: skip
+        self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
+        self._zeros = layout.zeros
+        n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
+        self._scalars = np.zeros(_S_GAINS + n)
+        self._P, self._key = P, self._watch(configuration)
+
+    def _frame_record(self, t: FrameTask, layout: Layout, data: object, nv: int) -> list[int]:
+        sl = layout.row_slices[t]
+        pos_attr, mat_attr = _POSE[t.frame_type]
+        scratch = [np.zeros(6 * nv), np.zeros(3 * nv), np.zeros(6), np.zeros(4), np.zeros(9)]
+        weights = np.ascontiguousarray(t._weights, dtype=np.float64)
+        self._keep += [*scratch, weights, t]
+        direct = (
+            t.dim in (3, 6) and t._rows_slice == slice(0, t.dim) and bool(np.all(t._weights == 1.0))
+        )
+        kept = [int(r) for r in t._rows] + [0] * (6 - t.dim)
+        fields = dict(
+            kind=_FRAME_KINDS[t.frame_type], id=t._fid, row0=sl.start, dim=t.dim,
+            rotation=int(t._use_rotation), direct=int(direct),
+            pos=address(getattr(data, pos_attr)[t._fid]),
+            mat=address(getattr(data, mat_attr)[t._fid]), p_d=address(t._p_d),
+            quat_d=address(t._quat_d), velocity=address(t._velocity), weights=address(weights),
+            jac=address(scratch[0]), jacr_raw=address(scratch[1]), v=address(scratch[2]),
+            quat=address(scratch[3]), jr_inv=address(scratch[4]),
+        )  # fmt: skip
+        record = [0] * rows.FRAME_WIDTH
+        for name, value in fields.items():
+            record[getattr(rows.F, name)] = int(value)
+        record[rows.F.rows : rows.F.rows + 6] = kept
+        return record
+
+    def _posture_records(self, layout: Layout, nv: int) -> np.ndarray:
+        width = len(rows.POSTURE_FIELDS) - 1 + nv
+        table = np.zeros((len(self._postures), width), dtype=np.int64)
+        for i, t in enumerate(self._postures):
+            sl, e = layout.row_slices[t], np.zeros(nv)
+            q_d = np.ascontiguousarray(t._q_d, dtype=np.float64)
+            self._keep += [e, q_d, t]
+            fields = dict(
+                row0=sl.start, dim=t.dim, all=int(t._all), q_d=address(q_d),
+                cost=address(t.cost), weights=address(t._weights), e=address(e),
+            )  # fmt: skip
+            for name, value in fields.items():
+                table[i, getattr(rows.P, name)] = value
+            table[i, rows.P.rows : rows.P.rows + t.dim] = t._rows
+        return table
+
+    def _box_records(self, layout: Layout, nv: int) -> tuple[np.ndarray, list]:
+        """The box limits' records, in priority order, and per limit its box: the
+        constant one, or its rows of the per-tick box buffer."""
+        width = len(rows.BOX_FIELDS) - 1 + 2 * nv
+        table = np.zeros((len(layout.limits), width), dtype=np.int64)
+        dynamic: list = []
+        for i, limit in enumerate(layout.limits):
+            rec = table[i]
+            if type(limit) is VelocityLimit:
+                rec[rows.B.kind] = 0
+                rec[rows.B.lower] = address(limit._box.lower)
+                rec[rows.B.upper] = address(limit._box.upper)
+                self._keep.append(limit)
+                dynamic.append(limit._box)
+                continue
+            k = sum(1 for d in dynamic if not isinstance(d, Box))
+            rec[rows.B.lower], rec[rows.B.upper] = 2 * k, 2 * k + 1  # buffer rows
+            if type(limit) is AccelerationLimit:
+                rec[rows.B.kind], rec[rows.B.a] = 3, address(limit.limits)
+            else:
+                limit = cast(ConfigurationLimit, limit)
+                dense = limit._dense
+                rec[rows.B.kind] = 1 if dense else 2
+                rec[rows.B.n] = len(limit.q_min)
+                rec[rows.B.a], rec[rows.B.b] = address(limit.q_min), address(limit.q_max)
+                n, first = len(limit.q_min), rows.B.dofs
+                rec[first : first + n] = limit.dof_indices
+                rec[first + n : first + 2 * n] = limit.qpos_indices
+            self._keep.append(limit)
+            dynamic.append(limit.kind)
+        return table, dynamic
+
+    # -- one tick ---------------------------------------------------------------------
+    def tick(
+        self, configuration: Configuration, dt: float, previous: np.ndarray | None, mu: float
+    ) -> tuple[Problem, Command, float | None] | None:
+        """The tick's problem, its command and the next tick's curvature term (None:
+        the caller computes it); None when this tick needs the reference."""
+        if type(dt) is not float or not 0.0 < dt < math.inf:
+            dt = check_dt(dt)
+        qpos = configuration.data.qpos
+        if not short_finite(qpos):
+            raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
+        for t in self._tasks:
+            t.prepare(configuration)
+        P = self._P
+        if (
+            P is None
+            or self._stale(configuration)
+            or not cast_layout(P).fits(
+                configuration.model, self._tasks, self._limits, self._singular
+            )
+        ):
+            self._plan(configuration)
+            P = cast(Problem, self._P)
+        layout = cast_layout(P)
+        nv = P.nv
+        if previous is not None:
+            check_previous(previous, nv)
+        prev = self._zeros if previous is None else previous
+        lam = self._lam if mu <= 0.0 else math.sqrt(self._lam * self._lam + mu)
+        s = self._scalars
+        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam * lam, self._curvature
+        i = _S_GAINS
+        for t in self._frames:
+            s[i], s[i + 1] = t._gain, t._has_omega
+            i += 2
+        for t in self._postures:
+            s[i] = t._gain
+            i += 1
+        for limit in layout.limits:
+            s[i] = getattr(limit, "gain", 0.0)
+            i += 1
+        buffer = np.empty((self._n_dynamic, nv))
+        qdot, out = np.empty(nv), np.zeros(2)
+        code = _kernel(
+            ADDRESSES, configuration.model._address, configuration.data._address, self._head,
+            self._frame_table, self._posture_table, self._box_table, s, prev, buffer, qdot, out,
+        )  # fmt: skip
+        P.damping, P._written_lam = lam, lam
+        P.svd = P.singular_values = None
+        boxes, k = [], 0
+        for d in self._dynamic:
+            if isinstance(d, Box):
+                boxes.append(d)
+            else:
+                boxes.append(Box(buffer[2 * k], buffer[2 * k + 1], d))
+                k += 1
+        P.boxes = boxes
+        if code == NEEDS_REFERENCE:
+            return None
+        if code == NEEDS_QP:
+            return P, self._step._qp(P, self._x.copy(), previous, None), None
+        if code in (CLOSED, UNCHANGED):
+            command = Command(qdot, Status.OPTIMAL, CLOSED_FORM)
+        elif code == CHANGED:
+            clip = self._step.limit_mode == LimitMode.CLIP
+            command = Command(qdot, Status.CLIPPED if clip else Status.SCALED, CLOSED_FORM)
+        else:
+            command = Command(qdot, Status.OPTIMAL, BOX_QP, "", float(out[0]))
+        return P, command, float(out[1])
+
+
+def cast_layout(P: Problem) -> Layout:
+    """The layout of a problem made by :func:`~qpik.problem.new_problem`."""
+    return P.layout  # type: ignore[return-value]
+
+
+@njit(cache=True)
+def _kernel(
+    fns: np.ndarray, model: int, data: int, head: np.ndarray, frames: np.ndarray,
+    postures: np.ndarray, boxes: np.ndarray, s: np.ndarray, prev: np.ndarray,
+    buffer: np.ndarray, qdot: np.ndarray, out: np.ndarray,
+) -> int:  # fmt: skip
+    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term.
+    ``out`` gets the box QP's KKT residual and the next tick's μ."""
+    H = head
+    nv, m, mode = H[_H.nv], H[_H.m], H[_H.mode]
+    A_at, b_at = H[_H.A], H[_H.b]
+    dt, lam2 = s[_S_DT], s[_S_LAM2]
+    i = _S_GAINS
+    for f in range(frames.shape[0]):
+        rows.frame_rows(fns, frames[f], s[i], s[i + 1] != 0.0, model, data, nv, A_at, b_at)
+        i += 2
+    qpos = H[_H.qpos]
+    for p in range(postures.shape[0]):
+        rows.posture_rows(fns, postures[p], s[i], model, qpos, nv, A_at, b_at)
+        i += 1
+    A, b = view(A_at, m * nv).reshape((m, nv)), view(b_at, m)
+    diag, base = view(H[_H.diag], nv), view(H[_H.layout_diag], nv)
+    for j in range(nv):
+        diag[j] = base[j] + lam2
+    lower, upper = view(H[_H.lower], nv), view(H[_H.upper], nv)
+    n_box = boxes.shape[0]
+    absolute = boxes.copy()  # the buffer rows of the per-tick boxes, as addresses
+    for k in range(n_box):
+        if boxes[k, rows.B.kind] != 0:
+            for field in (rows.B.lower, rows.B.upper):
+                absolute[k, field] = buffer.ctypes.data + 8 * nv * boxes[k, field]
+        rows.write_box(absolute[k], dt, s[i], qpos, prev.ctypes.data, nv)
+        i += 1
+    if not rows.intersect(absolute, lower, upper, nv):
+        return NEEDS_REFERENCE
+    x, work = view(H[_H.x], nv), view(H[_H.work], H[_H.work_n])
+    if not solve.closed_form(A, b, diag, H[_H.uniform] != 0, lam2, x, work):
+        return NEEDS_REFERENCE
+    for j in range(nv):
+        if not math.isfinite(x[j]):
+            return NEEDS_REFERENCE  # the reference names the bad task data
+    if n_box == 0:
+        code = CLOSED
+        qdot[:] = x
+    elif mode == 1:
+        code = CHANGED if solve.clip_into(x, lower, upper, qdot) else UNCHANGED
+    elif mode == 2:
+        code = CHANGED if solve.scale_into(x, lower, upper, qdot) else UNCHANGED
+    elif solve.inside(x, lower, upper):
+        code = CLOSED
+        qdot[:] = x
+    elif H[_H.box_qp] != 0 and solve.box_qp(A, b, diag, lower, upper, x, qdot, work):
+        out[0] = solve.kkt_residual(A, b, diag, lower, upper, qdot)
+        if not out[0] <= EXACT_TOLERANCE:
+            return NEEDS_QP
+        code = BOXED
+    else:
+        return NEEDS_QP
+    monitor = view(H[_H.monitor], m)
+    rr = 0.0
+    for r in range(m):
+        if monitor[r] != 0.0:
+            t = -b[r]
+            for j in range(nv):
+                t += A[r, j] * qdot[j]
+            rr += t * t
+    out[1] = 0.5 * s[_S_CURVATURE] * dt * math.sqrt(rr)
+    return code

@@ -1,0 +1,301 @@
+"""The compiled tick against the NumPy reference: the same problems, the same commands
+and trajectories, the same errors, and the reference where the compiled code stops."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+import qpik
+from qpik.benchmarks.cases import moving_target
+
+pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
+
+DT = 0.002
+
+
+def _frame(name: str) -> tuple[str, str]:
+    facts = qpik.scenes.facts(name)
+    return facts.tool_frame, facts.tool_frame_type
+
+
+def _setups():
+    """(scene, make(model) -> (tasks, limits, options)) of the common case's variety."""
+
+    def pose(model, name):
+        return (
+            [qpik.FrameTask(*_frame(name), gain=50.0)],
+            [
+                qpik.ConfigurationLimit(model),
+                qpik.VelocityLimit(model),
+            ],
+            {},
+        )
+
+    def posture_accel(model, name):
+        posture = qpik.PostureTask(model, cost=1e-2, gain=20.0)
+        posture.set_target(qpik.configuration.home_qpos(model).copy())
+        task = qpik.FrameTask(*_frame(name), orientation_cost=0.3, gain=40.0)
+        limits = [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 40.0)]
+        return [task, posture], [qpik.ConfigurationLimit(model, gain=0.5, margin=0.05), *limits], {}
+
+    def position_only_weighted(model, name):
+        task = qpik.FrameTask(
+            *_frame(name), position_cost=[1.0, 2.0, 0.5], orientation_cost=0.0, gain=30.0
+        )
+        return (
+            [task, qpik.DampingTask(model, 0.02)],
+            [qpik.VelocityLimit(model, 0.5)],
+            {"damping": 0.0},
+        )
+
+    def clip(model, name):
+        tasks, limits, _ = pose(model, name)
+        return tasks, limits, {"limit_mode": "clip"}
+
+    def scale(model, name):
+        tasks, limits, _ = posture_accel(model, name)
+        return tasks, limits, {"limit_mode": "scale", "damping": 0.05}
+
+    def body_frame_two_tasks(model, name):
+        body = model.body(model.nbody - 1).name
+        first = qpik.FrameTask(
+            body, "body", position_cost=1.0, orientation_cost=[0.0, 1.0, 1.0], gain=20.0
+        )
+        second = qpik.FrameTask(*_frame(name), orientation_cost=0.0, gain=10.0)
+        return [first, second], [qpik.VelocityLimit(model, 0.8), qpik.ConfigurationLimit(model)], {}
+
+    makers = (pose, posture_accel, position_only_weighted, clip, scale, body_frame_two_tasks)
+    return [(scene, make) for scene in ("ur5e", "panda") for make in makers]
+
+
+def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load(scene)
+    cfg = qpik.Configuration.from_keyframe(model, qpik.scenes.facts(scene).home_keyframe)
+    tasks, limits, options = make(model, scene)
+    frames = [t for t in tasks if isinstance(t, qpik.FrameTask)]
+    for t in frames:
+        t.set_target_from_configuration(cfg)
+    starts = [t.target.as_matrix() for t in frames]
+    solver = qpik.Solver(tasks, limits, **options)
+    assert (solver.path == "compiled") is not pure, solver.path
+    out = []
+    for k in range(ticks):
+        for t, T0 in zip(frames, starts):
+            T = moving_target(T0[:3, 3], T0[:3, :3], k * DT, "")
+            t.set_target(T, velocity=np.r_[0.0, 0.05, 0.0, 0.0, 0.0, 0.1] if k % 7 else None)
+        sol = solver.solve(cfg, DT)
+        P = solver.problem
+        out.append((sol, P.A.copy(), P.b.copy(), P.lower.copy(), P.upper.copy(), cfg.q.copy()))
+        cfg.integrate_inplace(sol.qdot, DT)
+    return out
+
+
+@pytest.mark.parametrize(("scene", "make"), _setups(), ids=lambda x: getattr(x, "__name__", x))
+def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
+    fast = _run(scene, make, monkeypatch, pure=False)
+    ref = _run(scene, make, monkeypatch, pure=True)
+    statuses, backends = set(), set()
+    for (s, A, b, lo, hi, q), (r, rA, rb, rlo, rhi, rq) in zip(fast, ref):
+        np.testing.assert_allclose(q, rq, rtol=0, atol=1e-9)  # the trajectories
+        np.testing.assert_allclose(A, rA, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(b, rb, rtol=0, atol=1e-9 * (1 + np.abs(rb).max()))
+        np.testing.assert_allclose(lo, rlo, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(hi, rhi, rtol=0, atol=1e-9)
+        scale = 1.0 + np.abs(r.qdot).max()
+        np.testing.assert_allclose(s.qdot, r.qdot, rtol=0, atol=1e-9 * scale)
+        assert s.status == r.status
+        # λ carries the curvature term ½κ dt ‖Aq̇ − b‖, a small residual of rounded sums
+        assert s.damping == pytest.approx(r.damping, rel=1e-9, abs=1e-15)
+        assert [box.kind for box in s.boxes] == [box.kind for box in r.boxes]
+        statuses.add(str(s.status))
+        backends.add(s.backend)
+    assert statuses  # the runs made commands; which statuses depends on the case
+
+
+def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
+    """A far target at low speed limits: the box binds, the compiled box QP answers,
+    with its KKT residual, and its command is daqp's."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("tcp", gain=50.0)
+    T = cfg.get_transform_frame_to_world("tcp", "site").as_matrix()
+    T[:3, 3] += [0.2, -0.3, -0.2]
+    task.set_target(T)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model, 0.3)], damping=1e-2)
+    sol = solver.solve(cfg, DT)
+    assert sol.backend == "box_qp" and sol.status == "optimal" and sol.active_bounds.any()
+    assert sol.kkt_residual is not None and sol.kkt_residual < 1e-12
+    daqp = qpik.backends.make("daqp").solve(solver.problem.copy(), np.zeros(model.nv)).x
+    np.testing.assert_allclose(sol.qdot, daqp, rtol=0, atol=1e-10)
+
+
+def _mink_posture(model):
+    import mink
+
+    task = mink.PostureTask(model, cost=1e-2)
+    task.set_target(qpik.configuration.home_qpos(model))
+    return qpik.MinkTask(task)
+
+
+@pytest.mark.parametrize(
+    ("change", "why"),
+    [
+        (lambda m: {"tasks": [_mink_posture(m)]}, "task type MinkTask"),
+        (
+            lambda m: {"limits": [qpik.CollisionAvoidanceLimit(m, [(["wrist_3"], ["floor"])])]},
+            "limit type CollisionAvoidanceLimit",
+        ),
+        (lambda m: {"damping": qpik.ManipulabilityDamping(0.05, 1e-3)}, "damping schedule"),
+        (lambda m: {"damping": 0.0}, "closed form by SVD"),
+        (lambda m: {"always_qp": True}, "always_qp"),
+    ],
+)
+def test_what_the_compiled_tick_does_not_carry_runs_the_reference_by_name(change, why, monkeypatch):
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site")
+    task.set_target_from_configuration(cfg)
+    parts = {"tasks": [task], "limits": [qpik.VelocityLimit(model)]}
+    options = change(model)
+    tasks, limits = options.pop("tasks", parts["tasks"]), options.pop("limits", parts["limits"])
+    if isinstance(tasks[0], qpik.MinkTask):
+        tasks = [task, *tasks]
+    solver = qpik.Solver(tasks, limits, **options)
+    assert solver.path.startswith("reference: ") and why in solver.path
+    assert np.isfinite(solver.solve(cfg, DT).qdot).all()
+
+
+def test_pure_runs_the_reference_and_a_setter_switches_the_path(monkeypatch):
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site")
+    monkeypatch.setenv("QPIK_PURE", "1")
+    assert qpik.Solver([task]).path == "reference: QPIK_PURE=1 asks for the reference"
+    monkeypatch.setenv("QPIK_PURE", "0")
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model)])
+    assert solver.path == "compiled"
+    solver.always_qp = True
+    assert solver.path.startswith("reference: always_qp")
+    solver.always_qp = False
+    solver.limit_mode = "clip"
+    assert solver.path == "compiled"
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.3, 0.0, 0.0]
+    task.set_target(T)
+    task.gain = 500.0
+    assert solver.solve(cfg, DT).status == "clipped"
+
+
+def test_bad_input_fails_as_on_the_reference_and_changes_nothing(monkeypatch):
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site")
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 10.0)])
+    with pytest.raises(qpik.TargetNotSetError):
+        solver.solve(cfg, DT)
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.05, -0.05, 0.05]
+    task.set_target(T)
+    twin = qpik.Solver([task], [qpik.VelocityLimit(model), qpik.AccelerationLimit(model, 10.0)])
+    expected = twin.solve(cfg, DT).qdot
+    q = cfg.q.copy()
+    for dt in (0.0, -1.0, float("nan")):
+        with pytest.raises(qpik.InvalidValueError):
+            solver.solve(cfg, dt)
+    with pytest.raises(qpik.InvalidValueError, match="previous_command"):
+        solver.previous_command = np.full(model.nv, np.nan)
+    np.testing.assert_array_equal(cfg.q, q)  # nothing moved, nothing remembered:
+    np.testing.assert_array_equal(solver.solve(cfg, DT).qdot, expected)  # as a fresh one
+    assert solver.path == "compiled"
+    task.gain = 1e308  # the rows overflow: the reference names the non-finite problem
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += 0.5
+    task.set_target(T)
+    with pytest.raises(qpik.InvalidValueError, match="non-finite"):
+        solver.solve(cfg, DT)
+    cfg.data.qpos[0] = np.nan
+    with pytest.raises(qpik.InvalidValueError, match="not finite"):
+        solver.solve(cfg, DT)
+
+
+def test_a_new_cost_or_posture_target_is_read_on_the_next_tick(monkeypatch):
+    """The compiled tick's tables follow the tasks: weights, kept rows and the posture
+    target are read again when they change, as the reference reads them each tick."""
+    results = {}
+    for pure in (False, True):
+        if pure:
+            monkeypatch.setenv("QPIK_PURE", "1")
+        model = qpik.scenes.load("panda")
+        cfg = qpik.Configuration.from_keyframe(model, "home")
+        task = qpik.FrameTask("tcp", gain=20.0)
+        posture = qpik.PostureTask(model, cost=0.1)
+        posture.set_target(cfg.q)
+        T = cfg.get_transform_frame_to_world("tcp", "site").as_matrix()
+        T[:3, 3] += [0.05, 0.05, -0.05]
+        task.set_target(T)
+        solver = qpik.Solver([task, posture], [qpik.VelocityLimit(model)])
+        out = [solver.solve(cfg, DT).qdot]
+        task.set_orientation_cost(0.0)  # fewer rows
+        out.append(solver.solve(cfg, DT).qdot)
+        task.set_position_cost([1.0, 3.0, 1.0])  # new weights, the same rows
+        out.append(solver.solve(cfg, DT).qdot)
+        q = cfg.q.copy()
+        q[0] += 0.3
+        posture.set_target(q)
+        out.append(solver.solve(cfg, DT).qdot)
+        results[pure] = out
+    for fast, ref in zip(results[False], results[True]):
+        np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12)
+    assert not np.allclose(results[False][2], results[False][1])
+
+
+def test_a_body_of_a_new_mjdata_is_read(monkeypatch):
+    """Another MjData of the same model (another Configuration) re-plans the addresses."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    a = qpik.Configuration.from_keyframe(model, "home")
+    b = qpik.Configuration(model, a.q + 0.1)
+    task = qpik.FrameTask("attachment_site")
+    task.set_target_from_configuration(a)
+    solver = qpik.Solver([task])
+    assert np.abs(solver.solve(a, DT).qdot).max() < 1e-9
+    moved = solver.solve(b, DT).qdot
+    ref = np.zeros(model.nv)
+    mujoco.mj_differentiatePos(model, ref, 1.0, b.q, a.q)
+    assert np.abs(moved).max() > 0.05 and np.dot(moved, ref) > 0.0
+
+
+def test_the_tables_are_built_once_for_a_steady_solver(monkeypatch):
+    """Targets and gains change every tick without a new plan (the tables hold the
+    addresses of the tasks' own target buffers)."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    from qpik.compiled import tick
+
+    plans = []
+    original = tick.CompiledTick._plan
+    monkeypatch.setattr(
+        tick.CompiledTick, "_plan", lambda self, c: plans.append(1) or original(self, c)
+    )
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task, posture = qpik.FrameTask("tcp"), qpik.PostureTask(model, cost=1e-2)
+    task.set_target_from_configuration(cfg)
+    posture.set_target_from_configuration(cfg)
+    solver = qpik.Solver(
+        [task, posture], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+    )
+    T0 = task.target.as_matrix()
+    for k in range(50):
+        task.set_target(moving_target(T0[:3, 3], T0[:3, :3], k * DT, ""))
+        task.gain = 1.0 + k
+        cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
+    assert len(plans) == 1
