@@ -45,6 +45,7 @@ __all__ = [
     "check_tasks",
     "default_singular_tasks",
     "new_problem",
+    "write_rows",
 ]
 
 
@@ -243,7 +244,7 @@ def build_problem(
 
     # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
     if P._row_views or P._eq_views:
-        _write_rows(P, configuration, dt, prev, wish)
+        write_rows(P, configuration, dt, prev, wish)
     return P
 
 
@@ -270,7 +271,7 @@ def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule, mu: fl
     P.damping = lam
 
 
-def _write_rows(
+def write_rows(
     P: Problem,
     configuration: Configuration,
     dt: float,

@@ -10,6 +10,7 @@ from ..backends.closed_form import TINY_DAMPING
 from ..damping import ConstantDamping, DampingSchedule
 from ..limits.acceleration_limit import AccelerationLimit
 from ..limits.configuration_limit import ConfigurationLimit
+from ..limits.rows import RowLimit
 from ..limits.velocity_limit import VelocityLimit
 from ..tasks.damping_task import DampingTask
 from ..tasks.frame_task import FrameTask
@@ -18,7 +19,9 @@ from ..tasks.posture_task import PostureTask
 TASKS = (FrameTask, PostureTask, DampingTask)
 """The task types the compiled tick computes (exactly these: a subclass may change them)."""
 LIMITS = (VelocityLimit, ConfigurationLimit, AccelerationLimit)
-"""The limit types the compiled tick computes."""
+"""The box limit types the compiled tick computes. Row limits of every type write their
+own rows (:meth:`~qpik.limits.rows.RowLimit.compute_rows`) after the kernel, and the
+reference's command step solves the tick from the kernel's closed form."""
 
 
 def unsupported(
@@ -35,7 +38,7 @@ def unsupported(
         if type(t) not in TASKS:
             return f"task type {type(t).__name__} (compiled: {[c.__name__ for c in TASKS]})"
     for x in limits:
-        if type(x) not in LIMITS:
+        if not isinstance(x, RowLimit) and type(x) not in LIMITS:
             return f"limit type {type(x).__name__} (compiled: {[c.__name__ for c in LIMITS]})"
     if constraints or has_priority:
         return "constraint tasks or strict priority"

@@ -3,7 +3,10 @@
 :class:`CompiledTick` carries a Solver's ticks when every task, limit and option is of
 the common case (:func:`unsupported` names what is not): frame, posture and damping
 tasks; constant damping; the speed, range and acceleration boxes; the closed form, the
-three limit modes and the box QP. It writes the very arrays of the reference's
+three limit modes and the box QP. Row limits (collision avoidance, the Cartesian speed
+limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows after the kernel,
+and the reference's command step solves that tick from the kernel's closed form (their
+QP goes through the backends). It writes the very arrays of the reference's
 :class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same object), and
 hands a tick back to the reference where the compiled code would differ from it: a
 closed form the reference takes by SVD, a box QP the compiled active set does not
@@ -31,7 +34,7 @@ from ..limits.acceleration_limit import AccelerationLimit
 from ..limits.base import Box
 from ..limits.configuration_limit import ConfigurationLimit
 from ..limits.velocity_limit import VelocityLimit
-from ..problem import Problem, check_previous, new_problem
+from ..problem import Problem, check_previous, new_problem, write_rows
 from ..solution import Status
 from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
@@ -48,13 +51,13 @@ _POSE = {
 }
 
 # The kernel's header (int64): sizes, modes and the problem's addresses.
-HEAD = ("nv", "m", "mode", "uniform", "box_qp", "qpos", "A", "b", "diag", "lower",
+HEAD = ("nv", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag", "lower",
         "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
 _H = rows._offsets("Head", HEAD)
 # The kernel's per-tick floats: dt, λ², κ, then one gain per task and per range limit.
 _S_DT, _S_LAM2, _S_CURVATURE, _S_GAINS = 0, 1, 2, 3
 # Return codes of the kernel.
-CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE = range(6)
+CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
 
 
 class CompiledTick:
@@ -81,19 +84,29 @@ class CompiledTick:
         self._frames = [t for t in tasks if type(t) is FrameTask]
         self._postures = [t for t in tasks if type(t) is PostureTask]
         self._P: Problem | None = None
-        self._key: tuple = ()
+        self._key: tuple = (None, None, None, (), ())
 
     # -- the plan: what the kernel reads, by address ----------------------------------
     def _stale(self, configuration: Configuration) -> bool:
-        key = self._watch(configuration)
-        return len(key) != len(self._key) or any(a is not b for a, b in zip(key, self._key))
+        """Whether an object the tables were built from was replaced since (the model,
+        the data, the limit mode, a frame task's weights or kept rows, a posture
+        target): then they are built again."""
+        model, data, mode, frames, postures = self._key
+        if configuration.model is not model or configuration.data is not data:
+            return True
+        if self._step.limit_mode is not mode:
+            return True
+        for t, weights, kept in frames:
+            if t._weights is not weights or t._rows is not kept:
+                return True
+        return any(t._q_d is not q_d for t, q_d in postures)
 
     def _watch(self, configuration: Configuration) -> tuple:
-        """The identities the tables were built from (a new one rebuilds them)."""
+        """The objects the tables are built from (see :meth:`_stale`)."""
         return (
             configuration.model, configuration.data, self._step.limit_mode,
-            *[x for t in self._frames for x in (t._weights, t._rows)],
-            *[t._q_d for t in self._postures],
+            [(t, t._weights, t._rows) for t in self._frames],
+            [(t, t._q_d) for t in self._postures],
         )  # fmt: skip
 
     def _plan(self, configuration: Configuration) -> None:
@@ -117,14 +130,16 @@ class CompiledTick:
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
         head = dict(
             nv=nv, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
-            box_qp=int(self._step.name == "daqp"), qpos=address(data.qpos),
+            box_qp=int(self._step.name == "daqp"), rows=int(bool(P._row_views)),
+            qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
             upper=address(P.upper), layout_diag=address(layout.diagonal),
             monitor=address(monitor), x=address(self._x), work=address(self._work),
             work_n=len(self._work),
         )  # fmt: skip
         self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
-        self._zeros = layout.zeros
+        self._zeros = np.zeros(nv)  # writable, as every previous command: one signature
+        self._out = np.zeros(2)
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
         self._scalars = np.zeros(_S_GAINS + n)
         self._P, self._key = P, self._watch(configuration)
@@ -244,7 +259,7 @@ class CompiledTick:
             s[i] = getattr(limit, "gain", 0.0)
             i += 1
         buffer = np.empty((self._n_dynamic, nv))
-        qdot, out = np.empty(nv), np.zeros(2)
+        qdot, out = np.empty(nv), self._out
         code = _kernel(
             ADDRESSES, configuration.model._address, configuration.data._address, self._head,
             self._frame_table, self._posture_table, self._box_table, s, prev, buffer, qdot, out,
@@ -261,16 +276,26 @@ class CompiledTick:
         P.boxes = boxes
         if code == NEEDS_REFERENCE:
             return None
+        if code == ROWS:  # the row limits' own rows, then the reference's command step
+            x = self._x.copy()
+            write_rows(P, configuration, dt, layout.zeros if previous is None else previous,
+                       lambda _: x)  # fmt: skip
+            return P, self._step(P, previous, None, x), None
         if code == NEEDS_QP:
             return P, self._step._qp(P, self._x.copy(), previous, None), None
+        # The command built as a plain tuple (the per-tick path; as command._closed_form).
         if code in (CLOSED, UNCHANGED):
-            command = Command(qdot, Status.OPTIMAL, CLOSED_FORM)
+            command = _new(Command, (qdot, Status.OPTIMAL, CLOSED_FORM, "", None))
         elif code == CHANGED:
-            clip = self._step.limit_mode == LimitMode.CLIP
-            command = Command(qdot, Status.CLIPPED if clip else Status.SCALED, CLOSED_FORM)
+            clip = self._step.limit_mode is LimitMode.CLIP
+            status = Status.CLIPPED if clip else Status.SCALED
+            command = _new(Command, (qdot, status, CLOSED_FORM, "", None))
         else:
-            command = Command(qdot, Status.OPTIMAL, BOX_QP, "", float(out[0]))
+            command = _new(Command, (qdot, Status.OPTIMAL, BOX_QP, "", float(out[0])))
         return P, command, float(out[1])
+
+
+_new = tuple.__new__
 
 
 def cast_layout(P: Problem) -> Layout:
@@ -319,6 +344,8 @@ def _kernel(
     for j in range(nv):
         if not math.isfinite(x[j]):
             return NEEDS_REFERENCE  # the reference names the bad task data
+    if H[_H.rows] != 0:
+        return ROWS
     if n_box == 0:
         code = CLOSED
         qdot[:] = x

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.benchmarks.cases import moving_target
+from qpik.benchmarks.cases import COLLISION_PAIRS, COLLISION_SETTINGS, moving_target
 
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
@@ -66,8 +66,19 @@ def _setups():
         second = qpik.FrameTask(*_frame(name), orientation_cost=0.0, gain=10.0)
         return [first, second], [qpik.VelocityLimit(model, 0.8), qpik.ConfigurationLimit(model)], {}
 
+    def cartesian_speed(model, name):  # a row limit that reads the tick's wish
+        speed = qpik.FrameVelocityLimit(*_frame(name), max_linear=0.05, max_angular=0.3)
+        return [qpik.FrameTask(*_frame(name), gain=50.0)], [qpik.VelocityLimit(model), speed], {}
+
+    def collide(model, name):  # the circle lowered toward the floor: the rows bind
+        pairs = COLLISION_PAIRS[name]
+        limit = qpik.CollisionAvoidanceLimit(model, pairs, **COLLISION_SETTINGS)
+        tasks, limits, _ = pose(model, name)
+        return tasks, [*limits, limit], {"target": "collide"}
+
     makers = (pose, posture_accel, position_only_weighted, clip, scale, body_frame_two_tasks)
-    return [(scene, make) for scene in ("ur5e", "panda") for make in makers]
+    setups = [(scene, make) for scene in ("ur5e", "panda") for make in (*makers, cartesian_speed)]
+    return [*setups, ("ur5e", collide)]
 
 
 def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
@@ -78,6 +89,7 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
     model = qpik.scenes.load(scene)
     cfg = qpik.Configuration.from_keyframe(model, qpik.scenes.facts(scene).home_keyframe)
     tasks, limits, options = make(model, scene)
+    kind = options.pop("target", "")
     frames = [t for t in tasks if isinstance(t, qpik.FrameTask)]
     for t in frames:
         t.set_target_from_configuration(cfg)
@@ -87,7 +99,7 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
     out = []
     for k in range(ticks):
         for t, T0 in zip(frames, starts):
-            T = moving_target(T0[:3, 3], T0[:3, :3], k * DT, "")
+            T = moving_target(T0[:3, 3], T0[:3, :3], k * DT, kind)
             t.set_target(T, velocity=np.r_[0.0, 0.05, 0.0, 0.0, 0.0, 0.1] if k % 7 else None)
         sol = solver.solve(cfg, DT)
         P = solver.problem
@@ -116,6 +128,8 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
         statuses.add(str(s.status))
         backends.add(s.backend)
     assert statuses  # the runs made commands; which statuses depends on the case
+    if make.__name__ in ("collide", "cartesian_speed"):  # the rows bound: QP ticks
+        assert "daqp" in backends, backends
 
 
 def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
@@ -136,6 +150,10 @@ def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
     np.testing.assert_allclose(sol.qdot, daqp, rtol=0, atol=1e-10)
 
 
+class _SubclassedLimit(qpik.VelocityLimit):
+    """A box limit of a type the kernel does not know (a subclass may change the box)."""
+
+
 def _mink_posture(model):
     import mink
 
@@ -148,10 +166,7 @@ def _mink_posture(model):
     ("change", "why"),
     [
         (lambda m: {"tasks": [_mink_posture(m)]}, "task type MinkTask"),
-        (
-            lambda m: {"limits": [qpik.CollisionAvoidanceLimit(m, [(["wrist_3"], ["floor"])])]},
-            "limit type CollisionAvoidanceLimit",
-        ),
+        (lambda m: {"limits": [_SubclassedLimit(m)]}, "limit type _SubclassedLimit"),
         (lambda m: {"damping": qpik.ManipulabilityDamping(0.05, 1e-3)}, "damping schedule"),
         (lambda m: {"damping": 0.0}, "closed form by SVD"),
         (lambda m: {"always_qp": True}, "always_qp"),
