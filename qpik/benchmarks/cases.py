@@ -1,5 +1,6 @@
 """The scenario of ``qpik bench`` (see :mod:`qpik.benchmarks.cli`): the target's
-path, and one implementation (mink, qpik, qpik*) running it tick by tick, timed.
+path, and one implementation (mink, qpik, qpik*, qpik on its NumPy reference, PlaCo)
+running it tick by tick, timed.
 
 The ``-collide`` cases add a collision-avoidance limit on the same ``COLLISION_PAIRS``
 (10 geom pairs: five links against the floor, the wrist against the base, the shoulder
@@ -26,6 +27,7 @@ from ..solution import Solution
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask, Task
 from .replay import REFERENCE, qpsolvers_name
+from .tick_peers import PlacoSide, placo_missing, reference_path
 
 if TYPE_CHECKING:
     from ..problem import Problem
@@ -34,6 +36,8 @@ CASES = ["ur5e", "panda", "ur5e-reach", "panda-reach", "ur5e-collide"]
 DT = 0.002
 ALPHA = 0.5
 LAMBDA2 = 1e-4
+REFERENCE_IMPL = "qpik (NumPy)"
+"""The side that runs qpik's Solver on the NumPy reference (the compiled path off)."""
 BLOCK = 20
 """Ticks one side runs before the next takes over (each keeps its caches warm)."""
 COLLISION_PAIRS = {
@@ -115,6 +119,9 @@ class Side:
         posture = q_home if scene == "panda" else None
         if impl == "mink":
             self._init_mink(frame, posture)
+        elif impl == REFERENCE_IMPL:
+            with reference_path():
+                self._init_qpik(frame, posture)
         else:
             self._init_qpik(frame, posture)
 
@@ -206,9 +213,14 @@ class Side:
             self.problems.append(cast("Problem", self.solver.problem).copy())  # after a tick
 
 
-def run_case(case: str, backend: str, ticks: int) -> dict:
-    """Run ``case`` ("ur5e", "panda", or "<scene>-reach") on every implementation."""
-    sides = {impl: Side(case, impl, backend, ticks) for impl in ("mink", "qpik", "qpik*")}
+def run_case(case: str, backend: str, ticks: int, peers: bool = False) -> dict:
+    """Run ``case`` ("ur5e", "panda", or "<scene>-reach") on every implementation; with
+    ``peers``, also on qpik's NumPy reference and on PlaCo (where it is installed and the
+    case has no collision rows)."""
+    impls = ["mink", "qpik", "qpik*"] + ([REFERENCE_IMPL] if peers else [])
+    sides: dict[str, Any] = {impl: Side(case, impl, backend, ticks) for impl in impls}
+    if peers and placo_missing() is None and "collide" not in case:
+        sides["placo"] = PlacoSide(case, ticks, LAMBDA2, DT, moving_target)
     order = list(sides.values())
     gc.collect()
     gc.disable()  # for every side alike: no collector pauses inside a timed tick

@@ -28,8 +28,15 @@ forces the backend on every tick (``always_qp=True``). Also reported: the share 
 ticks on which the box bound (``QP %``), the worst joint-range and speed violations
 seen, the worst checked KKT residual of qpik's QP ticks (``Solution.kkt_residual``),
 the ticks on which daqp rescued a failed answer of the chosen backend, and each
-backend's largest deviation from the daqp trajectory. A second table replays the QPs of
-the daqp run through each backend's persistent native path and through qpsolvers.
+backend's largest deviation from the daqp trajectory.
+
+The daqp runs also time qpik's Solver on its NumPy reference (the compiled path off)
+and PlaCo (:mod:`qpik.benchmarks.tick_peers`), in the same turns: a second table gives
+their medians, the ratios qpik/mink, NumPy/mink and qpik/PlaCo, the largest distance
+between the compiled and the reference trajectory and the reference's and PlaCo's worst
+limit excess; below it, the time a first compiled Solver takes in a fresh process, with
+an empty and with a filled numba cache. A third table replays the QPs of the daqp run
+through each backend's persistent native path and through qpsolvers.
 
 What ``--check`` holds (timings never): no limit exceeded by more than ``LIMIT_TOL``;
 each replayed QP's answer, where it passes the Solver's checks, within ``EXACT_TOL`` of
@@ -39,7 +46,11 @@ per-QP replay is the gate on the answers; and the trajectory within ``EXACT_TOL`
 reach and collide cases the trajectory deviation is reported, not checked, for every
 solver: at a
 stretched arm the objective is nearly flat, and differences at the level of the
-per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks.
+per-QP agreement (3e-12 for quadprog) grow to ~1e-2 rad over 2000 ticks. The compiled
+trajectory is held within ``PATH_TOL`` of the reference's on the circle cases, and the
+reference keeps every limit; at a stretched arm (the reach case) the same flat
+objective turns the rounding of a reordered sum in the rows into a visible deviation,
+reported only.
 """
 
 from __future__ import annotations
@@ -56,6 +67,7 @@ from .cases import (  # noqa: F401 - the scenario's names, read by tests as benc
     BLOCK,
     CASES,
     DT,
+    REFERENCE_IMPL,
     Side,
     limits_violation,
     moving_target,
@@ -63,6 +75,7 @@ from .cases import (  # noqa: F401 - the scenario's names, read by tests as benc
     run_case,
 )
 from .replay import EXACT_TOL, GAP_TOL, REFERENCE, replay_table
+from .tick_peers import compile_times, placo_missing
 
 APPROX_TOL = 1e-4
 LIMIT_TOL = 1e-9
@@ -70,6 +83,10 @@ RATIO_TARGET = 0.40
 """Single-tick target: median qpik/mink with daqp, same run."""
 RATIO_TARGET_COLLISION = 0.5
 """The same with a collision-avoidance limit on 10 geom pairs on both sides."""
+PATH_TOL = 1e-9
+"""The most the compiled tick's trajectory may leave the NumPy reference's on a circle
+case (rad, over the whole run): the two compute the same floats up to the order of a
+few sums."""
 
 
 def checked_backends(names: Sequence[str]) -> list[str]:
@@ -134,7 +151,8 @@ def _main(args: argparse.Namespace) -> int:
         raise SystemExit("qpik bench: --ticks must be >= 1")
     names = checked_backends(args.backends)
     _print_header(args.ticks)
-    ratios, problems, failures = _case_table(args.scenes, names, args.ticks)
+    ratios, problems, failures, peers = _case_table(args.scenes, names, args.ticks)
+    failures += _peer_table(peers)
     speedups: dict[str, float] = {}
     if problems:
         speedups, replay_failures = replay_table(problems, names)
@@ -168,26 +186,74 @@ def _print_header(ticks: int) -> None:
 
 def _case_table(
     cases: Sequence[str], names: Sequence[str], ticks: int
-) -> tuple[dict[tuple[str, str], float], list, list[str]]:
+) -> tuple[dict[tuple[str, str], float], list, list[str], dict[str, dict]]:
     """Run and print every case × backend: ``(ratios qpik/mink, the reference run's
-    problems, failures)``."""
+    problems, failures, the reference runs' sides by case)`` (those also ran qpik's NumPy
+    reference and PlaCo)."""
     ratios: dict[tuple[str, str], float] = {}
     problems: list = []
     failures: list[str] = []
+    peers: dict[str, dict] = {}
     # One step per case × backend, between the timed runs (never inside a timed tick).
     bar = progress_bar(len(cases) * len(names), "run", "qpik bench")
     for case in cases:
         ref = None  # the reference's trajectories (qpik, qpik*) on this case
         for backend in names:
-            sides = run_case(case, backend, ticks)["sides"]
+            sides = run_case(case, backend, ticks, peers=backend == REFERENCE)["sides"]
             bar.update()
             if backend == REFERENCE:
                 ref = (sides["qpik"].q, sides["qpik*"].q)
                 problems.extend(sides["qpik"].problems)
+                peers[case] = sides
             ratios[(case, backend)], row_failures = _case_row(case, backend, sides, ref)
             failures += row_failures
     bar.close()
-    return ratios, problems, failures
+    return ratios, problems, failures, peers
+
+
+_PEER_HEAD = (
+    f"{'case':<14}{'mink':>8}{'qpik':>8}{'NumPy':>8}{'PlaCo':>8}{'qpik/mink':>11}"
+    f"{'NumPy/mink':>12}{'qpik/PlaCo':>12}{'Δq qpik vs NumPy':>18}"
+    f"{'viol. NumPy/PlaCo':>19}"
+)
+
+
+def _peer_table(peers: dict[str, dict]) -> list[str]:
+    """Print the tick beside its fastest peers (the daqp runs: mink, qpik on the
+    compiled path, qpik on the NumPy reference, PlaCo) and the compile times; return
+    the failures: a limit exceeded on the reference path, or a circle case whose
+    compiled trajectory leaves the reference's by more than ``PATH_TOL``."""
+    if not peers:
+        return []
+    failures: list[str] = []
+    why = placo_missing()
+    print(f"\nthe tick beside its fastest peers ({REFERENCE}; median µs, same run"
+          f"{'; ' + why if why else ''}):")  # fmt: skip
+    print(_PEER_HEAD)
+    for case, s in peers.items():
+        med = {k: float(np.median(v.times)) for k, v in s.items()}
+        dev = float(np.abs(s["qpik"].q - s[REFERENCE_IMPL].q).max())
+        if not s["qpik"].kind and not dev <= PATH_TOL:
+            failures.append(f"{case}: the compiled trajectory is {dev:.1e} rad from NumPy's")
+        viol = {k: max(limits_violation(v.model, v.q, v.v)) for k, v in s.items()}
+        if viol[REFERENCE_IMPL] > LIMIT_TOL:
+            failures.append(
+                f"{case}/{REFERENCE_IMPL}: limit exceeded by {viol[REFERENCE_IMPL]:.1e}"
+            )
+        placo = ("-", "-", "-")  # PlaCo's median, ratio and violation, where it ran
+        if "placo" in med:
+            p = med["placo"]
+            placo = (f"{p:.1f}", f"{med['qpik'] / p:.2f}", f"{viol['placo']:.1e}")
+        print(
+            f"{case:<14}{med['mink']:>8.1f}{med['qpik']:>8.1f}{med[REFERENCE_IMPL]:>8.1f}"
+            f"{placo[0]:>8}{med['qpik'] / med['mink']:>11.2f}"
+            f"{med[REFERENCE_IMPL] / med['mink']:>12.2f}{placo[1]:>12}"
+            f"{dev:>18.1e}{viol[REFERENCE_IMPL]:>11.1e}/{placo[2]}"
+        )
+    cold, warm = compile_times()
+    print(f"compiled path: a first Solver in a new process takes {cold:.1f} s with an empty "
+          f"numba cache (the kernel compiles), {warm:.2f} s with it filled (it loads)")  # fmt: skip
+    return failures
 
 
 def _case_row(

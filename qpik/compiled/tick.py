@@ -21,7 +21,7 @@ import math
 from typing import cast
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from ..backends import BOX_QP, CLOSED_FORM
 from ..backends.base import EXACT_TOLERANCE
@@ -81,6 +81,7 @@ class CompiledTick:
     ):
         self._tasks, self._limits, self._singular = tasks, limits, singular_tasks
         self._step, self._lam, self._curvature = step, schedule.lam, curvature
+        ready()
         self._frames = [t for t in tasks if type(t) is FrameTask]
         self._postures = [t for t in tasks if type(t) is PostureTask]
         self._P: Problem | None = None
@@ -296,6 +297,17 @@ class CompiledTick:
 
 
 _new = tuple.__new__
+
+
+def ready() -> None:
+    """Compile the kernel, or load it from numba's cache, if this process has not yet:
+    a Solver on the compiled path pays it when it is made, so its first tick costs what
+    every later one does."""
+    if not _kernel.signatures:
+        fns = types.Array(types.int64, 1, "C", readonly=True)  # ADDRESSES
+        i1, i2 = types.int64[::1], types.int64[:, ::1]
+        f1, f2 = types.float64[::1], types.float64[:, ::1]
+        _kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
 
 
 def cast_layout(P: Problem) -> Layout:

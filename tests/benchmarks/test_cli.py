@@ -25,8 +25,9 @@ def test_bench_smoke_and_checks():
     out = proc.stdout
     for word in ("ur5e", "panda", "daqp", "osqp", "proxqp", "speed-up", "limits held"):
         assert word in out
-    for column in ("worst KKT", "rescued qpik/qpik*"):
+    for column in ("worst KKT", "rescued qpik/qpik*", "qpik/PlaCo", "NumPy/mink"):
         assert column in out
+    assert "with an empty numba cache" in out
     assert "Polishing" not in out and "FAILED" not in out
 
 
@@ -145,3 +146,43 @@ def test_check_fails_on_any_limit_violation(kind):
     assert len(failures) == 1 and "qpik: limit exceeded" in failures[0]
     sides, ref = fake_sides(kind, v_scale=1.0)
     assert bench._case_row("ur5e", "daqp", sides, ref)[1] == []
+
+
+# -- the tick beside its fastest peers -------------------------------------------------
+
+
+def test_the_peer_sides_run_the_same_scenario():
+    """qpik's NumPy reference follows the compiled tick's trajectory; PlaCo tracks the
+    same target within the same limits."""
+    sides = bench.run_case("ur5e", "daqp", 300, peers=True)["sides"]
+    ref = sides[bench.REFERENCE_IMPL]
+    assert ref.solver.path.startswith("reference: ") and sides["qpik"].solver.path == "compiled"
+    np.testing.assert_allclose(sides["qpik"].q, ref.q, rtol=0, atol=bench.PATH_TOL)
+    assert max(bench.limits_violation(ref.model, ref.q, ref.v)) <= bench.LIMIT_TOL
+    if bench.placo_missing() is not None:
+        pytest.skip(bench.placo_missing())
+    placo = sides["placo"]
+    assert np.all(placo.times > 0) and placo.failures == 0
+    assert max(bench.limits_violation(placo.model, placo.q, placo.v)) <= bench.LIMIT_TOL
+    cfg = qpik.Configuration(placo.model, placo.q[-1])  # MuJoCo's FK at PlaCo's joints
+    facts = qpik.scenes.facts("ur5e")
+    tool = cfg.get_transform_frame_to_world(facts.tool_frame, facts.tool_frame_type)
+    T = bench.moving_target(placo.T0[:3, 3], placo.T0[:3, :3], 299 * bench.DT)
+    assert np.linalg.norm(T[:3, 3] - tool.translation()) < 5e-3
+
+
+@pytest.mark.parametrize("kind", ["", "reach"])
+def test_the_peer_table_checks_the_reference_path(kind, monkeypatch, capsys):
+    monkeypatch.setattr(bench, "compile_times", lambda: (9.5, 0.25))
+    sides, _ = fake_sides(kind)
+    sides[bench.REFERENCE_IMPL] = fake_sides(kind, q_shift=1e-7)[0]["qpik"]
+    failures = bench._peer_table({"ur5e": sides})
+    out = capsys.readouterr().out
+    assert "1.0e-07" in out and "9.5 s" in out and "0.25 s" in out
+    assert failures == (
+        [] if kind else ["ur5e: the compiled trajectory is 1.0e-07 rad from NumPy's"]
+    )
+    sides[bench.REFERENCE_IMPL] = fake_sides(kind, v_scale=1.0 + 1e-8)[0]["qpik"]
+    failures = bench._peer_table({"ur5e": sides})
+    assert len(failures) == 1 and "qpik (NumPy): limit exceeded" in failures[0]
+    assert bench._peer_table({}) == []

@@ -209,6 +209,7 @@ def test_pure_runs_the_reference_and_a_setter_switches_the_path(monkeypatch):
     assert solver.solve(cfg, DT).status == "clipped"
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")  # the overflow
 def test_bad_input_fails_as_on_the_reference_and_changes_nothing(monkeypatch):
     monkeypatch.delenv("QPIK_PURE", raising=False)
     model = qpik.scenes.load("ur5e")
