@@ -121,6 +121,21 @@ def joint_dof_indices(model: mujoco.MjModel, joint_names: Sequence[str]) -> list
     return dofs
 
 
+def plain_step(velocity: object, dt: object, nv: int) -> bool:
+    """Whether ``velocity`` and ``dt`` need no conversion or closer check: a finite
+    C-contiguous float64 vector of ``nv`` and a float dt in (0, ∞) — the per-tick call's
+    fast test (a NaN or inf anywhere makes the sum non-finite)."""
+    return (
+        type(velocity) is np.ndarray
+        and velocity.dtype == np.float64
+        and velocity.shape == (nv,)
+        and velocity.flags.c_contiguous
+        and math.isfinite(sum(velocity.tolist()))
+        and type(dt) is float
+        and 0.0 < dt < math.inf
+    )
+
+
 class Configuration(mink.Configuration):
     """A MuJoCo model and data with forward kinematics kept up to date (mink's).
 
@@ -158,16 +173,8 @@ class Configuration(mink.Configuration):
 
     def integrate_inplace(self, velocity: np.ndarray, dt: float) -> None:
         """``q ← q ⊕ velocity·dt`` (velocity in rad/s, m/s; dt in s), then FK."""
-        # Fast path for the per-tick call with a float array (a NaN/inf anywhere makes
-        # the sum non-finite); anything else goes through the full check.
-        if not (
-            type(velocity) is np.ndarray
-            and velocity.dtype == np.float64
-            and velocity.shape == (self.model.nv,)
-            and math.isfinite(sum(velocity.tolist()))
-        ):
+        if not plain_step(velocity, dt, self.model.nv):
             velocity = check_vector(velocity, self.model.nv, "velocity")
-        if not (type(dt) is float and 0.0 < dt < math.inf):
             dt = check_dt(dt)
         mujoco.mj_integratePos(self.model, self.data.qpos, velocity, dt)
         mink.Configuration.update(self)  # FK as mink does it (q already set)

@@ -23,7 +23,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .configuration import Configuration
+from . import compiled
+from .configuration import Configuration, plain_step
 from .exceptions import InvalidValueError
 from .solution import Solution
 from .solver import Solver
@@ -48,10 +49,27 @@ class Plant(abc.ABC):
 
 
 class KinematicPlant(Plant):
-    """``q ← q ⊕ qdot·dt`` (``mj_integratePos``), then forward kinematics."""
+    """``q ← q ⊕ qdot·dt`` (``mj_integratePos``), then forward kinematics
+    (:meth:`~qpik.Configuration.integrate_inplace`). On the compiled path
+    (:mod:`qpik.compiled`, chosen when the plant is made) the same three MuJoCo calls run
+    as one compiled call, after the same checks: the same floats, without the Python
+    round trips; a model with equality constraints (whose kinematics also builds them)
+    and an argument that needs converting take the reference."""
+
+    def __init__(self) -> None:
+        self._integrate: Callable[..., None] | None = None
+        if compiled.enabled():
+            from .compiled.integrate import integrate
+            from .compiled.mujoco_c import ADDRESSES
+
+            self._integrate, self._fns = integrate, ADDRESSES
 
     def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
-        configuration.integrate_inplace(qdot, dt)
+        model, data = configuration.model, configuration.data
+        if self._integrate is None or model.neq or not plain_step(qdot, dt, model.nv):
+            configuration.integrate_inplace(qdot, dt)
+        else:
+            self._integrate(self._fns, model._address, data._address, data.qpos, qdot, dt)
 
 
 class Tick(NamedTuple):

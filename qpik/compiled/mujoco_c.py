@@ -29,9 +29,13 @@ FUNCTIONS = {
     "mat_to_quat": ("mju_mat2Quat", "pp"),  # (quat, mat): unit (w, x, y, z) of a 3×3
     "mul_mat_mat": ("mju_mulMatMat", "pppiii"),  # (res, a, b, r1, c1, c2): res = a b
     "differentiate_pos": ("mj_differentiatePos", "ppdpp"),  # (m, qvel, dt, q1, q2)
+    "integrate_pos": ("mj_integratePos", "pppd"),  # (m, qpos, qvel, dt): qpos ⊕= qvel dt
+    "kinematics": ("mj_kinematics", "pp"),  # (m, d): poses of bodies, sites, geoms
+    "com_pos": ("mj_comPos", "pp"),  # (m, d): the centres of mass and cdof (Jacobians)
 }
 """The functions: our name → (MuJoCo's name, argument kinds: ``p`` a pointer, ``i`` an
-int, ``d`` a double; all return void)."""
+int, ``d`` a double; all return void). New entries go at the end: compiled code cached
+on disk holds the indices of the entries it calls."""
 
 Fn: Any = namedtuple("Fn", list(FUNCTIONS))(*range(len(FUNCTIONS)))  # type: ignore[misc]
 """Each function's index in :data:`ADDRESSES` (constants in compiled code)."""
@@ -110,3 +114,11 @@ def _call_ppdpp(typingctx, at, a, b, c, d, e):  # type: ignore[no-untyped-def]
 
 
 call_ppdpp: Any = intrinsic(_call_ppdpp)
+
+
+def _call_pppd(typingctx, at, a, b, c, d):  # type: ignore[no-untyped-def]
+    """``f(a, b, c, d)``: three pointers and a double."""
+    return types.void(at, a, b, c, d), _codegen("pppd")
+
+
+call_pppd: Any = intrinsic(_call_pppd)
