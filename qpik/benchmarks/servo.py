@@ -8,13 +8,17 @@ Each period is timed twice, interleaved: ``PhysicsPlant.apply`` (the servo's law
 every step, the period's bookkeeping, the configuration updated to the measured ``q``)
 and, from the same state with the same ``ctrl`` held, a bare loop of four
 ``mujoco.mj_step`` calls — the cost of a step depends on the state (contacts, limits),
-so both see the same ones. The IK solve is not timed. Figures are medians per physics
-step; the ratio's target is ≤ 2× (:data:`TARGET_RATIO`). Timings are figures, never a test.
+so both see the same ones. The IK solve is not timed. Each arm runs twice: with the
+servo's law in compiled code (:mod:`qpik.compiled.servo`) and on its NumPy/Python
+reference (``QPIK_PURE=1`` while the plant is made). Figures are medians per physics
+step; the ratio's target is ≤ :data:`TARGET_RATIO` on the compiled path. Timings are
+figures, never a test.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import time
 
@@ -28,13 +32,14 @@ from ..servo import JointServo, PhysicsPlant
 from ..solver import Solver
 from ..tasks import FrameTask
 from .cli import run_environment
+from .tick_peers import reference_path
 
 PHYSICS_DT = 0.0005
 """s: physics at 2 kHz."""
 CONTROL_DT = 0.002
 """s: control at 500 Hz."""
-TARGET_RATIO = 2.0
-"""Servo step / bare ``mj_step``: the target ratio."""
+TARGET_RATIO = 1.3
+"""Servo step / bare ``mj_step``: the target ratio (the law in compiled code)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -49,12 +54,15 @@ def main(args: argparse.Namespace) -> int:
         f"physics {PHYSICS_DT * 1e3:g} ms, control {CONTROL_DT * 1e3:g} ms, "
         f"{args.ticks} periods per arm; median µs per physics step"
     )
-    print(f"{'scene':<8}{'servo step':>12}{'bare mj_step':>14}{'ratio':>8}")
+    print(f"{'scene':<8}{'law':<14}{'servo step':>12}{'bare mj_step':>14}{'ratio':>8}")
     ratios = {}
     for scene in ("ur5e", "panda"):
-        servo_us, bare_us = run(scene, args.ticks)
-        ratios[scene] = servo_us / bare_us
-        print(f"{scene:<8}{servo_us:>12.2f}{bare_us:>14.2f}{ratios[scene]:>8.2f}")
+        for law in ("compiled", "NumPy"):
+            with reference_path() if law == "NumPy" else contextlib.nullcontext():
+                servo_us, bare_us = run(scene, args.ticks)
+            if law == "compiled":
+                ratios[scene] = servo_us / bare_us
+            print(f"{scene:<8}{law:<14}{servo_us:>12.2f}{bare_us:>14.2f}{servo_us / bare_us:>8.2f}")
     for scene, r in ratios.items():
         verdict = "met" if r <= TARGET_RATIO else "not met"
         target = f"target servo step <= {TARGET_RATIO:g}x a bare mj_step on {scene}"

@@ -32,6 +32,8 @@ FUNCTIONS = {
     "integrate_pos": ("mj_integratePos", "pppd"),  # (m, qpos, qvel, dt): qpos ⊕= qvel dt
     "kinematics": ("mj_kinematics", "pp"),  # (m, d): poses of bodies, sites, geoms
     "com_pos": ("mj_comPos", "pp"),  # (m, d): the centres of mass and cdof (Jacobians)
+    "rne": ("mj_rne", "ppip"),  # (m, d, flg_acc, result): inverse dynamics (RNE)
+    "step": ("mj_step", "pp"),  # (m, d): one physics step
 }
 """The functions: our name → (MuJoCo's name, argument kinds: ``p`` a pointer, ``i`` an
 int, ``d`` a double; all return void). New entries go at the end: compiled code cached
@@ -122,3 +124,11 @@ def _call_pppd(typingctx, at, a, b, c, d):  # type: ignore[no-untyped-def]
 
 
 call_pppd: Any = intrinsic(_call_pppd)
+
+
+def _call_ppip(typingctx, at, a, b, c, d):  # type: ignore[no-untyped-def]
+    """``f(a, b, c, d)``: two pointers, an int and a pointer."""
+    return types.void(at, a, b, c, d), _codegen("ppip")
+
+
+call_ppip: Any = intrinsic(_call_ppip)

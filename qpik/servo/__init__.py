@@ -9,6 +9,7 @@ position or velocity. This package is that servo on a simulated arm:
     motors.py       the torque motor of each joint and its torque range
     joint_servo.py  τ = sat(Kp (q_d − q) + Kd (q̇_d − q̇) + s·g(q)) → data.ctrl
     plant.py        PhysicsPlant: the Controller's plant; physics at its own rate
+    compiled_period.py  the plant's control period in compiled code (the same floats)
     telemetry.py    ServoRecorder: every control tick as arrays
     loop.py         run_position (batch IK + PD), run_velocity (differential IK)
 

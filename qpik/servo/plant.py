@@ -34,10 +34,12 @@ from typing import NamedTuple, cast
 import mujoco
 import numpy as np
 
+from .. import compiled
 from ..configuration import Configuration
 from ..controller import Plant
 from ..exceptions import InvalidValueError, SimulationError
 from ..validation import check_dt, check_vector
+from .compiled_period import CompiledPeriod
 from .gains import largest_stable_step
 from .joint_servo import JointServo
 
@@ -74,6 +76,16 @@ _RESETS = (
 ``mj_checkAcc``)."""
 
 
+def _reset_counts(data: mujoco.MjData) -> list[int]:
+    """How often each of the :data:`_RESETS` warnings was raised so far (one read of
+    MuJoCo's counters; the list's items are the warnings' structs, read one by one)."""
+    try:
+        numbers = data.warning.number.tolist()
+    except AttributeError:  # bindings without the counters as one array
+        return [data.warning[w].number for w in _RESETS]
+    return [numbers[w] for w in _RESETS]
+
+
 class PhysicsPlant(Plant):
     """MuJoCo physics of ``servo.model`` driven by ``servo`` (module docstring).
 
@@ -107,6 +119,9 @@ class PhysicsPlant(Plant):
         self.listeners: list[Callable[[ServoTick], None]] = []
         self._steps: dict[float, int] = {}  # steps_per_period of each dt seen
         self._started = data is not None
+        self._compiled: CompiledPeriod | None = None  # the law in compiled code
+        if compiled.enabled() and servo.motors.direct:
+            self._compiled = CompiledPeriod(servo)
 
     @property
     def physics_dt(self) -> float:
@@ -188,9 +203,33 @@ class PhysicsPlant(Plant):
                 warned of a bad position, velocity or acceleration during it (it then
                 resets the state silently: time and arm back to the start).
         """
-        model, data, servo, h = self.model, self.data, self.servo, self.physics_dt
+        data, servo, h = self.data, self.servo, self.physics_dt
         t0 = float(data.time)
-        warned = [data.warning[w].number for w in _RESETS]
+        warned = _reset_counts(data)
+        if self._compiled is not None and servo.motors.direct:
+            saturated, self.tau = self._compiled.run(data, q_d, qdot_d, steps, h)
+        else:
+            saturated = self._reference_run(q_d, qdot_d, steps)
+        for w, before, after in zip(_RESETS, warned, _reset_counts(data)):
+            if after != before:
+                raise SimulationError(
+                    f"MuJoCo reset the simulation ({w.name} at DOF "
+                    f"{data.warning[w].lastinfo}) in the control period from t = {t0:.6g} s "
+                    f"({steps} physics steps of {h} s): the state diverged or was not "
+                    "finite; lower the gains or the physics step, or check the initial state",
+                    t0,
+                )
+        if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
+            raise SimulationError(
+                f"the simulation diverged in the control period from t = {t0:.6g} s "
+                f"(q = {data.qpos.tolist()}): lower the gains or the physics step {h} s",
+                t0,
+            )
+        return saturated
+
+    def _reference_run(self, q_d: np.ndarray, qdot_d: np.ndarray, steps: int) -> np.ndarray:
+        """The physics steps of :meth:`_run` in Python, the servo's law before each."""
+        model, data, servo, h = self.model, self.data, self.servo, self.physics_dt
         saturated = np.zeros(model.nv, dtype=bool)
         # Floats for the inner loop: the reference was checked once, in track().
         qd, vd = q_d.tolist(), qdot_d.tolist()
@@ -210,21 +249,6 @@ class PhysicsPlant(Plant):
                 qd = [a + h * b for a, b in zip(qd, vd)]
         q_d[:] = qd
         self.tau = np.array(out)
-        for w, before in zip(_RESETS, warned):
-            if data.warning[w].number != before:
-                raise SimulationError(
-                    f"MuJoCo reset the simulation ({w.name} at DOF "
-                    f"{data.warning[w].lastinfo}) in the control period from t = {t0:.6g} s "
-                    f"({steps} physics steps of {h} s): the state diverged or was not "
-                    "finite; lower the gains or the physics step, or check the initial state",
-                    t0,
-                )
-        if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
-            raise SimulationError(
-                f"the simulation diverged in the control period from t = {t0:.6g} s "
-                f"(q = {data.qpos.tolist()}): lower the gains or the physics step {h} s",
-                t0,
-            )
         return saturated
 
     def _tick(self, saturated: np.ndarray, configuration: Configuration) -> ServoTick:

@@ -9,9 +9,13 @@ from qpik import cli
 def test_bench_servo_reports_both_costs_and_the_ratio(capsys):
     assert cli.main(["bench", "servo", "--ticks", "30"]) == 0
     out = capsys.readouterr().out
-    for scene in ("ur5e", "panda"):
-        row = next(line for line in out.splitlines() if line.startswith(scene))
-        servo_us, bare_us, ratio = (float(x) for x in row.split()[1:])
+    rows = [line.split() for line in out.splitlines() if line.startswith(("ur5e ", "panda "))]
+    assert [(r[0], r[1]) for r in rows] == [
+        (scene, law) for scene in ("ur5e", "panda") for law in ("compiled", "NumPy")
+    ]
+    for row in rows:
+        scene = row[0]
+        servo_us, bare_us, ratio = (float(x) for x in row[2:])
         assert servo_us > 0 and bare_us > 0
         # the three figures are printed to 0.01: the ratio of the printed two within
         # their rounding (whatever the timings)
