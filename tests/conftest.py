@@ -9,8 +9,9 @@ from helpers import SCENES
 
 @pytest.fixture
 def reference(monkeypatch):
-    """Solvers made under this fixture run the NumPy reference (``QPIK_PURE=1``): for
-    tests of the reference's own command step (its backend calls and skip policy)."""
+    """Solvers, plants and searches made under this fixture run the NumPy reference
+    (``QPIK_PURE=1``): for tests of the reference's own steps (its backend calls, its
+    skip policy, the search loop's iterations)."""
     monkeypatch.setenv("QPIK_PURE", "1")
 
 

@@ -123,7 +123,11 @@ class CompiledTick:
         monitor[slice(None) if layout.monitored is None else layout.monitored] = 1.0
         self._keep += [self._x, self._work, monitor, layout.diagonal]
         self._frame_table = np.array(
-            [self._frame_record(t, layout, data, nv) for t in self._frames], dtype=np.int64
+            [
+                frame_record(t, layout.row_slices[t].start, data, nv, self._keep)
+                for t in self._frames
+            ],
+            dtype=np.int64,
         ).reshape(-1, rows.FRAME_WIDTH)
         self._posture_table = self._posture_records(layout, nv)
         self._box_table, self._dynamic = self._box_records(layout, nv)
@@ -144,31 +148,6 @@ class CompiledTick:
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
         self._scalars = np.zeros(_S_GAINS + n)
         self._P, self._key = P, self._watch(configuration)
-
-    def _frame_record(self, t: FrameTask, layout: Layout, data: object, nv: int) -> list[int]:
-        sl = layout.row_slices[t]
-        pos_attr, mat_attr = _POSE[t.frame_type]
-        scratch = [np.zeros(6 * nv), np.zeros(3 * nv), np.zeros(6), np.zeros(4), np.zeros(9)]
-        weights = np.ascontiguousarray(t._weights, dtype=np.float64)
-        self._keep += [*scratch, weights, t]
-        direct = (
-            t.dim in (3, 6) and t._rows_slice == slice(0, t.dim) and bool(np.all(t._weights == 1.0))
-        )
-        kept = [int(r) for r in t._rows] + [0] * (6 - t.dim)
-        fields = dict(
-            kind=_FRAME_KINDS[t.frame_type], id=t._fid, row0=sl.start, dim=t.dim,
-            rotation=int(t._use_rotation), direct=int(direct),
-            pos=address(getattr(data, pos_attr)[t._fid]),
-            mat=address(getattr(data, mat_attr)[t._fid]), p_d=address(t._p_d),
-            quat_d=address(t._quat_d), velocity=address(t._velocity), weights=address(weights),
-            jac=address(scratch[0]), jacr_raw=address(scratch[1]), v=address(scratch[2]),
-            quat=address(scratch[3]), jr_inv=address(scratch[4]),
-        )  # fmt: skip
-        record = [0] * rows.FRAME_WIDTH
-        for name, value in fields.items():
-            record[getattr(rows.F, name)] = int(value)
-        record[rows.F.rows : rows.F.rows + 6] = kept
-        return record
 
     def _posture_records(self, layout: Layout, nv: int) -> np.ndarray:
         width = len(rows.POSTURE_FIELDS) - 1 + nv
@@ -308,6 +287,34 @@ def ready() -> None:
         i1, i2 = types.int64[::1], types.int64[:, ::1]
         f1, f2 = types.float64[::1], types.float64[:, ::1]
         _kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
+
+
+def frame_record(t: FrameTask, row0: int, data: object, nv: int, keep: list) -> list[int]:
+    """A bound :class:`~qpik.FrameTask`'s record for :func:`~qpik.compiled.rows.frame_rows`
+    (its rows from row ``row0`` of the problem, its pose read from ``data``); the arrays
+    whose addresses it holds are appended to ``keep``, which must outlive it."""
+    pos_attr, mat_attr = _POSE[t.frame_type]
+    scratch = [np.zeros(6 * nv), np.zeros(3 * nv), np.zeros(6), np.zeros(4), np.zeros(9)]
+    weights = np.ascontiguousarray(t._weights, dtype=np.float64)
+    keep += [*scratch, weights, t]
+    direct = (
+        t.dim in (3, 6) and t._rows_slice == slice(0, t.dim) and bool(np.all(t._weights == 1.0))
+    )
+    kept = [int(r) for r in t._rows] + [0] * (6 - t.dim)
+    fields = dict(
+        kind=_FRAME_KINDS[t.frame_type], id=t._fid, row0=row0, dim=t.dim,
+        rotation=int(t._use_rotation), direct=int(direct),
+        pos=address(getattr(data, pos_attr)[t._fid]),
+        mat=address(getattr(data, mat_attr)[t._fid]), p_d=address(t._p_d),
+        quat_d=address(t._quat_d), velocity=address(t._velocity), weights=address(weights),
+        jac=address(scratch[0]), jacr_raw=address(scratch[1]), v=address(scratch[2]),
+        quat=address(scratch[3]), jr_inv=address(scratch[4]),
+    )  # fmt: skip
+    record = [0] * rows.FRAME_WIDTH
+    for name, value in fields.items():
+        record[getattr(rows.F, name)] = int(value)
+    record[rows.F.rows : rows.F.rows + 6] = kept
+    return record
 
 
 def cast_layout(P: Problem) -> Layout:

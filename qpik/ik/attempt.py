@@ -16,8 +16,25 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from .. import compiled
 from ..limits.collision_pairs import collision_pairs, geom_name
+from .compiled_attempt import CompiledAttempt
+from .iteration import FastIteration
 from .tuning import DEFAULT_TUNING, IKTuning
+
+CONVERGED, NEEDS_REFERENCE = 0, 2
+"""The compiled attempt's outcomes read here (:mod:`qpik.compiled.ik`; 1 is a failure)."""
+
+
+def compiled_attempt(iteration: object) -> CompiledAttempt | None:
+    """The compiled attempt of a :class:`~qpik.ik.iteration.FastIteration` on the
+    compiled path (made once per iteration), else None: the Python loop."""
+    if not (isinstance(iteration, FastIteration) and compiled.enabled()):
+        return None
+    made = iteration.compiled
+    if made is None:
+        made = iteration.compiled = CompiledAttempt(iteration)
+    return made
 
 
 @dataclass(frozen=True)
@@ -60,6 +77,7 @@ class Search:
         self.pairs = collision_pairs(self.cfg.model) if collisions else None
         self.iterations = 0
         self._data = mujoco.MjData(self.cfg.model) if collisions else None
+        self._compiled = compiled_attempt(iteration)
 
     def errors(self, weighted: np.ndarray) -> tuple[float, float, float]:
         """(position error m, orientation error rad, weighted error) from the weighted
@@ -80,6 +98,14 @@ class Search:
         iterate of least weighted error (far from the target, undamped Gauss–Newton
         steps need not decrease it)."""
         tuning = self.tuning
+        if self._compiled is not None:
+            code, q_out, ep, er, steps = self._compiled.run(
+                q, max_iterations, exact, (self.tol_p, self.tol_r), self.position_only,
+                self.unit_weights, tuning,
+            )  # fmt: skip
+            if code != NEEDS_REFERENCE:
+                self.iterations += steps
+                return self._result(q_out, ep, er, converged=code == CONVERGED)
         window, keep = tuning.stall_window, 1.0 - tuning.stall_decrease
         iteration, history = self.iteration, []
         iteration.restart(q)

@@ -34,6 +34,7 @@ test:
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -150,6 +151,7 @@ class FastIteration:
         self._glo_f, self._ghi_f = self._glo.tolist(), self._ghi.tolist()
         self._lo_f, self._hi_f = lo.tolist(), hi.tolist()
         self._windows = wrap.windows
+        self.compiled: Any = None  # its compiled attempt (qpik.ik.attempt), once made
 
     def restart(self, q: np.ndarray) -> None:
         """As :meth:`SolverIteration.restart`."""

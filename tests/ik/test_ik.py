@@ -252,8 +252,9 @@ def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
 
 
 @pytest.mark.parametrize("scene", ["ur5e", "panda"])
-def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch):
-    """Not only the answer: each step of every attempt lands inside the joint ranges."""
+def test_every_iterate_is_inside_the_ranges(models, scene, monkeypatch, reference):
+    """Not only the answer: each step of every attempt lands inside the joint ranges
+    (on the reference loop, whose steps the compiled attempt takes to the rounding)."""
     from qpik.ik.iteration import FastIteration
 
     model, site = models[scene], SITE[scene]

@@ -1,0 +1,89 @@
+"""The search's attempt on the compiled path: the loop of
+:meth:`~qpik.ik.attempt.Search.attempt` over :class:`~qpik.ik.iteration.FastIteration`'s
+steps in one compiled call (:mod:`qpik.compiled.ik`). The Python loop stays the
+reference; an attempt the compiled code hands back runs there."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .iteration import FastIteration
+    from .tuning import IKTuning
+
+
+class CompiledAttempt:
+    """The compiled attempt of one :class:`~qpik.ik.iteration.FastIteration` (its task,
+    problem, ranges and windows read once; the iteration lives as long).
+
+    Args:
+        iteration: The fast iteration (its task bound, its target set before each run).
+    """
+
+    def __init__(self, iteration: FastIteration):
+        from ..compiled import ik as kernel
+        from ..compiled.mujoco_c import ADDRESSES
+        from ..compiled.pointers import address
+        from ..compiled.tick import frame_record, ready
+
+        ready()  # the tick's kernel shares this one's compiled pieces
+        self._kernel, self._fns = kernel, ADDRESSES
+        cfg = iteration.configuration
+        self._model, self._data = cfg.model, cfg.data
+        task, P = iteration._task, iteration._P
+        nv = cfg.model.nv
+        self._keep: list = [task, P]
+        self._record = np.array(frame_record(task, 0, cfg.data, nv, self._keep), dtype=np.int64)
+        lo, hi = np.array(iteration._lo_f), np.array(iteration._hi_f)
+        self._bounds = np.array([lo, hi, iteration._glo, iteration._ghi], dtype=float)
+        windows = iteration._windows
+        self._wrap_idx = np.array([i for i, _ in windows], dtype=np.int64)
+        self._wrap_centre = np.array([c for _, c in windows], dtype=float)
+        self._weights = np.ascontiguousarray(task._weights, dtype=float)
+        self._gain = iteration._gain  # the bounds' g
+        self._scalars = np.zeros(6)
+        self._ints = np.zeros(7, dtype=np.int64)
+        self._ints[kernel.I_A], self._ints[kernel.I_B] = address(P.A), address(P.b)
+        self._best = np.zeros(nv)
+        self._scratch = np.zeros((5, nv))
+        n = max(nv, task.dim)
+        self._work = np.zeros(4 * n * n + 4 * n)
+        self._history = np.zeros(0)
+        self._out = np.zeros(3)
+
+    def run(
+        self,
+        q: np.ndarray,
+        max_iterations: int,
+        exact: bool,
+        tolerances: tuple[float, float],
+        position_only: bool,
+        unit_weights: bool,
+        tuning: IKTuning,
+    ) -> tuple[int, np.ndarray, float, float, int]:
+        """One attempt from ``q``: ``(outcome, q, position error, orientation error,
+        steps)`` — the outcome one of :mod:`qpik.compiled.ik`'s (``q`` the converged
+        iterate or the best one; on ``NEEDS_REFERENCE`` the rest is meaningless)."""
+        k = self._kernel
+        s = self._scalars
+        s[k.S_TOL_P], s[k.S_TOL_R] = tolerances
+        s[k.S_LM_WEIGHT], s[k.S_BASE] = tuning.lm_weight, tuning.base_damping
+        s[k.S_KEEP], s[k.S_GAIN] = 1.0 - tuning.stall_decrease, self._gain
+        ints = self._ints
+        ints[k.I_MAX], ints[k.I_WINDOW] = max_iterations, tuning.stall_window
+        ints[k.I_EXACT] = exact
+        ints[k.I_POSITION_ONLY], ints[k.I_UNIT] = position_only, unit_weights
+        if len(self._history) < max_iterations + 1:
+            self._history = np.zeros(max_iterations + 1)
+        data = self._data
+        start = np.ascontiguousarray(q, dtype=float)
+        code = k.attempt(
+            self._fns, self._model._address, data._address, self._record, data.qpos, start,
+            s, ints, self._bounds, self._wrap_idx, self._wrap_centre, self._weights,
+            self._history, self._best, self._scratch, self._work, self._out,
+        )  # fmt: skip
+        out = self._out
+        q_out = data.qpos.copy() if code == k.CONVERGED else self._best.copy()
+        return code, q_out, float(out[0]), float(out[1]), int(out[2])
