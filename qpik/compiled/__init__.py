@@ -11,6 +11,7 @@ an install compiles them, later processes load them.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
 
@@ -26,9 +27,16 @@ def disabled_reason() -> str | None:
     value = os.environ.get(PURE_ENV, "").strip().lower()
     if value not in ("", "0", "false", "no"):
         return f"{PURE_ENV}={os.environ[PURE_ENV]} asks for the reference"
-    if importlib.util.find_spec("numba") is None:
+    if not _has_numba():
         return "numba is not installed"
     return None
+
+
+@functools.lru_cache(maxsize=1)
+def _has_numba() -> bool:
+    """Whether numba can be imported (looked up once: an install does not change under a
+    running process)."""
+    return importlib.util.find_spec("numba") is not None
 
 
 def enabled() -> bool:

@@ -71,7 +71,7 @@ class Search:
         self.iteration, self.cfg = iteration, iteration.configuration
         self.tuning: IKTuning = tuning
         self.weights = task.weights
-        self.unit_weights = bool(np.all(self.weights == 1.0))
+        self.unit_weights = all(w == 1.0 for w in self.weights.tolist())
         self.position_only = position_only
         self.tol_p, self.tol_r = tolerances
         self.pairs = collision_pairs(self.cfg.model) if collisions else None

@@ -77,6 +77,24 @@ class Wrap:
         (inside ``reference ± π``), moved by 2π back into the range where that left it."""
         return self.nearest_rows(q[None], reference[None])[0]
 
+    def nearest_one(self, q: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """:meth:`nearest` in floats (a new array; the same numbers: Python's float ``%``
+        is NumPy's ``remainder``) — one configuration, as the search returns it."""
+        out = q.copy()
+        if not len(self._idx):
+            return out
+        lo, hi, two_pi = self._lo.tolist(), self._hi.tolist(), 2.0 * math.pi
+        qs, rs = q.tolist(), reference.tolist()
+        for i in self._idx.tolist():
+            r = rs[i]
+            w = r + (qs[i] - r + math.pi) % two_pi - math.pi
+            if w < lo[i]:
+                w = w + two_pi
+            elif w > hi[i]:
+                w = w - two_pi
+            out[i] = w
+        return out
+
     def nearest_rows(self, Q: np.ndarray, references: np.ndarray) -> np.ndarray:
         """:meth:`nearest` on every row of ``Q`` (N × nq) against the same row of
         ``references`` (a new array)."""

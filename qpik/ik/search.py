@@ -60,8 +60,8 @@ result names the colliding geom pairs.
 
 from __future__ import annotations
 
+import math
 import threading
-from dataclasses import replace
 
 import mink
 import mujoco
@@ -254,10 +254,18 @@ def _attempts(
         elif best is None or search.key(result) < search.key(best):
             best = result
     if found:  # the nearest success, its wrapping joints' angles nearest the posture's
-        best = min(found, key=lambda r: ws.wrap.distance(r.q, reference))
-        best = replace(best, q=ws.wrap.nearest(best.q, reference))
-    assert best is not None
-    return replace(best, iterations=search.iterations, restarts=attempt)
+        if len(found) > 1:
+            best = min(found, key=lambda r: ws.wrap.distance(r.q, reference))
+        else:
+            best = found[0]
+        q = ws.wrap.nearest_one(best.q, reference)
+    else:
+        assert best is not None
+        q = best.q
+    return IKResult(
+        best.success, q, best.position_error, best.orientation_error, search.iterations,
+        attempt, best.collisions,
+    )  # fmt: skip
 
 
 def _target_pose(target: object) -> tuple[np.ndarray, bool]:
@@ -292,7 +300,9 @@ def start_and_reference(
     for name, value in (("q0", q0), ("posture", posture)):
         if value is not None:
             q = as_float_array(value, name)
-            if q.shape != (model.nq,) or not np.isfinite(q).all():
+            if q.shape != (model.nq,) or not (
+                math.isfinite(sum(q.tolist())) or np.isfinite(q).all()  # floats first
+            ):
                 shown = np.asarray(value).tolist()
                 raise InvalidValueError(
                     f"{name} must be {model.nq} finite numbers (nq), got {shown}"

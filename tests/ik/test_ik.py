@@ -229,6 +229,17 @@ def test_wrapping_joints_keep_one_pose_and_come_back_near_the_posture(models):
     check(model, site, T, r)
 
 
+def test_nearest_in_floats_is_nearest_in_numpy_to_the_bit(models):
+    from qpik.ik.joints import Wrap
+
+    model = models["ur5e"]
+    wrap, rng = Wrap(model), np.random.default_rng(8)
+    lo, hi = model.jnt_range.T
+    for _ in range(500):
+        q, r = rng.uniform(lo, hi), rng.uniform(2 * lo, 2 * hi)
+        np.testing.assert_array_equal(wrap.nearest_one(q, r), wrap.nearest(q, r))
+
+
 def test_candidates_trade_time_for_the_branch_nearest_the_posture(models):
     """With candidates > 1 the answer is the nearest of several successes to the posture:
     never farther than the first success, and the search costs more iterations."""
