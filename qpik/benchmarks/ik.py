@@ -6,11 +6,12 @@ scene, ``--poses`` N configurations ``q_target`` drawn by
 pose at each by MuJoCo's FK — reachable by construction — each with a start ``q_start``
 drawn the same way and a restart seed; every solver gets the same target, start and
 seed. Solvers (:mod:`qpik.benchmarks.ik_peers`): ``qpik`` (:func:`qpik.solve_ik`, its
-defaults) and the peers of ``--peers``: ``mink`` (a plain mink loop with qpik's damping
-law and iteration budget), ``tracik`` (TRAC-IK through ``pytracik``), ``rtb`` (the
-Robotics Toolbox's C++ ``ik_LM``, Chan's damping); the last two read the URDF of
-:func:`qpik.urdf.to_urdf` and are skipped, with the reason on one line, when their
-package is not installed (``pip install 'qpik[bench]'``).
+defaults) and the peers of ``--peers``: ``numpy`` (the same search on qpik's NumPy
+reference), ``mink`` (a plain mink loop with qpik's damping law and iteration budget),
+``tracik`` (TRAC-IK through ``pytracik``), ``rtb`` (the Robotics Toolbox's C++
+``ik_LM``, Chan's damping), ``placo`` (PlaCo's kinematics solver iterated to the pose);
+the last three read the URDF of :func:`qpik.urdf.to_urdf` and are skipped, with the
+reason on one line, when their package is not installed (``pip install 'qpik[bench]'``).
 
 Timing: one solve is the adapter's ``solve`` call, measured with ``time.perf_counter``
 with the garbage collector off; the solvers take turns in blocks of :data:`BLOCK` poses
@@ -62,7 +63,14 @@ MEDIAN_TARGET_MS = 1.0
 """ms: qpik's median time per solve, target."""
 P95_TARGET_MS = 3.0
 """ms: qpik's 95th percentile, target."""
-NAMES = {"qpik": "qpik", "mink": "mink loop", "tracik": "TRAC-IK", "rtb": "RTB ik_LM"}
+NAMES = {
+    "qpik": "qpik",
+    "numpy": "qpik (NumPy)",
+    "mink": "mink loop",
+    "tracik": "TRAC-IK",
+    "rtb": "RTB ik_LM",
+    "placo": "PlaCo loop",
+}
 
 
 @dataclass
@@ -242,14 +250,19 @@ class Judge:
 
 
 _HEAD = (
-    f"{'solver':<11}{'success %':>10}{'median ms':>11}{'p95 ms':>9}{'med iters':>11}"
+    f"{'solver':<13}{'success %':>10}{'median ms':>11}{'p95 ms':>9}{'med iters':>11}"
     f"{'µs/iter':>9}{'worst pos m':>13}{'worst ori rad':>15}{'claimed, wrong':>16}"
     f"{'qpik/row median':>17}"
 )
 
 
 def _print_header(n: int, seed: int, names: list[str]) -> None:
-    dists = {"mink": "mink", "tracik": "pytracik", "rtb": "roboticstoolbox-python"}
+    dists = {
+        "mink": "mink",
+        "tracik": "pytracik",
+        "rtb": "roboticstoolbox-python",
+        "placo": "placo",
+    }
     print(
         f"qpik bench ik: {run_environment(['qpik', *(dists[k] for k in names if k in dists)])}"
         f"; {n} poses per scene, seed {seed}, success: MuJoCo FK within {POSITION_TOL:g} m "
@@ -270,7 +283,7 @@ def _print_table(scene: str, runs: dict[str, Runs]) -> None:
         ok = np.asarray(r.errors)[np.asarray(r.ok)]
         worst = ok.max(axis=0) if len(ok) else (float("nan"),) * 2
         print(
-            f"{NAMES[name]:<11}{100 * r.success():>10.1f}{med:>11.3f}{p95:>9.3f}"
+            f"{NAMES[name]:<13}{100 * r.success():>10.1f}{med:>11.3f}{p95:>9.3f}"
             f"{_num(np.median(its), reported, '.0f'):>11}"
             f"{_num(np.median(per_it) if len(per_it) else 0.0, reported, '.1f'):>9}"
             f"{worst[0]:>13.1e}{worst[1]:>15.1e}{r.claimed_wrong():>16d}{q_med / med:>17.2f}"

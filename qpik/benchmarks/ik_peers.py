@@ -10,6 +10,15 @@ is outside the timed call.
 
 - ``qpik``: :func:`qpik.solve_ik` with its defaults (100 iterations per attempt, 50
   random restarts seeded by ``seed``, stall detection).
+- ``numpy``: the same :func:`qpik.solve_ik` on its NumPy reference (the compiled path
+  off while it solves).
+- ``placo``: PlaCo's ``KinematicsSolver`` (C++, on Pinocchio) on
+  :func:`qpik.urdf.to_urdf`'s URDF, its floating base masked: a soft frame task
+  (position and orientation weight 1), the joint ranges as hard constraints (PlaCo's
+  default), a regularisation :data:`PLACO_REGULARIZATION` ‖Δq‖², ``solve(True)`` and
+  ``update_kinematics()`` per iteration until PlaCo's own FK meets the tolerances —
+  PlaCo's frame task asks for the whole error in one step and it has no adaptive
+  damping; budget and restarts as the mink loop's (below).
 - ``mink``: a plain mink loop, what a mink user writes: ``mink.FrameTask`` (position
   and orientation cost 1, gain 1 — a full Gauss–Newton step) and
   ``mink.ConfigurationLimit`` (gain :data:`RANGE_GAIN`), ``mink.solve_ik(...,
@@ -56,6 +65,7 @@ from ..exceptions import InvalidValueError
 from ..ik import solve_ik
 from ..sampling import random_configuration
 from ..urdf import ROOT_LINK, chain_joints, to_urdf
+from .tick_peers import reference_path
 
 LM_WEIGHT = 0.02
 """mink's ``lm_damping``: c of λ² = c‖W e‖² + λ₀², qpik's value (``qpik.IKTuning.lm_weight``)."""
@@ -74,8 +84,11 @@ TRACIK_EPS = 5e-5
 """TRAC-IK's per-component tolerance (m, rad): √3·5e-5 = 8.7e-5 m ≤ 1e-4 m."""
 RTB_TOL = 0.5 * 1e-4**2
 """``ik_LM``'s tolerance on ``½‖e‖²`` (m², rad²): ‖e‖ < 1e-4."""
-PEERS = ("mink", "tracik", "rtb")
-"""The peers, in the order of the table (after qpik)."""
+PEERS = ("numpy", "mink", "tracik", "rtb", "placo")
+"""The peers, in the order of the table (after qpik); ``numpy`` is qpik itself on its
+NumPy reference."""
+PLACO_REGULARIZATION = BASE_DAMPING**2
+"""The weight of PlaCo's ‖Δq‖² regularisation in its IK loop: qpik's λ₀²."""
 
 
 class Answer(NamedTuple):
@@ -130,6 +143,84 @@ class QpikSolver:
             orientation_tolerance=self.tol.orientation,
         )
         return Answer(r.q, r.iterations, r.success)
+
+
+class QpikReference(QpikSolver):
+    """:func:`qpik.solve_ik` on its NumPy reference (the compiled path off while it
+    solves): the row the compiled search is measured against."""
+
+    name = "numpy"
+
+    def solve(self, T: np.ndarray, q_start: np.ndarray, seed: int) -> Answer:
+        with reference_path():
+            return super().solve(T, q_start, seed)
+
+
+class PlacoLoop:
+    """PlaCo's KinematicsSolver iterated to the pose (module docstring)."""
+
+    name = "placo"
+
+    def __init__(self, model: mujoco.MjModel, site: str, tol: Tolerances) -> None:
+        import tempfile
+        import warnings
+
+        with warnings.catch_warnings():  # its collision library warns of its own rename
+            warnings.simplefilter("ignore", DeprecationWarning)
+            import placo
+
+        self.model, self.tol = model, tol
+        with tempfile.TemporaryDirectory() as folder:
+            path = f"{folder}/robot.urdf"
+            with open(path, "w") as f:
+                f.write(to_urdf(model, site))
+            self.robot = placo.RobotWrapper(path)
+        self._names = list(self.robot.joint_names())  # the chain's joints: MuJoCo's order
+        self.solver = placo.KinematicsSolver(self.robot)
+        self.solver.mask_fbase(True)
+        self.solver.add_regularization_task(PLACO_REGULARIZATION)
+        self.task = self.solver.add_frame_task(site, np.eye(4))
+        self.task.configure("tool", "soft", 1.0, 1.0)
+        self.site, self._site = site, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+
+    def solve(self, T: np.ndarray, q_start: np.ndarray, seed: int) -> Answer:
+        self.task.T_world_frame = T
+        rng, q, iterations = np.random.default_rng(seed), q_start, 0
+        for attempt in range(RESTARTS + 1):
+            if attempt:
+                q = random_configuration(self.model, rng)
+            done, steps = self._attempt(q, T)
+            iterations += steps
+            if done:
+                break
+        return Answer(self._q(), iterations, done)
+
+    def _q(self) -> np.ndarray:
+        return np.array([self.robot.get_joint(n) for n in self._names])
+
+    def _attempt(self, q: np.ndarray, T: np.ndarray) -> tuple[bool, int]:
+        """Iterate from ``q``: (converged by PlaCo's own FK, iterations)."""
+        robot = self.robot
+        for name, value in zip(self._names, q.tolist()):
+            robot.set_joint(name, value)
+        robot.update_kinematics()
+        for step in range(MAX_ITERATIONS + 1):
+            ep, er = _pose_errors(np.asarray(robot.get_T_world_frame(self.site)), T)
+            if ep <= self.tol.position and er <= self.tol.orientation:
+                return True, step
+            if step == MAX_ITERATIONS:
+                break
+            self.solver.solve(True)
+            robot.update_kinematics()
+        return False, MAX_ITERATIONS
+
+
+def _pose_errors(X: np.ndarray, T: np.ndarray) -> tuple[float, float]:
+    """``(‖p_d − p‖, angle of R_d Rᵀ)`` of a pose ``X`` against the target ``T``."""
+    E = T[:3, :3] @ X[:3, :3].T
+    sin = 0.5 * math.hypot(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    cos = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    return float(np.linalg.norm(T[:3, 3] - X[:3, 3])), math.atan2(sin, cos)
 
 
 class MinkLoop:
@@ -252,9 +343,11 @@ def _quaternion(T: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 _MAKERS: dict[str, tuple[str | None, Callable[..., Solver]]] = {
     "qpik": (None, QpikSolver),
+    "numpy": (None, QpikReference),
     "mink": (None, MinkLoop),
     "tracik": ("pytracik", TracIK),
     "rtb": ("roboticstoolbox", RtbLM),
+    "placo": ("placo", PlacoLoop),
 }
 
 

@@ -35,8 +35,8 @@ def test_bench_ik_prints_the_table_and_targets_and_passes_check(capsys):
     assert "qpik bench ik:" in out and "5 poses per scene" in out
     assert "success %" in out and "median ms" in out and "qpik/row median" in out
     rows = {line.split()[0] for line in out.splitlines() if line[:1].isalpha()}
-    assert {"qpik", "mink"} <= rows
-    for name, label in (("tracik", "TRAC-IK"), ("rtb", "RTB")):
+    assert {"qpik", "mink"} <= rows and "qpik (NumPy)" in out
+    for name, label in (("tracik", "TRAC-IK"), ("rtb", "RTB"), ("placo", "PlaCo")):
         if peers.unavailable(name):
             assert f"peer {name} skipped: " in out
         else:
