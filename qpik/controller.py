@@ -59,9 +59,10 @@ class KinematicPlant(Plant):
     def __init__(self) -> None:
         self._integrate: Callable[..., None] | None = None
         if compiled.enabled():
-            from .compiled.integrate import integrate
+            from .compiled.integrate import integrate, ready
             from .compiled.mujoco_c import ADDRESSES
 
+            ready()
             self._integrate, self._fns = integrate, ADDRESSES
 
     def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:

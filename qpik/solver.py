@@ -335,7 +335,7 @@ class Solver:
 
             self._compiled = CompiledTick(
                 self._tasks, self._limits, self._singular_tasks, self._step,
-                cast("ConstantDamping", self._schedule), self.curvature,
+                cast("ConstantDamping", self._schedule),
             )  # fmt: skip
         self._path = "compiled" if why is None else f"reference: {why}"
 
@@ -375,7 +375,7 @@ class Solver:
         mu = None
         done = None
         if self._compiled is not None:
-            done = self._compiled.tick(configuration, dt, self._qdot_prev, self._mu)
+            done = self._compiled.tick(configuration, dt, self._qdot_prev, self._mu, self.curvature)
         if done is not None:
             P, command, mu = done
             self._problem = P

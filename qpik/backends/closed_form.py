@@ -91,6 +91,9 @@ def _gram(A: np.ndarray, lam2: float, tall: int) -> np.ndarray:
 
 TINY_DAMPING = 1e-10
 """λ² at or below which the normal system alone is not trusted (:func:`dls_tiny`)."""
+TINY_DIAGONAL = 1e-10
+"""The least entry of a general diagonal D for which the nv × nv normal equations are
+trusted (:func:`solve_unconstrained`); below it, the SVD."""
 TINY_RCOND = 1e-6
 """Smallest estimated reciprocal condition number of the normal system whose Cholesky
 answer :func:`dls_tiny` keeps: its relative error is then ≲ n·ε/rcond ≈ 1e-9."""
@@ -172,7 +175,7 @@ def solve_unconstrained(problem: Problem) -> np.ndarray:
             U, s, Vt = factors if factors is not None else svd(A)
             return dls_from_svd(U, s, Vt, b, lam2)
         return dls(A, b, lam2)
-    if np.all(d > 1e-10):
+    if np.all(d > TINY_DIAGONAL):
         return solve_normal(problem)
     aug = np.vstack([A, np.diag(np.sqrt(d))])
     rhs = np.concatenate([b, np.zeros(n)])

@@ -140,3 +140,94 @@ def attempt(
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
     return FAILED  # not reached: the loop returns on its last step
+
+
+# The batched search's member attempt: its floats and ints beyond the attempt's.
+S_BASE2, S_BEST_EW, S_BEST_EP, S_BEST_ER = 6, 7, 8, 9
+I_ATTEMPT, I_CLIPPED = 7, 8
+
+
+@njit(cache=True)
+def _central_rows(qpos: np.ndarray, idx: np.ndarray, centre: np.ndarray) -> None:
+    """:meth:`qpik.ik.joints.Wrap.central_rows` on one configuration, in place."""
+    for k in range(idx.shape[0]):
+        c = centre[k]
+        qpos[idx[k]] = c + np.remainder(qpos[idx[k]] - c + math.pi, TWO_PI) - math.pi
+
+
+@njit(cache=True)
+def member_attempt(
+    fns: np.ndarray, model: int, data: int, record: np.ndarray, qpos: np.ndarray,
+    start: np.ndarray, scalars: np.ndarray, ints: np.ndarray, bounds: np.ndarray,
+    wrap_idx: np.ndarray, wrap_centre: np.ndarray, history: np.ndarray, best: np.ndarray,
+    scratch: np.ndarray, work: np.ndarray, out: np.ndarray,
+) -> int:  # fmt: skip
+    """One attempt of one member of :func:`qpik.solve_ik_batch`'s search
+    (:mod:`qpik.ik.batch`, its arithmetic member by member): from ``start``, wrapped as
+    the batch wraps; the best iterate over the member's attempts, by the ratio of its
+    errors to the tolerances, kept in ``best`` and ``scalars[S_BEST_*]`` across calls;
+    ``out`` gets the steps taken. ``bounds`` rows: q_min, q_max. Returns
+    :data:`CONVERGED`, :data:`FAILED` (the attempt ended) or :data:`NEEDS_REFERENCE`."""
+    nv, dim = qpos.shape[0], ints[I_UNIT]  # (the batch reads no weights: gain 1, unit)
+    tol_p, tol_r, keep, g = scalars[S_TOL_P], scalars[S_TOL_R], scalars[S_KEEP], scalars[S_GAIN]
+    c, base2 = scalars[S_LM_WEIGHT], scalars[S_BASE2]
+    max_iterations, window = ints[I_MAX], ints[I_WINDOW]
+    position_only = ints[I_POSITION_ONLY] != 0
+    exact = ints[I_ATTEMPT] >= ints[I_CLIPPED]
+    A_at, b_at = ints[I_A], ints[I_B]
+    A, b = view(A_at, dim * nv).reshape((dim, nv)), view(b_at, dim)
+    lo, hi = bounds[0], bounds[1]
+    x, y, lower, upper, diag = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    for i in range(nv):
+        qpos[i] = start[i]
+    _central_rows(qpos, wrap_idx, wrap_centre)
+    history[:] = math.inf
+    step = 0
+    while True:
+        call_pp(fns[Fn.kinematics], model, data)
+        call_pp(fns[Fn.com_pos], model, data)
+        rows.frame_rows(fns, record, 1.0, False, model, data, nv, A_at, b_at)
+        ep = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+        er = 0.0 if position_only else math.sqrt(b[3] * b[3] + b[4] * b[4] + b[5] * b[5])
+        ew = np.hypot(ep, er)
+        ratio = max(ep / tol_p, er / tol_r)
+        old = max(scalars[S_BEST_EP] / tol_p, scalars[S_BEST_ER] / tol_r)
+        if ratio < old:
+            scalars[S_BEST_EW], scalars[S_BEST_EP], scalars[S_BEST_ER] = ew, ep, er
+            best[:] = qpos
+        out[2] = step
+        if ep <= tol_p and er <= tol_r:
+            return CONVERGED
+        w = history.shape[0]
+        for k in range(w - 1):
+            history[k] = history[k + 1]
+        history[w - 1] = ew
+        if (step >= window and ew > keep * history[0]) or step >= max_iterations:
+            return FAILED
+        lam2 = c * ew * ew + base2
+        for i in range(nv):
+            diag[i] = lam2
+        H = work[: nv * nv].reshape((nv, nv))
+        solve.normal_matrix(A, diag, H)
+        for j in range(nv):
+            s = 0.0
+            for r in range(dim):
+                s += A[r, j] * b[r]
+            x[j] = s
+        if not solve.cholesky_solve(H, x):
+            return NEEDS_REFERENCE
+        outside = False
+        for i in range(nv):
+            lower[i], upper[i] = g * (lo[i] - qpos[i]), g * (hi[i] - qpos[i])
+            outside = outside or not (lower[i] <= x[i] <= upper[i])
+        if outside and exact:  # the box QP's step
+            if not solve.box_qp(A, b, diag, lower, upper, x, y, work[nv * nv :]):
+                return NEEDS_REFERENCE
+            if not solve.kkt_residual(A, b, diag, lower, upper, y) <= EXACT_TOLERANCE:
+                return NEEDS_REFERENCE
+            x[:] = y
+        for i in range(nv):
+            d = min(max(x[i], lower[i]), upper[i])
+            qpos[i] = min(max(qpos[i] + d, lo[i]), hi[i])
+        _central_rows(qpos, wrap_idx, wrap_centre)
+        step += 1

@@ -6,7 +6,7 @@ kinematics the next tick reads, the same MuJoCo calls as
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from .mujoco_c import Fn, call_pp, call_pppd
 
@@ -20,3 +20,13 @@ def integrate(
     call_pppd(fns[Fn.integrate_pos], model, qpos.ctypes.data, qdot.ctypes.data, dt)
     call_pp(fns[Fn.kinematics], model, data)
     call_pp(fns[Fn.com_pos], model, data)
+
+
+def ready() -> None:
+    """Compile :func:`integrate`, or load it from numba's cache, for a writable and a
+    read-only command, if this process has not yet (a plant pays it when it is made)."""
+    if len(integrate.signatures) < 2:
+        fns = types.Array(types.int64, 1, "C", readonly=True)
+        f1, i8, f8 = types.float64[::1], types.int64, types.float64
+        for qdot in (f1, types.Array(types.float64, 1, "C", readonly=True)):
+            integrate.compile((fns, i8, i8, f1, qdot, f8))

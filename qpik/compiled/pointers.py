@@ -1,10 +1,11 @@
 """Arrays and MuJoCo structs handed to compiled code by address.
 
-Numba passes a NumPy array argument at about 75 ns of unboxing each; the tick reads a
-dozen arrays that live as long as the plan that uses them (MuJoCo's ``MjData`` buffers
-and the problem's arrays never move), so the plan passes their addresses as one
-integer table and the compiled code views them with :func:`view`. Whoever builds such
-a table keeps the arrays alive beside it.
+Numba unboxes every NumPy array argument of a call; the tick reads a dozen arrays that
+live as long as the plan that uses them (MuJoCo's ``MjData`` buffers and the problem's
+arrays never move), so the plan passes their addresses as one integer table — one
+argument instead of a dozen — and the compiled code views them with :func:`view`.
+Whoever builds such a table keeps the arrays alive beside it, and builds it again when
+one of them is replaced.
 """
 
 from __future__ import annotations

@@ -133,13 +133,16 @@ def posture_rows(
 
 
 @njit(cache=True)
-def write_box(rec: np.ndarray, dt: float, gain: float, qpos: int, prev: int, nv: int) -> None:
-    """A box limit's box of this tick (kinds 1–3; kind 0 is constant)."""
+def write_box(
+    rec: np.ndarray, dt: float, gain: float, qpos: int, prev: int, nv: int, nq: int
+) -> None:
+    """A box limit's box of this tick (kinds 1–3; kind 0 is constant); ``qpos`` holds
+    ``nq`` values, the box ``nv``."""
     kind = rec[B.kind]
     if kind == 0:
         return
     lower, upper = view(rec[B.lower], nv), view(rec[B.upper], nv)
-    q = view(qpos, nv)
+    q = view(qpos, nq)
     if kind == 3:  # |q̇ − q̇_prev| ≤ a dt
         a, p = view(rec[B.a], nv), view(prev, nv)
         for j in range(nv):

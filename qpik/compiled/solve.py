@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..backends.closed_form import CLAMPED_TOL, TINY_DAMPING
+from ..backends.closed_form import CLAMPED_TOL, TINY_DAMPING, TINY_DIAGONAL
 from ..optimality import SCALE_FLOOR
 
 BOX_QP_PASSES = 32
@@ -75,7 +75,7 @@ def closed_form(
 ) -> bool:  # fmt: skip
     """The unconstrained minimiser into ``x``: for ``D = λ² I`` from the smaller normal
     system, ``Aᵀ(AAᵀ + λ²I)⁻¹b`` or ``(AᵀA + λ²I)⁻¹Aᵀb``; for another diagonal ``D``,
-    ``(AᵀA + D)⁻¹Aᵀb``. False where the reference takes the SVD (D ≤ 1e-10 somewhere)
+    ``(AᵀA + D)⁻¹Aᵀb``. False where the reference takes the SVD (D ≤ ``TINY_DIAGONAL`` somewhere)
     or the system is not positive definite."""
     m, n = A.shape
     if m == 0:
@@ -85,7 +85,7 @@ def closed_form(
         return False
     if not uniform:
         for j in range(n):
-            if not diag[j] > 1e-10:
+            if not diag[j] > TINY_DIAGONAL:
                 return False
     if uniform and m <= n:  # (AAᵀ + λ²I) y = b, x = Aᵀ y
         G = work[: m * m].reshape((m, m))

@@ -50,13 +50,19 @@ _POSE = {
     "geom": ("geom_xpos", "geom_xmat"),
 }
 
-# The kernel's header (int64): sizes, modes and the problem's addresses.
-HEAD = ("nv", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag", "lower",
-        "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
+# The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
+# 2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present), then the
+# addresses of the problem's arrays and of the plan's buffers (work_n: the work's size).
+HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag",
+        "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
 _H = rows._offsets("Head", HEAD)
-# The kernel's per-tick floats: dt, λ², κ, then one gain per task and per range limit.
+# The kernel's per-tick floats: dt (s), λ², κ, then per frame task its gain K (1/s) and
+# whether it has an angular feedforward, per posture task its gain, and per box limit
+# (in priority order) its gain (0 for the speed and acceleration boxes).
 _S_DT, _S_LAM2, _S_CURVATURE, _S_GAINS = 0, 1, 2, 3
-# Return codes of the kernel.
+# The kernel's outcomes: the closed form (inside the box, or no box), clipped or scaled
+# (changed or not), the certified box QP, a QP for the backend chain, the reference's
+# tick, the row limits' turn (then the reference's command step).
 CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
 
 
@@ -66,8 +72,7 @@ class CompiledTick:
     Args:
         tasks, limits, singular_tasks: The Solver's.
         step: The Solver's command step (its limit mode, backend and chain).
-        schedule: The Solver's constant damping.
-        curvature: κ of the Solver's curvature term.
+        schedule: The Solver's constant damping (its λ is read at every tick).
     """
 
     def __init__(
@@ -77,38 +82,34 @@ class CompiledTick:
         singular_tasks: tuple | None,
         step: CommandStep,
         schedule: ConstantDamping,
-        curvature: float,
     ):
         self._tasks, self._limits, self._singular = tasks, limits, singular_tasks
-        self._step, self._lam, self._curvature = step, schedule.lam, curvature
+        self._step, self._schedule = step, schedule
         ready()
         self._frames = [t for t in tasks if type(t) is FrameTask]
         self._postures = [t for t in tasks if type(t) is PostureTask]
         self._P: Problem | None = None
-        self._key: tuple = (None, None, None, (), ())
+        self._model: object = None  # the plan's model, data and limit mode
+        self._data: object = None
+        self._mode: object = None
+        self._watched: list[tuple[object, str, object]] = []
 
     # -- the plan: what the kernel reads, by address ----------------------------------
     def _stale(self, configuration: Configuration) -> bool:
-        """Whether an object the tables were built from was replaced since (the model,
-        the data, the limit mode, a frame task's weights or kept rows, a posture
-        target): then they are built again."""
-        model, data, mode, frames, postures = self._key
-        if configuration.model is not model or configuration.data is not data:
+        """Whether the tables no longer describe the tick: a new model, data or limit
+        mode, or an attribute whose array (or value) a table holds was replaced — a
+        task's target, weights or kept rows, a limit's bounds or indices. Then they are
+        built again. Numbers read at every tick are not watched: λ, κ, dt, the gains.
+        The replaced arrays stay alive in :attr:`_watched` until then."""
+        if configuration.model is not self._model or configuration.data is not self._data:
             return True
-        if self._step.limit_mode is not mode:
+        if self._step.limit_mode is not self._mode:
             return True
-        for t, weights, kept in frames:
-            if t._weights is not weights or t._rows is not kept:
-                return True
-        return any(t._q_d is not q_d for t, q_d in postures)
+        return any(getattr(owner, name) is not value for owner, name, value in self._watched)
 
-    def _watch(self, configuration: Configuration) -> tuple:
-        """The objects the tables are built from (see :meth:`_stale`)."""
-        return (
-            configuration.model, configuration.data, self._step.limit_mode,
-            [(t, t._weights, t._rows) for t in self._frames],
-            [(t, t._q_d) for t in self._postures],
-        )  # fmt: skip
+    def _watch(self, owner: object, *names: str) -> None:
+        """Watch ``owner``'s attributes ``names`` (see :meth:`_stale`)."""
+        self._watched += [(owner, name, getattr(owner, name)) for name in names]
 
     def _plan(self, configuration: Configuration) -> None:
         model, data = configuration.model, configuration.data
@@ -134,7 +135,7 @@ class CompiledTick:
         self._n_dynamic = 2 * sum(1 for d in self._dynamic if not isinstance(d, Box))
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
         head = dict(
-            nv=nv, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
+            nv=nv, nq=model.nq, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
             box_qp=int(self._step.name == "daqp"), rows=int(bool(P._row_views)),
             qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
@@ -147,7 +148,20 @@ class CompiledTick:
         self._out = np.zeros(2)
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
         self._scalars = np.zeros(_S_GAINS + n)
-        self._P, self._key = P, self._watch(configuration)
+        self._watched = []
+        for t in self._frames:
+            self._watch(t, "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity")
+        for posture in self._postures:
+            self._watch(posture, "_q_d", "cost", "_weights", "_rows")
+        for limit in layout.limits:
+            if type(limit) is VelocityLimit:
+                self._watch(limit, "_box")
+            elif type(limit) is AccelerationLimit:
+                self._watch(limit, "limits")
+            else:
+                self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
+        self._model, self._data, self._mode = model, data, self._step.limit_mode
+        self._P = P
 
     def _posture_records(self, layout: Layout, nv: int) -> np.ndarray:
         width = len(rows.POSTURE_FIELDS) - 1 + nv
@@ -199,10 +213,16 @@ class CompiledTick:
 
     # -- one tick ---------------------------------------------------------------------
     def tick(
-        self, configuration: Configuration, dt: float, previous: np.ndarray | None, mu: float
+        self,
+        configuration: Configuration,
+        dt: float,
+        previous: np.ndarray | None,
+        mu: float,
+        curvature: float,
     ) -> tuple[Problem, Command, float | None] | None:
-        """The tick's problem, its command and the next tick's curvature term (None:
-        the caller computes it); None when this tick needs the reference."""
+        """The tick's problem, its command and the next tick's curvature term μ (None:
+        the caller computes it) for the Solver's curvature κ; None when this tick needs
+        the reference."""
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
         qpos = configuration.data.qpos
@@ -225,9 +245,11 @@ class CompiledTick:
         if previous is not None:
             check_previous(previous, nv)
         prev = self._zeros if previous is None else previous
-        lam = self._lam if mu <= 0.0 else math.sqrt(self._lam * self._lam + mu)
+        lam = self._schedule.lam
+        if mu > 0.0:
+            lam = math.sqrt(lam * lam + mu)
         s = self._scalars
-        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam * lam, self._curvature
+        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam * lam, curvature
         i = _S_GAINS
         for t in self._frames:
             s[i], s[i + 1] = t._gain, t._has_omega
@@ -263,6 +285,10 @@ class CompiledTick:
             return P, self._step(P, previous, None, x), None
         if code == NEEDS_QP:
             return P, self._step._qp(P, self._x.copy(), previous, None), None
+        # The skip policy as the reference's command step leaves it (CommandStep._qp):
+        # the closed form first next tick, or — after a binding QP answer — not.
+        step = self._step
+        step._skip_next = code == BOXED and step._skip_closed_form_next(True, P)
         # The command built as a plain tuple (the per-tick path; as command._closed_form).
         if code in (CLOSED, UNCHANGED):
             command = _new(Command, (qdot, Status.OPTIMAL, CLOSED_FORM, "", None))
@@ -353,7 +379,7 @@ def _kernel(
         if boxes[k, rows.B.kind] != 0:
             for field in (rows.B.lower, rows.B.upper):
                 absolute[k, field] = buffer.ctypes.data + 8 * nv * boxes[k, field]
-        rows.write_box(absolute[k], dt, s[i], qpos, prev.ctypes.data, nv)
+        rows.write_box(absolute[k], dt, s[i], qpos, prev.ctypes.data, nv, H[_H.nq])
         i += 1
     if not rows.intersect(absolute, lower, upper, nv):
         return NEEDS_REFERENCE

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from .. import backends
+from .. import backends, compiled
 from ..backends.chain import BackendChain
 from ..batch.box_qp import solve_box_batch
 from ..batch.kinematics import FrameKinematics
@@ -39,6 +39,7 @@ from ..problem import Problem
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
 from ..validation import as_float_array, check_members_finite, check_model, check_scalar
+from .compiled_batch import CompiledBatch
 from .joints import Wrap, has_scalar_joints, ranges
 from .search import check_frame_name, count
 from .tuning import IKTuning, check_tuning
@@ -105,7 +106,12 @@ def solve_ik_batch(
     tuning = check_tuning(tuning)
     (p_d, R_d), position_only = _targets(targets)
     search = _BatchSearch(model, frame_name, frame_type, position_only, tol, budget, tuning)
-    return search.run(_starts(model, q0, len(p_d)), p_d, R_d, count(seed, "seed", 0))
+    starts, seed = _starts(model, q0, len(p_d)), count(seed, "seed", 0)
+    if compiled.enabled():  # the members' attempts in compiled code (qpik.ik.compiled_batch)
+        done = CompiledBatch(search).run(starts, p_d, R_d, seed)
+        if done is not None:
+            return BatchIKResult(*done)
+    return search.run(starts, p_d, R_d, seed)
 
 
 def _targets(targets: object) -> tuple[tuple[np.ndarray, np.ndarray], bool]:

@@ -232,6 +232,7 @@ def test_bad_input_fails_as_on_the_reference_and_changes_nothing(monkeypatch):
     np.testing.assert_array_equal(cfg.q, q)  # nothing moved, nothing remembered:
     np.testing.assert_array_equal(solver.solve(cfg, DT).qdot, expected)  # as a fresh one
     assert solver.path == "compiled"
+    solver.reset()  # the closed form first (not the QP a binding tick would call next)
     task.gain = 1e308  # the rows overflow: the reference names the non-finite problem
     T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
     T[:3, 3] += 0.5
@@ -315,3 +316,86 @@ def test_the_tables_are_built_once_for_a_steady_solver(monkeypatch):
         task.gain = 1.0 + k
         cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
     assert len(plans) == 1
+
+
+_FREE_BALL = """<mujoco><worldbody><body name="base"><freejoint/><geom size=".05" mass="1"/>
+<body name="l1"><joint name="j1" axis="0 0 1" range="-1 1" limited="true"/>
+<geom type="capsule" fromto="0 0 0 .3 0 0" size=".02"/>
+<body name="l2" pos=".3 0 0"><joint name="j2" type="ball"/>
+<geom type="capsule" fromto="0 0 0 .3 0 0" size=".02"/>
+<body name="l3" pos=".3 0 0"><joint name="j3" axis="0 1 0" range="-0.5 0.5" limited="true"/>
+<geom type="capsule" fromto="0 0 0 .2 0 0" size=".02"/><site name="tip" pos=".2 0 0"/>
+</body></body></body></body></worldbody></mujoco>"""
+
+
+def _scripted(monkeypatch, pure: bool, ticks: int = 200) -> np.ndarray:
+    """A Panda run whose parts change between ticks as a script may change them."""
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("tcp", gain=30.0)
+    T = cfg.get_transform_frame_to_world("tcp", "site").as_matrix()
+    T[:3, 3] += [0.1, -0.1, -0.05]
+    task.set_target(T)
+    posture = qpik.PostureTask(model, cost=0.05, gain=10.0)
+    posture.set_target(cfg.q)
+    accel = qpik.AccelerationLimit(model, 30.0)
+    solver = qpik.Solver(
+        [task, posture], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model), accel],
+        damping=0.05, curvature=2.0,
+    )  # fmt: skip
+    assert (solver.path == "compiled") is not pure
+    q = []
+    for k in range(ticks):
+        if k == 40:
+            accel.limits = np.full(model.nv, 5.0)  # a new array: the box reads it
+        if k == 70:
+            solver.damping.lam = 0.2
+            solver.curvature = 20.0
+        if k == 100:
+            task.set_orientation_cost(0.0)  # new kept rows
+            posture.set_target(cfg.q + 0.05)
+        if k == 130:
+            solver.damping.lam = 0.0  # the reference's SVD, on both paths
+        if k == 160:
+            task.gain, posture.gain = 5.0, 40.0
+        cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
+        q.append(cfg.q.copy())
+    return np.array(q)
+
+
+def test_changes_between_ticks_are_read_as_the_reference_reads_them(monkeypatch):
+    """Replaced limit arrays, λ, κ, kept rows, targets and gains set between ticks: the
+    compiled tick sees each as the reference does."""
+    fast, ref = _scripted(monkeypatch, False), _scripted(monkeypatch, True)
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+
+
+def test_free_and_ball_joints_index_qpos_by_its_own_length(monkeypatch):
+    """A range box on a model whose qpos is longer than its velocity (nq 13, nv 11)."""
+    import mujoco
+
+    runs = []
+    for pure in (False, True):
+        if pure:
+            monkeypatch.setenv("QPIK_PURE", "1")
+        else:
+            monkeypatch.delenv("QPIK_PURE", raising=False)
+        model = mujoco.MjModel.from_xml_string(_FREE_BALL)
+        cfg = qpik.Configuration(model)
+        task = qpik.FrameTask("tip", gain=20.0)
+        T = cfg.get_transform_frame_to_world("tip", "site").as_matrix()
+        T[:3, 3] += [0.05, 0.1, 0.1]
+        task.set_target(T)
+        limit = qpik.ConfigurationLimit(model, gain=0.9)
+        solver = qpik.Solver([task], [limit, qpik.VelocityLimit(model, 2.0)], damping=0.05)
+        assert not limit._dense and (solver.path == "compiled") is not pure
+        q = []
+        for _ in range(60):
+            cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
+            q.append(cfg.q.copy())
+        runs.append(np.array(q))
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)

@@ -1,0 +1,87 @@
+"""solve_ik_batch's compiled members against the batched reference: the same attempts,
+steps and answers (to the rounding of a reordered sum)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.ik import compiled_batch
+
+pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
+
+
+def _case(scene, n, seed=0):
+    model = qpik.scenes.load(scene)
+    facts = qpik.scenes.facts(scene)
+    cfg = qpik.Configuration(model)
+    rng = np.random.default_rng(seed)
+    lo, hi = model.jnt_range.T
+    poses = []
+    for _ in range(n):
+        cfg.update(rng.uniform(lo, hi))
+        poses.append(cfg.get_transform_frame_to_world(facts.tool_frame, facts.tool_frame_type))
+    T = np.array([p.as_matrix() for p in poses])
+    return model, facts, T, rng.uniform(lo, hi, (n, model.nq))
+
+
+def _both(model, facts, targets, q0, monkeypatch, **options):
+    out = []
+    for pure in (False, True):
+        if pure:
+            monkeypatch.setenv("QPIK_PURE", "1")
+        else:
+            monkeypatch.delenv("QPIK_PURE", raising=False)
+        out.append(
+            qpik.solve_ik_batch(
+                model, facts.tool_frame, targets, facts.tool_frame_type, q0=q0, **options
+            )
+        )
+    return out
+
+
+def _assert_same(fast, ref):
+    np.testing.assert_array_equal(fast.success, ref.success)
+    np.testing.assert_array_equal(fast.iterations, ref.iterations)
+    np.testing.assert_array_equal(fast.restarts, ref.restarts)
+    np.testing.assert_allclose(fast.q, ref.q, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.position_error, ref.position_error, rtol=1e-5, atol=1e-12)
+    np.testing.assert_allclose(fast.orientation_error, ref.orientation_error, rtol=1e-5, atol=1e-12)
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+@pytest.mark.parametrize(
+    "options",
+    [{}, {"tuning": qpik.IKTuning(clipped_attempts=0)}, {"max_iterations": 8, "restarts": 2}],
+    ids=["default", "exact-steps", "short-budget"],
+)
+def test_the_compiled_members_take_the_batch_steps(scene, options, monkeypatch):
+    model, facts, T, q0 = _case(scene, 30)
+    fast, ref = _both(model, facts, T, q0, monkeypatch, **options)
+    _assert_same(fast, ref)
+    assert fast.success.any()
+    if "restarts" in options:
+        assert not fast.success.all()
+
+
+def test_position_targets_and_one_start_for_all(monkeypatch):
+    model, facts, T, _ = _case("ur5e", 12, seed=3)
+    points = np.vstack([T[:, :3, 3], [[2.0, 0.0, 0.5]]])  # the last out of reach
+    fast, ref = _both(model, facts, points, None, monkeypatch, restarts=4)
+    _assert_same(fast, ref)
+    assert fast.success[:-1].all() and not fast.success[-1]
+
+
+def test_a_batch_handed_back_runs_on_the_reference(monkeypatch):
+    model, facts, T, q0 = _case("panda", 6, seed=1)
+    _, ref = _both(model, facts, T, q0, monkeypatch)
+    calls = []
+
+    def handed_back(self, *args):
+        calls.append(1)
+
+    monkeypatch.setattr(compiled_batch.CompiledBatch, "run", handed_back)
+    fast, _ = _both(model, facts, T, q0, monkeypatch)
+    assert calls
+    _assert_same(fast, ref)
