@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from ..backends.base import EXACT_TOLERANCE
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import Fn, call_pp
 from .pointers import view

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, types
 
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_pppd
 
 

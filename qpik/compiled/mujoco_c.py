@@ -36,20 +36,25 @@ FUNCTIONS = {
     "step": ("mj_step", "pp"),  # (m, d): one physics step
 }
 """The functions: our name → (MuJoCo's name, argument kinds: ``p`` a pointer, ``i`` an
-int, ``d`` a double; all return void). New entries go at the end: compiled code cached
-on disk holds the indices of the entries it calls."""
+int, ``d`` a double; all return void). Compiled code holds the indices of the entries
+it calls; its disk cache is stamped by this file too (:mod:`qpik.compiled.cache`)."""
 
 Fn: Any = namedtuple("Fn", list(FUNCTIONS))(*range(len(FUNCTIONS)))  # type: ignore[misc]
 """Each function's index in :data:`ADDRESSES` (constants in compiled code)."""
 
 
 def _library() -> ctypes.CDLL:
-    """The shared library beside the ``mujoco`` package (the one it loaded)."""
+    """The shared library beside the ``mujoco`` package (the one it loaded): the file of
+    the package's own version where several are there, else the only one."""
     here = os.path.dirname(mujoco.__file__)
+    version = mujoco.__version__
+    for name in (f"libmujoco.so.{version}", f"libmujoco.{version}.dylib"):
+        if os.path.exists(os.path.join(here, name)):
+            return ctypes.CDLL(os.path.join(here, name))
     for name in ("libmujoco.so.*", "libmujoco.*.dylib", "libmujoco.dylib", "mujoco.dll"):
         found = sorted(glob.glob(os.path.join(here, name)))
         if found:
-            return ctypes.CDLL(found[0])
+            return ctypes.CDLL(found[-1])
     raise ImportError(f"no MuJoCo shared library in {here}")
 
 

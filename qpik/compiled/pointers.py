@@ -16,6 +16,8 @@ import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
+
 
 def _as_float_pointer(typingctx, address):  # type: ignore[no-untyped-def]
     """An int64 address as a ``double*`` (compiled code only)."""

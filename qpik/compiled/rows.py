@@ -15,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from .. import _so3
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_ppdpp, call_pppiii, call_ppppi
 from .pointers import view
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_ppip
 
 # The period's floats (``scalars``) and ints (``ints``) by index.

@@ -18,6 +18,7 @@ from numba import njit
 
 from ..backends.closed_form import CLAMPED_TOL, TINY_DAMPING, TINY_DIAGONAL
 from ..optimality import SCALE_FLOOR
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 
 BOX_QP_PASSES = 32
 """Active sets the compiled box QP tries before it leaves the problem to the backend

@@ -39,6 +39,7 @@ from ..solution import Status
 from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import ADDRESSES
 from .pointers import address, view
