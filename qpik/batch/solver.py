@@ -33,17 +33,24 @@ the speed limits). ``tests/batch/test_batch.py`` holds both.
 Scope: frame tasks (pose or position-only) and posture tasks; ConfigurationLimit and
 VelocityLimit; constant damping λ > 0; arms of hinges and slides. Anything else is
 refused with the reason (use :class:`~qpik.Solver` per configuration).
+
+On the compiled path (:attr:`BatchSolver.path`; :mod:`qpik.batch.compiled_lockstep`)
+the members' ticks run one after the other in one compiled call, each the single
+compiled tick's arithmetic (the smaller normal system, the certified box QP); the NumPy
+code above is its reference, and runs a call where a member's box QP needs the backend
+chain.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import mujoco
 import numpy as np
 
-from .. import backends
+from .. import backends, compiled
 from ..backends.base import ResultStatus
 from ..backends.chain import BackendChain
 from ..backends.closed_form import TINY_DAMPING
@@ -55,10 +62,11 @@ from ..problem import Problem
 from ..registry import TASKS, lockstep_names, lockstep_types
 from ..solution import AT_LIMIT_RTOL, Status
 from ..solver import LIMIT_MODES
-from ..tasks import FrameTask
+from ..tasks import FrameTask, PostureTask
 from ..validation import as_float_array, check_dt, check_members_finite, check_model
 from . import boxes
 from .box_qp import solve_box_batch
+from .compiled_lockstep import CompiledLockstep
 from .kinematics import FrameKinematics
 from .rows import frame_rows, pose_targets, posture_rows
 
@@ -136,6 +144,9 @@ class BatchSolver:
 
     Raises:
         InvalidValueError, UnknownNameError: what the batch path does not take, named.
+
+    Attributes:
+        path: ``"compiled"`` or ``"reference: <why>"`` (as :attr:`qpik.Solver.path`).
     """
 
     def __init__(
@@ -167,6 +178,24 @@ class BatchSolver:
         self._chain = BackendChain(backends.make(backend), backend)
         speed = [lim.limits for lim in self.limits if isinstance(lim, VelocityLimit)]
         self._speed_limits = np.min(speed, axis=0) if speed else None
+        self._compiled: CompiledLockstep | None = None
+        self.path = self._choose_path()
+
+    def _choose_path(self) -> str:
+        """``"compiled"`` when the compiled lockstep carries this solver's parts (exactly
+        frame and posture tasks, speed and range limits, λ² above the normal system's
+        threshold), else ``"reference: <why>"``: the batched NumPy code."""
+        why = compiled.disabled_reason()
+        if why is None and not all(type(t) in (FrameTask, PostureTask) for t in self.tasks):
+            why = "a task of a type derived from the lockstep ones"
+        if why is None and not all(type(x) in boxes.SUPPORTED for x in self.limits):
+            why = "a limit of a type derived from the lockstep ones"
+        if why is None and not self.damping**2 > TINY_DAMPING:
+            why = f"damping λ² = {self.damping**2:g} ≤ {TINY_DAMPING:g} (the members' SVDs)"
+        if why is not None:
+            return f"reference: {why}"
+        self._compiled = CompiledLockstep(self)
+        return "compiled"
 
     def solve(self, Q: np.ndarray, dt: float, targets: object = None) -> BatchSolution:
         """The tick's commands at the configurations ``Q`` (N × nq, rad) for a period
@@ -175,7 +204,12 @@ class BatchSolver:
         target; feedforward, gain and costs are the task's."""
         dt = check_dt(dt)
         Q = _check_configurations(Q, self.model)
-        A, b = self._rows(Q, self._targets(targets, len(Q)))
+        member_targets = self._targets(targets, len(Q))
+        if self._compiled is not None:
+            done = self._compiled_solve(Q, dt, member_targets)
+            if done is not None:
+                return done
+        A, b = self._rows(Q, member_targets)
         nv = self.model.nv
         H = np.matmul(A.transpose(0, 2, 1), A)
         H[:, np.arange(nv), np.arange(nv)] += self.damping**2
@@ -189,6 +223,28 @@ class BatchSolver:
         rows = [r for r, t in zip(self._last_rows, self.tasks) if isinstance(t, FrameTask)]
         frames = _side_by_side(rows, len(Q), nv)
         return BatchSolution(qdot, status, lower, upper, qp, frames, self._speed_limits)
+
+    def _compiled_solve(self, Q: np.ndarray, dt: float, targets: dict) -> BatchSolution | None:
+        """The tick by the compiled lockstep (:mod:`qpik.batch.compiled_lockstep`); None
+        when a member's box QP needs the backend chain (then the NumPy code runs)."""
+        self._check_targets(targets)
+        lockstep = cast("CompiledLockstep", self._compiled)
+        if lockstep.stale():
+            lockstep = self._compiled = CompiledLockstep(self)
+        qdot, code, lower, upper, qp, monitored = lockstep.solve(Q, dt, targets)
+        if (code == NEEDS_CHAIN).any():
+            return None
+        status = np.array(_STATUS, dtype=object)[code]
+        return BatchSolution(qdot, status, lower, upper, qp, monitored, self._speed_limits)
+
+    def _check_targets(self, targets: dict) -> None:
+        """Raises TargetNotSetError for a task with no target and no per-member ones."""
+        for t in self.tasks:
+            if not t.has_target and id(t) not in targets:
+                raise TargetNotSetError(
+                    f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
+                    "pass per-member targets to solve)"
+                )
 
     def _targets(self, targets: object, n: int) -> dict:
         """``{frame task: (p_d, R_d)}`` of the per-member targets (checked)."""
@@ -219,12 +275,7 @@ class BatchSolver:
         Raises:
             TargetNotSetError: a task has no target (and no per-member targets).
         """
-        for t in self.tasks:
-            if not t.has_target and id(t) not in targets:
-                raise TargetNotSetError(
-                    f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
-                    "pass per-member targets to solve)"
-                )
+        self._check_targets(targets)
         kin = {name: k.compute(Q) for name, k in self._kinematics.items()}
         parts = [
             frame_rows(t, *kin[t.frame_name], targets.get(id(t)))
@@ -271,6 +322,12 @@ class BatchSolver:
         if answer.status is ResultStatus.INACCURATE:
             return answer.x, Status.INACCURATE
         return answer.x, Status.OPTIMAL
+
+
+NEEDS_CHAIN = 3
+"""The compiled lockstep's code of a member whose box QP needs the backend chain."""
+_STATUS = (Status.OPTIMAL, Status.CLIPPED, Status.SCALED)
+"""The statuses of its other codes (:mod:`qpik.compiled.lockstep`), by code."""
 
 
 def _side_by_side(rows: list[np.ndarray], n: int, nv: int) -> np.ndarray:

@@ -18,6 +18,7 @@ in :func:`~qpik.problem.build_problem`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
@@ -131,8 +132,9 @@ class CompiledTick:
             ],
             dtype=np.int64,
         ).reshape(-1, rows.FRAME_WIDTH)
-        self._posture_table = self._posture_records(layout, nv)
-        self._box_table, self._dynamic = self._box_records(layout, nv)
+        row0s = [layout.row_slices[t].start for t in self._postures]
+        self._posture_table = posture_records(self._postures, row0s, nv, self._keep)
+        self._box_table, self._dynamic = box_records(layout.limits, nv, self._keep)
         self._n_dynamic = 2 * sum(1 for d in self._dynamic if not isinstance(d, Box))
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
         head = dict(
@@ -163,54 +165,6 @@ class CompiledTick:
                 self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
         self._model, self._data, self._mode = model, data, self._step.limit_mode
         self._P = P
-
-    def _posture_records(self, layout: Layout, nv: int) -> np.ndarray:
-        width = len(rows.POSTURE_FIELDS) - 1 + nv
-        table = np.zeros((len(self._postures), width), dtype=np.int64)
-        for i, t in enumerate(self._postures):
-            sl, e = layout.row_slices[t], np.zeros(nv)
-            q_d = np.ascontiguousarray(t._q_d, dtype=np.float64)
-            self._keep += [e, q_d, t]
-            fields = dict(
-                row0=sl.start, dim=t.dim, all=int(t._all), q_d=address(q_d),
-                cost=address(t.cost), weights=address(t._weights), e=address(e),
-            )  # fmt: skip
-            for name, value in fields.items():
-                table[i, getattr(rows.P, name)] = value
-            table[i, rows.P.rows : rows.P.rows + t.dim] = t._rows
-        return table
-
-    def _box_records(self, layout: Layout, nv: int) -> tuple[np.ndarray, list]:
-        """The box limits' records, in priority order, and per limit its box: the
-        constant one, or its rows of the per-tick box buffer."""
-        width = len(rows.BOX_FIELDS) - 1 + 2 * nv
-        table = np.zeros((len(layout.limits), width), dtype=np.int64)
-        dynamic: list = []
-        for i, limit in enumerate(layout.limits):
-            rec = table[i]
-            if type(limit) is VelocityLimit:
-                rec[rows.B.kind] = 0
-                rec[rows.B.lower] = address(limit._box.lower)
-                rec[rows.B.upper] = address(limit._box.upper)
-                self._keep.append(limit)
-                dynamic.append(limit._box)
-                continue
-            k = sum(1 for d in dynamic if not isinstance(d, Box))
-            rec[rows.B.lower], rec[rows.B.upper] = 2 * k, 2 * k + 1  # buffer rows
-            if type(limit) is AccelerationLimit:
-                rec[rows.B.kind], rec[rows.B.a] = 3, address(limit.limits)
-            else:
-                limit = cast(ConfigurationLimit, limit)
-                dense = limit._dense
-                rec[rows.B.kind] = 1 if dense else 2
-                rec[rows.B.n] = len(limit.q_min)
-                rec[rows.B.a], rec[rows.B.b] = address(limit.q_min), address(limit.q_max)
-                n, first = len(limit.q_min), rows.B.dofs
-                rec[first : first + n] = limit.dof_indices
-                rec[first + n : first + 2 * n] = limit.qpos_indices
-            self._keep.append(limit)
-            dynamic.append(limit.kind)
-        return table, dynamic
 
     # -- one tick ---------------------------------------------------------------------
     def tick(
@@ -314,6 +268,57 @@ def ready() -> None:
         i1, i2 = types.int64[::1], types.int64[:, ::1]
         f1, f2 = types.float64[::1], types.float64[:, ::1]
         _kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
+
+
+def posture_records(postures: list, row0s: list[int], nv: int, keep: list) -> np.ndarray:
+    """The :class:`~qpik.PostureTask` records for :func:`~qpik.compiled.rows.posture_rows`
+    (task ``i``'s rows from row ``row0s[i]``); their arrays are appended to ``keep``."""
+    width = len(rows.POSTURE_FIELDS) - 1 + nv
+    table = np.zeros((len(postures), width), dtype=np.int64)
+    for i, (t, row0) in enumerate(zip(postures, row0s)):
+        e = np.zeros(nv)
+        q_d = np.ascontiguousarray(t._q_d, dtype=np.float64)
+        keep += [e, q_d, t]
+        fields = dict(
+            row0=row0, dim=t.dim, all=int(t._all), q_d=address(q_d),
+            cost=address(t.cost), weights=address(t._weights), e=address(e),
+        )  # fmt: skip
+        for name, value in fields.items():
+            table[i, getattr(rows.P, name)] = value
+        table[i, rows.P.rows : rows.P.rows + t.dim] = t._rows
+    return table
+
+
+def box_records(limits: Sequence[object], nv: int, keep: list) -> tuple[np.ndarray, list]:
+    """The box limits' records for :func:`~qpik.compiled.rows.write_box`, in the given
+    (priority) order, and per limit its box: the constant one (a :class:`Box`), or its
+    kind, when it is written into rows ``2k, 2k + 1`` of a per-tick buffer."""
+    width = len(rows.BOX_FIELDS) - 1 + 2 * nv
+    table = np.zeros((len(limits), width), dtype=np.int64)
+    dynamic: list = []
+    for i, limit in enumerate(limits):
+        rec = table[i]
+        keep.append(limit)
+        if type(limit) is VelocityLimit:
+            rec[rows.B.kind] = 0
+            rec[rows.B.lower] = address(limit._box.lower)
+            rec[rows.B.upper] = address(limit._box.upper)
+            dynamic.append(limit._box)
+            continue
+        k = sum(1 for d in dynamic if not isinstance(d, Box))
+        rec[rows.B.lower], rec[rows.B.upper] = 2 * k, 2 * k + 1  # buffer rows
+        if type(limit) is AccelerationLimit:
+            rec[rows.B.kind], rec[rows.B.a] = 3, address(limit.limits)
+        else:
+            limit = cast(ConfigurationLimit, limit)
+            rec[rows.B.kind] = 1 if limit._dense else 2
+            n, first = len(limit.q_min), rows.B.dofs
+            rec[rows.B.n] = n
+            rec[rows.B.a], rec[rows.B.b] = address(limit.q_min), address(limit.q_max)
+            rec[first : first + n] = limit.dof_indices
+            rec[first + n : first + 2 * n] = limit.qpos_indices
+        dynamic.append(limit.kind)
+    return table, dynamic
 
 
 def frame_record(t: FrameTask, row0: int, data: object, nv: int, keep: list) -> list[int]:

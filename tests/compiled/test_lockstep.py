@@ -1,0 +1,102 @@
+"""BatchSolver's compiled lockstep against its batched NumPy reference: every member's
+command, status, box and monitored rows; the reference by name where it stops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qpik
+
+pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
+
+
+def _members(model, n, spread, seed=0):
+    home = qpik.configuration.home_qpos(model)
+    rng = np.random.default_rng(seed)
+    lo, hi = model.jnt_range.T
+    return np.clip(home + spread * rng.uniform(-1, 1, (n, model.nq)) * (hi - lo) / 2, lo, hi)
+
+
+def _solve(scene, monkeypatch, pure, mode="qp", spread=0.3, per_member=False, position=False):
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load(scene)
+    facts = qpik.scenes.facts(scene)
+    cfg = qpik.Configuration.from_keyframe(model, facts.home_keyframe)
+    frame = (facts.tool_frame, facts.tool_frame_type)
+    task = qpik.FrameTask(*frame, gain=40.0, orientation_cost=0.0 if position else [1, 0.5, 1])
+    T = cfg.get_transform_frame_to_world(*frame).as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]  # far: the speed limits bind
+    task.set_target(T, velocity=np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.2]))
+    posture = qpik.PostureTask(model, cost=1e-2, gain=10.0)
+    posture.set_target(qpik.configuration.home_qpos(model))
+    limits = [qpik.ConfigurationLimit(model, gain=0.5), qpik.VelocityLimit(model)]
+    solver = qpik.BatchSolver(model, [posture, task], limits, damping=0.02, limit_mode=mode)
+    assert (solver.path == "compiled") is not pure, solver.path
+    Q = _members(model, 40, spread)
+    targets = None
+    if per_member:
+        targets = np.tile(T, (len(Q), 1, 1))
+        targets[:, :3, 3] += np.random.default_rng(1).uniform(-0.1, 0.1, (len(Q), 3))
+    return solver.solve(Q, 0.002, targets)
+
+
+def _assert_same(fast, ref):
+    scale = 1.0 + np.abs(ref.qdot).max()
+    np.testing.assert_allclose(fast.qdot, ref.qdot, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(fast.status, ref.status)
+    np.testing.assert_array_equal(fast.qp, ref.qp)
+    np.testing.assert_allclose(fast.lower, ref.lower, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.upper, ref.upper, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.monitored, ref.monitored, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+@pytest.mark.parametrize("mode", ["qp", "clip", "scale"])
+@pytest.mark.parametrize("spread", [0.02, 0.3], ids=["near-home", "spread"])
+def test_the_compiled_lockstep_follows_the_reference(scene, mode, spread, monkeypatch):
+    fast = _solve(scene, monkeypatch, False, mode, spread)
+    ref = _solve(scene, monkeypatch, True, mode, spread)
+    _assert_same(fast, ref)
+    if mode == "qp":
+        assert fast.qp.any()  # the box QP ran
+
+
+@pytest.mark.parametrize("position", [False, True], ids=["pose", "position"])
+def test_per_member_targets(position, monkeypatch):
+    fast = _solve("panda", monkeypatch, False, per_member=True, position=position)
+    ref = _solve("panda", monkeypatch, True, per_member=True, position=position)
+    _assert_same(fast, ref)
+
+
+def test_what_the_compiled_lockstep_does_not_carry_is_named(monkeypatch):
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site")
+
+    class Derived(qpik.VelocityLimit):
+        pass
+
+    assert "derived" in qpik.BatchSolver(model, [task], [Derived(model)]).path
+    assert "SVD" in qpik.BatchSolver(model, [task], damping=1e-6).path
+    monkeypatch.setenv("QPIK_PURE", "1")
+    assert qpik.BatchSolver(model, [task]).path.startswith("reference: QPIK_PURE")
+
+
+def test_a_replaced_posture_target_is_read(monkeypatch):
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("panda")
+    posture = qpik.PostureTask(model, cost=1.0, gain=10.0)
+    posture.set_target(qpik.configuration.home_qpos(model))
+    solver = qpik.BatchSolver(model, [posture])
+    Q = _members(model, 5, 0.2)
+    first = solver.solve(Q, 0.002).qdot
+    posture.set_target(qpik.configuration.home_qpos(model) + 0.1)
+    second = solver.solve(Q, 0.002).qdot
+    monkeypatch.setenv("QPIK_PURE", "1")
+    ref = qpik.BatchSolver(model, [posture]).solve(Q, 0.002).qdot
+    assert not np.allclose(first, second)
+    np.testing.assert_allclose(second, ref, rtol=0, atol=1e-12)
