@@ -1,10 +1,19 @@
 """:class:`~qpik.BatchSolver`'s tick on the compiled path: every member's tick in one
 compiled call (:mod:`qpik.compiled.lockstep`), the batched NumPy code staying the
-reference. The tables are built once per solver and stay valid while its tasks' and
-limits' arrays are the same objects (watched as the single tick watches them)."""
+reference. The tables are built once per solver and stay valid while its tasks' arrays
+are the same objects (watched as the single tick watches them).
+
+The members are independent, so with many of them they are split among *lanes* — each
+its own scratch ``MjData``, tables and buffers — run by threads at once (the kernel
+holds no Python object: it runs without the GIL): one lane per usable CPU, from
+:data:`THREAD_MEMBERS` members per lane on; fewer run on one lane, where the threads'
+hand-over would cost more than it saves.
+"""
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import mujoco
@@ -13,61 +22,77 @@ import numpy as np
 from ..limits.base import Box
 from ..tasks import FrameTask, PostureTask
 
+THREAD_MEMBERS = 256
+"""Members per lane from which the lanes run in threads."""
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+class _Lane:
+    """One scratch ``MjData`` with its tables and buffers (see the module docstring)."""
+
+    def __init__(self, solver: Any, frames: list, postures: list):
+        from ..compiled import rows
+        from ..compiled.tick import box_records, frame_record, posture_records
+
+        model = solver.model
+        nv = model.nv
+        self.data = mujoco.MjData(model)
+        row0, starts = 0, {}
+        for t in solver.tasks:
+            starts[id(t)] = row0
+            row0 += t.dim
+        self.keep: list = []
+        self.target_buffers = np.zeros((len(frames), 7))
+        records = []
+        for f, t in enumerate(frames):
+            rec = frame_record(t, starts[id(t)], self.data, nv, self.keep)
+            rec[rows.F.p_d] = self.target_buffers[f, :3].ctypes.data
+            rec[rows.F.quat_d] = self.target_buffers[f, 3:].ctypes.data
+            records.append(rec)
+        self.frames = np.array(records, dtype=np.int64).reshape(len(records), rows.FRAME_WIDTH)
+        self.postures = posture_records(postures, [starts[id(t)] for t in postures], nv, self.keep)
+        self.boxes, dynamic = box_records(solver.limits, nv, self.keep)
+        self.box_buffers = np.empty((max(2 * sum(not isinstance(d, Box) for d in dynamic), 1), nv))
+        self.zeros = np.zeros(nv)
+        self.A, self.b = np.zeros((row0, nv)), np.zeros(row0)
+        n = max(nv, row0)
+        self.work = np.zeros(4 * n * n + 4 * n)
+        # The frame tasks' rows of A, in their order: what BatchSolution monitors.
+        self.monitor_rows = np.array(
+            [starts[id(t)] + r for t in frames for r in range(t.dim)], dtype=np.int64
+        )
+
 
 class CompiledLockstep:
     """The compiled tick of one :class:`~qpik.BatchSolver` (its model, tasks in order,
-    limits in priority order, λ and limit mode).
+    limits in priority order; λ and the limit mode read at each call).
 
     Args:
         solver: The batch solver.
+        lanes: How many lanes (default: one per usable CPU).
     """
 
-    def __init__(self, solver: Any):
+    def __init__(self, solver: Any, lanes: int | None = None):
         from ..compiled import lockstep as kernel
-        from ..compiled import rows
         from ..compiled.mujoco_c import ADDRESSES
-        from ..compiled.tick import box_records, frame_record, posture_records, ready
+        from ..compiled.tick import ready
 
         ready()
         self._kernel, self._fns, self._solver = kernel, ADDRESSES, solver
-        model = solver.model
-        self._data = mujoco.MjData(model)
-        nv = model.nv
-        tasks = solver.tasks
-        self._frames = [t for t in tasks if type(t) is FrameTask]
-        self._postures = [t for t in tasks if type(t) is PostureTask]
-        row0, starts = 0, {}
-        for t in tasks:
-            starts[id(t)] = row0
-            row0 += t.dim
-        self._m = row0
-        self._keep: list = []
-        for t in tasks:
-            t.bind(model)  # (a frame task may have per-member targets only)
-        self._target_buffers = np.zeros((len(self._frames), 7))
-        records = []
-        for f, t in enumerate(self._frames):
-            rec = frame_record(t, starts[id(t)], self._data, nv, self._keep)
-            rec[rows.F.p_d] = self._target_buffers[f, :3].ctypes.data
-            rec[rows.F.quat_d] = self._target_buffers[f, 3:].ctypes.data
-            records.append(rec)
-        self._frame_table = np.array(records, dtype=np.int64).reshape(
-            len(records), rows.FRAME_WIDTH
-        )
-        self._posture_table = posture_records(
-            self._postures, [starts[id(t)] for t in self._postures], nv, self._keep
-        )
-        self._box_table, dynamic = box_records(solver.limits, nv, self._keep)
-        self._n_dynamic = 2 * sum(1 for d in dynamic if not isinstance(d, Box))
+        for t in solver.tasks:
+            t.bind(solver.model)  # (a frame task may have per-member targets only)
+        self._frames = [t for t in solver.tasks if type(t) is FrameTask]
+        self._postures = [t for t in solver.tasks if type(t) is PostureTask]
+        count = usable_cpus() if lanes is None else lanes
+        self._lanes = [_Lane(solver, self._frames, self._postures) for _ in range(count)]
+        self._pool: ThreadPoolExecutor | None = None
         self._box_gains = np.array([getattr(x, "gain", 0.0) for x in solver.limits])
-        self._zeros = np.zeros(nv)
-        self._A, self._b = np.zeros((self._m, nv)), np.zeros(self._m)
-        n = max(nv, self._m)
-        self._work = np.zeros(4 * n * n + 4 * n)
-        # The frame tasks' rows of A, in their order: what BatchSolution monitors.
-        self._monitor_rows = np.array(
-            [starts[id(t)] + r for t in self._frames for r in range(t.dim)], dtype=np.int64
-        )
         self._watched = [
             (t, name, getattr(t, name))
             for t in self._frames
@@ -83,37 +108,62 @@ class CompiledLockstep:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(qdot, code, lower, upper, qp, monitored)`` of every member (the kernel's
         outputs; ``targets`` the checked per-member poses by frame task id)."""
-        k, solver = self._kernel, self._solver
-        n, nv = len(Q), self._solver.model.nv
-        T = np.empty((len(self._frames), n, 7))
+        solver = self._solver
+        n, nv = len(Q), solver.model.nv
+        Q = np.ascontiguousarray(Q, dtype=float)
+        T = self._member_targets(targets, n)
+        out = (
+            np.empty((n, nv)), np.zeros(n, dtype=np.int64), np.empty((n, nv)),
+            np.empty((n, nv)), np.zeros(n, dtype=bool),
+            np.empty((n, len(self._lanes[0].monitor_rows), nv)),
+        )  # fmt: skip
+        gains = np.array(
+            [[t._gain, getattr(t, "_has_omega", False)] for t in self._frames], dtype=float
+        ).reshape(len(self._frames), 2)  # (no feedforward before a target is set)
+        posture_gains = np.array([t._gain for t in self._postures], dtype=float)
+        k = self._kernel
+        mode = {"qp": k.QP_MODE, "clip": k.CLIP_MODE, "scale": k.SCALE_MODE}[solver.limit_mode]
+        lam2 = solver.damping**2
+
+        def run(lane: _Lane, a: int, b: int) -> None:
+            data = lane.data
+            qdot, code, lower, upper, qp, monitored = (x[a:b] for x in out)
+            k.lockstep(
+                self._fns, solver.model._address, data._address, data.qpos, Q[a:b],
+                lane.frames, gains, T[a:b], lane.target_buffers, lane.postures,
+                posture_gains, lane.boxes, self._box_gains, lane.box_buffers, lane.zeros,
+                lane.A, lane.b, dt, lam2, mode, qdot, lower, upper, code, qp,
+                lane.monitor_rows, monitored, lane.work,
+            )  # fmt: skip
+
+        lanes = min(len(self._lanes), max(1, n // THREAD_MEMBERS))
+        if lanes == 1:
+            run(self._lanes[0], 0, n)
+        else:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(len(self._lanes), "qpik-lockstep")
+            cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
+            jobs = [
+                self._pool.submit(run, lane, a, b)
+                for lane, a, b in zip(self._lanes, cuts[:-1], cuts[1:])
+            ]
+            for job in jobs:
+                job.result()
+        return out
+
+    def _member_targets(self, targets: dict, n: int) -> np.ndarray:
+        """Every member's target of every frame task (n × frames × 7: position, then
+        the (w, x, y, z) quaternion of ``mju_mat2Quat``, as ``FrameTask.set_target``)."""
+        T = np.empty((n, len(self._frames), 7))
+        quat = np.empty(4)
         for f, t in enumerate(self._frames):
             given = targets.get(id(t))
             if given is None:  # the task's own target for every member
-                T[f, :, :3], T[f, :, 3:] = t._p_d, t._quat_d
-            else:
-                p_d, R_d = given
-                T[f, :, :3] = p_d
-                quat = np.empty(4)
-                for i in range(n):
-                    mujoco.mju_mat2Quat(quat, R_d[i].reshape(-1))
-                    T[f, i, 3:] = quat
-        gains = np.array(
-            [[t._gain, getattr(t, "_has_omega", False)] for t in self._frames], dtype=float
-        )  # (no feedforward before a target is set)
-        posture_gains = np.array([t._gain for t in self._postures], dtype=float)
-        qdot = np.empty((n, nv))
-        lower, upper = np.empty((n, nv)), np.empty((n, nv))
-        code, qp = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
-        monitored = np.empty((n, len(self._monitor_rows), nv))
-        mode = {"qp": k.QP_MODE, "clip": k.CLIP_MODE, "scale": k.SCALE_MODE}[solver.limit_mode]
-        data = self._data
-        k.lockstep(
-            self._fns, solver.model._address, data._address, data.qpos,
-            np.ascontiguousarray(Q, dtype=float), self._frame_table,
-            gains.reshape(len(self._frames), 2), T, self._target_buffers, self._posture_table,
-            posture_gains, self._box_table, self._box_gains,
-            np.empty((max(self._n_dynamic, 1), nv)), self._zeros, self._A, self._b, dt,
-            solver.damping**2, mode, qdot, lower, upper, code, qp, self._monitor_rows, monitored,
-            self._work,
-        )  # fmt: skip
-        return qdot, code, lower, upper, qp, monitored
+                T[:, f, :3], T[:, f, 3:] = t._p_d, t._quat_d
+                continue
+            p_d, R_d = given
+            T[:, f, :3] = p_d
+            for i in range(n):
+                mujoco.mju_mat2Quat(quat, R_d[i].reshape(-1))
+                T[i, f, 3:] = quat
+        return T

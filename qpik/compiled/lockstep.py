@@ -21,9 +21,11 @@ OPTIMAL, CLIPPED, SCALED, NEEDS_CHAIN = range(4)
 """A member's outcome: the closed form or the certified box QP, clipped, scaled, or a
 box QP for the backend chain (the member's rows are then recomputed by the caller)."""
 QP_MODE, CLIP_MODE, SCALE_MODE = range(3)
+# The kernel holds no Python object and calls MuJoCo on its own data only (``nogil``):
+# threads may run it at once, each on its own scratch data and members.
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def lockstep(
     fns: np.ndarray, model: int, data: int, qpos: np.ndarray, Q: np.ndarray,
     frames: np.ndarray, frame_gains: np.ndarray, targets: np.ndarray, target_buffers: np.ndarray,
@@ -37,7 +39,7 @@ def lockstep(
     configurations, written one by one into ``qpos`` (the scratch data's); ``frames`` /
     ``postures`` / ``boxes`` the records of :mod:`qpik.compiled.rows` (the frame records'
     targets pointing into ``target_buffers``, one row per frame task, which each member's
-    ``targets[f, i]`` — position, then the (w, x, y, z) quaternion — is copied into;
+    ``targets[i, f]`` — position, then the (w, x, y, z) quaternion — is copied into;
     the boxes' rows into ``box_buffers``); ``frame_gains`` rows: K, whether there is an
     angular feedforward. Out, per member: ``qdot``, its box, ``code``, whether the box
     QP was solved (``qp``) and the frame tasks' rows (``monitored``: the rows
@@ -59,7 +61,7 @@ def lockstep(
         call_pp(fns[Fn.com_pos], model, data)
         for f in range(frames.shape[0]):
             for j in range(7):
-                target_buffers[f, j] = targets[f, i, j]
+                target_buffers[f, j] = targets[i, f, j]
             rows.frame_rows(
                 fns, frames[f], frame_gains[f, 0], frame_gains[f, 1] != 0.0, model, data, nv,
                 A_at, b_at,

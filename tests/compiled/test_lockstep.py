@@ -100,3 +100,48 @@ def test_a_replaced_posture_target_is_read(monkeypatch):
     ref = qpik.BatchSolver(model, [posture]).solve(Q, 0.002).qdot
     assert not np.allclose(first, second)
     np.testing.assert_allclose(second, ref, rtol=0, atol=1e-12)
+
+
+def _two_frames(monkeypatch, pure, n=24):
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    tool = qpik.FrameTask("tcp", gain=30.0)
+    elbow_body = model.body(model.nbody - 4).name
+    elbow = qpik.FrameTask(elbow_body, "body", orientation_cost=0.0, position_cost=0.3)
+    elbow.set_target_from_configuration(cfg)
+    Q = _members(model, n, 0.2, seed=5)
+    T = np.tile(cfg.get_transform_frame_to_world("tcp", "site").as_matrix(), (n, 1, 1))
+    T[:, :3, 3] += np.random.default_rng(2).uniform(-0.15, 0.15, (n, 3))
+    solver = qpik.BatchSolver(model, [elbow, tool], [qpik.VelocityLimit(model)], damping=0.03)
+    return solver.solve(Q, 0.002, {tool: T})
+
+
+def test_two_frame_tasks_one_with_per_member_targets(monkeypatch):
+    _assert_same(_two_frames(monkeypatch, False), _two_frames(monkeypatch, True))
+
+
+def test_lanes_in_threads_give_the_one_lane_answers(monkeypatch):
+    from qpik.batch import compiled_lockstep
+
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]
+    task.set_target(T)
+    solver = qpik.BatchSolver(
+        model, [task], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+    )
+    Q = _members(model, 3 * compiled_lockstep.THREAD_MEMBERS, 0.3)
+    results = []
+    for lanes in (1, 3):
+        solver._compiled = compiled_lockstep.CompiledLockstep(solver, lanes=lanes)
+        results.append(solver.solve(Q, 0.002))
+    np.testing.assert_array_equal(results[0].qdot, results[1].qdot)
+    np.testing.assert_array_equal(results[0].status, results[1].status)
+    np.testing.assert_array_equal(results[0].lower, results[1].lower)
