@@ -111,7 +111,7 @@ class CompiledLockstep:
         solver = self._solver
         n, nv = len(Q), solver.model.nv
         Q = np.ascontiguousarray(Q, dtype=float)
-        T = self._member_targets(targets, n)
+        T, rotations, per_member = self._member_targets(targets, n)
         out = (
             np.empty((n, nv)), np.zeros(n, dtype=np.int64), np.empty((n, nv)),
             np.empty((n, nv)), np.zeros(n, dtype=bool),
@@ -130,32 +130,59 @@ class CompiledLockstep:
             qdot, code, lower, upper, qp, monitored = (x[a:b] for x in out)
             k.lockstep(
                 self._fns, solver.model._address, data._address, data.qpos, Q[a:b],
-                lane.frames, gains, T[a:b], lane.target_buffers, lane.postures,
+                lane.frames, gains, T[a:b], rotations[a:b], per_member, lane.target_buffers,
+                lane.postures,
                 posture_gains, lane.boxes, self._box_gains, lane.box_buffers, lane.zeros,
                 lane.A, lane.b, dt, lam2, mode, qdot, lower, upper, code, qp,
                 lane.monitor_rows, monitored, lane.work,
             )  # fmt: skip
 
+        self._on_lanes(run, n)
+        return out
+
+    def floor(self, Q: np.ndarray, frame: FrameTask) -> None:
+        """MuJoCo's kinematics and ``frame``'s Jacobian for every member, on the same
+        lanes and threads as :meth:`solve` (:func:`qpik.compiled.lockstep.kinematics_floor`):
+        what a lockstep tick cannot go below."""
+        k, model = self._kernel, self._solver.model
+        Q = np.ascontiguousarray(Q, dtype=float)
+        n = len(Q)
+        J = np.empty((n, 6, model.nv))
+        kind = {"site": 0, "body": 1, "geom": 2}[frame.frame_type]
+
+        def run(lane: _Lane, a: int, b: int) -> None:
+            d = lane.data
+            k.kinematics_floor(
+                self._fns, model._address, d._address, d.qpos, Q[a:b], kind, frame._fid, J[a:b]
+            )
+
+        self._on_lanes(run, n)
+
+    def _on_lanes(self, run: Any, n: int) -> None:
+        """``run(lane, a, b)`` over the members ``0 … n`` split among the lanes (in
+        threads from :data:`THREAD_MEMBERS` members a lane on)."""
         lanes = min(len(self._lanes), max(1, n // THREAD_MEMBERS))
         if lanes == 1:
             run(self._lanes[0], 0, n)
-        else:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(len(self._lanes), "qpik-lockstep")
-            cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
-            jobs = [
-                self._pool.submit(run, lane, a, b)
-                for lane, a, b in zip(self._lanes, cuts[:-1], cuts[1:])
-            ]
-            for job in jobs:
-                job.result()
-        return out
+            return
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(len(self._lanes), "qpik-lockstep")
+        cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
+        jobs = [
+            self._pool.submit(run, lane, a, b)
+            for lane, a, b in zip(self._lanes, cuts[:-1], cuts[1:])
+        ]
+        for job in jobs:
+            job.result()
 
-    def _member_targets(self, targets: dict, n: int) -> np.ndarray:
-        """Every member's target of every frame task (n × frames × 7: position, then
-        the (w, x, y, z) quaternion of ``mju_mat2Quat``, as ``FrameTask.set_target``)."""
-        T = np.empty((n, len(self._frames), 7))
-        quat = np.empty(4)
+    def _member_targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every member's target of every frame task: ``(T, R, per_member)`` — T
+        (n × frames × 7) the position, then (a task's own target) its quaternion; R
+        (n × frames × 9) the per-member rotations, whose quaternion the kernel makes
+        with ``mju_mat2Quat`` as ``FrameTask.set_target`` does; per_member (frames,)."""
+        nf = len(self._frames)
+        T, R = np.empty((n, nf, 7)), np.empty((n, nf if targets else 0, 9))
+        per_member = np.zeros(nf, dtype=np.int64)
         for f, t in enumerate(self._frames):
             given = targets.get(id(t))
             if given is None:  # the task's own target for every member
@@ -163,7 +190,6 @@ class CompiledLockstep:
                 continue
             p_d, R_d = given
             T[:, f, :3] = p_d
-            for i in range(n):
-                mujoco.mju_mat2Quat(quat, R_d[i].reshape(-1))
-                T[i, f, 3:] = quat
-        return T
+            R[:, f] = R_d.reshape(n, 9)
+            per_member[f] = 1
+        return T, R, per_member

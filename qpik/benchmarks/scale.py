@@ -1,17 +1,21 @@
 """``qpik bench scale``: throughput of many robots and many poses, against the one-at-a-
 time path measured in the same run.
 
-- **Lockstep ticks**: N UR5e configurations (drawn within the middle 80% of the ranges),
-  each tracking its own target 2 cm and ≤ 3° from its tool (a fleet's teleop tick),
-  pose task + ConfigurationLimit + VelocityLimit, λ = 0.01: one
-  :class:`~qpik.batch.BatchSolver` call against N ``Solver.solve`` calls, µs per
-  robot-tick (medians over ``--repeats`` blocks of :data:`LOCKSTEP_BLOCK` ticks a side).
+- **Lockstep ticks**: N UR5e configurations, pose task + ConfigurationLimit +
+  VelocityLimit, λ = 0.01, in two cases: each member 2 cm and ≤ 3° from its own target
+  (a fleet's teleop tick; drawn within the middle 80 % of the ranges), and members spread
+  over a third of the ranges about home with one far target (the speed limits bind on
+  most). One :class:`~qpik.batch.BatchSolver` call on the compiled path, one on its NumPy
+  reference, N ``Solver.solve`` calls, and the floor — MuJoCo's kinematics and the
+  tool's Jacobian alone, on the compiled path's lanes — in µs per robot-tick (medians
+  over ``--repeats`` blocks of :data:`LOCKSTEP_BLOCK` ticks a side).
 - **Tiny damping**: the closed form of N UR5e tick problems at λ² = 1e-12 and 1e-4, and
   the SVD on the same problems (what λ² ≤ 1e-10 cost before the checked Cholesky).
 - **Batch IK**: the IK bench's random reachable poses from random starts
   (:func:`qpik.benchmarks.targets.poses`): :func:`qpik.solve_ik_batch` on all of them
-  against a loop of :func:`qpik.solve_ik` and a loop of TRAC-IK (when ``pytracik`` is
-  installed), ms per pose; success judged by MuJoCo's FK as in the IK bench.
+  (on the compiled path and on its NumPy reference) against a loop of
+  :func:`qpik.solve_ik` and a loop of TRAC-IK (when ``pytracik`` is installed), ms per
+  pose; success judged by MuJoCo's FK as in the IK bench.
 - **Reachability map**: the same small UR5e map with the local engine on 1 and 2
   workers and with Ray (a local instance with 2 CPUs, when ``ray`` is installed),
   seconds per map, and whether the maps are identical.
@@ -48,9 +52,13 @@ from . import ik_peers as peers
 from .cli import run_environment
 from .ik import ORIENTATION_TOL, POSITION_TOL, Judge
 from .targets import poses
+from .tick_peers import reference_path
 
-LOCKSTEP_TARGET_US = 5.0
-"""µs per robot-tick, N = 256: the lockstep target."""
+LOCKSTEP_TARGET_US = 1.5
+"""µs per robot-tick at N = 4096: the lockstep target (or :data:`LOCKSTEP_FLOOR_RATIO`
+times the floor, whichever is lower)."""
+LOCKSTEP_FLOOR_RATIO = 1.5
+"""The lockstep target as a multiple of MuJoCo's kinematics and Jacobian alone."""
 LOCKSTEP_BLOCK = 5
 """Ticks each side runs in a row before the other takes over (as the tick bench's
 blocks): one batch tick right after N ``Solver.solve`` calls ran cold, 10-20% slower."""
@@ -59,7 +67,7 @@ MAP = job.Job("ur5e", resolution=0.1, orientations=8, chunk=512, restarts=8)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--robots", type=int, default=256, help="lockstep members (default 256)")
+    p.add_argument("--robots", type=int, default=4096, help="lockstep members (default 4096)")
     p.add_argument("--poses", type=int, default=2000, help="batch IK poses per arm")
     p.add_argument("--repeats", type=int, default=5, help="lockstep repeats (median)")
     p.add_argument("--check", action="store_true", help="exit 1 on a wrong answer")
@@ -81,37 +89,79 @@ def main(args: argparse.Namespace) -> int:
 
 
 def lockstep(n: int, repeats: int) -> None:
-    """Print the lockstep line (module docstring)."""
+    """Print the lockstep table (module docstring)."""
+    print(
+        f"lockstep, ur5e, N={n}, µs per robot-tick: BatchSolver on the compiled path "
+        "and on its NumPy reference, Solver.solve per member, and the floor — MuJoCo's "
+        "kinematics and the tool's Jacobian alone, on the same lanes"
+    )
+    print(f"{'case':<16}{'compiled':>10}{'NumPy':>9}{'Solver.solve':>14}{'floor':>8}"
+          f"{'compiled/floor':>16}{'target':>9}")  # fmt: skip
+    for case in ("near targets", "limits binding"):
+        us = _lockstep_case(n, repeats, case)
+        c, floor = us["compiled"], us["floor"]
+        target = min(LOCKSTEP_TARGET_US, LOCKSTEP_FLOOR_RATIO * floor)
+        print(
+            f"{case:<16}{c:>10.2f}{us['NumPy']:>9.2f}{us['Solver.solve']:>14.2f}"
+            f"{floor:>8.2f}{c / floor:>16.2f}{'met' if c <= target else 'not met':>9}"
+        )
+    print(
+        f"target: compiled <= {LOCKSTEP_TARGET_US:g} µs or <= {LOCKSTEP_FLOOR_RATIO:g}x "
+        "the floor, whichever is lower"
+    )
+
+
+def _lockstep_case(n: int, repeats: int, case: str) -> dict[str, float]:
+    """µs per robot-tick of each side on one case: members in the middle 80 % of the
+    ranges each 2 cm and ≤ 3° from its target (``"near targets"``), or spread over a
+    third of the ranges about home with one target 0.4 m off (``"limits binding"``:
+    the speed limits bind on most members)."""
     model = scenes.load("ur5e")
     site = scenes.facts("ur5e").tool_frame
-    task = FrameTask(site, gain=2.0, model=model)
+    task = FrameTask(site, gain=2.0 if case == "near targets" else 50.0, model=model)
     task.set_target(np.eye(4))
     limits = [ConfigurationLimit(model), VelocityLimit(model)]
     rng = np.random.default_rng(0)
-    Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
-    targets = np.array([_near(model, site, q, rng) for q in Q])
+    if case == "near targets":
+        Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
+        targets = np.array([_near(model, site, q, rng) for q in Q])
+    else:
+        lo, hi = model.jnt_range.T
+        home = model.key_qpos[0]
+        Q = np.clip(home + rng.uniform(-1, 1, (n, model.nq)) * (hi - lo) / 6, lo, hi)
+        T = Configuration(model, home).get_transform_frame_to_world(site, "site").as_matrix()
+        T[:3, 3] += [0.3, 0.2, -0.2]
+        targets = np.tile(T, (n, 1, 1))
     batch = BatchSolver(model, [task], limits, damping=0.01)
+    with reference_path():
+        numpy_batch = BatchSolver(model, [task], limits, damping=0.01)
     solver = Solver([task], limits, damping=0.01, curvature=0.0)  # as BatchSolver: no κ term
     cfgs = [Configuration(model, q) for q in Q]
-    tb, ts = [], []
+    lockstep = batch._compiled
+
+    def solver_loop() -> None:
+        for cfg, T in zip(cfgs, targets):
+            task.set_target(T)
+            solver.solve(cfg, 0.002)
+
+    sides = {
+        "compiled": lambda: batch.solve(Q, 0.002, targets),
+        "NumPy": lambda: numpy_batch.solve(Q, 0.002, targets),
+        "Solver.solve": solver_loop,
+        "floor": (lambda: lockstep.floor(Q, task)) if lockstep is not None else None,
+    }
+    times: dict[str, list[float]] = {k: [] for k, f in sides.items() if f is not None}
     for _ in range(repeats):  # each side LOCKSTEP_BLOCK ticks in a row: warm, as a fleet runs
-        for _ in range(LOCKSTEP_BLOCK):
-            t0 = time.perf_counter()
-            batch.solve(Q, 0.002, targets)
-            tb.append(time.perf_counter() - t0)
-        for _ in range(LOCKSTEP_BLOCK):
-            t0 = time.perf_counter()
-            for cfg, T in zip(cfgs, targets):
-                task.set_target(T)
-                solver.solve(cfg, 0.002)
-            ts.append(time.perf_counter() - t0)
-    b, s = 1e6 * np.median(tb) / n, 1e6 * np.median(ts) / n
-    print(
-        f"lockstep, ur5e, N={n}: BatchSolver {b:.1f} µs per robot-tick, Solver.solve "
-        f"{s:.1f} µs: {s / b:.1f}x; target <= {LOCKSTEP_TARGET_US:g} µs: "
-        f"{'met' if b <= LOCKSTEP_TARGET_US else 'not met'}, >= 5x: "
-        f"{'met' if s / b >= 5 else 'not met'}"
-    )
+        for name in times:
+            run = sides[name]
+            assert run is not None
+            for _ in range(LOCKSTEP_BLOCK):
+                t0 = time.perf_counter()
+                run()
+                times[name].append(time.perf_counter() - t0)
+    us = {k: 1e6 * float(np.median(v)) / n for k, v in times.items()}
+    us.setdefault("floor", float("nan"))
+    return us
 
 
 def tiny_damping(n: int, repeats: int) -> None:
@@ -166,6 +216,10 @@ def batch_ik(scene: str, n: int) -> list[str]:
     t0 = time.perf_counter()
     r = solve_ik_batch(model, site, T, q0=Q0)
     t_batch = time.perf_counter() - t0
+    with reference_path():
+        t0 = time.perf_counter()
+        solve_ik_batch(model, site, T, q0=Q0)
+        t_numpy = time.perf_counter() - t0
     judge = Judge(model, site)
     ok = np.array([judge(q, t)[0] for q, t in zip(r.q, T)])
     m = min(n, 300)  # the one-at-a-time loops on a prefix (they are slower)
@@ -175,7 +229,8 @@ def batch_ik(scene: str, n: int) -> list[str]:
     t_loop = (time.perf_counter() - t0) / m
     line = (
         f"batch IK, {scene}, {n} poses: solve_ik_batch {1e3 * t_batch / n:.3f} ms a pose, "
-        f"{100 * ok.mean():.1f}% solved; solve_ik loop {1e3 * t_loop:.3f} ms "
+        f"{100 * ok.mean():.1f}% solved (on its NumPy reference {1e3 * t_numpy / n:.3f} ms, "
+        f"{t_numpy / t_batch:.1f}x); solve_ik loop {1e3 * t_loop:.3f} ms "
         f"({t_loop * n / t_batch:.1f}x)"
     )
     if peers.unavailable("tracik") is None:

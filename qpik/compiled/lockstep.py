@@ -28,7 +28,8 @@ QP_MODE, CLIP_MODE, SCALE_MODE = range(3)
 @njit(cache=True, nogil=True)
 def lockstep(
     fns: np.ndarray, model: int, data: int, qpos: np.ndarray, Q: np.ndarray,
-    frames: np.ndarray, frame_gains: np.ndarray, targets: np.ndarray, target_buffers: np.ndarray,
+    frames: np.ndarray, frame_gains: np.ndarray, targets: np.ndarray, rotations: np.ndarray,
+    per_member: np.ndarray, target_buffers: np.ndarray,
     postures: np.ndarray, posture_gains: np.ndarray, boxes: np.ndarray, box_gains: np.ndarray,
     box_buffers: np.ndarray, zeros: np.ndarray, A: np.ndarray, b: np.ndarray, dt: float,
     lam2: float, mode: int, qdot: np.ndarray, lower: np.ndarray, upper: np.ndarray,
@@ -39,7 +40,8 @@ def lockstep(
     configurations, written one by one into ``qpos`` (the scratch data's); ``frames`` /
     ``postures`` / ``boxes`` the records of :mod:`qpik.compiled.rows` (the frame records'
     targets pointing into ``target_buffers``, one row per frame task, which each member's
-    ``targets[i, f]`` — position, then the (w, x, y, z) quaternion — is copied into;
+    ``targets[i, f]`` — position, then the (w, x, y, z) quaternion — is copied into,
+    the quaternion made of ``rotations[i, f]`` (a row-major R_d) where ``per_member[f]``;
     the boxes' rows into ``box_buffers``); ``frame_gains`` rows: K, whether there is an
     angular feedforward. Out, per member: ``qdot``, its box, ``code``, whether the box
     QP was solved (``qp``) and the frame tasks' rows (``monitored``: the rows
@@ -60,8 +62,14 @@ def lockstep(
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
         for f in range(frames.shape[0]):
-            for j in range(7):
+            for j in range(3):
                 target_buffers[f, j] = targets[i, f, j]
+            if per_member[f]:  # the (w, x, y, z) quaternion of the member's R_d
+                quat = target_buffers.ctypes.data + 8 * (7 * f + 3)
+                call_pp(fns[Fn.mat_to_quat], quat, rotations[i, f].ctypes.data)
+            else:
+                for j in range(3, 7):
+                    target_buffers[f, j] = targets[i, f, j]
             rows.frame_rows(
                 fns, frames[f], frame_gains[f, 0], frame_gains[f, 1] != 0.0, model, data, nv,
                 A_at, b_at,
@@ -99,3 +107,20 @@ def lockstep(
                 code[i] = OPTIMAL
             else:
                 code[i] = NEEDS_CHAIN
+
+
+@njit(cache=True, nogil=True)
+def kinematics_floor(
+    fns: np.ndarray, model: int, data: int, qpos: np.ndarray, Q: np.ndarray, kind: int,
+    frame: int, jacobians: np.ndarray,
+) -> None:  # fmt: skip
+    """The floor of a lockstep tick: per member only MuJoCo's kinematics and the frame's
+    Jacobian (``kind`` 0 site, 1 body, 2 geom) into ``jacobians`` (N × 6 × nv)."""
+    nq = Q.shape[1]
+    for i in range(Q.shape[0]):
+        for j in range(nq):
+            qpos[j] = Q[i, j]
+        call_pp(fns[Fn.kinematics], model, data)
+        call_pp(fns[Fn.com_pos], model, data)
+        J = jacobians[i]
+        rows._jacobian(fns, kind, model, data, J.ctypes.data, J[3:].ctypes.data, frame)

@@ -95,19 +95,36 @@ class CompiledTick:
         self._data: object = None
         self._mode: object = None
         self._watched: list[tuple[object, str, object]] = []
+        self._keep: list = []  # every object whose memory a table points into
+        self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
+        self._head = np.zeros(len(HEAD), dtype=np.int64)
 
     # -- the plan: what the kernel reads, by address ----------------------------------
     def _stale(self, configuration: Configuration) -> bool:
-        """Whether the tables no longer describe the tick: a new model, data or limit
-        mode, or an attribute whose array (or value) a table holds was replaced — a
-        task's target, weights or kept rows, a limit's bounds or indices. Then they are
-        built again. Numbers read at every tick are not watched: λ, κ, dt, the gains.
-        The replaced arrays stay alive in :attr:`_watched` until then."""
-        if configuration.model is not self._model or configuration.data is not self._data:
+        """Whether the tables no longer describe the tick: a new model or limit mode, or
+        an attribute whose array (or value) a table holds was replaced — a task's
+        target, weights or kept rows, a limit's bounds or indices. Then they are built
+        again (new data only moves the addresses into it: :meth:`_rebind`). Numbers
+        read at every tick are not watched: λ, κ, dt, the gains. The replaced arrays
+        stay alive in :attr:`_watched` until then."""
+        if configuration.model is not self._model:
             return True
         if self._step.limit_mode is not self._mode:
             return True
         return any(getattr(owner, name) is not value for owner, name, value in self._watched)
+
+    def _rebind(self, data: object) -> None:
+        """The tables on another ``MjData`` of the same model (one Solver stepping many
+        configurations): the frames' pose addresses and ``qpos``, nothing else."""
+        for t, rec in zip(self._frames, self._frame_table):
+            pos_attr, mat_attr = _POSE[t.frame_type]
+            rec[rows.F.pos] = address(getattr(data, pos_attr)[t._fid])
+            rec[rows.F.mat] = address(getattr(data, mat_attr)[t._fid])
+        self._head[_H.qpos] = address(data.qpos)  # type: ignore[attr-defined]
+        self._keep.append(data)
+        if len(self._keep) > _KEEP_DATA:  # the tables read only this data from now on
+            self._keep = [x for x in self._keep if type(x) is not type(data)] + [data]
+        self._data = data
 
     def _watch(self, owner: object, *names: str) -> None:
         """Watch ``owner``'s attributes ``names`` (see :meth:`_stale`)."""
@@ -120,7 +137,7 @@ class CompiledTick:
             P = new_problem(Layout(model, self._tasks, self._limits, self._singular))
         layout = cast_layout(P)
         nv, m = model.nv, layout.m
-        self._keep: list = [P, data, model]  # every array whose address a table holds
+        self._keep = [P, data, model]
         self._x, self._work = np.empty(nv), np.empty(4 * max(nv, m) ** 2 + 4 * max(nv, m))
         monitor = np.zeros(m)
         monitor[slice(None) if layout.monitored is None else layout.monitored] = 1.0
@@ -195,6 +212,8 @@ class CompiledTick:
         ):
             self._plan(configuration)
             P = cast(Problem, self._P)
+        elif configuration.data is not self._data:
+            self._rebind(configuration.data)
         layout = cast_layout(P)
         nv = P.nv
         if previous is not None:
@@ -257,6 +276,8 @@ class CompiledTick:
 
 
 _new = tuple.__new__
+_KEEP_DATA = 64
+"""Objects the plan keeps before it drops the data it no longer reads (:meth:`_rebind`)."""
 
 
 def ready() -> None:

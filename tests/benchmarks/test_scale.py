@@ -13,9 +13,12 @@ def test_bench_scale_runs_and_passes_its_check(capsys):
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
     assert out.startswith("qpik bench scale: ")
-    for line in ("lockstep, ur5e, N=4: ", "tiny damping, ur5e, 4 tick problems: "):
+    for line in ("lockstep, ur5e, N=4, µs per robot-tick", "tiny damping, ur5e, 4 tick problems: "):
         assert line in out
+    rows = {line.split()[0] + " " + line.split()[1] for line in out.splitlines()[2:5]}
+    assert {"near targets", "limits binding"} <= rows
     for scene in ("ur5e", "panda"):
         assert f"batch IK, {scene}, 6 poses: " in out
+    assert "on its NumPy reference" in out
     assert "maps identical: True" in out
     assert "checked: batch IK's successes hold by MuJoCo's FK" in out

@@ -399,3 +399,34 @@ def test_free_and_ball_joints_index_qpos_by_its_own_length(monkeypatch):
             q.append(cfg.q.copy())
         runs.append(np.array(q))
     np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
+
+
+def test_one_solver_stepping_many_configurations(monkeypatch):
+    """The tables follow a new MjData of the same model (a fleet stepped by one Solver):
+    each configuration's trajectory is the reference's."""
+    runs = []
+    for pure in (False, True):
+        if pure:
+            monkeypatch.setenv("QPIK_PURE", "1")
+        else:
+            monkeypatch.delenv("QPIK_PURE", raising=False)
+        model = qpik.scenes.load("panda")
+        cfgs = [qpik.Configuration.from_keyframe(model, "home") for _ in range(3)]
+        for i, cfg in enumerate(cfgs):
+            cfg.update(cfg.q + 0.05 * i)
+        task = qpik.FrameTask("tcp", gain=30.0)
+        posture = qpik.PostureTask(model, cost=0.05)
+        posture.set_target(cfgs[0].q)
+        solver = qpik.Solver(
+            [task, posture], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
+        )
+        out = []
+        for k in range(90):
+            cfg = cfgs[k % 3]
+            T = cfg.get_transform_frame_to_world("tcp", "site").as_matrix()
+            T[:3, 3] += [0.01, 0.0, -0.01]
+            task.set_target(T)
+            cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
+            out.append(cfg.q.copy())
+        runs.append(np.array(out))
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
