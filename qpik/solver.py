@@ -129,6 +129,13 @@ class Solver:
     ``reason`` naming what gave way and by how much. Only a failure that is not
     infeasibility reaches ``fallback``.
 
+    **Compiled or reference.** The common tick runs in compiled code
+    (:mod:`qpik.compiled`; :attr:`path` says so): the same problem and command as the
+    NumPy reference described here, to the rounding of reordered sums, with the box QP
+    of daqp's mode answered by an exact active set certified by its KKT conditions
+    (backend ``"box_qp"``). What it does not carry runs on the reference, named in
+    :attr:`path`; ``QPIK_PURE=1`` in the environment runs the reference everywhere.
+
     Args:
         tasks: Tasks (``qpik.tasks``).
         limits: Limits (``qpik.limits``).
