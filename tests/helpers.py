@@ -154,3 +154,12 @@ def finite_difference_jacobian(task, cfg, h=1e-6):
         cfg.update(q0)
         cols.append(-(e_plus - e_minus) / (2 * h))
     return np.array(cols).T
+
+
+def use_path(monkeypatch, pure):
+    """Solvers, plants and searches made next run the NumPy reference (``pure``) or the
+    compiled path (``QPIK_PURE`` set or removed for the test)."""
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)

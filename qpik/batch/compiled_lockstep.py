@@ -38,7 +38,7 @@ class _Lane:
 
     def __init__(self, solver: Any, frames: list, postures: list):
         from ..compiled import rows
-        from ..compiled.tick import box_records, frame_record, posture_records
+        from ..compiled.records import box_records, frame_record, posture_records
 
         model = solver.model
         nv = model.nv

@@ -185,14 +185,7 @@ class PlacoLoop:
 
     def solve(self, T: np.ndarray, q_start: np.ndarray, seed: int) -> Answer:
         self.task.T_world_frame = T
-        rng, q, iterations = np.random.default_rng(seed), q_start, 0
-        for attempt in range(RESTARTS + 1):
-            if attempt:
-                q = random_configuration(self.model, rng)
-            done, steps = self._attempt(q, T)
-            iterations += steps
-            if done:
-                break
+        done, iterations = _restarting(self.model, q_start, seed, lambda q: self._attempt(q, T))
         return Answer(self._q(), iterations, done)
 
     def _q(self) -> np.ndarray:
@@ -213,6 +206,26 @@ class PlacoLoop:
             self.solver.solve(True)
             robot.update_kinematics()
         return False, MAX_ITERATIONS
+
+
+def _restarting(
+    model: mujoco.MjModel,
+    q_start: np.ndarray,
+    seed: int,
+    attempt: Callable[[np.ndarray], tuple[bool, int]],
+) -> tuple[bool, int]:
+    """The loops' budget: ``attempt(q)`` from ``q_start``, then from up to
+    :data:`RESTARTS` configurations uniform in the ranges drawn with ``seed``, until one
+    converges: ``(converged, iterations over all attempts)``."""
+    rng, q, iterations = np.random.default_rng(seed), q_start, 0
+    for k in range(RESTARTS + 1):
+        if k:
+            q = random_configuration(model, rng)
+        done, steps = attempt(q)
+        iterations += steps
+        if done:
+            return True, iterations
+    return False, iterations
 
 
 def _pose_errors(X: np.ndarray, T: np.ndarray) -> tuple[float, float]:
@@ -239,15 +252,8 @@ class MinkLoop:
 
     def solve(self, T: np.ndarray, q_start: np.ndarray, seed: int) -> Answer:
         self.task.set_target(mink.SE3.from_matrix(T))
-        rng, q, iterations = np.random.default_rng(seed), q_start, 0
-        for attempt in range(RESTARTS + 1):
-            if attempt:
-                q = random_configuration(self.model, rng)
-            done, steps = self._attempt(q, T)
-            iterations += steps
-            if done:
-                return Answer(self.configuration.q.copy(), iterations, True)
-        return Answer(self.configuration.q.copy(), iterations, False)
+        done, iterations = _restarting(self.model, q_start, seed, lambda q: self._attempt(q, T))
+        return Answer(self.configuration.q.copy(), iterations, done)
 
     def _attempt(self, q: np.ndarray, T: np.ndarray) -> tuple[bool, int]:
         """Iterate from ``q``: (converged, iterations)."""

@@ -26,7 +26,8 @@ class CompiledAttempt:
         from ..compiled import ik as kernel
         from ..compiled.mujoco_c import ADDRESSES
         from ..compiled.pointers import address
-        from ..compiled.tick import frame_record, ready
+        from ..compiled.records import frame_record
+        from ..compiled.tick import ready
 
         ready()  # the tick's kernel shares this one's compiled pieces
         self._kernel, self._fns = kernel, ADDRESSES

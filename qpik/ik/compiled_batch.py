@@ -27,7 +27,8 @@ class CompiledBatch:
         from ..compiled import ik as kernel
         from ..compiled.mujoco_c import ADDRESSES
         from ..compiled.pointers import address
-        from ..compiled.tick import frame_record, ready
+        from ..compiled.records import frame_record
+        from ..compiled.tick import ready
         from ..problem import Problem
 
         ready()

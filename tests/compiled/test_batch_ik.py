@@ -9,6 +9,8 @@ import pytest
 import qpik
 from qpik.ik import compiled_batch
 
+from helpers import use_path
+
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 
@@ -29,10 +31,7 @@ def _case(scene, n, seed=0):
 def _both(model, facts, targets, q0, monkeypatch, **options):
     out = []
     for pure in (False, True):
-        if pure:
-            monkeypatch.setenv("QPIK_PURE", "1")
-        else:
-            monkeypatch.delenv("QPIK_PURE", raising=False)
+        use_path(monkeypatch, pure)
         out.append(
             qpik.solve_ik_batch(
                 model, facts.tool_frame, targets, facts.tool_frame_type, q0=q0, **options

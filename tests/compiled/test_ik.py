@@ -12,6 +12,8 @@ import qpik
 from qpik.compiled.ik import ieee_remainder
 from qpik.ik import attempt as attempt_module
 
+from helpers import use_path
+
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 
@@ -29,10 +31,7 @@ def _targets(scene, n, seed=0):
 
 
 def _solve_all(model, facts, targets, monkeypatch, pure, **options):
-    if pure:
-        monkeypatch.setenv("QPIK_PURE", "1")
-    else:
-        monkeypatch.delenv("QPIK_PURE", raising=False)
+    use_path(monkeypatch, pure)
     frame = (facts.tool_frame, facts.tool_frame_type)
     return [
         qpik.solve_ik(model, frame[0], T, frame[1], seed=i, **options)

@@ -8,6 +8,8 @@ import pytest
 
 import qpik
 
+from helpers import use_path
+
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 
@@ -19,10 +21,7 @@ def _members(model, n, spread, seed=0):
 
 
 def _solve(scene, monkeypatch, pure, mode="qp", spread=0.3, per_member=False, position=False):
-    if pure:
-        monkeypatch.setenv("QPIK_PURE", "1")
-    else:
-        monkeypatch.delenv("QPIK_PURE", raising=False)
+    use_path(monkeypatch, pure)
     model = qpik.scenes.load(scene)
     facts = qpik.scenes.facts(scene)
     cfg = qpik.Configuration.from_keyframe(model, facts.home_keyframe)
@@ -103,10 +102,7 @@ def test_a_replaced_posture_target_is_read(monkeypatch):
 
 
 def _two_frames(monkeypatch, pure, n=24):
-    if pure:
-        monkeypatch.setenv("QPIK_PURE", "1")
-    else:
-        monkeypatch.delenv("QPIK_PURE", raising=False)
+    use_path(monkeypatch, pure)
     model = qpik.scenes.load("panda")
     cfg = qpik.Configuration.from_keyframe(model, "home")
     tool = qpik.FrameTask("tcp", gain=30.0)

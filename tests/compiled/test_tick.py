@@ -10,6 +10,8 @@ import pytest
 import qpik
 from qpik.benchmarks.cases import COLLISION_PAIRS, COLLISION_SETTINGS, moving_target
 
+from helpers import use_path
+
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 DT = 0.002
@@ -82,10 +84,7 @@ def _setups():
 
 
 def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
-    if pure:
-        monkeypatch.setenv("QPIK_PURE", "1")
-    else:
-        monkeypatch.delenv("QPIK_PURE", raising=False)
+    use_path(monkeypatch, pure)
     model = qpik.scenes.load(scene)
     cfg = qpik.Configuration.from_keyframe(model, qpik.scenes.facts(scene).home_keyframe)
     tasks, limits, options = make(model, scene)
@@ -330,10 +329,7 @@ _FREE_BALL = """<mujoco><worldbody><body name="base"><freejoint/><geom size=".05
 
 def _scripted(monkeypatch, pure: bool, ticks: int = 200) -> np.ndarray:
     """A Panda run whose parts change between ticks as a script may change them."""
-    if pure:
-        monkeypatch.setenv("QPIK_PURE", "1")
-    else:
-        monkeypatch.delenv("QPIK_PURE", raising=False)
+    use_path(monkeypatch, pure)
     model = qpik.scenes.load("panda")
     cfg = qpik.Configuration.from_keyframe(model, "home")
     task = qpik.FrameTask("tcp", gain=30.0)
@@ -380,10 +376,7 @@ def test_free_and_ball_joints_index_qpos_by_its_own_length(monkeypatch):
 
     runs = []
     for pure in (False, True):
-        if pure:
-            monkeypatch.setenv("QPIK_PURE", "1")
-        else:
-            monkeypatch.delenv("QPIK_PURE", raising=False)
+        use_path(monkeypatch, pure)
         model = mujoco.MjModel.from_xml_string(_FREE_BALL)
         cfg = qpik.Configuration(model)
         task = qpik.FrameTask("tip", gain=20.0)
@@ -406,10 +399,7 @@ def test_one_solver_stepping_many_configurations(monkeypatch):
     each configuration's trajectory is the reference's."""
     runs = []
     for pure in (False, True):
-        if pure:
-            monkeypatch.setenv("QPIK_PURE", "1")
-        else:
-            monkeypatch.delenv("QPIK_PURE", raising=False)
+        use_path(monkeypatch, pure)
         model = qpik.scenes.load("panda")
         cfgs = [qpik.Configuration.from_keyframe(model, "home") for _ in range(3)]
         for i, cfg in enumerate(cfgs):
