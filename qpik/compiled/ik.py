@@ -156,7 +156,7 @@ def _central_rows(qpos: np.ndarray, idx: np.ndarray, centre: np.ndarray) -> None
         qpos[idx[k]] = c + np.remainder(qpos[idx[k]] - c + math.pi, TWO_PI) - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def member_attempt(
     fns: np.ndarray, model: int, data: int, record: np.ndarray, qpos: np.ndarray,
     start: np.ndarray, scalars: np.ndarray, ints: np.ndarray, bounds: np.ndarray,

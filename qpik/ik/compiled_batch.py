@@ -7,16 +7,23 @@ the reference, the whole batch runs there."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
 
+from ..batch.compiled_lockstep import usable_cpus
 from ..configuration import Configuration
 from ..tasks import FrameTask
 
+THREAD_MEMBERS = 64
+"""Members per lane from which the lanes run in threads (a member's search is tens of
+microseconds at least: fewer are not worth a thread's hand-over)."""
 
-class CompiledBatch:
-    """The compiled members of one batched search (its model, frame and tuning).
+
+class _Lane:
+    """One lane of the compiled members of a batched search (its model, frame and
+    tuning): a configuration, task, problem and buffers of its own.
 
     Args:
         search: The batched search (``qpik.ik.batch``) whose members run here: its
@@ -72,20 +79,19 @@ class CompiledBatch:
         self._work = np.zeros(4 * n * n + 4 * n)
         self._out = np.zeros(3)
 
-    def run(self, Q: np.ndarray, p_d: np.ndarray, R_d: np.ndarray, seed: int) -> tuple | None:
-        """Every member's search (as the batched search's ``run``): ``(success, q,
-        position error, orientation error, iterations, restarts)``, one entry per member;
-        None when an attempt needs the reference."""
+    def members(
+        self, a: int, b: int, Q: np.ndarray, p_d: np.ndarray, R_d: np.ndarray, seed: int,
+        out: tuple,
+    ) -> bool:  # fmt: skip
+        """The searches of members ``a … b − 1`` into ``out`` (success, best q, position
+        and orientation errors, iterations, restarts); False when an attempt needs the
+        reference."""
         search, k = self._search, self._kernel
-        n, nq = Q.shape
-        success = np.zeros(n, dtype=bool)
-        best_q = np.empty((n, nq))
-        ep, er = np.empty(n), np.empty(n)
-        iterations, attempts = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
+        success, best_q, ep, er, iterations, attempts = out
         T = np.eye(4)
         s, ints, data = self._scalars, self._ints, self._cfg.data
         m_at, d_at = search.model._address, data._address
-        for member in range(n):
+        for member in range(a, b):
             T[:3, :3], T[:3, 3] = R_d[member], p_d[member]
             self.task.set_target(T)
             start = Q[member]
@@ -107,7 +113,7 @@ class CompiledBatch:
                     self._work, self._out,
                 )  # fmt: skip
                 if code == k.NEEDS_REFERENCE:
-                    return None
+                    return False
                 iterations[member] += int(self._out[2])
                 attempts[member] = attempt
                 if code == k.CONVERGED:
@@ -115,5 +121,48 @@ class CompiledBatch:
                     break
             best_q[member] = best
             ep[member], er[member] = s[k.S_BEST_EP], s[k.S_BEST_ER]
-        q = search.wrap.nearest_rows(best_q, Q)
+        return True
+
+
+class CompiledBatch:
+    """The compiled members of one batched search, split among lanes (each its own
+    :class:`_Lane`) that threads run at once from :data:`THREAD_MEMBERS` members a lane
+    on — the attempts run without the GIL; a member's answer does not depend on its lane.
+
+    Args:
+        search: As :class:`_Lane`'s.
+        lanes: How many lanes (default: one per usable CPU).
+    """
+
+    def __init__(self, search: Any, lanes: int | None = None):
+        self._search = search
+        self._lanes = [_Lane(search)]
+        self._count = usable_cpus() if lanes is None else lanes
+
+    def run(self, Q: np.ndarray, p_d: np.ndarray, R_d: np.ndarray, seed: int) -> tuple | None:
+        """Every member's search (as the batched search's ``run``): ``(success, q,
+        position error, orientation error, iterations, restarts)``, one entry per member;
+        None when an attempt needs the reference."""
+        n, nq = Q.shape
+        out = (
+            np.zeros(n, dtype=bool), np.empty((n, nq)), np.empty(n), np.empty(n),
+            np.zeros(n, dtype=int), np.zeros(n, dtype=int),
+        )  # fmt: skip
+        lanes = min(self._count, max(1, n // THREAD_MEMBERS))
+        while len(self._lanes) < lanes:
+            self._lanes.append(_Lane(self._search))
+        if lanes == 1:
+            ok = self._lanes[0].members(0, n, Q, p_d, R_d, seed, out)
+        else:
+            cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
+            with ThreadPoolExecutor(lanes, "qpik-batch-ik") as pool:
+                jobs = [
+                    pool.submit(lane.members, a, b, Q, p_d, R_d, seed, out)
+                    for lane, a, b in zip(self._lanes, cuts[:-1], cuts[1:])
+                ]
+                ok = all([job.result() for job in jobs])
+        if not ok:
+            return None
+        success, best_q, ep, er, iterations, attempts = out
+        q = self._search.wrap.nearest_rows(best_q, Q)
         return success, q, ep, er, iterations, attempts

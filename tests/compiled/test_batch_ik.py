@@ -84,3 +84,17 @@ def test_a_batch_handed_back_runs_on_the_reference(monkeypatch):
     fast, _ = _both(model, facts, T, q0, monkeypatch)
     assert calls
     _assert_same(fast, ref)
+
+
+def test_lanes_in_threads_give_the_one_lane_answers(monkeypatch):
+    model, facts, T, q0 = _case("panda", 24, seed=6)
+    use_path(monkeypatch, pure=False)
+    monkeypatch.setattr(compiled_batch, "THREAD_MEMBERS", 4)  # threads from 8 members on
+    answers = []
+    for lanes in (1, 3):
+        monkeypatch.setattr(compiled_batch, "usable_cpus", lambda lanes=lanes: lanes)
+        answers.append(
+            qpik.solve_ik_batch(model, facts.tool_frame, T, facts.tool_frame_type, q0=q0)
+        )
+    for field in ("success", "q", "iterations", "restarts", "position_error"):
+        np.testing.assert_array_equal(getattr(answers[0], field), getattr(answers[1], field))
