@@ -156,7 +156,8 @@ def test_the_peer_sides_run_the_same_scenario():
     same target within the same limits."""
     sides = bench.run_case("ur5e", "daqp", 300, peers=True)["sides"]
     ref = sides[bench.REFERENCE_IMPL]
-    assert ref.solver.path.startswith("reference: ") and sides["qpik"].solver.path == "compiled"
+    assert ref.solver.path.startswith("reference: ")
+    assert (sides["qpik"].solver.path == "compiled") is qpik.compiled.enabled()
     np.testing.assert_allclose(sides["qpik"].q, ref.q, rtol=0, atol=bench.PATH_TOL)
     assert max(bench.limits_violation(ref.model, ref.q, ref.v)) <= bench.LIMIT_TOL
     if bench.placo_missing() is not None:
