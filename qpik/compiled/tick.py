@@ -214,18 +214,7 @@ class CompiledTick:
         lam = self._schedule.lam
         if mu > 0.0:
             lam = math.sqrt(lam * lam + mu)
-        s = self._scalars
-        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam * lam, curvature
-        i = _S_GAINS
-        for t in self._frames:
-            s[i], s[i + 1] = t._gain, t._has_omega
-            i += 2
-        for t in self._postures:
-            s[i] = t._gain
-            i += 1
-        for limit in layout.limits:
-            s[i] = getattr(limit, "gain", 0.0)
-            i += 1
+        s = self._write_scalars(dt, lam * lam, curvature, layout)
         buffer = np.empty((self._n_dynamic, nv))
         qdot, out = np.empty(nv), self._out
         code = _kernel(
@@ -234,14 +223,7 @@ class CompiledTick:
         )  # fmt: skip
         P.damping, P._written_lam = lam, lam
         P.svd = P.singular_values = None
-        boxes, k = [], 0
-        for d in self._dynamic:
-            if isinstance(d, Box):
-                boxes.append(d)
-            else:
-                boxes.append(Box(buffer[2 * k], buffer[2 * k + 1], d))
-                k += 1
-        P.boxes = boxes
+        P.boxes = self._boxes(buffer)
         if code == NEEDS_REFERENCE:
             return None
         if code == ROWS:  # the row limits' own rows, then the reference's command step
@@ -255,16 +237,48 @@ class CompiledTick:
         # the closed form first next tick, or — after a binding QP answer — not.
         step = self._step
         step._skip_next = code == BOXED and step._skip_closed_form_next(True, P)
-        # The command built as a plain tuple (the per-tick path; as command._closed_form).
+        return P, self._command(code, qdot, float(out[0])), float(out[1])
+
+    def _write_scalars(
+        self, dt: float, lam2: float, curvature: float, layout: Layout
+    ) -> np.ndarray:
+        """The kernel's per-tick floats (see ``_S_GAINS``), the gains read now."""
+        s = self._scalars
+        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam2, curvature
+        i = _S_GAINS
+        for t in self._frames:
+            s[i], s[i + 1] = t._gain, t._has_omega
+            i += 2
+        for posture in self._postures:
+            s[i] = posture._gain
+            i += 1
+        for limit in layout.limits:
+            s[i] = getattr(limit, "gain", 0.0)
+            i += 1
+        return s
+
+    def _boxes(self, buffer: np.ndarray) -> list[Box]:
+        """The limits' boxes of this tick: the constant ones, and views on the rows of
+        this tick's ``buffer`` the kernel wrote."""
+        boxes, k = [], 0
+        for d in self._dynamic:
+            if isinstance(d, Box):
+                boxes.append(d)
+            else:
+                boxes.append(Box(buffer[2 * k], buffer[2 * k + 1], d))
+                k += 1
+        return boxes
+
+    def _command(self, code: int, qdot: np.ndarray, kkt: float) -> Command:
+        """The command of a kernel outcome the compiled code settled, built as a plain
+        tuple (the per-tick path; as ``command._closed_form``)."""
         if code in (CLOSED, UNCHANGED):
-            command = _new(Command, (qdot, Status.OPTIMAL, CLOSED_FORM, "", None))
-        elif code == CHANGED:
+            return _new(Command, (qdot, Status.OPTIMAL, CLOSED_FORM, "", None))
+        if code == CHANGED:
             clip = self._step.limit_mode is LimitMode.CLIP
             status = Status.CLIPPED if clip else Status.SCALED
-            command = _new(Command, (qdot, status, CLOSED_FORM, "", None))
-        else:
-            command = _new(Command, (qdot, Status.OPTIMAL, BOX_QP, "", float(out[0])))
-        return P, command, float(out[1])
+            return _new(Command, (qdot, status, CLOSED_FORM, "", None))
+        return _new(Command, (qdot, Status.OPTIMAL, BOX_QP, "", kkt))
 
 
 _new = tuple.__new__
