@@ -80,8 +80,8 @@ class CompiledLockstep:
 
     def __init__(self, solver: Any, lanes: int | None = None):
         from ..compiled import lockstep as kernel
+        from ..compiled.kernel import ready
         from ..compiled.mujoco_c import ADDRESSES
-        from ..compiled.tick import ready
 
         ready()
         self._kernel, self._fns, self._solver = kernel, ADDRESSES, solver

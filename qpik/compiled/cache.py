@@ -22,7 +22,7 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 _PACKAGE = os.path.dirname(_HERE)
 SOURCES = (
     *sorted(os.path.join(_HERE, n) for n in os.listdir(_HERE) if n.endswith(".py")),
-    os.path.join(_PACKAGE, "_so3.py"),
+    os.path.join(_PACKAGE, "so3.py"),
     os.path.join(_PACKAGE, "backends", "closed_form.py"),
     os.path.join(_PACKAGE, "backends", "base.py"),
 )

@@ -157,6 +157,25 @@ def _central_rows(qpos: np.ndarray, idx: np.ndarray, centre: np.ndarray) -> None
 
 
 @njit(cache=True, nogil=True)
+def _normal_step(
+    A: np.ndarray, b: np.ndarray, lam2: float, diag: np.ndarray, work: np.ndarray, x: np.ndarray
+) -> bool:
+    """``x = (AᵀA + λ² I)⁻¹ Aᵀ b`` by the normal equations' Cholesky factor (as the
+    batch's solve), ``diag`` set to λ²; False when the factorisation fails."""
+    nv, dim = A.shape[1], A.shape[0]
+    for i in range(nv):
+        diag[i] = lam2
+    H = work.reshape((nv, nv))
+    solve.normal_matrix(A, diag, H)
+    for j in range(nv):
+        s = 0.0
+        for r in range(dim):
+            s += A[r, j] * b[r]
+        x[j] = s
+    return solve.cholesky_solve(H, x)
+
+
+@njit(cache=True, nogil=True)
 def member_attempt(
     fns: np.ndarray, model: int, data: int, record: np.ndarray, qpos: np.ndarray,
     start: np.ndarray, scalars: np.ndarray, ints: np.ndarray, bounds: np.ndarray,
@@ -205,17 +224,7 @@ def member_attempt(
         history[w - 1] = ew
         if (step >= window and ew > keep * history[0]) or step >= max_iterations:
             return FAILED
-        lam2 = c * ew * ew + base2
-        for i in range(nv):
-            diag[i] = lam2
-        H = work[: nv * nv].reshape((nv, nv))
-        solve.normal_matrix(A, diag, H)
-        for j in range(nv):
-            s = 0.0
-            for r in range(dim):
-                s += A[r, j] * b[r]
-            x[j] = s
-        if not solve.cholesky_solve(H, x):
+        if not _normal_step(A, b, c * ew * ew + base2, diag, work[: nv * nv], x):
             return NEEDS_REFERENCE
         outside = False
         for i in range(nv):

@@ -88,25 +88,31 @@ def lockstep(
         for r in range(monitor_rows.shape[0]):
             for j in range(nv):
                 monitored[i, r, j] = A[monitor_rows[r], j]
-        out = qdot[i]
-        if not solve.closed_form(A, b, diag, True, lam2, x, work):
-            code[i] = NEEDS_CHAIN
-            continue
-        if mode == CLIP_MODE:
-            code[i] = CLIPPED if solve.clip_into(x, lo, hi, out) else OPTIMAL
-        elif mode == SCALE_MODE:
-            code[i] = SCALED if solve.scale_into(x, lo, hi, out) else OPTIMAL
-        elif solve.inside(x, lo, hi):
-            out[:] = x
-            code[i] = OPTIMAL
-        else:
-            qp[i] = True
-            ok = solve.box_qp(A, b, diag, lo, hi, x, y, work)
-            if ok and solve.kkt_residual(A, b, diag, lo, hi, y) <= EXACT_TOLERANCE:
-                out[:] = y
-                code[i] = OPTIMAL
-            else:
-                code[i] = NEEDS_CHAIN
+        code[i], qp[i] = _command(A, b, diag, lam2, mode, lo, hi, x, y, work, qdot[i])
+
+
+@njit(cache=True, nogil=True)
+def _command(
+    A: np.ndarray, b: np.ndarray, diag: np.ndarray, lam2: float, mode: int, lo: np.ndarray,
+    hi: np.ndarray, x: np.ndarray, y: np.ndarray, work: np.ndarray, out: np.ndarray,
+) -> tuple[int, bool]:  # fmt: skip
+    """One member's command into ``out`` by the limit mode, and whether the box QP was
+    solved: the closed form, clipped or scaled, or in "qp" mode the certified box QP
+    where the closed form leaves the box (:data:`NEEDS_CHAIN` where it is uncertified)."""
+    if not solve.closed_form(A, b, diag, True, lam2, x, work):
+        return NEEDS_CHAIN, False
+    if mode == CLIP_MODE:
+        return (CLIPPED if solve.clip_into(x, lo, hi, out) else OPTIMAL), False
+    if mode == SCALE_MODE:
+        return (SCALED if solve.scale_into(x, lo, hi, out) else OPTIMAL), False
+    if solve.inside(x, lo, hi):
+        out[:] = x
+        return OPTIMAL, False
+    ok = solve.box_qp(A, b, diag, lo, hi, x, y, work)
+    if ok and solve.kkt_residual(A, b, diag, lo, hi, y) <= EXACT_TOLERANCE:
+        out[:] = y
+        return OPTIMAL, True
+    return NEEDS_CHAIN, True
 
 
 @njit(cache=True, nogil=True)

@@ -14,13 +14,13 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .. import _so3
+from .. import so3
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_ppdpp, call_pppiii, call_ppppi
 from .pointers import view
 
-_rotation_error = njit(cache=True)(_so3.rotation_error_xyz)
-_jr_inv_entries = njit(cache=True)(_so3.right_jacobian_inv_entries)
+_rotation_error = njit(cache=True)(so3.rotation_error_xyz)
+_jr_inv_entries = njit(cache=True)(so3.right_jacobian_inv_entries)
 
 FRAME_FIELDS = (
     "kind", "id", "row0", "dim", "rotation", "direct", "rows", "pos", "mat",
@@ -31,7 +31,7 @@ follow it, the kept rows) and addresses (the frame's pose in MjData, the task's 
 buffers and weights, scratch)."""
 
 
-def _offsets(name: str, fields: tuple[str, ...], wide: str = "", width: int = 1):  # type: ignore[no-untyped-def]
+def offsets(name: str, fields: tuple[str, ...], wide: str = "", width: int = 1):  # type: ignore[no-untyped-def]
     """Each field's index in a record (a named tuple: compiled code reads it as
     constants); the field ``wide`` takes ``width`` slots."""
     at, index = 0, list[int]()
@@ -41,19 +41,19 @@ def _offsets(name: str, fields: tuple[str, ...], wide: str = "", width: int = 1)
     return namedtuple(name, fields)(*index)  # type: ignore[misc, arg-type]
 
 
-F = _offsets("FrameOffsets", FRAME_FIELDS, "rows", 6)
+F = offsets("FrameOffsets", FRAME_FIELDS, "rows", 6)
 FRAME_WIDTH = F.jr_inv + 1
 
 POSTURE_FIELDS = ("row0", "dim", "all", "q_d", "cost", "weights", "e", "rows")
 """A posture task's record: ints, addresses, then ``rows`` (``dim`` kept dofs) last."""
-P = _offsets("PostureOffsets", POSTURE_FIELDS)
+P = offsets("PostureOffsets", POSTURE_FIELDS)
 
 BOX_FIELDS = ("kind", "n", "lower", "upper", "a", "b", "dofs")
 """A box limit's record: ``kind`` 0 constant (VelocityLimit: ``lower``, ``upper`` its
 box), 1 range on every dof in order, 2 range on ``n`` dofs (``a`` q_min, ``b`` q_max,
 ``dofs`` ``n`` dof slots then ``n`` qpos slots follow), 3 acceleration (``a`` its
 limits); ``lower``/``upper`` the addresses the box is written to (kinds 1–3)."""
-B = _offsets("BoxOffsets", BOX_FIELDS)
+B = offsets("BoxOffsets", BOX_FIELDS)
 
 
 @njit(cache=True)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -15,6 +16,11 @@ from ..limits.velocity_limit import VelocityLimit
 from ..tasks.damping_task import DampingTask
 from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
+from . import disabled_reason
+
+if TYPE_CHECKING:
+    from ..command import CommandStep
+    from .tick import CompiledTick
 
 TASKS = (FrameTask, PostureTask, DampingTask)
 """The task types the compiled tick computes (exactly these: a subclass may change them)."""
@@ -53,3 +59,28 @@ def unsupported(
     if not np.all(diagonal > TINY_DAMPING):
         return f"damping λ² = {lam2:g} ≤ {TINY_DAMPING:g} on some joint (the closed form by SVD)"
     return None
+
+
+def choose(
+    tasks: tuple,
+    limits: tuple,
+    schedule: DampingSchedule,
+    constraints: tuple,
+    priority: object | None,
+    speed_scaling: object | None,
+    singular_tasks: tuple | None,
+    step: CommandStep,
+) -> tuple[CompiledTick | None, str]:
+    """The compiled tick for a Solver of these parts and its path, ``"compiled"``, or
+    None and ``"reference: <why>"`` when the compiled tick cannot carry them."""
+    why = disabled_reason() or unsupported(
+        tasks, limits, schedule, constraints, priority is not None, speed_scaling is not None,
+        step.always_qp,
+    )  # fmt: skip
+    if why is not None:
+        return None, f"reference: {why}"
+    from .tick import CompiledTick  # numba's import, only when used
+
+    return CompiledTick(
+        tasks, limits, singular_tasks, step, cast(ConstantDamping, schedule)
+    ), "compiled"

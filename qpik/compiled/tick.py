@@ -21,10 +21,8 @@ import math
 from typing import cast
 
 import numpy as np
-from numba import njit, types
 
 from ..backends import BOX_QP, CLOSED_FORM
-from ..backends.base import EXACT_TOLERANCE
 from ..command import Command, CommandStep, LimitMode
 from ..configuration import Configuration
 from ..damping import ConstantDamping
@@ -39,25 +37,27 @@ from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
-from . import rows, solve
+from . import rows
+from .kernel import (
+    BOXED,
+    CHANGED,
+    CLOSED,
+    HEAD,
+    NEEDS_QP,
+    NEEDS_REFERENCE,
+    ROWS,
+    S_CURVATURE,
+    S_DT,
+    S_GAINS,
+    S_LAM2,
+    UNCHANGED,
+    H,
+    kernel,
+    ready,
+)  # fmt: skip
 from .mujoco_c import ADDRESSES
-from .pointers import address, view
+from .pointers import address
 from .records import POSE, box_records, frame_record, posture_records
-
-# The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
-# 2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present), then the
-# addresses of the problem's arrays and of the plan's buffers (work_n: the work's size).
-HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag",
-        "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
-_H = rows._offsets("Head", HEAD)
-# The kernel's per-tick floats: dt (s), λ², κ, then per frame task its gain K (1/s) and
-# whether it has an angular feedforward, per posture task its gain, and per box limit
-# (in priority order) its gain (0 for the speed and acceleration boxes).
-_S_DT, _S_LAM2, _S_CURVATURE, _S_GAINS = 0, 1, 2, 3
-# The kernel's outcomes: the closed form (inside the box, or no box), clipped or scaled
-# (changed or not), the certified box QP, a QP for the backend chain, the reference's
-# tick, the row limits' turn (then the reference's command step).
-CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
 
 
 class CompiledTick:
@@ -112,7 +112,7 @@ class CompiledTick:
             pos_attr, mat_attr = POSE[t.frame_type]
             rec[rows.F.pos] = address(getattr(data, pos_attr)[t._fid])
             rec[rows.F.mat] = address(getattr(data, mat_attr)[t._fid])
-        self._head[_H.qpos] = address(data.qpos)  # type: ignore[attr-defined]
+        self._head[H.qpos] = address(data.qpos)  # type: ignore[attr-defined]
         self._keep.append(data)
         if len(self._keep) > _KEEP_DATA:  # the tables read only this data from now on
             self._keep = [x for x in self._keep if type(x) is not type(data)] + [data]
@@ -148,7 +148,7 @@ class CompiledTick:
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
         head = dict(
             nv=nv, nq=model.nq, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
-            box_qp=int(self._step.name == "daqp"), rows=int(bool(P._row_views)),
+            box_qp=int(self._step.name == "daqp"), rows=int(bool(P.row_views)),
             qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
             upper=address(P.upper), layout_diag=address(layout.diagonal),
@@ -159,7 +159,7 @@ class CompiledTick:
         self._zeros = np.zeros(nv)  # writable, as every previous command: one signature
         self._out = np.zeros(2)
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
-        self._scalars = np.zeros(_S_GAINS + n)
+        self._scalars = np.zeros(S_GAINS + n)
         self._watched = []
         for t in self._frames:
             self._watch(t, "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity")
@@ -217,11 +217,11 @@ class CompiledTick:
         s = self._write_scalars(dt, lam * lam, curvature, layout)
         buffer = np.empty((self._n_dynamic, nv))
         qdot, out = np.empty(nv), self._out
-        code = _kernel(
+        code = kernel(
             ADDRESSES, configuration.model._address, configuration.data._address, self._head,
             self._frame_table, self._posture_table, self._box_table, s, prev, buffer, qdot, out,
         )  # fmt: skip
-        P.damping, P._written_lam = lam, lam
+        P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
         if code == NEEDS_REFERENCE:
@@ -242,10 +242,10 @@ class CompiledTick:
     def _write_scalars(
         self, dt: float, lam2: float, curvature: float, layout: Layout
     ) -> np.ndarray:
-        """The kernel's per-tick floats (see ``_S_GAINS``), the gains read now."""
+        """The kernel's per-tick floats (see ``S_GAINS``), the gains read now."""
         s = self._scalars
-        s[_S_DT], s[_S_LAM2], s[_S_CURVATURE] = dt, lam2, curvature
-        i = _S_GAINS
+        s[S_DT], s[S_LAM2], s[S_CURVATURE] = dt, lam2, curvature
+        i = S_GAINS
         for t in self._frames:
             s[i], s[i + 1] = t._gain, t._has_omega
             i += 2
@@ -286,89 +286,6 @@ _KEEP_DATA = 64
 """Objects the plan keeps before it drops the data it no longer reads (:meth:`_rebind`)."""
 
 
-def ready() -> None:
-    """Compile the kernel, or load it from numba's cache, if this process has not yet:
-    a Solver on the compiled path pays it when it is made, so its first tick costs what
-    every later one does."""
-    if not _kernel.signatures:
-        fns = types.Array(types.int64, 1, "C", readonly=True)  # ADDRESSES
-        i1, i2 = types.int64[::1], types.int64[:, ::1]
-        f1, f2 = types.float64[::1], types.float64[:, ::1]
-        _kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
-
-
 def cast_layout(P: Problem) -> Layout:
     """The layout of a problem made by :func:`~qpik.problem.new_problem`."""
     return P.layout  # type: ignore[return-value]
-
-
-@njit(cache=True)
-def _kernel(
-    fns: np.ndarray, model: int, data: int, head: np.ndarray, frames: np.ndarray,
-    postures: np.ndarray, boxes: np.ndarray, s: np.ndarray, prev: np.ndarray,
-    buffer: np.ndarray, qdot: np.ndarray, out: np.ndarray,
-) -> int:  # fmt: skip
-    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term.
-    ``out`` gets the box QP's KKT residual and the next tick's μ."""
-    H = head
-    nv, m, mode = H[_H.nv], H[_H.m], H[_H.mode]
-    A_at, b_at = H[_H.A], H[_H.b]
-    dt, lam2 = s[_S_DT], s[_S_LAM2]
-    i = _S_GAINS
-    for f in range(frames.shape[0]):
-        rows.frame_rows(fns, frames[f], s[i], s[i + 1] != 0.0, model, data, nv, A_at, b_at)
-        i += 2
-    qpos = H[_H.qpos]
-    for p in range(postures.shape[0]):
-        rows.posture_rows(fns, postures[p], s[i], model, qpos, nv, A_at, b_at)
-        i += 1
-    A, b = view(A_at, m * nv).reshape((m, nv)), view(b_at, m)
-    diag, base = view(H[_H.diag], nv), view(H[_H.layout_diag], nv)
-    for j in range(nv):
-        diag[j] = base[j] + lam2
-    lower, upper = view(H[_H.lower], nv), view(H[_H.upper], nv)
-    n_box = boxes.shape[0]
-    absolute = boxes.copy()  # the buffer rows of the per-tick boxes, as addresses
-    for k in range(n_box):
-        if boxes[k, rows.B.kind] != 0:
-            for field in (rows.B.lower, rows.B.upper):
-                absolute[k, field] = buffer.ctypes.data + 8 * nv * boxes[k, field]
-        rows.write_box(absolute[k], dt, s[i], qpos, prev.ctypes.data, nv, H[_H.nq])
-        i += 1
-    if not rows.intersect(absolute, lower, upper, nv):
-        return NEEDS_REFERENCE
-    x, work = view(H[_H.x], nv), view(H[_H.work], H[_H.work_n])
-    if not solve.closed_form(A, b, diag, H[_H.uniform] != 0, lam2, x, work):
-        return NEEDS_REFERENCE
-    for j in range(nv):
-        if not math.isfinite(x[j]):
-            return NEEDS_REFERENCE  # the reference names the bad task data
-    if H[_H.rows] != 0:
-        return ROWS
-    if n_box == 0:
-        code = CLOSED
-        qdot[:] = x
-    elif mode == 1:
-        code = CHANGED if solve.clip_into(x, lower, upper, qdot) else UNCHANGED
-    elif mode == 2:
-        code = CHANGED if solve.scale_into(x, lower, upper, qdot) else UNCHANGED
-    elif solve.inside(x, lower, upper):
-        code = CLOSED
-        qdot[:] = x
-    elif H[_H.box_qp] != 0 and solve.box_qp(A, b, diag, lower, upper, x, qdot, work):
-        out[0] = solve.kkt_residual(A, b, diag, lower, upper, qdot)
-        if not out[0] <= EXACT_TOLERANCE:
-            return NEEDS_QP
-        code = BOXED
-    else:
-        return NEEDS_QP
-    monitor = view(H[_H.monitor], m)
-    rr = 0.0
-    for r in range(m):
-        if monitor[r] != 0.0:
-            t = -b[r]
-            for j in range(nv):
-                t += A[r, j] * qdot[j]
-            rr += t * t
-    out[1] = 0.5 * s[_S_CURVATURE] * dt * math.sqrt(rr)
-    return code

@@ -24,10 +24,10 @@ class CompiledAttempt:
 
     def __init__(self, iteration: FastIteration):
         from ..compiled import ik as kernel
+        from ..compiled.kernel import ready
         from ..compiled.mujoco_c import ADDRESSES
         from ..compiled.pointers import address
         from ..compiled.records import frame_record
-        from ..compiled.tick import ready
 
         ready()  # the tick's kernel shares this one's compiled pieces
         self._kernel, self._fns = kernel, ADDRESSES

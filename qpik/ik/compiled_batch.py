@@ -32,10 +32,10 @@ class _Lane:
 
     def __init__(self, search: Any):
         from ..compiled import ik as kernel
+        from ..compiled.kernel import ready
         from ..compiled.mujoco_c import ADDRESSES
         from ..compiled.pointers import address
         from ..compiled.records import frame_record
-        from ..compiled.tick import ready
         from ..problem import Problem
 
         ready()

@@ -1,4 +1,11 @@
-"""Pose (or position-only) task on a body, site or geom frame."""
+"""Pose (or position-only) task on a body, site or geom frame.
+
+:class:`FrameTask` stays one module: it is one class, whose per-tick fast path
+(:meth:`~FrameTask.fill`: the rows in floats, straight into the problem) and whose plain
+NumPy and mink reference (:meth:`~FrameTask.compute_error`, ``compute_jacobian``,
+``compute_feedforward``) read the same target buffers and the same bound frame, and the
+reference is what the fast path must equal.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +16,7 @@ import mujoco
 import numpy as np
 from mink.constants import FRAME_TO_JAC_FUNC, FRAME_TO_POS_ATTR, FRAME_TO_XMAT_ATTR
 
-from .. import _so3
+from .. import so3
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
 from ..pose import checked_pose
@@ -280,8 +287,8 @@ class FrameTask(Task):
         vx, vy, vz = K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2]
         if rotation:
             mujoco.mju_mat2Quat(self._quat, self._xmat)
-            ex, ey, ez = _so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
-            self._Jr_inv_flat[:] = _so3.right_jacobian_inv_entries(ex, ey, ez)
+            ex, ey, ez = so3.rotation_error_xyz(self._quat_d_list, self._quat.tolist())
+            self._Jr_inv_flat[:] = so3.right_jacobian_inv_entries(ex, ey, ez)
             Jr_inv = self._Jr_inv
             # J_r⁻¹ J_ω by MuJoCo's mju_mulMatMat: one thin call, cheaper than np.matmul.
             mujoco.mju_mulMatMat(self._jac[3:] if jacr is None else jacr, Jr_inv, self._jacr_raw)
@@ -324,13 +331,13 @@ class FrameTask(Task):
         model = configuration.model
         jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         self._jac_func(model, configuration.data, jacp, jacr, self._fid)
-        Jr_inv = _so3.right_jacobian_inv(self._reference_error_rotation(configuration))
+        Jr_inv = so3.right_jacobian_inv(self._reference_error_rotation(configuration))
         return np.vstack([jacp, Jr_inv @ jacr])[self._rows]
 
     def compute_feedforward(self, configuration: Configuration) -> np.ndarray:
         """``[v_d; J_l⁻¹(e_R) ω_d]`` (m/s, rad/s) of the kept rows."""
         self.prepare(configuration)
-        Jl_inv = _so3.right_jacobian_inv(self._reference_error_rotation(configuration)).T
+        Jl_inv = so3.right_jacobian_inv(self._reference_error_rotation(configuration)).T
         ff = np.concatenate([self._velocity[:3], Jl_inv @ self._velocity[3:]])
         return ff[self._rows]
 

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 from mink.constants import FRAME_TO_JAC_FUNC, FRAME_TO_POS_ATTR, FRAME_TO_XMAT_ATTR
 
-from .. import _so3
+from .. import so3
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import TargetNotSetError, UnknownNameError
 from ..pose import checked_pose
@@ -156,7 +156,7 @@ class RelativeFrameTask(Task):
         (R_b, p_b), (_, p_a) = self._pose(configuration, 1), self._pose(configuration, 0)
         J_p = R_b.T @ (Jv_a - Jv_b + _skew(p_a - p_b) @ Jw_b)
         e_R = self._full_error(configuration)[3:]
-        J_R = _so3.right_jacobian_inv(e_R) @ R_b.T @ (Jw_a - Jw_b)
+        J_R = so3.right_jacobian_inv(e_R) @ R_b.T @ (Jw_a - Jw_b)
         return np.vstack([J_p, J_R])[self._rows]
 
     def __repr__(self) -> str:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik import _so3
+from qpik import so3
 from qpik.tasks.base import Task
 
 from helpers import (
@@ -45,12 +45,12 @@ def test_so3_inverse_jacobians_match_mink():
     for _ in range(50):
         phi = rng.normal(size=3) * rng.uniform(0, 1)
         phi *= rng.uniform(0, 3.0) / max(np.linalg.norm(phi), 1e-12)
-        Jr_inv, Jl_inv = _so3.jacobians_inv(phi)
+        Jr_inv, Jl_inv = so3.jacobians_inv(phi)
         np.testing.assert_allclose(Jl_inv, mink.SO3.ljacinv(phi), atol=1e-10)
         np.testing.assert_allclose(Jr_inv, mink.SO3.ljacinv(-phi), atol=1e-10)
-        entries = _so3.right_jacobian_inv_entries(*phi)
+        entries = so3.right_jacobian_inv_entries(*phi)
         np.testing.assert_array_equal(np.reshape(entries, (3, 3)), Jr_inv)
-    Jr, _Jl = _so3.jacobians_inv(np.array([1e-9, 0, 0]))
+    Jr, _Jl = so3.jacobians_inv(np.array([1e-9, 0, 0]))
     np.testing.assert_allclose(Jr, np.eye(3), atol=1e-8)
 
 
@@ -66,7 +66,7 @@ def test_rotation_error_in_floats_is_mink_log():
         R_d = delta @ R
         mujoco.mju_mat2Quat(quat, R.as_matrix().reshape(-1))
         mujoco.mju_mat2Quat(quat_d, R_d.as_matrix().reshape(-1))
-        e = _so3.rotation_error_xyz(quat_d.tolist(), quat.tolist())
+        e = so3.rotation_error_xyz(quat_d.tolist(), quat.tolist())
         np.testing.assert_allclose(e, (R_d @ R.inverse()).log(), atol=2e-8)
         assert np.linalg.norm(e) == pytest.approx(angle, abs=2e-8)
 

@@ -1,4 +1,4 @@
-"""Small SO(3) helpers for the per-tick hot path (rotation vectors, Jacobians).
+"""SO(3) helpers the tasks and the compiled tick share (rotation vectors, Jacobians).
 
 mink's ``SO3`` implements the same maps on objects; here they act on plain arrays
 so that one tick allocates almost nothing. Tests check both against mink and against

@@ -1,0 +1,148 @@
+"""The compiled tick's kernel: one call writes the tick's rows, damping and box into the
+reference's arrays, and makes the command by the limit mode.
+
+Its inputs are int64 tables of addresses (:data:`HEAD`, and the records of
+:mod:`qpik.compiled.records`) and one float vector of the tick's scalars (the ``S_*``
+slots); :class:`~qpik.compiled.tick.CompiledTick` plans and fills them. The kernel
+returns one of the outcome codes below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+
+from ..backends.base import EXACT_TOLERANCE
+from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
+from . import rows, solve
+from .pointers import view
+
+HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag",
+        "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
+"""The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
+2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present), then the
+addresses of the problem's arrays and of the plan's buffers (``work_n``: the work's
+size)."""
+H = rows.offsets("Head", HEAD)
+"""The header's slots by name."""
+
+S_DT, S_LAM2, S_CURVATURE, S_GAINS = 0, 1, 2, 3
+"""The slots of the kernel's per-tick floats: dt (s), λ², κ, then from ``S_GAINS`` per
+frame task its gain K (1/s) and whether it has an angular feedforward, per posture task
+its gain, and per box limit (in priority order) its gain (0 for the speed and
+acceleration boxes)."""
+
+CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
+"""The kernel's outcomes: the closed form (inside the box, or no box), clipped or scaled
+(changed or not), the certified box QP, a QP for the backend chain, the reference's
+tick, the row limits' turn (then the reference's command step)."""
+
+
+def ready() -> None:
+    """Compile the kernel, or load it from numba's cache, if this process has not yet:
+    a Solver on the compiled path pays it when it is made, so its first tick costs what
+    every later one does."""
+    if not kernel.signatures:
+        fns = types.Array(types.int64, 1, "C", readonly=True)  # ADDRESSES
+        i1, i2 = types.int64[::1], types.int64[:, ::1]
+        f1, f2 = types.float64[::1], types.float64[:, ::1]
+        kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
+
+
+@njit(cache=True)
+def _task_rows(
+    fns: np.ndarray, model: int, data: int, head: np.ndarray, frames: np.ndarray,
+    postures: np.ndarray, s: np.ndarray,
+) -> int:  # fmt: skip
+    """The frame and posture tasks' rows of ``A, b``; returns the next slot of ``s``."""
+    nv, A_at, b_at = head[H.nv], head[H.A], head[H.b]
+    i = S_GAINS
+    for f in range(frames.shape[0]):
+        rows.frame_rows(fns, frames[f], s[i], s[i + 1] != 0.0, model, data, nv, A_at, b_at)
+        i += 2
+    for p in range(postures.shape[0]):
+        rows.posture_rows(fns, postures[p], s[i], model, head[H.qpos], nv, A_at, b_at)
+        i += 1
+    return i
+
+
+@njit(cache=True)
+def _box(
+    head: np.ndarray, boxes: np.ndarray, s: np.ndarray, i: int, prev: np.ndarray,
+    buffer: np.ndarray,
+) -> bool:  # fmt: skip
+    """The box limits' boxes (their gains from slot ``i`` of ``s``) intersected into
+    the problem's ``lower, upper``; False where the reference decides."""
+    nv = head[H.nv]
+    absolute = boxes.copy()  # the buffer rows of the per-tick boxes, as addresses
+    for k in range(boxes.shape[0]):
+        if boxes[k, rows.B.kind] != 0:
+            for field in (rows.B.lower, rows.B.upper):
+                absolute[k, field] = buffer.ctypes.data + 8 * nv * boxes[k, field]
+        rows.write_box(absolute[k], s[S_DT], s[i], head[H.qpos], prev.ctypes.data, nv,
+                       head[H.nq])  # fmt: skip
+        i += 1
+    return rows.intersect(absolute, view(head[H.lower], nv), view(head[H.upper], nv), nv)
+
+
+@njit(cache=True)
+def _residual_term(A: np.ndarray, b: np.ndarray, monitor: np.ndarray, qdot: np.ndarray,
+                   curvature: float, dt: float) -> float:  # fmt: skip
+    """μ = ½ κ dt ‖A q̇ − b‖ over the monitored rows (:mod:`qpik.curvature`)."""
+    rr = 0.0
+    for r in range(A.shape[0]):
+        if monitor[r] != 0.0:
+            t = -b[r]
+            for j in range(A.shape[1]):
+                t += A[r, j] * qdot[j]
+            rr += t * t
+    return 0.5 * curvature * dt * math.sqrt(rr)
+
+
+@njit(cache=True)
+def kernel(
+    fns: np.ndarray, model: int, data: int, head: np.ndarray, frames: np.ndarray,
+    postures: np.ndarray, boxes: np.ndarray, s: np.ndarray, prev: np.ndarray,
+    buffer: np.ndarray, qdot: np.ndarray, out: np.ndarray,
+) -> int:  # fmt: skip
+    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term.
+    ``out`` gets the box QP's KKT residual and the next tick's μ."""
+    nv, m, mode = head[H.nv], head[H.m], head[H.mode]
+    lam2 = s[S_LAM2]
+    i = _task_rows(fns, model, data, head, frames, postures, s)
+    A, b = view(head[H.A], m * nv).reshape((m, nv)), view(head[H.b], m)
+    diag, base = view(head[H.diag], nv), view(head[H.layout_diag], nv)
+    for j in range(nv):
+        diag[j] = base[j] + lam2
+    if not _box(head, boxes, s, i, prev, buffer):
+        return NEEDS_REFERENCE
+    lower, upper = view(head[H.lower], nv), view(head[H.upper], nv)
+    x, work = view(head[H.x], nv), view(head[H.work], head[H.work_n])
+    if not solve.closed_form(A, b, diag, head[H.uniform] != 0, lam2, x, work):
+        return NEEDS_REFERENCE
+    for j in range(nv):
+        if not math.isfinite(x[j]):
+            return NEEDS_REFERENCE  # the reference names the bad task data
+    if head[H.rows] != 0:
+        return ROWS
+    if boxes.shape[0] == 0:
+        code = CLOSED
+        qdot[:] = x
+    elif mode == 1:
+        code = CHANGED if solve.clip_into(x, lower, upper, qdot) else UNCHANGED
+    elif mode == 2:
+        code = CHANGED if solve.scale_into(x, lower, upper, qdot) else UNCHANGED
+    elif solve.inside(x, lower, upper):
+        code = CLOSED
+        qdot[:] = x
+    elif head[H.box_qp] != 0 and solve.box_qp(A, b, diag, lower, upper, x, qdot, work):
+        out[0] = solve.kkt_residual(A, b, diag, lower, upper, qdot)
+        if not out[0] <= EXACT_TOLERANCE:
+            return NEEDS_QP
+        code = BOXED
+    else:
+        return NEEDS_QP
+    out[1] = _residual_term(A, b, view(head[H.monitor], m), qdot, s[S_CURVATURE], s[S_DT])
+    return code
