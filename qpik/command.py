@@ -31,7 +31,26 @@ _BINDING_TOL = 1e-12
 
 
 class LimitMode(str, enum.Enum):
-    """How a tick's command meets the limits' box; each value equals its string."""
+    """How a tick's command meets the limits' box; each value equals its string.
+
+    - ``"qp"``: limits are constraints of the problem. The closed form is tried first
+      and kept when it lies inside the box and meets every row (then it *is* the QP's
+      minimiser, and the minimum-norm one); otherwise the QP backend solves the problem
+      and its answer is projected onto the box, so even an approximate solver never
+      exceeds a limit.
+    - ``"clip"``: closed form, then each joint clipped to its bound (changes the
+      Cartesian direction of the motion).
+    - ``"scale"``: closed form, then one common factor so every joint fits (keeps the
+      direction); joints whose box excludes 0 are clipped afterwards.
+
+    Row limits (``G q̇ ≤ h``: :class:`~qpik.CollisionAvoidanceLimit`,
+    :class:`~qpik.FrameVelocityLimit`, :class:`~qpik.MinkLimit`) are constraints of the
+    QP in "qp" mode. In "clip" and "scale" mode, which act joint by joint, the clipped
+    or scaled command is scaled once more by the largest common factor that meets the
+    rows (:func:`~qpik.limits.handling.scale_to_rows`); when no factor can — a row
+    excludes ``q̇ = 0`` (a collision row demanding separation), or the factor would
+    leave a box that excludes it — that tick is solved as the QP, which ``reason`` says.
+    """
 
     QP = "qp"
     """The limits are constraints of the QP (the closed form where it fits them)."""

@@ -30,6 +30,16 @@ import numpy as np
 from .exceptions import InvalidValueError
 from .validation import check_scalar
 
+DEFAULT_DAMPING = 1e-3
+"""λ when none is given (task units per rad/s). λ² = 1e-6 makes ``H = AᵀA + λ²I``
+positive definite, so every QP backend (quadprog included) takes the problem of a
+redundant arm with a position-only task, and the closed form stays bounded at a
+singularity (gain ≤ 1/(2λ)); for σ ≥ 0.032 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
+Pass ``damping=0`` (and ``curvature=0``) for the undamped pseudoinverse. On a redundant
+arm H is still ill-conditioned (condition number ≈ 1e6): first-order backends (osqp,
+clarabel) then drift in the null space from tick to tick — add a PostureTask, which also
+says where that drift goes."""
+
 
 class DampingSchedule(abc.ABC):
     """Maps the singular values of the task Jacobian to a damping λ ≥ 0."""

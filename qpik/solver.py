@@ -3,30 +3,30 @@
 What persists between ticks, and nothing else: the command step's backend workspace,
 warm start and skip policy (:mod:`qpik.command`), the previous command (for limits
 that read it), the curvature term, the problem's arrays (overwritten each tick) and,
-with strict priority, the primary level (:mod:`qpik.priority`). Most of the module is
-the class docstring, the Solver's manual: the limit modes, constraints and priorities,
-the curvature term and the relaxation policy.
+with strict priority, the primary level (:mod:`qpik.priority`). The tick's parts live
+in their own modules (the problem, the command step, priority, the curvature term,
+speed scaling, the compiled tick); the Solver stays one module because it is the one
+public class that wires them, and a third of it is its manual, the class docstring.
 """
 
 from __future__ import annotations
 
 import inspect
-import math
 import warnings
 from collections.abc import Mapping, Sequence
-from typing import Any, cast
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from . import backends as _backends
-from . import compiled
 from .command import Command, CommandStep, LimitMode
 from .compiled import support as compiled_support
 from .configuration import Configuration
-from .damping import ConstantDamping, DampingSchedule, as_schedule
-from .exceptions import InvalidValueError, UnknownNameError
-from .limits import handling
+from .curvature import CURVATURE as CURVATURE  # re-exported: the Solver's default κ
+from .curvature import curvature_term
+from .damping import DEFAULT_DAMPING as DEFAULT_DAMPING  # re-exported: the default λ
+from .damping import DampingSchedule, as_schedule
+from .exceptions import UnknownNameError
 from .limits.base import BoxLimit
 from .limits.rows import RowLimit
 from .priority import StrictPriority
@@ -36,27 +36,15 @@ from .solver_options import FALLBACKS as FALLBACKS  # re-exported: the options' 
 from .solver_options import LIMIT_MODES as LIMIT_MODES
 from .solver_options import (
     OPTION_ORDER,
+    check_flag,
     check_options,
     closed_form_wish,
+    make_backend,
     positional_options,
 )
-from .speed_scaling import SingularitySpeedScaling
+from .speed_scaling import SingularitySpeedScaling, scaled_command
 from .tasks.base import DiagonalTask, Task
 from .validation import check_scalar, check_vector, short_finite
-
-CURVATURE = 1.0
-"""The κ used when none is given, a bound on the second derivative of the watched tasks' maps
-(m/rad² for a frame's position: the distance from a joint axis to the frame, which is
-below 1 m on the shipped arms; rad/rad² = 1 for its orientation)."""
-DEFAULT_DAMPING = 1e-3
-"""λ when none is given (task units per rad/s). λ² = 1e-6 makes ``H = AᵀA + λ²I``
-positive definite, so every QP backend (quadprog included) takes the problem of a
-redundant arm with a position-only task, and the closed form stays bounded at a
-singularity (gain ≤ 1/(2λ)); for σ ≥ 0.032 the gain σ/(σ²+λ²) is within 0.1% of 1/σ.
-Pass ``damping=0`` (and ``curvature=0``) for the undamped pseudoinverse. On a redundant
-arm H is still ill-conditioned (condition number ≈ 1e6): first-order backends (osqp,
-clarabel) then drift in the null space from tick to tick — add a PostureTask, which also
-says where that drift goes."""
 
 
 class Solver:
@@ -69,78 +57,45 @@ class Solver:
         \quad G \dot q \le h, \quad E \dot q = f
 
     The unconstrained minimiser has a closed form (pseudoinverse for λ = 0 — the
-    minimum-norm solution —, damped least squares for λ > 0). How the box from the
-    limits meets the command is ``limit_mode``:
+    minimum-norm solution —, damped least squares for λ > 0). ``limit_mode``
+    (:class:`~qpik.LimitMode`) says how the command meets the limits: ``"qp"`` holds
+    them as constraints of the QP (the closed form where it fits), ``"clip"`` and
+    ``"scale"`` clip or scale the closed form joint by joint or as a whole.
 
-    - ``"qp"``: limits are constraints of the problem. The closed form is tried first
-      and kept when it lies inside the box (then it *is* the QP's minimiser, and the
-      minimum-norm one); otherwise the QP backend solves the problem and its answer is
-      projected onto the box, so even an approximate solver never exceeds a limit.
-    - ``"clip"``: closed form, then each joint clipped to its bound (changes the
-      Cartesian direction of the motion).
-    - ``"scale"``: closed form, then one common factor so every joint fits (keeps the
-      direction); joints whose box excludes 0 are clipped afterwards.
+    Hard constraints and priorities ("qp" mode only): ``constraints`` are tasks met
+    exactly, ``W J q̇ = W v*`` (``E q̇ = f``), as ``mink.solve_ik(constraints=...)``;
+    the other tasks act only in what remains. ``primary`` is strict priority in two
+    levels (``qpik.priority``): level 1 solves the primary tasks (with damping and
+    every limit) for ``q̇₁``, level 2 solves ``tasks`` subject to ``A₁ q̇ = A₁ q̇₁``, in
+    the null space level 1 leaves; should level 2 fail numerically, ``q̇₁`` is the
+    command, and a level-1 status other than "optimal" is the tick's.
 
-    Row limits (``G q̇ ≤ h``: :class:`~qpik.CollisionAvoidanceLimit`,
-    :class:`~qpik.FrameVelocityLimit`, :class:`~qpik.MinkLimit`) are constraints of
-    the QP in "qp" mode (the closed form is kept only when it meets every row too). In
-    "clip" and "scale" mode, which act joint by joint, the clipped or scaled command is
-    scaled once more by the largest common factor that meets the rows
-    (:func:`~qpik.limits.handling.scale_to_rows`); when no factor can — a row excludes
-    ``q̇ = 0`` (a collision row demanding separation), or the factor would leave a box
-    that excludes it — that tick is solved as the QP, which ``reason`` says.
-
-    Hard constraints and priorities ("qp" mode only):
-
-    - ``constraints``: tasks met exactly, ``W J q̇ = W v*`` (``E q̇ = f``), as
-      ``mink.solve_ik(constraints=...)``; the other tasks act only in what remains. When
-      the constraints cannot be met within the limits they are met as closely as the
-      limits permit (see below).
-    - ``primary``: strict priority in two levels, by a sequence of two QPs. Level 1
-      solves the ``primary`` tasks (with damping and every limit) for ``q̇₁``; level 2
-      solves ``tasks`` subject to ``A₁ q̇ = A₁ q̇₁`` (the primary tasks' velocity kept as
-      achieved) — the secondary tasks work only in the null space that level 1 leaves,
-      and level 1 never feels them. ``q̇₁`` is feasible for level 2 (level 1 has the same
-      box, rows and constraints), so level 2 fails only numerically; then ``q̇₁`` is the
-      command (``reason`` says so). A level-1 status other than "optimal" (fallback,
-      inaccurate) is the tick's status, with its reason.
-
-    **The curvature term.** The tick's least squares is the Gauss–Newton model of the
-    tasks' error over one tick: it leaves out the tasks' second derivative, weighted by
-    what the command does not achieve. Where a task stays unmet — an unreachable target,
-    a frame held back by a limit — the left-out term is what stops the discrete step
-    from overshooting along a near-null direction (a stretched arm, a wrist on the
-    floor or at the Cartesian speed limit otherwise flips its command between the speed
-    limits every tick: the step is stable only for :math:`\lambda^2 \ge \tfrac12 \kappa
-    \Delta t \|r\|`). So each tick's damping is :math:`\sqrt{\lambda^2 + \mu}` with
-    :math:`\mu = \tfrac12 \kappa\,\Delta t\,\|A \dot q - b\|` of the previous tick on
-    the watched rows (``singular_tasks``). It vanishes with the residual — on a first
-    tick, and where the tasks are met it adds only what damping itself leaves unmet
-    (about 1 % to λ = 1e-3 at the UR5e's home) — and :meth:`reset` forgets it. κ is
-    ``curvature``; ``curvature=0`` gives the plain DLS and pseudoinverse answers.
+    **The curvature term** (:mod:`qpik.curvature`): each tick's damping is
+    :math:`\sqrt{\lambda^2 + \mu}`, with :math:`\mu = \tfrac12 \kappa\,\Delta t\,
+    \|A \dot q - b\|` of the previous tick on the watched rows — the second-order term
+    the Gauss–Newton model leaves out, which keeps an unmet task from flipping its
+    command between the speed limits. κ is ``curvature``; ``curvature=0`` gives the
+    plain DLS and pseudoinverse answers; :meth:`reset` forgets μ.
 
     **When the limits exclude each other** (collision rows that ask a fast arm to stop
-    sooner than its acceleration limit allows, a pair inside its safety distance that
-    the speed limits cannot separate as fast as asked, a constraint beyond the limits)
-    the QP is infeasible. The tick then relaxes the problem by the policy of
-    :mod:`qpik.relaxation` — the speed and range boxes never give way; rows demanding
-    separation give way first, down to "never approach"; then constraint tasks; then
-    the acceleration limit — and solves the relaxed problem: status ``"relaxed"``,
-    ``reason`` naming what gave way and by how much. Only a failure that is not
-    infeasibility reaches ``fallback``.
+    sooner than its acceleration limit allows, a constraint beyond the limits) the QP is
+    infeasible, and the tick relaxes it by the policy of :mod:`qpik.relaxation` — the
+    speed and range boxes never give way; rows demanding separation first, then
+    constraint tasks, then the acceleration limit: status ``"relaxed"``, ``reason``
+    naming what gave way and by how much. Only a failure that is not infeasibility
+    reaches ``fallback``.
 
     **Compiled or reference.** The common tick runs in compiled code
-    (:mod:`qpik.compiled`; :attr:`path` says so): the same problem and command as the
-    NumPy reference described here, to the rounding of reordered sums, with the box QP
-    of daqp's mode answered by an exact active set certified by its KKT conditions
-    (backend ``"box_qp"``). What it does not carry runs on the reference, named in
-    :attr:`path`; ``QPIK_PURE=1`` in the environment runs the reference everywhere.
+    (:mod:`qpik.compiled`): the same problem and command as the NumPy reference, to the
+    rounding of reordered sums, with daqp's box QP answered by an exact active set
+    certified by its KKT conditions (backend ``"box_qp"``). :attr:`path` says which
+    carries the ticks; ``QPIK_PURE=1`` in the environment runs the reference everywhere.
 
     Args:
         tasks: Tasks (``qpik.tasks``).
         limits: Limits (``qpik.limits``).
         damping: λ ≥ 0 (task units per rad/s) or a :class:`~qpik.damping.DampingSchedule`;
-            default :data:`~qpik.solver.DEFAULT_DAMPING`.
+            default :data:`~qpik.damping.DEFAULT_DAMPING`.
         backend: A name from :func:`qpik.backends.available`.
         limit_mode: One of ``"qp"``, ``"clip"``, ``"scale"``.
         backend_settings: Keyword settings passed to the backend (checked now).
@@ -159,8 +114,8 @@ class Solver:
         speed_scaling: Optional
             :class:`~qpik.speed_scaling.SingularitySpeedScaling`: the command is
             multiplied by its ``factor`` (≤ 1) after the solve (``Solution.speed_factor``).
-        curvature: κ ≥ 0 of the curvature term (see above), default :data:`~qpik.solver.CURVATURE`
-            (task units per rad²: m/rad² for positions).
+        curvature: κ ≥ 0 of the curvature term (see above), default
+            :data:`~qpik.curvature.CURVATURE` (task units per rad²: m/rad² for positions).
 
     Use::
 
@@ -194,16 +149,9 @@ class Solver:
         self.curvature = check_scalar(curvature, "curvature")
         self._mu = 0.0  # the curvature term of the next tick (see the class docstring)
         check_options(tasks, limits, limit_mode, fallback, constraints, primary, speed_scaling)
-        if not isinstance(always_qp, bool):
-            raise InvalidValueError(f"always_qp must be True or False, got {always_qp!r}")
+        check_flag(always_qp, "always_qp")
         self._schedule = as_schedule(damping)
-        qp_backend = _backends.make(backend, **dict(backend_settings or {}))
-        if not qp_backend.handles_bounds and limit_mode == "qp" and limits:
-            raise InvalidValueError(
-                f"backend {backend!r} cannot enforce limits as constraints; use "
-                "limit_mode 'clip' or 'scale', or a QP backend from "
-                f"{[n for n in _backends.available() if n != _backends.CLOSED_FORM]}"
-            )
+        qp_backend = make_backend(backend, backend_settings, limit_mode, limits)
         self._backend = backend
         self._step = CommandStep(
             qp_backend, backend, LimitMode(limit_mode), fallback, always_qp, self._schedule
@@ -215,17 +163,10 @@ class Solver:
         self._priority: StrictPriority | None = None
         if primary:
             level1 = Solver(
-                primary,
-                limits,
-                damping=damping,
-                backend=backend,
-                backend_settings=backend_settings,
-                fallback=fallback,
-                always_qp=always_qp,
-                model=model,
-                constraints=constraints,
-                curvature=curvature,
-            )
+                primary, limits, damping=damping, backend=backend,
+                backend_settings=backend_settings, fallback=fallback, always_qp=always_qp,
+                model=model, constraints=constraints, curvature=curvature,
+            )  # fmt: skip
             self._priority = StrictPriority(level1, primary[0], closed_form_wish)
         self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
@@ -294,9 +235,7 @@ class Solver:
 
     @always_qp.setter
     def always_qp(self, value: bool) -> None:
-        if not isinstance(value, bool):
-            raise InvalidValueError(f"always_qp must be True or False, got {value!r}")
-        self._step.always_qp = value
+        self._step.always_qp = check_flag(value, "always_qp")
         self._choose_path()
 
     @property
@@ -332,19 +271,10 @@ class Solver:
 
     def _choose_path(self) -> None:
         """The compiled tick when it carries this Solver's parts, else the reference."""
-        why = compiled.disabled_reason() or compiled_support.unsupported(
-            self._tasks, self._limits, self._schedule, self._constraints,
-            self._priority is not None, self._speed_scaling is not None, self.always_qp,
+        self._compiled, self._path = compiled_support.choose(
+            self._tasks, self._limits, self._schedule, self._constraints, self._priority,
+            self._speed_scaling, self._singular_tasks, self._step,
         )  # fmt: skip
-        self._compiled = None
-        if why is None:
-            from .compiled.tick import CompiledTick  # numba's import, only when used
-
-            self._compiled = CompiledTick(
-                self._tasks, self._limits, self._singular_tasks, self._step,
-                cast("ConstantDamping", self._schedule),
-            )  # fmt: skip
-        self._path = "compiled" if why is None else f"reference: {why}"
 
     @property
     def problem(self) -> Problem | None:
@@ -390,7 +320,7 @@ class Solver:
             P, command = self._reference_tick(configuration, dt)
         factor = 1.0
         if self._speed_scaling is not None:
-            qdot, factor = self._scale_speed(configuration, P, command.qdot)
+            qdot, factor = scaled_command(self._speed_scaling, configuration, P, command.qdot)
             if factor < 1.0:
                 reason = f"{command.reason}; " if command.reason else ""
                 reason += f"speed scaled by {factor:.3g} near a singularity"
@@ -398,7 +328,7 @@ class Solver:
         if self._needs_prev:
             self._qdot_prev = command.qdot.copy()
         if self.curvature:
-            self._mu = self._curvature_term(P, command.qdot, dt) if mu is None else mu
+            self._mu = curvature_term(P, command.qdot, dt, self.curvature) if mu is None else mu
         return Solution.from_problem(P, *command, factor)
 
     def _reference_tick(self, configuration: Configuration, dt: float) -> tuple[Problem, Command]:
@@ -425,33 +355,6 @@ class Solver:
         # keep the primary tasks' velocity as level 1 achieved it
         priority.hold(P, level1)
         return P, priority.merge(self._step(P, self._qdot_prev, level1.qdot), level1)
-
-    def _curvature_term(self, P: Problem, qdot: np.ndarray, dt: float) -> float:
-        """μ = ½ κ dt ‖r‖ for the next tick, from this tick's unmet residual
-        ``r = A q̇ − b`` of the watched rows."""
-        monitored = None if P.layout is None else P.layout.monitored
-        A, b = (P.A, P.b) if monitored is None else (P.A[monitored], P.b[monitored])
-        r = A @ qdot - b
-        return 0.5 * self.curvature * dt * math.sqrt(float(r @ r))
-
-    def _scale_speed(
-        self, configuration: Configuration, P: Problem, qdot: np.ndarray
-    ) -> tuple[np.ndarray, float]:
-        """The command times the speed scaling's factor (kept inside the box; a factor
-        that would break a row that excludes the origin is not applied)."""
-        # Called only when there is one (solve).
-        factor = cast("SingularitySpeedScaling", self._speed_scaling).factor(configuration, P, qdot)
-        if isinstance(factor, bool) or not 0.0 <= factor <= 1.0:
-            raise InvalidValueError(
-                f"{type(self._speed_scaling).__name__}.factor returned {factor!r}, "
-                "not a number in [0, 1]"
-            )
-        if factor == 1.0:
-            return qdot, 1.0
-        y = handling.clip(factor * qdot, P.lower, P.upper)
-        if P.has_rows and not handling.rows_met(y, P.G, P.h):
-            return qdot, 1.0
-        return y, float(factor)
 
     def __repr__(self) -> str:
         return (

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from . import backends
+from .backends import Backend
 from .backends.closed_form import solve_unconstrained, solve_with_equalities
 from .command import LimitMode
 from .exceptions import InvalidValueError, UnknownNameError
@@ -52,6 +54,31 @@ def check_options(
             "speed_scaling scales the command, which would break the constraints' "
             "equalities: use it without constraints and primary tasks"
         )
+
+
+def check_flag(value: object, name: str) -> bool:
+    """``value`` if it is True or False, else an :class:`~qpik.InvalidValueError`."""
+    if not isinstance(value, bool):
+        raise InvalidValueError(f"{name} must be True or False, got {value!r}")
+    return value
+
+
+def make_backend(
+    name: str,
+    settings: Mapping[str, Any] | None,
+    limit_mode: str,
+    limits: Sequence,
+) -> Backend:
+    """The backend ``name`` with its settings (both checked now), refused when it cannot
+    hold the limits that "qp" mode makes its constraints."""
+    backend = backends.make(name, **dict(settings or {}))
+    if not backend.handles_bounds and limit_mode == "qp" and limits:
+        raise InvalidValueError(
+            f"backend {name!r} cannot enforce limits as constraints; use "
+            "limit_mode 'clip' or 'scale', or a QP backend from "
+            f"{[n for n in backends.available() if n != backends.CLOSED_FORM]}"
+        )
+    return backend
 
 
 OPTION_ORDER = (

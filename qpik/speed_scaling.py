@@ -34,6 +34,7 @@ import numpy as np
 
 from .configuration import Configuration
 from .exceptions import InvalidValueError
+from .limits import handling
 from .problem import Layout, Problem
 from .validation import check_scalar
 
@@ -172,3 +173,26 @@ class SingularitySpeedScaling:
         return (
             f"SingularitySpeedScaling(slowdown={self.slowdown}, stop={self.stop}, step={self.step})"
         )
+
+
+def scaled_command(
+    scaling: SingularitySpeedScaling, configuration: Configuration, P: Problem, qdot: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The command ``qdot`` (rad/s) times ``scaling``'s factor and the factor applied,
+    kept inside ``P``'s box; a factor that would break a row excluding the origin is
+    not applied (factor 1), because the unscaled command is the one that meets it.
+
+    Raises:
+        InvalidValueError: the factor is not a number in [0, 1].
+    """
+    factor = scaling.factor(configuration, P, qdot)
+    if isinstance(factor, bool) or not 0.0 <= factor <= 1.0:
+        raise InvalidValueError(
+            f"{type(scaling).__name__}.factor returned {factor!r}, not a number in [0, 1]"
+        )
+    if factor == 1.0:
+        return qdot, 1.0
+    y = handling.clip(factor * qdot, P.lower, P.upper)
+    if P.has_rows and not handling.rows_met(y, P.G, P.h):
+        return qdot, 1.0
+    return y, float(factor)

@@ -7,7 +7,7 @@ A file, every key shown (all optional except ``scene`` and ``tasks``)::
                               # folder; for a mapping, to cwd)
     meshdir = "meshes"        # a model file's meshes, if not where the file says
     backend = "daqp"          # a name of qpik.backends.available(); default "daqp"
-    damping = 0.01            # λ (task units per rad/s); default qpik.solver.DEFAULT_DAMPING
+    damping = 0.01            # λ (task units per rad/s); default qpik.damping.DEFAULT_DAMPING
     limit_mode = "qp"         # "qp" | "clip" | "scale"; default "qp"
     dt = 0.002                # control period (s); default 0.002
     start = "home"            # keyframe of the initial configuration; default: a
