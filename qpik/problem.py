@@ -32,6 +32,7 @@ from .layout import Layout, check_lists, check_tasks, default_singular_tasks
 from .limits.base import Box, BoxLimit
 from .limits.handling import intersect
 from .limits.rows import RowLimit
+from .problem_checks import check_previous, raise_bad_box, raise_bad_rows, rows_ok
 from .tasks.base import DiagonalTask, Task
 from .validation import all_finite, check_dt, short_finite
 
@@ -73,6 +74,14 @@ class Problem:
             :func:`build_problem`) when the damping schedule needed them, else None.
         svd: ``(U, s, Vt)`` of the whole ``A`` when that SVD was computed (the
             monitored rows were all rows), for the closed form to reuse; else None.
+        layout: The :class:`~qpik.layout.Layout` the problem was made for
+            (``new_problem``), or None.
+        task_views, row_views, constraint_views: Each task's ``(task, A rows, b
+            rows)``, each row limit's ``(limit, G rows, h rows, first row)`` and each
+            constraint task's ``(task, E rows, f rows)``: views into the arrays, made
+            once by ``new_problem`` so that a tick writes in place.
+        written_damping: The λ that ``D`` was last written for (None: not yet), so
+            that ``D`` is rewritten only when λ changes.
     """
 
     def __init__(self, m: int, nv: int, k: int = 0, p: int = 0):
@@ -92,10 +101,10 @@ class Problem:
         self.singular_values: np.ndarray | None = None
         self.svd: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.layout: Layout | None = None
-        self._views: list = []
-        self._row_views: list = []
-        self._eq_views: list = []
-        self._written_lam: float | None = None
+        self.task_views: list = []
+        self.row_views: list = []
+        self.constraint_views: list = []
+        self.written_damping: float | None = None
         self._H = np.empty((nv, nv))
         self._H_diag = self._H.reshape(-1)[:: nv + 1]  # a view on H's diagonal
         self._c = np.empty(nv)
@@ -149,22 +158,11 @@ def new_problem(layout: Layout) -> Problem:
     """A zeroed problem with ``layout`` and stable views for every task's rows."""
     P = Problem(layout.m, layout.nv, layout.k, layout.p)
     P.layout = layout
-    P._views = [(t, P.A[sl], P.b[sl]) for t, sl in layout.row_slices.items()]
-    P._row_views = [(x, P.G[sl], P.h[sl], sl.start) for x, sl in layout.row_limits.items()]
-    P._eq_views = [(t, P.E[sl], P.f[sl]) for t, sl in layout.constraints.items()]
-    P._written_lam = None
+    P.task_views = [(t, P.A[sl], P.b[sl]) for t, sl in layout.row_slices.items()]
+    P.row_views = [(x, P.G[sl], P.h[sl], sl.start) for x, sl in layout.row_limits.items()]
+    P.constraint_views = [(t, P.E[sl], P.f[sl]) for t, sl in layout.constraints.items()]
+    P.written_damping = None
     return P
-
-
-def check_previous(previous_command: object, nv: int) -> None:
-    """The previous command: a finite float vector of shape ``(nv,)``."""
-    p = previous_command
-    if not (type(p) is np.ndarray and p.dtype == np.float64 and p.shape == (nv,)):
-        raise InvalidValueError(
-            f"previous_command must be a float array of shape ({nv},), got {p!r}"
-        )
-    if not short_finite(p):
-        raise InvalidValueError(f"previous_command must be finite, got {p.tolist()}")
 
 
 def build_problem(
@@ -230,7 +228,7 @@ def build_problem(
         check_previous(previous_command, model.nv)
 
     # Tasks -> stacked rows of A, b.
-    for t, A_rows, b_rows in P._views:
+    for t, A_rows, b_rows in P.task_views:
         t.fill(configuration, dt, A_rows, b_rows)
 
     # Damping -> D = λ² I + diagonal tasks.
@@ -243,7 +241,7 @@ def build_problem(
     P.boxes = boxes
 
     # Row limits -> G q̇ ≤ h; constraint tasks -> E q̇ = f.
-    if P._row_views or P._eq_views:
+    if P.row_views or P.constraint_views:
         write_rows(P, configuration, dt, prev, wish)
     return P
 
@@ -265,9 +263,9 @@ def _write_damping(P: Problem, layout: Layout, schedule: DampingSchedule, mu: fl
         lam = float(schedule(None))
     if mu > 0.0:
         lam = math.sqrt(lam * lam + mu)
-    if lam != P._written_lam:  # D changes only with λ
+    if lam != P.written_damping:  # D changes only with λ
         np.add(layout.diagonal, lam * lam, out=P.diag)
-        P._written_lam = lam
+        P.written_damping = lam
     P.damping = lam
 
 
@@ -281,11 +279,11 @@ def write_rows(
     """The constraint tasks' ``E, f``, then the row limits' ``G, h`` (given ``prev``, or
     the tick's wish — ``P.wish``, computed once — for a limit that uses it), then a
     check that no row limit wrote a non-finite G or a NaN / −inf h."""
-    for t, E_rows, f_rows in P._eq_views:
+    for t, E_rows, f_rows in P.constraint_views:
         t.fill(configuration, dt, E_rows, f_rows)
     wished = None
     live: list[int] | None = []
-    for limit, G_rows, h_rows, start in P._row_views:
+    for limit, G_rows, h_rows, start in P.row_views:
         if limit.uses_wish and wish is not None:
             if wished is None:  # A, b, D, E and f are written
                 wished = wish(P)
@@ -302,33 +300,8 @@ def write_rows(
                 live += rows
     P.live, P.wish = live, wished
     # build_problem's P has its layout
-    if P._row_views and not _rows_ok(P.G if cast("Layout", P.layout).check_G else None, P.h):
-        _raise_bad_rows(P)
-
-
-def _rows_ok(G: np.ndarray | None, h: np.ndarray) -> bool:
-    """Whether ``G`` is finite (None: not checked, every row limit has ``finite_rows``)
-    and ``h`` has no NaN or −inf (+inf marks an inactive row).
-
-    Fast path on floats: a finite sum settles G (else :func:`all_finite` decides, as an
-    overflow of finite entries is no error); the sum of ``h`` is NaN for a NaN (or +inf
-    with −inf) and −inf for a −inf alone."""
-    if G is not None and not short_finite(G):
-        return False
-    total = sum(h.tolist())
-    if total == total and total != -math.inf:
-        return True
-    return bool(np.all(h > -np.inf))  # a NaN fails the comparison
-
-
-def _raise_bad_rows(P: Problem) -> None:
-    """Name the row limit that wrote a non-finite G or a NaN / −inf h."""
-    for limit, G_rows, h_rows, _ in P._row_views:
-        if not (all_finite(G_rows) and bool(np.all(h_rows > -np.inf))):
-            raise InvalidValueError(
-                f"{type(limit).__name__} wrote non-finite rows: G {G_rows.tolist()}, "
-                f"h {h_rows.tolist()}"
-            )
+    if P.row_views and not rows_ok(P.G if cast("Layout", P.layout).check_G else None, P.h):
+        raise_bad_rows(P.row_views)
 
 
 def check_box(problem: Problem) -> None:
@@ -339,14 +312,4 @@ def check_box(problem: Problem) -> None:
     # A lower +inf or upper −inf sums to NaN with a legitimate ∓inf: the sums catch all.
     if math.isnan(sum(problem.lower.tolist())) or math.isnan(sum(problem.upper.tolist())):
         limits = problem.layout.limits if problem.layout is not None else ()
-        _raise_bad_box(problem.boxes, limits)
-
-
-def _raise_bad_box(boxes: Sequence[Box], limits: Sequence[BoxLimit]) -> None:
-    for box, limit in zip(boxes, limits):
-        if np.isnan(box.lower).any() or np.isnan(box.upper).any() or np.any(box.lower > box.upper):
-            raise InvalidValueError(
-                f"{type(limit).__name__} returned a box with NaN or crossed bounds: "
-                f"lower {box.lower.tolist()}, upper {box.upper.tolist()}"
-            )
-    raise InvalidValueError("the limits' boxes give a NaN or infinite-wrong-way bound")
+        raise_bad_box(problem.boxes, limits)

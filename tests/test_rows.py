@@ -344,9 +344,9 @@ def test_chain_rescues_a_backend_without_rows():
 
 
 def test_fast_row_checks_equal_the_plain_ones():
-    """``problem._rows_ok`` and ``handling.rows_met`` run on floats; the plain NumPy
+    """``problem_checks.rows_ok`` and ``handling.rows_met`` run on floats; the plain NumPy
     versions decide the same on NaN, ±inf and overflowing entries."""
-    from qpik.problem import _rows_ok
+    from qpik.problem_checks import rows_ok
 
     rng = np.random.default_rng(9)
     specials = [np.nan, np.inf, -np.inf, 1e308, -1e308]
@@ -356,7 +356,7 @@ def test_fast_row_checks_equal_the_plain_ones():
             if rng.random() < 0.5:
                 M.flat[rng.integers(M.size)] = specials[rng.integers(len(specials))]
         plain_ok = bool(np.isfinite(G).all() and np.all(h > -np.inf))
-        assert _rows_ok(G, h) == plain_ok
+        assert rows_ok(G, h) == plain_ok
         if np.isfinite(G).all():
             assert handling.rows_met(x, G, h) == bool(np.all(G @ x <= h))
 

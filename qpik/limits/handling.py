@@ -20,32 +20,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from operator import attrgetter, le, mul
-from typing import TYPE_CHECKING, TypeVar
+from typing import TypeVar
 
 import numpy as np
 
 from .base import Box, BoxLimit
-
-
-def _public_clip(a: np.ndarray, lo: np.ndarray, hi: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``min(max(a, lo), hi)`` into ``out`` by public ufuncs (safe when ``out`` is
-    ``lo`` or ``hi``)."""
-    return np.minimum(np.maximum(a, lo), hi, out=out)
-
-
-if TYPE_CHECKING:  # numpy's stubs leave the clip ufunc out of numpy._core.umath
-    _clip = _public_clip
-else:
-    # NumPy's clip ufunc itself, where NumPy has it: one C call, cheaper on a joint vector
-    # than the two public ufuncs (and much cheaper than np.clip's Python wrapper), twice
-    # a tick; a NumPy without it gets the public version.
-    try:
-        from numpy._core.umath import clip as _clip
-    except ImportError:
-        try:  # numpy 1.x
-            from numpy.core.umath import clip as _clip
-        except ImportError:
-            _clip = _public_clip
 
 _by_kind = attrgetter("kind")
 _LimitT = TypeVar("_LimitT", bound=BoxLimit)
@@ -71,10 +50,10 @@ def intersect(boxes: Sequence[Box], lower: np.ndarray, upper: np.ndarray) -> Non
         return
     src_lo, src_hi = boxes[0].lower, boxes[0].upper
     for box in boxes[1:]:
-        # Into lower/upper directly (elementwise, so safe when src_* are lower/upper
-        # themselves); clip(a, l, u) = min(max(a, l), u), and l <= u holds throughout.
-        _clip(box.upper, src_lo, src_hi, out=upper)
-        _clip(box.lower, src_lo, upper, out=lower)
+        # clip(a, l, u) = min(max(a, l), u) into lower/upper (the max into a temporary,
+        # so safe when src_* are lower/upper themselves); l <= u holds throughout.
+        np.minimum(np.maximum(box.upper, src_lo), src_hi, out=upper)
+        np.minimum(np.maximum(box.lower, src_lo), upper, out=lower)
         src_lo, src_hi = lower, upper
     if src_lo is not lower:  # a single box
         np.copyto(lower, src_lo)

@@ -425,18 +425,25 @@ def test_acceleration_limit_bounds_the_change_of_command():
     assert np.all(np.abs(sol.qdot) <= a * dt + 1e-9)
 
 
-def test_the_clip_ufunc_equals_its_public_twin():
-    """``handling``'s clip (NumPy's ufunc where it exists) against the public version,
-    also written into one of its bounds."""
+def test_intersect_writes_into_its_own_bounds_safely():
+    """With three boxes the second clip reads the bounds it writes (``lower``/``upper``
+    are the running intersection): the answer equals the rule on fresh arrays."""
     from qpik.limits import handling
+    from qpik.limits.base import Box, BoxKind
 
     rng = np.random.default_rng(0)
     for _ in range(50):
-        a, lo = rng.normal(size=7), rng.normal(size=7) - 1.0
-        hi = lo + rng.uniform(0.0, 2.0, size=7)
-        expected = np.minimum(np.maximum(a, lo), hi)
-        for fn in (handling._clip, handling._public_clip):
-            np.testing.assert_array_equal(fn(a, lo, hi, out=np.empty(7)), expected)
-            into = hi.copy()
-            fn(a, lo, into, out=into)
-            np.testing.assert_array_equal(into, expected)
+        boxes = []
+        for _ in range(3):
+            lo = rng.normal(size=7) - 1.0
+            boxes.append(Box(lo, lo + rng.uniform(0.0, 2.0, size=7), BoxKind.VELOCITY))
+        lower, upper = np.empty(7), np.empty(7)
+        handling.intersect(boxes, lower, upper)
+        lo, hi = boxes[0].lower.copy(), boxes[0].upper.copy()
+        for box in boxes[1:]:
+            hi_new = np.minimum(np.maximum(box.upper, lo), hi)
+            lo = np.minimum(np.maximum(box.lower, lo), hi_new)
+            hi = hi_new
+        np.testing.assert_array_equal(lower, lo)
+        np.testing.assert_array_equal(upper, hi)
+        assert np.all(lower <= upper)
