@@ -8,6 +8,9 @@
     rows.py        the frame and posture tasks' rows over all members
     boxes.py       the limits' boxes over all members, intersected as Solver does
     box_qp.py      the box QP of many members: a batched, KKT-certified active set
+    members.py     the closed form by SVD and the scale mode over all members
+    solution.py    BatchSolution: the answers and diagnostics, one row per member
+    compiled_lockstep.py  the members' ticks in one compiled call
     solver.py      BatchSolver: DLS batched, clip / scale / QP per member
 
 Batch IK for many targets (:func:`qpik.solve_ik_batch`) is the whole-configuration

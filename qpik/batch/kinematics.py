@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+from mink.constants import FRAME_TO_JAC_FUNC as _JAC
+from mink.constants import FRAME_TO_POS_ATTR as _POS
+from mink.constants import FRAME_TO_XMAT_ATTR as _MAT
 
 from ..configuration import frame_id
-
-_JAC = {"site": mujoco.mj_jacSite, "body": mujoco.mj_jacBody, "geom": mujoco.mj_jacGeom}
-_POS = {"site": "site_xpos", "body": "xpos", "geom": "geom_xpos"}
-_MAT = {"site": "site_xmat", "body": "xmat", "geom": "geom_xmat"}
 
 
 class FrameKinematics:

@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import cast
 
 import mujoco
@@ -61,7 +60,7 @@ from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
 from ..limits import VelocityLimit
 from ..problem import Problem
 from ..registry import TASKS, lockstep_names, lockstep_types
-from ..solution import AT_LIMIT_RTOL, Status
+from ..solution import Status
 from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
 from ..validation import as_float_array, check_dt, check_members_finite, check_model
@@ -69,67 +68,9 @@ from . import boxes
 from .box_qp import solve_box_batch
 from .compiled_lockstep import CompiledLockstep
 from .kinematics import FrameKinematics
+from .members import dls_by_svd, scale_members, side_by_side
 from .rows import frame_rows, pose_targets, posture_rows
-
-
-@dataclass
-class BatchSolution:
-    """One lockstep tick's answers, one row per member; :class:`~qpik.Solution`'s
-    diagnostics as arrays (the properties, computed when first read).
-
-    Attributes:
-        qdot: Joint velocity commands (N × nv, rad/s).
-        status: Per member, the :class:`~qpik.Status` ``Solver.solve`` would report
-            (OPTIMAL, CLIPPED, SCALED, INACCURATE), or FALLBACK where no checked QP
-            answer came back: then ``qdot`` is 0 clipped into the box (hold still).
-        lower, upper: The box of each member (N × nv, rad/s).
-        qp: Per member, whether the box QP was solved (the closed form left the box).
-    """
-
-    qdot: np.ndarray
-    status: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    qp: np.ndarray
-    monitored: np.ndarray
-    """The frame tasks' weighted rows (N × k × nv), the Jacobian σ_min is taken of."""
-    speed_limits: np.ndarray | None = None
-    """The VelocityLimit box's half-width (nv,), when there is one."""
-
-    @property
-    def singular_values(self) -> np.ndarray:
-        """(N × k) singular values of each member's monitored Jacobian, descending."""
-        if not self.monitored.shape[1]:
-            return np.full((len(self.qdot), 1), np.nan)
-        return np.linalg.svd(self.monitored, compute_uv=False)
-
-    @property
-    def sigma_min(self) -> np.ndarray:
-        """(N,) each member's smallest singular value σ_min."""
-        return self.singular_values[:, -1]
-
-    @property
-    def manipulability(self) -> np.ndarray:
-        """(N,) Yoshikawa's manipulability Π σ_i of each member's monitored Jacobian."""
-        return np.prod(self.singular_values, axis=1)
-
-    @property
-    def active_bounds(self) -> np.ndarray:
-        """(N × nv) joints whose command sits on a bound of its box (to 1e-9 relative)."""
-        return _on(self.qdot, self.lower, self.upper)
-
-    @property
-    def at_velocity_limit(self) -> np.ndarray:
-        """(N × nv) joints whose command sits on a speed limit (to 1e-9 relative)."""
-        if self.speed_limits is None:
-            return np.zeros(self.qdot.shape, dtype=bool)
-        return _on(self.qdot, -self.speed_limits, self.speed_limits)
-
-
-def _on(qdot: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """As :class:`~qpik.Solution`'s test for a command on a bound."""
-    tol = AT_LIMIT_RTOL * (1.0 + np.abs(qdot))
-    return (qdot - lo <= tol) | (hi - qdot <= tol)
+from .solution import BatchSolution
 
 
 class BatchSolver:
@@ -218,11 +159,11 @@ class BatchSolver:
         if self.damping**2 > TINY_DAMPING:
             x = np.linalg.solve(H, g[:, :, None])[:, :, 0]
         else:  # the normal system's κ is σ_max²/λ² near a singularity: as Solver, the SVD
-            x = _dls_by_svd(A, b, self.damping**2)
+            x = dls_by_svd(A, b, self.damping**2)
         lower, upper = boxes.box(self.limits, Q, dt, nv)
         qdot, status, qp = self._meet_box(x, lower, upper, A, b, (H, g))
         rows = [r for r, t in zip(self._last_rows, self.tasks) if isinstance(t, FrameTask)]
-        frames = _side_by_side(rows, len(Q), nv)
+        frames = side_by_side(rows, len(Q), nv)
         return BatchSolution(qdot, status, lower, upper, qp, frames, self._speed_limits)
 
     def _compiled_solve(self, Q: np.ndarray, dt: float, targets: dict) -> BatchSolution | None:
@@ -300,7 +241,7 @@ class BatchSolver:
         qp = np.zeros(len(x), dtype=bool)
         if self.limit_mode != "qp":
             clip = self.limit_mode == "clip"
-            y = np.minimum(np.maximum(x, lower), upper) if clip else _scaled(x, lower, upper)
+            y = np.minimum(np.maximum(x, lower), upper) if clip else scale_members(x, lower, upper)
             status[np.any(y != x, axis=1)] = Status.CLIPPED if clip else Status.SCALED
             return y, status, qp
         y, out = x.copy(), np.flatnonzero(~inside)
@@ -331,33 +272,6 @@ NEEDS_CHAIN = 3
 _STATUS = (Status.OPTIMAL, Status.CLIPPED, Status.SCALED)
 _STATUS_ARRAY = np.array(_STATUS, dtype=object)  # indexed by the kernel's codes
 """The statuses of its other codes (:mod:`qpik.compiled.lockstep`), by code."""
-
-
-def _side_by_side(rows: list[np.ndarray], n: int, nv: int) -> np.ndarray:
-    """The frame tasks' rows (N × k_i × nv each) as one N × Σk × nv array — the one
-    task's own array when there is one (no copy)."""
-    if len(rows) == 1:
-        return rows[0]
-    return np.concatenate(rows, axis=1) if rows else np.zeros((n, 0, nv))
-
-
-def _dls_by_svd(A: np.ndarray, b: np.ndarray, lam2: float) -> np.ndarray:
-    r""":math:`V\,\mathrm{diag}(\sigma/(\sigma^2+\lambda^2))\,U^T b` of every member
-    (λ² > 0): the closed form's answer where the normal system is ill conditioned."""
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    gain = s / (s * s + lam2)
-    return np.einsum("nji,nj->ni", Vt, gain * np.einsum("nki,nk->ni", U, b))
-
-
-def _scaled(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """:func:`~qpik.limits.handling.scale` on every member: the largest α ∈ [0, 1] with
-    α x inside the box where the box holds 0, then clipped."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        over = (x > upper) & (upper >= 0)
-        under = (x < lower) & (lower <= 0)
-        r = np.where(over, upper / x, np.where(under, lower / x, np.inf))
-    alpha = np.minimum(1.0, r.min(axis=1))
-    return np.minimum(np.maximum(alpha[:, None] * x, lower), upper)
 
 
 def _check_tasks(tasks: Sequence[object]) -> list:

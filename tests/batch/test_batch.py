@@ -102,20 +102,20 @@ def test_members_near_singularities_agree_with_the_solver_as_documented(models, 
         limits = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model)]
         batcher = BatchSolver(model, [task], limits, damping=lam, limit_mode=mode)
         batch = batcher.solve(Q, 0.002)
-        A, b = batcher._rows(Q, {})
-        s = np.linalg.svd(A, compute_uv=False)
-        kappa = (s[:, 0] ** 2 + lam**2) / (s[:, -1] ** 2 + lam**2)
         solver = qpik.Solver([task], limits, damping=lam, curvature=0.0, limit_mode=mode)
         for i, q in enumerate(Q):
             qdot = solver.solve(qpik.Configuration(model, q), 0.002).qdot
+            A, b = solver.problem.A, solver.problem.b  # the member's rows, as the batch's
+            s = np.linalg.svd(A, compute_uv=False)
+            kappa = (s[0] ** 2 + lam**2) / (s[-1] ** 2 + lam**2)
             x = batch.qdot[i]
             scale = max(1.0, np.abs(qdot).max())
-            if np.abs(x - qdot).max() <= max(1e-9, 1e-15 * kappa[i]) * scale:
+            if np.abs(x - qdot).max() <= max(1e-9, 1e-15 * kappa) * scale:
                 continue
-            assert mode == "qp" and kappa[i] > 1e6, (lam, i, x, qdot, kappa[i])
+            assert mode == "qp" and kappa > 1e6, (lam, i, x, qdot, kappa)
             ill += 1
 
-            fx, fq = (_objective(A[i], b[i], lam, v) for v in (x, qdot))
+            fx, fq = (_objective(A, b, lam, v) for v in (x, qdot))
             assert abs(fx - fq) <= 1e-8 * (1.0 + fq), (lam, i, fx, fq)
             assert np.all((batch.lower[i] <= x) & (x <= batch.upper[i]))
     if mode == "qp":  # the case the rule is for happened
