@@ -23,12 +23,21 @@ from .validation import check_dt, check_vector
 FRAME_TYPES = ("body", "site", "geom")
 SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 """The joint types with one coordinate (``nq = nv = 1``): hinges and slides."""
-_JOINT_DOFS = {
+JOINT_DOFS = {
     int(mujoco.mjtJoint.mjJNT_FREE): 6,
     int(mujoco.mjtJoint.mjJNT_BALL): 3,
     int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
     int(mujoco.mjtJoint.mjJNT_HINGE): 1,
 }
+"""A joint type's number of velocity coordinates (its columns of ``nv``)."""
+JOINT_QPOS = {
+    int(mujoco.mjtJoint.mjJNT_FREE): 7,
+    int(mujoco.mjtJoint.mjJNT_BALL): 4,
+    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
+    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
+}
+"""A joint type's number of position coordinates (its entries of ``qpos``: a free
+joint's position and unit quaternion, a ball's quaternion)."""
 
 
 def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, count: int) -> list[str]:
@@ -147,7 +156,7 @@ def joint_dof_spans(model: mujoco.MjModel, joint_names: Sequence[str]) -> list[t
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if jid < 0:
             raise InvalidJointError("joint", name, valid)
-        spans.append((int(model.jnt_dofadr[jid]), _JOINT_DOFS[int(model.jnt_type[jid])]))
+        spans.append((int(model.jnt_dofadr[jid]), JOINT_DOFS[int(model.jnt_type[jid])]))
     return spans
 
 

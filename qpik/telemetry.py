@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 import mujoco
 import numpy as np
+from mink.constants import FRAME_TO_POS_ATTR, FRAME_TO_XMAT_ATTR
 
 from .controller import Tick
 from .exceptions import InvalidValueError
@@ -71,11 +72,7 @@ def frame_fields(model: mujoco.MjModel, task: FrameTask) -> dict[str, Callable[[
     fid = mujoco.mj_name2id(
         model, getattr(mujoco.mjtObj, f"mjOBJ_{task.frame_type.upper()}"), task.frame_name
     )
-    pos, mat = {
-        "site": ("site_xpos", "site_xmat"),
-        "body": ("xpos", "xmat"),
-        "geom": ("geom_xpos", "geom_xmat"),
-    }[task.frame_type]
+    pos, mat = FRAME_TO_POS_ATTR[task.frame_type], FRAME_TO_XMAT_ATTR[task.frame_type]
     seen: dict[str, Any] = {"tick": None}
 
     def frame(tick: Tick) -> tuple[np.ndarray, np.ndarray]:  # (p, R) at the tick's start

@@ -9,17 +9,10 @@ import math
 import mujoco
 import numpy as np
 
-from ..configuration import frame_body, has_scalar_joints
+from ..configuration import JOINT_QPOS, frame_body, has_scalar_joints
 from ..limits import ConfigurationLimit
 
 __all__ = ["Wrap", "has_scalar_joints", "held_qpos", "ranges"]
-
-_QPOS_WIDTH = {
-    int(mujoco.mjtJoint.mjJNT_FREE): 7,
-    int(mujoco.mjtJoint.mjJNT_BALL): 4,
-    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
-    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
-}
 
 
 def held_qpos(model: mujoco.MjModel, frame_name: str, frame_type: str) -> np.ndarray:
@@ -38,7 +31,7 @@ def held_qpos(model: mujoco.MjModel, frame_name: str, frame_type: str) -> np.nda
         if int(model.jnt_bodyid[j]) not in chain
         for a in range(
             int(model.jnt_qposadr[j]),
-            int(model.jnt_qposadr[j]) + _QPOS_WIDTH[int(model.jnt_type[j])],
+            int(model.jnt_qposadr[j]) + JOINT_QPOS[int(model.jnt_type[j])],
         )
     ]
     return np.array(held, dtype=int)

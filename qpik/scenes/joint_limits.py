@@ -18,17 +18,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ..configuration import SCALAR_JOINTS
+from ..configuration import JOINT_DOFS, SCALAR_JOINTS
 from ..exceptions import InvalidValueError
 from .custom import VELOCITY_LIMITS_NUMERIC
 from .files import load
-
-_DOFS = {
-    int(mujoco.mjtJoint.mjJNT_FREE): 6,
-    int(mujoco.mjtJoint.mjJNT_BALL): 3,
-    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
-    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
-}
 
 
 def _model(model_or_name: mujoco.MjModel | str) -> mujoco.MjModel:
@@ -41,7 +34,7 @@ def dof_names(model: mujoco.MjModel) -> list[str]:
     out: list[str] = []
     for j in range(model.njnt):
         name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or f"joint {j}"
-        width = _DOFS[int(model.jnt_type[j])]
+        width = JOINT_DOFS[int(model.jnt_type[j])]
         out.extend([name] if width == 1 else [f"{name}[{i}]" for i in range(width)])
     return out
 
@@ -155,6 +148,6 @@ def torque_limits(model_or_name: mujoco.MjModel | str) -> np.ndarray:
     for j in range(model.njnt):
         if model.jnt_actfrclimited[j]:
             lo, hi = model.jnt_actfrcrange[j]
-            adr, width = int(model.jnt_dofadr[j]), _DOFS[int(model.jnt_type[j])]
+            adr, width = int(model.jnt_dofadr[j]), JOINT_DOFS[int(model.jnt_type[j])]
             out[adr : adr + width] = min(-lo, hi)
     return out

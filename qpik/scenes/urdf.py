@@ -26,19 +26,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..configuration import JOINT_DOFS
 from ..exceptions import InvalidValueError
 from .custom import VELOCITY_LIMITS_NUMERIC
 
 NO_LIMIT = 1e20
 """A URDF ``velocity`` or ``effort`` at or above this is no limit (what exporters, qpik's
 :func:`qpik.urdf.to_urdf` included, write where a limit is required but none is known)."""
-
-_WIDTH = {
-    int(mujoco.mjtJoint.mjJNT_FREE): 6,
-    int(mujoco.mjtJoint.mjJNT_BALL): 3,
-    int(mujoco.mjtJoint.mjJNT_SLIDE): 1,
-    int(mujoco.mjtJoint.mjJNT_HINGE): 1,
-}
 
 
 def joint_limits(path: str | os.PathLike[str]) -> dict[str, tuple[float, float]]:
@@ -119,5 +113,5 @@ def _speeds(model: mujoco.MjModel, limits: dict[str, tuple[float, float]]) -> np
         velocity = limits.get(name, (0.0, 0.0))[0]
         if velocity <= 0.0 or not np.isfinite(velocity):
             return None
-        out.extend([velocity] * _WIDTH[int(model.jnt_type[j])])
+        out.extend([velocity] * JOINT_DOFS[int(model.jnt_type[j])])
     return np.array(out) if len(out) == model.nv else None
