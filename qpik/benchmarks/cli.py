@@ -38,7 +38,7 @@ limit excess; below it, the time a first compiled Solver takes in a fresh proces
 an empty and with a filled numba cache. A third table replays the QPs of the daqp run
 through each backend's persistent native path and through qpsolvers.
 
-The checks (:mod:`qpik.benchmarks.report`), printed after the tables as ``check
+The checks (:mod:`qpik.benchmarks.checks`), printed after the tables as ``check
 <figure> ≤ <bound>: ok`` or ``: FAILED (<worst>, <case>)``; ``--check`` exits with
 status 1 when a correctness check fails, ``--check-speed`` when a speed check does.
 The speed checks: qpik's median tick at most ``RATIO_BOUND`` of mink's on the circle
@@ -57,6 +57,11 @@ the run.
 
 ``--markdown FILE`` also writes the three tables, the compile times and the checks as
 Markdown (:class:`qpik.benchmarks.report.Report`).
+
+The bench's options, its tick and peer tables and their checks stay in one module: both
+tables hold checks against the labels and tolerances defined here, which the
+``--check`` help spells out, and the peer table reads the reference runs that the tick
+table's case loop collects (the QP replay, its own table, is :mod:`qpik.benchmarks.replay`).
 """
 
 from __future__ import annotations
@@ -80,8 +85,9 @@ from .cases import (  # noqa: F401 - the scenario's names, read by tests as benc
     rescued,
     run_case,
 )
+from .checks import Checks, add_speed_check_argument
 from .replay import EXACT_TOL, GAP_TOL, REFERENCE, replay_table
-from .report import Checks, Report, Table, add_markdown_argument, add_speed_check_argument, finish
+from .report import Report, Table, add_markdown_argument, finish, run_environment
 from .tick_peers import compile_times, placo_missing
 
 APPROX_TOL = 1e-4
@@ -93,7 +99,7 @@ PATH_TOL = 1e-9
 case (rad, over the whole run): the two compute the same floats up to the order of a
 few sums."""
 LIMIT_CHECK = "limit excess of qpik, qpik* and qpik (NumPy)"
-"""The checks' labels (:class:`~qpik.benchmarks.report.Checks`)."""
+"""The checks' labels (:class:`~qpik.benchmarks.checks.Checks`)."""
 LIMIT_UNIT = "rad or rad/s"
 EXACT_PATH_CHECK = "|q − q_daqp| of the circle trajectories, exact solvers"
 APPROX_PATH_CHECK = "|q − q_daqp| of the circle trajectories, approximate solvers"
@@ -396,26 +402,3 @@ def _case_row(
             s["mink"].failures,
         )
     return q_med / m_med
-
-
-def run_environment(dists: Sequence[str]) -> str:
-    """What a benchmark ran on, for its header: the versions of ``dists`` (distribution
-    names) and MuJoCo, the Python, the machine and its usable CPUs."""
-    import os
-    import platform
-    from importlib import metadata
-
-    import mujoco
-
-    def version(dist: str) -> str:
-        try:
-            return metadata.version(dist)
-        except metadata.PackageNotFoundError:
-            return "?"
-
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    parts = [f"{d} {version(d)}" for d in dists] + [f"mujoco {mujoco.__version__}"]
-    return (
-        ", ".join(parts) + f", {platform.python_implementation()} "
-        f"{platform.python_version()}, {platform.machine()} x{cpus}"
-    )

@@ -22,12 +22,13 @@ TRAC-IK does not report it), the median over the solves of time / iterations in 
 (each solve's set-up included), and the ratio of
 qpik's median to each solver's (< 1: qpik faster).
 
-Success, for every solver alike, is judged here and not taken from the solver: the
-returned ``q`` is inside the joint ranges (exactly) and MuJoCo's FK of it puts the site
-within :data:`POSITION_TOL` m and :data:`ORIENTATION_TOL` rad of the target (``‖p_d −
-p‖``, ``‖log(R_d Rᵀ)‖``). Reported: the success rate, the worst position / orientation
-errors among the successes, and ``claimed, wrong``: answers the solver called a success
-that fail this judgement.
+Success, for every solver alike, is judged by the bench and not taken from the solver
+(:mod:`qpik.benchmarks.ik_judge`): the returned ``q`` is inside the joint ranges
+(exactly) and MuJoCo's FK of it puts the site within :data:`POSITION_TOL` m and
+:data:`ORIENTATION_TOL` rad of the target (``‖p_d − p‖``, ``‖log(R_d Rᵀ)‖``).
+Reported: the success rate, the worst position / orientation errors among the
+successes, and ``claimed, wrong``: answers the solver called a success that fail this
+judgement.
 
 The checks, printed after the tables (``check <figure> ≤ <bound>: ok`` or ``: FAILED
 (<worst>, <where>)``; ``--check`` exits with status 1 when a correctness check fails,
@@ -44,31 +45,18 @@ from __future__ import annotations
 import argparse
 import gc
 import time
-from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
 from .. import scenes
 from ..terminal import count, progress_bar
 from . import ik_peers as peers
 from .branches import branch_lines
-from .cli import run_environment
-from .report import (
-    PEER_DISTS,
-    Checks,
-    Report,
-    Table,
-    add_markdown_argument,
-    add_speed_check_argument,
-    finish,
-)
-from .targets import poses, site_id
+from .checks import Checks, add_speed_check_argument
+from .ik_judge import ORIENTATION_TOL, POSITION_TOL, Judge, Runs
+from .report import PEER_DISTS, Report, Table, add_markdown_argument, finish, run_environment
+from .targets import poses
 
-POSITION_TOL = 1e-4
-"""m: the tolerance every solver is judged by (``qpik.solve_ik``'s default)."""
-ORIENTATION_TOL = 1e-3
-"""rad: the same for the orientation."""
 SUCCESS_CHECK = 0.999
 """The least success rate of qpik that ``--check`` accepts on a scene."""
 NAMES = {
@@ -83,36 +71,6 @@ MEDIAN_BOUND_MS = 1.0
 """The speed checks of ``--check-speed``: qpik's median and 95th-percentile solve (ms)
 on each scene."""
 P95_BOUND_MS = 3.0
-
-
-@dataclass
-class Runs:
-    """One solver's N solves on one scene."""
-
-    times_s: list[float] = field(default_factory=list)
-    iterations: list[int] = field(default_factory=list)
-    ok: list[bool] = field(default_factory=list)
-    claimed: list[bool] = field(default_factory=list)
-    errors: list[tuple[float, float]] = field(default_factory=list)
-    """(position m, orientation rad) of each answer; NaN when none came back."""
-
-    def add(self, t: float, answer: peers.Answer, ok: bool, errors: tuple[float, float]) -> None:
-        self.times_s.append(t)
-        self.iterations.append(answer.iterations)
-        self.ok.append(ok)
-        self.claimed.append(answer.claimed)
-        self.errors.append(errors)
-
-    def success(self) -> float:
-        return float(np.mean(self.ok))
-
-    def ms(self) -> tuple[float, float]:
-        """(median, p95) of the solve times, ms."""
-        t = 1e3 * np.asarray(self.times_s)
-        return float(np.median(t)), float(np.percentile(t, 95))
-
-    def claimed_wrong(self) -> int:
-        return sum(c and not o for c, o in zip(self.claimed, self.ok))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -236,27 +194,6 @@ def _timed(solver: peers.Solver, T: np.ndarray, q: np.ndarray, seed: int):
         return time.perf_counter() - t0, answer
     finally:
         gc.enable()
-
-
-class Judge:
-    """Success by MuJoCo's FK and the ranges (module docstring)."""
-
-    def __init__(self, model: mujoco.MjModel, site: str) -> None:
-        self.model, self.data, self.site = model, mujoco.MjData(model), site_id(model, site)
-        limited = model.jnt_limited.astype(bool)
-        self.adr = model.jnt_qposadr[limited]
-        self.lo, self.hi = model.jnt_range[limited].T
-
-    def __call__(self, q: np.ndarray | None, T: np.ndarray) -> tuple[bool, tuple[float, float]]:
-        """(success, (position error m, orientation error rad))."""
-        nan = (float("nan"), float("nan"))
-        if q is None or np.shape(q) != (self.model.nq,) or not np.isfinite(q).all():
-            return False, nan
-        self.data.qpos[:] = q
-        mujoco.mj_kinematics(self.model, self.data)
-        ep, er = peers.pose_errors(self.data, self.site, T)
-        inside = bool(np.all((self.lo <= q[self.adr]) & (q[self.adr] <= self.hi)))
-        return inside and ep <= POSITION_TOL and er <= ORIENTATION_TOL, (ep, er)
 
 
 _HEAD = (

@@ -6,7 +6,10 @@ ranges) and returns an :class:`Answer`: the configuration the solver handed back
 ``None`` when it hands back none), its iteration count (-1 where the solver does not say)
 and whether it *claimed* success. The bench judges every answer itself by MuJoCo's FK
 (:func:`pose_errors`), never by the claim. Building (a URDF parse, a solver's set-up)
-is outside the timed call.
+is outside the timed call. The adapters stay in one module: they answer through one
+interface (:class:`Answer`, :class:`Tolerances`), the mink and PlaCo loops share one
+restart budget and the constants copied from qpik's defaults, and :func:`make` and
+:func:`unavailable` read one table of them all.
 
 - ``qpik``: :func:`qpik.solve_ik` with its defaults (100 iterations per attempt, 50
   random restarts seeded by ``seed``, stall detection).

@@ -12,7 +12,8 @@ import numpy as np
 
 from .. import backends
 from ..backends.chain import check
-from .report import Checks, Report, Table
+from .checks import Checks
+from .report import Report, Table
 
 REFERENCE = "daqp"
 """The backend every trajectory and replayed QP is compared with (exact)."""

@@ -1,21 +1,14 @@
-"""What the benches report besides their console tables: the regression checks that
-``--check`` gates (:class:`Checks`), and the Markdown file that ``--markdown FILE``
-writes (:class:`Report`): a header naming the run (host, versions, commit, date,
-command), then the run's tables and notes, then its checks.
-
-A check is a threshold on a figure of the run, printed as ``check <figure> ≤ <bound>:
-ok`` or ``: FAILED (<worst value>, <where>)``; every check is printed. A correctness
-check (a limit excess, a distance to the reference's answer, a success rate) fails the
-run under ``--check``; a speed check (a ratio against a peer timed in the same run, a
-latency) fails it only under ``--check-speed``, since on a shared machine timings move
-with the load (the test suite never asks for it).
+"""What the benches report besides their console tables: the header naming a run (the
+machine, the versions, the git commit, the command; :func:`run_environment` for the
+console's one line), and the Markdown file that ``--markdown FILE`` writes
+(:class:`Report`): that header, then the run's tables and notes, then its checks
+(:class:`~qpik.benchmarks.checks.Checks`, importable from here as well).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import platform
 import shlex
@@ -24,6 +17,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
+
+from .checks import Check, Checks, add_speed_check_argument  # noqa: F401 - importable here
 
 CORE_DISTS = ("qpik", "numpy", "mujoco", "numba", "mink")
 """The distributions every header names."""
@@ -34,106 +29,6 @@ PEER_DISTS = {
     "ray": "ray",
 }
 """A peer's name in the benches → its distribution."""
-
-
-# -- checks ----------------------------------------------------------------------------
-
-
-@dataclass
-class Check:
-    """One threshold: ``value op bound`` must hold; ``value`` is the worst seen and
-    ``where`` the case it came from."""
-
-    label: str
-    op: str
-    bound: float
-    unit: str = ""
-    fmt: str = ".2g"
-    value: float | None = None
-    where: str = ""
-    speed: bool = False
-
-    def holds(self, value: float) -> bool:
-        if self.op == "≤":
-            return value <= self.bound
-        if self.op == "≥":
-            return value >= self.bound
-        return value == self.bound
-
-    def _worse(self, value: float) -> bool:
-        """Whether ``value`` is further from holding than the worst kept (NaN: worst)."""
-        if self.value is None or math.isnan(value):
-            return True
-        if math.isnan(self.value):
-            return False
-        if self.op == "≤":
-            return value > self.value
-        if self.op == "≥":
-            return value < self.value
-        return abs(value - self.bound) > abs(self.value - self.bound)
-
-    @property
-    def ok(self) -> bool:
-        return self.value is None or self.holds(self.value)
-
-    def line(self) -> str:
-        bound = f"{self.bound:g}{' ' + self.unit if self.unit else ''}"
-        head = f"check {self.label} {self.op} {bound}{' (speed)' if self.speed else ''}"
-        if self.ok:
-            return f"{head}: ok"
-        where = f", {self.where}" if self.where else ""
-        return f"{head}: FAILED ({format(self.value, self.fmt)}{where})"
-
-
-@dataclass
-class Checks:
-    """A run's checks, in the order they were first held."""
-
-    items: dict[str, Check] = field(default_factory=dict)
-
-    def hold(
-        self,
-        label: str,
-        value: float,
-        op: str,
-        bound: float,
-        *,
-        unit: str = "",
-        where: str = "",
-        fmt: str = ".2g",
-        speed: bool = False,
-    ) -> bool:
-        """Record ``value`` (a figure of case ``where``) against the check ``label``
-        (``op`` one of ``≤``, ``≥``, ``=``; ``speed``: a timing check); the check keeps
-        the worst value. Returns whether this value holds."""
-        check = self.items.setdefault(label, Check(label, op, bound, unit, fmt, speed=speed))
-        if check._worse(float(value)):
-            check.value, check.where = float(value), where
-        return check.holds(float(value))
-
-    @property
-    def failed(self) -> list[Check]:
-        """The correctness checks that failed."""
-        return [c for c in self.items.values() if not c.ok and not c.speed]
-
-    @property
-    def failed_speed(self) -> list[Check]:
-        """The speed checks that failed."""
-        return [c for c in self.items.values() if not c.ok and c.speed]
-
-    def status(self, args: argparse.Namespace) -> int:
-        """The run's exit status: 1 when a correctness check failed under ``--check``
-        or a speed check under ``--check-speed``, else 0."""
-        if getattr(args, "check", False) and self.failed:
-            return 1
-        return 1 if getattr(args, "check_speed", False) and self.failed_speed else 0
-
-    def lines(self) -> list[str]:
-        return [c.line() for c in self.items.values()]
-
-    def print(self) -> None:
-        for line in self.lines():
-            print(line)
 
 
 # -- the run's header --------------------------------------------------------------------
@@ -224,6 +119,29 @@ def command_line(
         elif value is not None:
             words += [option, str(value)]
     return shlex.join(words)
+
+
+def run_environment(dists: Sequence[str]) -> str:
+    """What a benchmark ran on, for its header: the versions of ``dists`` (distribution
+    names) and MuJoCo, the Python, the machine and its usable CPUs."""
+    import os
+    import platform
+    from importlib import metadata
+
+    import mujoco
+
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "?"
+
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    parts = [f"{d} {version(d)}" for d in dists] + [f"mujoco {mujoco.__version__}"]
+    return (
+        ", ".join(parts) + f", {platform.python_implementation()} "
+        f"{platform.python_version()}, {platform.machine()} x{cpus}"
+    )
 
 
 # -- the Markdown report -----------------------------------------------------------------
@@ -327,17 +245,6 @@ class Report:
         out = Path(path)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(self.markdown(checks), encoding="utf-8")
-
-
-def add_speed_check_argument(p: argparse.ArgumentParser) -> None:
-    """``--check-speed``: the speed checks fail the run (exit status 1)."""
-    p.add_argument(
-        "--check-speed",
-        action="store_true",
-        help="exit 1 if a speed check (a ratio against a peer timed in the same run, or a "
-        "latency; printed as a check line) fails; they depend on the machine's load, so "
-        "only a quiet machine should gate on them",
-    )
 
 
 def add_markdown_argument(p: argparse.ArgumentParser) -> None:

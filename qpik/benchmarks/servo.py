@@ -35,8 +35,7 @@ from ..servo import ActuatorServo, JointServo, PhysicsPlant
 from ..solver import Solver
 from ..tasks import FrameTask
 from ..terminal import count
-from .cli import run_environment
-from .report import Report, add_markdown_argument, finish
+from .report import Report, add_markdown_argument, finish, run_environment
 from .tick_peers import reference_path
 
 PHYSICS_DT = 0.0005

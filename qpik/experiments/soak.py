@@ -17,33 +17,28 @@ speed limits, its joint ranges (``ConfigurationLimit``) and an acceleration limi
 - **optimal means checked**: on every QP tick, the answer's KKT residual is within the
   tolerance of the backend that produced it (``Solution.kkt_residual``);
 - **no exception** escapes ``Controller.step``.
+
+The checks themselves are :mod:`qpik.experiments.soak_checks`; this module is the
+scenario (its targets, the controller, the bounds above) and the run that feeds it.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from mink import SO3
 
 from .. import backends, scenes
-from ..backends import Backend
-from ..backends.base import APPROXIMATE_TOLERANCE, EXACT_TOLERANCE
 from ..backends.chain import RESCUE, RESCUE_SETTINGS
 from ..configuration import Configuration
 from ..controller import Controller
-from ..limits import AccelerationLimit, BoxKind, ConfigurationLimit, VelocityLimit
-from ..relaxation import RELAXATION
-from ..solution import Solution, Status
+from ..limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
 from ..solver import Solver
 from ..tasks import FrameTask, PostureTask
 from . import soak_edges
-
-if TYPE_CHECKING:
-    from ..problem import Problem
+from .soak_checks import EDGE_FAILURES, Report, TickChecks, verify  # noqa: F401 - importable here
 
 DT = 0.002
 """Control period (s)."""
@@ -68,60 +63,6 @@ VERIFY_EVERY = 10
 """Every this many QP ticks, the tick's problem is solved again by a cold daqp and the
 command's relative objective gap to that optimum must be within the tolerance of the
 backend that produced the command (an independent check of "optimal")."""
-
-
-EDGE_FAILURES = ("approach", "entering", "cartesian", "chatter")
-"""What the collide scenarios count as a failure (:mod:`~qpik.experiments.soak_edges`)."""
-
-
-@dataclass
-class Report:
-    """What one soak case saw; ``ok`` when nothing went wrong."""
-
-    scene: str
-    backend: str
-    mode: str
-    ticks: int = 0
-    qp_ticks: int = 0
-    rescued: int = 0
-    fallbacks: int = 0
-    inaccurate: int = 0
-    exceptions: int = 0
-    non_finite: int = 0
-    worst_range: float = 0.0
-    worst_speed: float = 0.0
-    worst_accel: float = 0.0
-    kkt_failures: int = 0
-    worst_kkt: float = 0.0
-    verified: int = 0
-    worst_gap: float = 0.0
-    yields: int = 0
-    range_ticks: int = 0
-    relaxed: int = 0
-    worst_cartesian: float = 0.0
-    scenario: str = "jumps"
-    first_problem: str = ""
-    seconds: float = 0.0
-    counts: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def violations(self) -> int:
-        """Ticks with a limit exceeded beyond ``TOL`` (range, speed or acceleration)."""
-        return self.counts.get("violations", 0)
-
-    @property
-    def ok(self) -> bool:
-        return not (
-            self.exceptions
-            or self.non_finite
-            or self.violations
-            or self.kkt_failures
-            or any(self.counts.get(k, 0) for k in ("gap_failures", *EDGE_FAILURES))
-        )
-
-    def note(self, what: str) -> None:
-        if not self.first_problem:
-            self.first_problem = f"tick {self.ticks}: {what}"
 
 
 class _Targets:
@@ -173,125 +114,6 @@ def make_controller(
     return Controller(solver, cfg, DT), tool
 
 
-def _accel_excess(sol: Solution, prev: np.ndarray, dt: float) -> tuple[float, int]:
-    """``(excess, yields)``: the largest |q̇ − q̇_prev| beyond ``ACCEL``·dt on joints
-    where that acceleration range meets the speed and range boxes, and the number of
-    joints where it does not — there those win by the priority rule, and the command
-    must sit on their edge nearest to it (a miss counts as excess)."""
-    if not any(box.kind is BoxKind.ACCELERATION for box in sol.boxes):
-        return 0.0, 0
-    lo, hi = np.full(len(prev), -np.inf), np.full(len(prev), np.inf)
-    for box in sol.boxes:
-        if box.kind is not BoxKind.ACCELERATION:
-            lo, hi = np.maximum(lo, box.lower), np.minimum(hi, box.upper)
-    step = ACCEL * dt
-    a_lo, a_hi = prev - step, prev + step
-    meets = (a_lo <= hi) & (a_hi >= lo)
-    if meets.all():  # the common case
-        return float(np.maximum.reduce(np.abs(sol.qdot - prev) - step)), 0
-    excess = np.where(meets, np.abs(sol.qdot - prev) - step, 0.0)
-    edge = np.where(a_hi < lo, lo, hi)  # the nearest edge of the winning box
-    missed = np.where(meets, 0.0, np.abs(sol.qdot - edge))
-    return float(max(np.max(excess, initial=0.0), np.max(missed, initial=0.0))), int(
-        np.count_nonzero(~meets)
-    )
-
-
-def _excess(ctrl: Controller, sol: Solution, accel: float) -> dict[str, float]:
-    """How far the tick's command and the new q go past each limit (0 within)."""
-    model, q = ctrl.model, ctrl.configuration.q
-    limited = model.jnt_limited.astype(bool)
-    lo, hi = model.jnt_range[limited, 0], model.jnt_range[limited, 1]
-    qpos = q[model.jnt_qposadr[limited]]
-    most = np.maximum.reduce
-    return {
-        "range": float(max(most(lo - qpos, initial=0.0), most(qpos - hi, initial=0.0))),
-        "speed": float(most(np.abs(sol.qdot) - _SPEED[id(model)], initial=0.0)),
-        "accel": accel,
-    }
-
-
-_SPEED: dict[int, np.ndarray] = {}
-_TOLERANCE: dict[str, float] = {}
-
-
-def _tolerance(sol: Solution) -> float:
-    """The stated tolerance of the answer: its backend's, or the approximate one for an
-    "inaccurate" answer (stopped early, or the chain's regularised last resort)."""
-    if sol.status is Status.INACCURATE:
-        return APPROXIMATE_TOLERANCE
-    if sol.backend == backends.BOX_QP:
-        return EXACT_TOLERANCE
-    if sol.backend not in _TOLERANCE:
-        _TOLERANCE[sol.backend] = backends.make(sol.backend).tolerance
-    return _TOLERANCE[sol.backend]
-
-
-def _row_tolerance(sol: Solution) -> float:
-    """How far (relative) a row may be exceeded: ``TOL`` for an exact backend's answer,
-    an approximate one's stated tolerance (rows, unlike boxes, cannot be projected onto
-    exactly)."""
-    if sol.backend == RELAXATION:  # the relaxation's own least-violating point
-        return TOL
-    tol = _tolerance(sol)
-    return TOL if tol <= EXACT_TOLERANCE else tol
-
-
-def _check_tick(report: Report, ctrl: Controller, sol: Solution, prev: np.ndarray) -> None:
-    if not np.isfinite(sol.qdot).all():
-        report.non_finite += 1
-        report.note(f"non-finite qdot {sol.qdot.tolist()}")
-        return
-    accel, yields = _accel_excess(sol, prev, ctrl.dt)
-    if sol.status is Status.RELAXED:  # the policy of qpik.relaxation, said in the reason
-        report.relaxed += 1
-        if "acceleration limit" in sol.reason:
-            accel = 0.0
-    excess = _excess(ctrl, sol, accel)
-    report.worst_range = max(report.worst_range, excess["range"])
-    report.worst_speed = max(report.worst_speed, excess["speed"])
-    report.worst_accel = max(report.worst_accel, excess["accel"])
-    over = [f"{name} limit exceeded by {v:.1e}" for name, v in excess.items() if v > TOL]
-    if over:
-        report.counts["violations"] = report.counts.get("violations", 0) + 1
-        report.note("; ".join(over))
-    if sol.kkt_residual is not None:
-        report.qp_ticks += 1
-        report.worst_kkt = max(report.worst_kkt, sol.kkt_residual)
-        if not sol.kkt_residual <= _tolerance(sol):
-            report.kkt_failures += 1
-            report.note(f"{sol.backend} answer with KKT residual {sol.kkt_residual:.1e}")
-    report.yields += yields
-    position = [b for b in sol.boxes if b.kind is BoxKind.POSITION]
-    if position and np.any(np.abs(sol.qdot - position[0].upper) <= TOL) | np.any(
-        np.abs(sol.qdot - position[0].lower) <= TOL
-    ):
-        report.range_ticks += 1
-    report.rescued += sol.backend != report.backend and sol.backend not in backends.OWN
-    report.fallbacks += sol.status is Status.FALLBACK
-    report.inaccurate += sol.status is Status.INACCURATE
-
-
-def _verify(report: Report, ctrl: Controller, sol: Solution, reference: Backend) -> None:
-    """Solve the tick's problem again with a cold daqp; the command's objective must be
-    within its backend's tolerance (relative) of that optimum (independent of the
-    chain's check)."""
-    P = cast("Problem", ctrl.solver.problem).copy()  # the tick just solved it
-    reference.reset()
-    x = reference.solve(P, np.zeros(P.nv)).x
-    if x is None:  # the reference itself failed (a cold start on a degenerate QP): counted
-        report.counts["unverified"] = report.counts.get("unverified", 0) + 1
-        return
-    x = np.clip(x, P.lower, P.upper)
-    f_opt = P.objective(x)
-    gap = (P.objective(sol.qdot) - f_opt) / max(1.0, abs(f_opt))
-    report.verified += 1
-    report.worst_gap = max(report.worst_gap, gap)
-    if not gap <= _tolerance(sol):
-        report.counts["gap_failures"] = report.counts.get("gap_failures", 0) + 1
-        report.note(f"objective {gap:.1e} above a cold daqp's optimum")
-
-
 def run_case(
     scene: str,
     backend: str,
@@ -303,7 +125,7 @@ def run_case(
 ) -> Report:
     """Soak one (scene, backend, limit mode) for ``ticks`` ticks; see the module docs."""
     ctrl, tool = make_controller(scene, backend, mode, scenario)
-    _SPEED[id(ctrl.model)] = scenes.velocity_limits(ctrl.model)
+    checks = TickChecks(ctrl, TOL, ACCEL)  # the scenario's bounds, read as the run starts
     report = Report(scene, backend, mode, scenario=scenario)
     rng = np.random.default_rng(seed)
     jump, follow = _target_driver(ctrl, tool, scenario, rng)
@@ -329,13 +151,13 @@ def run_case(
             ctrl.solver.reset()
             prev = np.zeros(ctrl.model.nv)
         else:
-            _check_tick(report, ctrl, sol, prev)
+            checks.check(report, sol, prev)
             if edges is not None:
-                words = edges.tick(sol, jumped, _row_tolerance(sol))
+                words = edges.tick(sol, jumped, checks.row_tolerance(sol))
                 if words:
                     report.note(words)
             if sol.kkt_residual is not None and report.qp_ticks % VERIFY_EVERY == 0:
-                _verify(report, ctrl, sol, reference)
+                verify(report, ctrl, sol, reference)
             prev = sol.qdot
         report.ticks += 1
         if progress is not None and (k + 1) % 1000 == 0:

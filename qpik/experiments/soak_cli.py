@@ -1,5 +1,6 @@
 """``qpik soak`` on the command line: the cases, the summary table, the exit code (the
-scenario and its checks are in :mod:`qpik.experiments.soak`)."""
+scenario is in :mod:`qpik.experiments.soak`, its checks in
+:mod:`qpik.experiments.soak_checks`)."""
 
 from __future__ import annotations
 

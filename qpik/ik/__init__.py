@@ -1,6 +1,7 @@
 """Whole-configuration IK, for planning: a configuration q with f(q) = x_d.
 
 search.py     solve_ik: one target, restarts and candidates (the public entry)
+arguments.py  the searches' argument checks: the frame, the target pose, the start
 attempt.py    one attempt from one start, and the IKResult it returns
 iteration.py  one damped Gauss–Newton step inside the ranges (plain and fast path)
 joints.py     the joint ranges, scalar-joint models, the hinges that wrap

@@ -39,9 +39,9 @@ from ..problem import Problem
 from ..sampling import ConfigurationSampler
 from ..tasks import FrameTask
 from ..validation import as_float_array, check_members_finite, check_model, check_scalar
+from .arguments import check_frame_name, count
 from .compiled_batch import CompiledBatch
 from .joints import Wrap, has_scalar_joints, held_qpos, ranges
-from .search import check_frame_name, count
 from .tuning import IKTuning, check_tuning
 
 

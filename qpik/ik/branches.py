@@ -12,8 +12,9 @@ import numpy as np
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..sampling import random_configuration
 from ..validation import check_model, check_scalar
+from .arguments import check_frame_name, count, start_and_reference
 from .joints import Wrap, held_qpos
-from .search import IKResult, check_frame_name, count, solve_ik, start_and_reference
+from .search import IKResult, solve_ik
 
 ATTEMPTS = 128
 """Default starts of :func:`solve_ik_all` (see its docstring for what they find)."""

@@ -25,10 +25,11 @@ from ..configuration import Configuration
 from ..exceptions import InvalidValueError
 from ..tasks import FrameTask
 from ..validation import check_model
+from .arguments import check_search, start_and_reference, target_pose
 from .attempt import IKResult, Search
 from .iteration import SolverIteration
 from .joints import held_qpos
-from .search import check_search, run_attempts, start_and_reference, target_pose, workspace
+from .search import run_attempts, workspace
 from .tuning import IKTuning
 
 

@@ -6,10 +6,11 @@ closer than the detection distance :math:`d_i`. Its gradient comes from MuJoCo: 
 witness points :math:`p_1, p_2` of ``mj_geomDistance``, their Jacobians ``mj_jac``, and
 the unit normal :math:`\hat n` along which :math:`d` grows — the subtle part, because the
 witness points cross when the geoms penetrate (see :class:`CollisionAvoidanceLimit`).
-The module is one concept, the rows of a pair: the damper row, its normal, and the
-support-point rows of a flat pair (one geom resting on a plane), which need the same
-gradient and bound; the pairs' records are :mod:`.collision_pairs`, the broad phase
-:mod:`.broadphase`.
+The rows of a pair stay in one module — the damper row, its normal, and the
+support-point rows of a flat pair (one geom resting on a plane) — because they share
+one gradient, one bound and the per-tick state of the pair. The pairs' records are
+:mod:`.collision_pairs`, the broad phase :mod:`.broadphase`, the support points of a
+flat pair's geom :mod:`.flat_pairs`.
 """
 
 from __future__ import annotations
@@ -33,25 +34,20 @@ from .collision_pairs import (
     pair_record,
     resolve_geom_pairs,
 )
+from .flat_pairs import (
+    MAX_SUPPORT_POINTS,
+    SUPPORT_BAND,
+    support_count,
+    support_points,
+    support_rows,
+)
 from .rows import RowLimit, write_inactive
 
 __all__ = ["CollisionAvoidanceLimit", "collision_pairs"]
 # Below this |d| (m) the witness points (p2 - p1 = d·n) are too close to give a normal
 # to 1e-6; the pair's previous normal is used instead.
 _NORMAL_MIN_DISTANCE = 1e-10
-SUPPORT_BAND = 0.005
-"""A flat pair writes its support rows when it is within this much (m) of its safety
-distance (farther out its row cannot bind: closing the gap at the damper's rate would
-take speeds no arm has), and only for points at most this much farther from the plane
-than the deepest one (a point higher than that cannot become the deepest within a tick
-at the joints' speeds, ω·r·dt ≈ 1 mm; the next tick looks again)."""
 _SAME_POINT = 1e-3  # a support point this close (m) to the witness point is its row
-_CAPSULE, _CYLINDER, _BOX = (
-    int(mujoco.mjtGeom.mjGEOM_CAPSULE),
-    int(mujoco.mjtGeom.mjGEOM_CYLINDER),
-    int(mujoco.mjtGeom.mjGEOM_BOX),
-)
-_SUPPORT_COUNTS = {_CAPSULE: 2, _CYLINDER: 6, _BOX: 8}
 
 
 # -- the limit ----------------------------------------------------------------------------
@@ -185,41 +181,21 @@ class CollisionAvoidanceLimit(RowLimit):
         name: str = "collision",
     ):
         self.gain = _check_gain(gain)
-        self.minimum_distance_from_collisions = check_scalar(
-            minimum_distance_from_collisions, "minimum_distance_from_collisions", minimum=-math.inf
+        self.minimum_distance_from_collisions, self.collision_detection_distance = _check_distances(
+            minimum_distance_from_collisions, collision_detection_distance
         )
-        self.collision_detection_distance = check_scalar(
-            collision_detection_distance, "collision_detection_distance", minimum=-math.inf
-        )
-        if self.collision_detection_distance < self.minimum_distance_from_collisions:
-            raise InvalidValueError(
-                f"collision_detection_distance ({collision_detection_distance!r} m) must be "
-                f">= minimum_distance_from_collisions ({minimum_distance_from_collisions!r} m)"
-            )
         self.bound_relaxation = check_scalar(
             bound_relaxation, "bound_relaxation", minimum=-math.inf
         )
         self.max_separation_speed = _check_speed(max_separation_speed)
-        if not isinstance(broadphase, bool | np.bool_):
-            raise InvalidValueError(f"broadphase must be True or False, got {broadphase!r}")
-        self.broadphase = bool(broadphase)
-        if not isinstance(name, str):
-            raise InvalidValueError(f"name must be a string, got {name!r}")
-        self.name = name
+        self.broadphase = _check_flag(broadphase)
+        self.name = _check_name(name)
 
         self._nv = model.nv
         self._ngeom = model.ngeom
         self.geom_id_pairs = resolve_geom_pairs(model, geom_pairs)
         self._pairs = [pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
-        self._names = [
-            f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)}"
-            for g1, g2 in self.geom_id_pairs
-        ]
-        self._names += [
-            f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)} (point {i + 1})"
-            for (g1, g2), pair in zip(self.geom_id_pairs, self._pairs)
-            for i in range(_support_count(model, pair))
-        ]
+        self._names = _row_names(model, name, self.geom_id_pairs, self._pairs)
         n = len(self._pairs)
         self.distances = np.full(n, np.inf)
         self._live: list[int] = []  # the rows written on the last tick
@@ -232,15 +208,8 @@ class CollisionAvoidanceLimit(RowLimit):
         self._last_normals: list[tuple[float, float, float] | None] = [None] * n
         # Flat pairs (a plane and a capsule, cylinder or box): their support rows
         # follow the n first rows, as many per pair as its geom has support points.
-        self._flat: dict[int, int] = {}
-        row = n
-        for k, pair in enumerate(self._pairs):
-            count = _support_count(model, pair)
-            if count:
-                self._flat[k] = row
-                row += count
-        self._num_rows = row
-        self._support = np.zeros((8, 3))
+        self._flat, self._num_rows = support_rows(model, self._pairs, n)
+        self._support = np.zeros((MAX_SUPPORT_POINTS, 3))
         self._second_pts = (np.zeros(3), np.zeros(3))  # a support row's p1, p2 (world)
         self._dt = 1.0
         self._broadphase = BroadPhase(model, self._pairs, self.collision_detection_distance)
@@ -372,7 +341,7 @@ class CollisionAvoidanceLimit(RowLimit):
         plane_first = pair.plane == pair.geom1
         geom = pair.geom2 if plane_first else pair.geom1
         witness = self._p2 if plane_first else self._p1
-        points = self._support[: _support_points(model, data, geom, z, self._support)]
+        points = self._support[: support_points(model, data, geom, z, self._support)]
         plane_at = data.geom_xpos[pair.plane].tolist()
         distmax = self.collision_detection_distance
         d_s, rate = self.minimum_distance_from_collisions, self.gain / self._dt
@@ -425,58 +394,24 @@ def _farther(a: Sequence[float], b: np.ndarray, distance: float) -> bool:
     return dx * dx + dy * dy + dz * dz > distance * distance
 
 
-def _support_count(model: mujoco.MjModel, pair: PairRecord) -> int:
-    """How many support points the pair's geom has against its plane (0: not a flat
-    pair — no plane, or a smooth or general geom)."""
-    if pair.plane < 0:
-        return 0
-    geom = pair.geom2 if pair.plane == pair.geom1 else pair.geom1
-    return _SUPPORT_COUNTS.get(int(model.geom_type[geom]), 0)
-
-
-def _support_points(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    geom: int,
-    z: tuple[float, float, float],
-    out: np.ndarray,
-) -> int:
-    """Write the support points of ``geom`` against a plane of normal ``z`` (world, m)
-    into ``out`` and return how many: a capsule's two end caps at their lowest point, a
-    cylinder's two rims at three fixed angles each (0°, 120°, 240° about its axis), a
-    box's eight corners."""
-    kind = int(model.geom_type[geom])
-    size = model.geom_size[geom]
-    x = data.geom_xpos[geom]
-    R = data.geom_xmat[geom].reshape(3, 3)  # columns: the geom's axes
-    if kind == _CAPSULE:
-        r, half = float(size[0]), float(size[1])
-        out[0] = x + half * R[:, 2]
-        out[1] = x - half * R[:, 2]
-        out[:2] -= r * np.asarray(z)
-        return 2
-    if kind == _CYLINDER:
-        r, half = float(size[0]), float(size[1])
-        rim = r * (R[:, :2] @ _RIM_DIRECTIONS)  # 3 × 3: one column per angle
-        out[0:3] = (x + half * R[:, 2]) + rim.T
-        out[3:6] = (x - half * R[:, 2]) + rim.T
-        return 6
-    out[:] = x + (_BOX_CORNERS * size) @ R.T
-    return 8
-
-
-_RIM_DIRECTIONS = np.array(
-    [
-        [np.cos(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
-        [np.sin(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
-    ]
-)
-_BOX_CORNERS = np.array(
-    [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
-)
-
-
 # -- construction helpers -------------------------------------------------------------------
+
+
+def _row_names(
+    model: mujoco.MjModel,
+    name: str,
+    geom_id_pairs: Sequence[tuple[int, int]],
+    pairs: Sequence[PairRecord],
+) -> list[str]:
+    """``"<name>: <geom1>–<geom2>"`` per pair, then ``"… (point i)"`` per support row of
+    a flat pair, in row order."""
+    names = [f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)}" for g1, g2 in geom_id_pairs]
+    names += [
+        f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)} (point {i + 1})"
+        for (g1, g2), pair in zip(geom_id_pairs, pairs)
+        for i in range(support_count(model, pair))
+    ]
+    return names
 
 
 def _check_gain(gain: object) -> float:
@@ -491,3 +426,28 @@ def _check_speed(speed: object) -> float:
             f"max_separation_speed must be a number > 0 m/s (inf: no cap), got {speed!r}"
         )
     return float(speed)  # type: ignore[arg-type]
+
+
+def _check_distances(d_s: object, d_i: object) -> tuple[float, float]:
+    """``minimum_distance_from_collisions`` and ``collision_detection_distance`` (m),
+    checked: numbers, ``d_i >= d_s``."""
+    minimum = check_scalar(d_s, "minimum_distance_from_collisions", minimum=-math.inf)
+    detection = check_scalar(d_i, "collision_detection_distance", minimum=-math.inf)
+    if detection < minimum:
+        raise InvalidValueError(
+            f"collision_detection_distance ({d_i!r} m) must be "
+            f">= minimum_distance_from_collisions ({d_s!r} m)"
+        )
+    return minimum, detection
+
+
+def _check_flag(broadphase: object) -> bool:
+    if not isinstance(broadphase, bool | np.bool_):
+        raise InvalidValueError(f"broadphase must be True or False, got {broadphase!r}")
+    return bool(broadphase)
+
+
+def _check_name(name: object) -> str:
+    if not isinstance(name, str):
+        raise InvalidValueError(f"name must be a string, got {name!r}")
+    return name

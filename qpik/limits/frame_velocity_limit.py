@@ -40,138 +40,40 @@ sphere — so that an answer a few degrees off :math:`d` still reaches 0.993 of 
 limit, where a single flat row along :math:`d` would let it run along the row's plane.
 
 The angular rows are the same construction on :math:`\omega = J_\omega \dot q` with
-:math:`\omega_{\max}`.
+:math:`\omega_{\max}`. The polytope itself — its directions, its bounds, how far it
+reaches — is :mod:`qpik.limits.speed_polytope`.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 
 import mujoco
 import numpy as np
 from mink.constants import FRAME_TO_JAC_FUNC
-from scipy.spatial import HalfspaceIntersection
 
 from ..configuration import FRAME_TYPES, Configuration, frame_id
 from ..exceptions import InvalidValueError, UnknownNameError
 from ..validation import check_scalar
 from .rows import RowLimit
-
-RINGS = (
-    (1.5, 6, 0.0),
-    (6.0, 6, 0.5),
-    (16.0, 9, 0.0),
-    (28.0, 12, 0.5),
-    (50.0, 8, 0.0),
-    (85.0, 9, 0.5),
-    (120.0, 7, 0.0),
-    (155.0, 4, 0.5),
+from .speed_polytope import (  # noqa: F401 - the polytope's names, importable here
+    AT_REST,
+    CAP_TILT,
+    LOCAL_DIRECTIONS,
+    RINGS,
+    ROWS_PER_BOUND,
+    direction_labels,
+    inscribed_bounds,
+    orthonormal_basis,
+    polytope_directions,
+    polytope_vertices,
+    reach,
 )
-"""The rings around the direction of motion: ``(tilt from d in degrees, count, azimuth
-offset in steps)``."""
-
-
-def _local_directions() -> np.ndarray:
-    """The unit row normals in the basis ``(d, e1, e2)``: ``d``, then the rings."""
-    rows = [(1.0, 0.0, 0.0)]
-    for tilt_deg, count, offset in RINGS:
-        tilt = math.radians(tilt_deg)
-        for i in range(count):
-            azimuth = 2.0 * math.pi * (i + offset) / count
-            c, s = math.cos(tilt), math.sin(tilt)
-            rows.append((c, s * math.cos(azimuth), s * math.sin(azimuth)))
-    return np.array(rows)
-
-
-LOCAL_DIRECTIONS = _local_directions()
-"""The row normals in the basis ``(d, e1, e2)`` of the direction of motion, ``(62, 3)``."""
-LOCAL_DIRECTIONS.setflags(write=False)
-ROWS_PER_BOUND = len(LOCAL_DIRECTIONS)
-"""Rows per bounded quantity (linear or angular): 62."""
-
-
-def polytope_vertices(normals: np.ndarray, bounds: np.ndarray) -> np.ndarray:
-    """The vertices of the polytope ``normals @ v ≤ bounds`` (bounds > 0: it holds the
-    origin), by Qhull's half-space intersection."""
-    halfspaces = np.hstack([normals, -np.asarray(bounds, dtype=float)[:, None]])
-    return HalfspaceIntersection(halfspaces, np.zeros(3)).intersections
-
-
-CAP_TILT = 16.0
-"""Rows tilted at most this much (degrees) from d form the cap, whose bounds are one
-number: tangent planes of one sphere, so that near d the polytope is curved like the
-ball and an answer slides toward the wish instead of sticking to d."""
-
-
-@functools.cache
-def inscribed_bounds() -> np.ndarray:
-    r"""The bounds :math:`c_k \le 1` of :data:`LOCAL_DIRECTIONS` for which the polytope
-    :math:`n_k^\top v \le c_k` is inscribed in the unit ball: its farthest vertex at
-    radius 1 (to rounding).
-
-    Start from the tangent planes (:math:`c_k = 1`); while a vertex lies outside the
-    ball, divide each row's bound by the square root of the largest radius among its
-    vertices — the cap's rows (:data:`CAP_TILT`) all by their largest, so that they stay
-    tangent to one sphere; finally scale all bounds by one factor, so the farthest vertex
-    is on the ball. Computed once, on first use (tens of milliseconds)."""
-    N = LOCAL_DIRECTIONS
-    cap = N[:, 0] >= math.cos(math.radians(CAP_TILT)) - 1e-12
-    c = np.ones(len(N))
-    for _ in range(200):
-        V = polytope_vertices(N, c)
-        radius = np.linalg.norm(V, axis=1)
-        if radius.max() <= 1.0 + 1e-12:
-            break
-        on = np.abs(V @ N.T - c) <= 1e-9 * c  # (vertex, row): the vertex lies on the row
-        worst = np.array([radius[on[:, k]].max(initial=1.0) for k in range(len(N))])
-        worst[cap] = worst[cap].max()
-        c /= np.sqrt(np.maximum(worst, 1.0))
-    c /= max(1.0, float(np.linalg.norm(polytope_vertices(N, c), axis=1).max()))
-    c.setflags(write=False)
-    return c
-
-
-def reach(bounds: np.ndarray, normals: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """How far the polytope ``normals @ v ≤ bounds`` reaches along each unit row of
-    ``u``: :math:`\\min_k c_k / (n_k^\\top u)` over the rows facing ``u``."""
-    P = u @ normals.T
-    with np.errstate(divide="ignore"):
-        return np.min(np.where(P > 0.0, bounds / P, np.inf), axis=1)
-
 
 # Below this fraction of the limit the wish carries no direction: the polytope is laid
-# around world +z. (Any unit d is safe — the polytope is inscribed —
+# around world +z (AT_REST). (Any unit d is safe — the polytope is inscribed —
 # the threshold only keeps a round-off direction from being used.)
 _REST_FRACTION = 1e-6
-_AT_REST = (0.0, 0.0, 1.0)
-
-
-def _basis(d: tuple[float, float, float]) -> tuple[tuple[float, ...], ...]:
-    """An orthonormal basis ``(d, e1, e2)`` from the unit vector ``d`` (Duff et al.,
-    *Building an orthonormal basis, revisited*, JCGT 2017: no division by a small
-    number for any ``d``)."""
-    x, y, z = d
-    sign = math.copysign(1.0, z)
-    a = -1.0 / (sign + z)
-    b = x * y * a
-    e1 = (1.0 + sign * x * x * a, sign * b, -sign * x)
-    e2 = (b, sign + y * y * a, -y)
-    return d, e1, e2
-
-
-def polytope_directions(direction: np.ndarray | None) -> np.ndarray:
-    """The unit row normals of one bounded quantity, ``(62, 3)``, laid around
-    ``direction`` (world +z when it is None or zero); the rows' bounds are
-    :func:`inscribed_bounds` times the limit.
-
-    The reference for :meth:`FrameVelocityLimit.compute_rows`, whose rows of one
-    quantity are ``polytope_directions(J q̇*) @ J`` for the tick's wish q̇*.
-    """
-    d = np.zeros(3) if direction is None else np.asarray(direction, dtype=float)
-    norm = float(np.linalg.norm(d))
-    unit = _AT_REST if norm == 0.0 else tuple((d / norm).tolist())
-    return LOCAL_DIRECTIONS @ np.array(_basis(unit))  # type: ignore[arg-type]
 
 
 class FrameVelocityLimit(RowLimit):
@@ -249,7 +151,9 @@ class FrameVelocityLimit(RowLimit):
             if bound is not None
         ]
         self._names = [
-            f"{self.name} {label} ({text})" for label, _, _ in self._bounds for text in _row_texts()
+            f"{self.name} {label} ({text})"
+            for label, _, _ in self._bounds
+            for text in direction_labels()
         ]
         # Each quantity's row normals (rewritten every tick): one product N @ J writes
         # all its rows; their bounds are fixed.
@@ -315,8 +219,8 @@ class FrameVelocityLimit(RowLimit):
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
             # A non-finite wish (a task's NaN, refused by the Solver) gives no direction.
             moving = _REST_FRACTION * bound < speed < math.inf
-            d = (vx / speed, vy / speed, vz / speed) if moving else _AT_REST
-            np.matmul(LOCAL_DIRECTIONS, np.array(_basis(d)), out=N)
+            d = (vx / speed, vy / speed, vz / speed) if moving else AT_REST
+            np.matmul(LOCAL_DIRECTIONS, np.array(orthonormal_basis(d)), out=N)
             np.matmul(N, J, out=G[part])
             h[part] = bounds
             row += ROWS_PER_BOUND
@@ -331,11 +235,3 @@ class FrameVelocityLimit(RowLimit):
 def _bound(value: object, name: str) -> float:
     """A finite speed > 0 (a real number: no bool, no string, no NaN)."""
     return check_scalar(value, name, strict=True)
-
-
-def _row_texts() -> list[str]:
-    """The per-row part of the labels of one bounded quantity."""
-    texts = ["motion"]
-    for tilt, count, _ in RINGS:
-        texts += [f"motion, {tilt:g}° ring {i + 1}/{count}" for i in range(count)]
-    return texts

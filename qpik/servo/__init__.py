@@ -10,6 +10,7 @@ position or velocity. This package is that servo on a simulated arm:
     joint_servo.py  τ = sat(Kp (q_d − q) + Kd (q̇_d − q̇) + s·g(q)) → data.ctrl
     actuated.py     ActuatorServo: the same law inside MuJoCo (PD actuators, gravcomp)
     plant.py        PhysicsPlant: the Controller's plant; physics at its own rate
+    plant_checks.py the plant's input checks and MuJoCo's reset warnings
     compiled_period.py  the plant's control period in compiled code (the same floats)
     telemetry.py    ServoRecorder: every control tick as arrays
     loop.py         run_position (batch IK + PD), run_velocity (differential IK)

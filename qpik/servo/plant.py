@@ -22,12 +22,12 @@ arm), while :math:`q_d` keeps integrating its own commands.
 - **position mode**: :meth:`track` with :math:`\dot q_k = 0` — drive to a fixed
   :math:`q_d` (e.g. from :func:`qpik.solve_ik`).
 
-Both are the one loop of :meth:`track`.
+Both are the one loop of :meth:`track`. What the plant refuses (its inputs) and
+detects (MuJoCo's silent resets) is :mod:`qpik.servo.plant_checks`.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import NamedTuple, cast
 
@@ -38,11 +38,20 @@ from .. import compiled
 from ..configuration import Configuration
 from ..controller import Plant
 from ..exceptions import InvalidValueError, SimulationError
-from ..validation import check_dt, check_vector
+from ..validation import check_dt, short_finite
 from .actuated import ActuatorServo
 from .compiled_period import CompiledActuatedPeriod, CompiledPeriod
-from .gains import largest_stable_step
 from .joint_servo import JointServo
+from .plant_checks import (
+    RESET_WARNINGS,
+    check_configuration,
+    check_data,
+    check_step,
+    checked_vector,
+    finite_pair,
+    reset_counts,
+    warning_counters,
+)
 
 
 class ServoTick(NamedTuple):
@@ -67,35 +76,6 @@ class ServoTick(NamedTuple):
     tau: np.ndarray
     saturated: np.ndarray
     configuration: Configuration
-
-
-_RESETS = (
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQACC,
-)
-"""MuJoCo's warnings after which it resets the state (``mj_checkPos``, ``mj_checkVel``,
-``mj_checkAcc``)."""
-
-
-def _reset_counts(data: mujoco.MjData, counters: np.ndarray | None) -> list[int]:
-    """How often each of the :data:`_RESETS` warnings was raised so far: one read of
-    ``counters``, a live view of MuJoCo's warning counters (:func:`_counters`), else the
-    warnings' structs read one by one."""
-    if counters is None:
-        return [data.warning[w].number for w in _RESETS]
-    numbers = counters.tolist()
-    return [numbers[w] for w in _RESETS]
-
-
-def _counters(data: mujoco.MjData) -> np.ndarray | None:
-    """The live view of ``data``'s warning counters, or ``None`` on bindings without one
-    (read once: making the view costs more than reading it)."""
-    try:
-        counters = data.warning.number
-    except AttributeError:
-        return None
-    return counters if isinstance(counters, np.ndarray) and counters.base is not None else None
 
 
 class PhysicsPlant(Plant):
@@ -127,9 +107,9 @@ class PhysicsPlant(Plant):
             )
         self.servo = servo
         self.model = servo.model
-        _check_step(self.model, servo)
-        self.data = mujoco.MjData(self.model) if data is None else _check_data(self.model, data)
-        self._counters = (self.data, _counters(self.data))
+        check_step(self.model, servo)
+        self.data = mujoco.MjData(self.model) if data is None else check_data(self.model, data)
+        self._counters = (self.data, warning_counters(self.data))
         self._fits: object = None  # the last configuration's data checked against the model
         self.q_d = self.data.qpos.copy()
         self.qdot_d = np.zeros(self.model.nv)
@@ -143,7 +123,7 @@ class PhysicsPlant(Plant):
             self._compiled = CompiledPeriod(servo)
         elif compiled.enabled() and isinstance(servo, ActuatorServo) and servo.direct:
             try:
-                self._actuated = CompiledActuatedPeriod(servo, [int(w) for w in _RESETS])
+                self._actuated = CompiledActuatedPeriod(servo, [int(w) for w in RESET_WARNINGS])
             except ValueError:  # another layout of MuJoCo's structs: the reference runs
                 self._actuated = None
 
@@ -170,7 +150,7 @@ class PhysicsPlant(Plant):
     def _fit(self, configuration: Configuration) -> None:
         """Refuse a configuration of another model (checked once per its data)."""
         if configuration.data is not self._fits:
-            _check_configuration(self.model, configuration)
+            check_configuration(self.model, configuration)
             self._fits = configuration.data
 
     def reset(self, configuration: Configuration) -> None:
@@ -213,11 +193,11 @@ class PhysicsPlant(Plant):
             n = self._steps[dt] = self.steps_per_period(dt)
         nv = self.model.nv
         self._fit(configuration)
-        if q_d is self.q_d and _finite_pair(q_d, qdot_d, nv):  # apply(): one check
+        if q_d is self.q_d and finite_pair(q_d, qdot_d, nv):  # apply(): one check
             qdot_d = cast(np.ndarray, qdot_d).copy()  # q_d, the plant's own, advances
         else:
-            q_d = _checked(q_d, nv, "q_d")
-            qdot_d = np.zeros(nv) if qdot_d is None else _checked(qdot_d, nv, "qdot_d")
+            q_d = checked_vector(q_d, nv, "q_d")
+            qdot_d = np.zeros(nv) if qdot_d is None else checked_vector(qdot_d, nv, "qdot_d")
         saturated = self._run(configuration, q_d, qdot_d, n)
         self.q_d, self.qdot_d = q_d, qdot_d
         if not tick:
@@ -246,15 +226,15 @@ class PhysicsPlant(Plant):
                 data, configuration, q_d, qdot_d, steps
             )  # the configuration's kinematics included, when the state is finite
             if code > 0:
-                raise self._reset_error(_RESETS[code - 1], t0, steps)
+                raise self._reset_error(RESET_WARNINGS[code - 1], t0, steps)
             if code < 0:
                 raise self._divergence_error(t0)
             return saturated
         if self._counters[0] is not data:  # the plant's data was replaced
-            _check_data(self.model, data)
-            self._counters = (data, _counters(data))
+            check_data(self.model, data)
+            self._counters = (data, warning_counters(data))
         counters = self._counters[1]
-        warned = _reset_counts(data, counters)
+        warned = reset_counts(data, counters)
         before = q_d.copy()  # given back if the period fails
         if isinstance(servo, ActuatorServo):
             saturated, self.tau = servo.run(data, q_d, qdot_d, steps)
@@ -262,11 +242,11 @@ class PhysicsPlant(Plant):
             saturated, self.tau = self._compiled.run(data, q_d, qdot_d, steps, h)
         else:
             saturated = self._reference_run(q_d, qdot_d, steps)
-        for w, was, now in zip(_RESETS, warned, _reset_counts(data, counters)):
+        for w, was, now in zip(RESET_WARNINGS, warned, reset_counts(data, counters)):
             if now != was:
                 q_d[:] = before
                 raise self._reset_error(w, t0, steps)
-        if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
+        if not (short_finite(data.qpos) and short_finite(data.qvel)):
             q_d[:] = before
             raise self._divergence_error(t0)
         configuration.data.qpos[:] = data.qpos
@@ -326,61 +306,4 @@ class PhysicsPlant(Plant):
             tau=self.tau.copy(),
             saturated=saturated,
             configuration=configuration,
-        )
-
-
-def _checked(value: object, size: int, name: str) -> np.ndarray:
-    """``value`` as a new float array of ``size`` finite numbers: one sum checks a float
-    array of the right shape (NaN or inf makes it non-finite), anything else goes through
-    :func:`~qpik.validation.check_vector`."""
-    fast = type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
-    if fast and math.isfinite(sum(cast(np.ndarray, value).tolist())):
-        return cast(np.ndarray, value).copy()
-    return np.array(check_vector(value, size, name), dtype=float)
-
-
-def _check_data(model: mujoco.MjModel, data: object) -> mujoco.MjData:
-    """``data``, if it is an ``MjData`` of ``model``'s sizes (an ActuatorServo simulates
-    its own model, with one activation per motor: the arm's data does not fit it)."""
-    sizes = ("qpos", model.nq), ("qvel", model.nv), ("act", model.na), ("ctrl", model.nu)
-    if not isinstance(data, mujoco.MjData) or any(
-        getattr(data, name).size != n for name, n in sizes
-    ):
-        raise InvalidValueError(
-            "data must be a mujoco.MjData of the servo's model (servo.model: nq="
-            f"{model.nq}, nv={model.nv}, na={model.na}, nu={model.nu}), got {data!r}; "
-            "make it with mujoco.MjData(servo.model)"
-        )
-    return data
-
-
-def _check_configuration(model: mujoco.MjModel, configuration: Configuration) -> None:
-    """Refuse a configuration of another model (its joints are not the plant's)."""
-    if (configuration.model.nq, configuration.model.nv) != (model.nq, model.nv):
-        raise InvalidValueError(
-            f"the configuration's model (nq={configuration.model.nq}, "
-            f"nv={configuration.model.nv}) is not the plant's (nq={model.nq}, nv={model.nv})"
-        )
-
-
-def _finite_pair(q_d: np.ndarray, qdot_d: object, size: int) -> bool:
-    """Whether ``q_d`` and ``qdot_d`` are both float arrays of ``size`` finite numbers
-    (one sum over both); ``False`` sends them through :func:`_checked` one by one."""
-    return (
-        type(qdot_d) is np.ndarray
-        and qdot_d.dtype == np.float64
-        and qdot_d.shape == (size,)
-        and q_d.shape == (size,)
-        and q_d.dtype == np.float64
-        and math.isfinite(sum(q_d.tolist()) + sum(qdot_d.tolist()))
-    )
-
-
-def _check_step(model: mujoco.MjModel, servo: JointServo | ActuatorServo) -> None:
-    h, h_max = float(model.opt.timestep), largest_stable_step(model, servo.kd)
-    if h >= h_max:
-        raise InvalidValueError(
-            f"physics step {h} s (model.opt.timestep) is too long for kd={servo.kd.tolist()}:"
-            f" the explicit damping diverges above {h_max:.3g} s (at the home keyframe); "
-            "lower model.opt.timestep or kd"
         )

@@ -12,11 +12,8 @@ import numpy as np
 import pytest
 
 import qpik
-from qpik.limits.collision_avoidance_limit import (
-    CollisionAvoidanceLimit,
-    _support_points,
-    collision_pairs,
-)
+from qpik.limits.collision_avoidance_limit import CollisionAvoidanceLimit, collision_pairs
+from qpik.limits.flat_pairs import support_points
 
 from helpers import pose_matrix, random_q, slow_but
 
@@ -786,7 +783,7 @@ def test_support_rows_are_exact_derivatives_and_never_stricter(kind):
         cfg = qpik.Configuration(model, np.array(q))
         rows(limit, cfg)
         points = np.zeros((8, 3))
-        n = _support_points(model, cfg.data, 1, (0.0, 0.0, 1.0), points)
+        n = support_points(model, cfg.data, 1, (0.0, 0.0, 1.0), points)
         deepest = points[:n, 2].min()
         if kind == "cylinder":
             assert limit.distances[0] <= deepest <= limit.distances[0] + 0.5 * 0.04 + 1e-12
