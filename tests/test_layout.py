@@ -10,7 +10,7 @@ import qpik
 PACKAGE = Path(qpik.__file__).parent
 
 LAYERS = (
-    ("base", {"exceptions", "validation", "_so3", "pose", "terminal"}),
+    ("base", {"exceptions", "validation", "so3", "pose", "terminal"}),
     ("model", {"configuration", "scenes", "sampling"}),
     (
         "the tick's parts",
@@ -18,7 +18,9 @@ LAYERS = (
             "tasks",
             "limits",
             "damping",
+            "curvature",
             "problem",
+            "problem_checks",
             "layout",
             "optimality",
             "backends",
@@ -127,3 +129,78 @@ def test_no_import_cycle_anywhere():
     for name in sorted(edges):
         visit(name, [])
     assert {"qpik.solver", "qpik.ik.search", "qpik.benchmarks.cli"} <= set(graph)
+
+
+LONG_MODULE = 320
+"""Lines above which a module's docstring says why it is one module ("one module")."""
+LONG_FUNCTION = 60
+"""Lines of code (no blank lines, comments or docstring) a function may have."""
+
+
+def _sources() -> dict[str, tuple[Path, ast.Module, list[str]]]:
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        out[_module(path)] = (path, ast.parse(text), text.splitlines())
+    return out
+
+
+def test_a_long_module_says_why_it_is_one():
+    unsaid = [
+        f"{name}: {len(lines)} lines"
+        for name, (_, tree, lines) in _sources().items()
+        if len(lines) > LONG_MODULE and "one module" not in (ast.get_docstring(tree) or "").lower()
+    ]
+    assert not unsaid, "\n".join(unsaid)
+
+
+def _code_lines(node: ast.FunctionDef | ast.AsyncFunctionDef, lines: list[str]) -> int:
+    body = node.body
+    first = body[0]
+    has_doc = isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+    start = (first.end_lineno or node.lineno) if has_doc else node.lineno
+    end = node.end_lineno or node.lineno
+    return sum(1 for x in lines[start:end] if x.strip() and not x.strip().startswith("#"))
+
+
+def test_no_function_is_longer_than_a_reader_takes_in_at_once():
+    long = [
+        f"{name}.{node.name}: {n} lines of code"
+        for name, (_, tree, lines) in _sources().items()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+        and (n := _code_lines(node, lines)) > LONG_FUNCTION
+    ]
+    assert not long, "\n".join(long)
+
+
+def _private(name: str) -> bool:
+    return name.startswith("_") and not name.startswith("__")
+
+
+def test_no_private_name_is_imported_across_modules():
+    found = []
+    for name, (path, tree, _) in _sources().items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                if node.level:
+                    parts = package.split(".")
+                    base = parts[: len(parts) - node.level + 1]
+                    module = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    module = node.module or ""
+                if not module.startswith("qpik"):
+                    continue
+                found += [
+                    f"{name}: from {module} import {a.name}" for a in node.names if _private(a.name)
+                ]
+                if any(_private(part) for part in module.split(".")):
+                    found.append(f"{name}: from {module}")
+            elif isinstance(node, ast.Import):
+                found += [
+                    f"{name}: import {a.name}"
+                    for a in node.names
+                    if a.name.startswith("qpik") and any(_private(p) for p in a.name.split("."))
+                ]
+    assert not found, "\n".join(found)
