@@ -174,31 +174,32 @@ def box_qp(
             s += b[i] * A[i, j]
         c[j] = -s
         side[j] = -1.0 if x[j] < lower[j] else (1.0 if x[j] > upper[j] else 0.0)
+    free = np.empty(n, dtype=np.int64)
     for _ in range(BOX_QP_PASSES):
-        # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C, as one system with the held
-        # rows and columns replaced by the identity.
+        # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C on the free joints only.
+        nf = 0
         for j in range(n):
             y[j] = lower[j] if side[j] < 0.0 else (upper[j] if side[j] > 0.0 else 0.0)
-        for i in range(n):
-            if side[i] != 0.0:
-                r[i] = y[i]
-                for j in range(n):
-                    K[i, j] = 1.0 if i == j else 0.0
-                continue
+            if side[j] == 0.0:
+                free[nf] = j
+                nf += 1
+        KF = K.reshape(-1)[: nf * nf].reshape((nf, nf))
+        for a in range(nf):
+            i = free[a]
             t = -c[i]
             for j in range(n):
                 if side[j] != 0.0:
                     t -= H[i, j] * y[j]
-                    K[i, j] = 0.0
-                else:
-                    K[i, j] = H[i, j]
-            r[i] = t
-        if not cholesky_solve(K, r):
+            r[a] = t
+            for e in range(nf):
+                KF[a, e] = H[i, free[e]]
+        if not cholesky_solve(KF, r[:nf]):
             return False
         left = False
-        for j in range(n):
-            y[j] = r[j]
-            if side[j] == 0.0 and not (lower[j] <= y[j] <= upper[j]):
+        for a in range(nf):
+            j = free[a]
+            y[j] = r[a]
+            if not (lower[j] <= y[j] <= upper[j]):
                 side[j] = -1.0 if y[j] < lower[j] else 1.0
                 left = True
         if left:
