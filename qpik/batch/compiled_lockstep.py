@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import ThreadPoolExecutor
+from operator import is_
 from typing import Any
 
 import mujoco
@@ -21,6 +22,7 @@ import numpy as np
 
 from ..limits.base import Box
 from ..tasks import FrameTask, PostureTask
+from .rows import pose_targets
 
 THREAD_MEMBERS = 256
 """Members per lane from which the lanes run in threads."""
@@ -49,13 +51,16 @@ class _Lane:
             row0 += t.dim
         self.keep: list = []
         self.target_buffers = np.zeros((len(frames), 7))
-        records = []
+        own, records = [], []
         for f, t in enumerate(frames):
             rec = frame_record(t, starts[id(t)], self.data, nv, self.keep)
+            own.append(list(rec))
             rec[rows.F.p_d] = self.target_buffers[f, :3].ctypes.data
             rec[rows.F.quat_d] = self.target_buffers[f, 3:].ctypes.data
             records.append(rec)
         self.frames = np.array(records, dtype=np.int64).reshape(len(records), rows.FRAME_WIDTH)
+        # The same records on the tasks' own targets, for a tick without per-member ones.
+        self.own_frames = np.array(own, dtype=np.int64).reshape(len(own), rows.FRAME_WIDTH)
         self.postures = posture_records(postures, [starts[id(t)] for t in postures], nv, self.keep)
         self.boxes, dynamic = box_records(solver.limits, nv, self.keep)
         self.box_buffers = np.empty((max(2 * sum(not isinstance(d, Box) for d in dynamic), 1), nv))
@@ -67,6 +72,26 @@ class _Lane:
         self.monitor_rows = np.array(
             [starts[id(t)] + r for t in frames for r in range(t.dim)], dtype=np.int64
         )
+        self.keep += [self.frames, self.own_frames, self.postures, self.boxes, self.data]
+
+    def table(self, gains: tuple[np.ndarray, np.ndarray], box_gains: np.ndarray) -> np.ndarray:
+        """The lane's table for the kernel (:data:`qpik.compiled.lockstep.LANE`), with the
+        solver's gain arrays (which live as long as the solver's compiled lockstep)."""
+        from ..compiled.lockstep import LANE
+        from ..compiled.pointers import any_address as at
+
+        fields = dict(
+            qpos=at(self.data.qpos), frames=at(self.frames), own_frames=at(self.own_frames),
+            n_frames=len(self.frames), target_buffers=at(self.target_buffers),
+            postures=at(self.postures), n_postures=self.postures.shape[0],
+            posture_width=self.postures.shape[1], boxes=at(self.boxes),
+            n_boxes=self.boxes.shape[0], box_width=self.boxes.shape[1],
+            box_buffers=at(self.box_buffers), zeros=at(self.zeros), A=at(self.A), b=at(self.b),
+            m=len(self.b), monitor_rows=at(self.monitor_rows), n_monitor=len(self.monitor_rows),
+            work=at(self.work), n_work=len(self.work), frame_gains=at(gains[0]),
+            posture_gains=at(gains[1]), box_gains=at(box_gains),
+        )  # fmt: skip
+        return np.array([fields[name] for name in LANE], dtype=np.int64)
 
 
 class CompiledLockstep:
@@ -91,19 +116,25 @@ class CompiledLockstep:
         self._postures = [t for t in solver.tasks if type(t) is PostureTask]
         count = usable_cpus() if lanes is None else lanes
         self._lanes = [_Lane(solver, self._frames, self._postures) for _ in range(count)]
-        self._gains_of: tuple | None = None
-        self._gain_arrays: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0))
+        self._gain_arrays = (np.zeros((len(self._frames), 2)), np.zeros(len(self._postures)))
         self._pool: ThreadPoolExecutor | None = None
-        self._box_gains = np.array([getattr(x, "gain", 0.0) for x in solver.limits])
-        self._watched = [
-            (t, name, getattr(t, name))
+        self._box_gains = np.array([getattr(x, "gain", 0.0) for x in solver.limits], dtype=float)
+        self._tables = [lane.table(self._gain_arrays, self._box_gains) for lane in self._lanes]
+        watched = [
+            (t, name)
             for t in self._frames
-            for name in ("_weights", "_rows", "_rows_slice", "_velocity")
-        ] + [(t, name, getattr(t, name)) for t in self._postures for name in ("_q_d", "cost")]
+            for name in ("_weights", "_rows", "_rows_slice", "_velocity", "_p_d", "_quat_d")
+        ] + [(t, name) for t in self._postures for name in ("_q_d", "cost")]
+        self._owners = tuple(o for o, _ in watched)
+        self._names = tuple(n for _, n in watched)
+        self._values = tuple(map(getattr, self._owners, self._names))
+        nf = len(self._frames)
+        self._no_targets = (np.empty((0, nf, 7)), np.empty((0, nf, 9)), np.zeros(nf, np.int64))
+        self._modes = {"qp": kernel.QP_MODE, "clip": kernel.CLIP_MODE, "scale": kernel.SCALE_MODE}
 
     def stale(self) -> bool:
         """Whether a task's array the tables hold was replaced (then make a new one)."""
-        return any(getattr(o, n) is not v for o, n, v in self._watched)
+        return not all(map(is_, map(getattr, self._owners, self._names), self._values))
 
     def solve(
         self, Q: np.ndarray, dt: float, targets: dict
@@ -113,27 +144,24 @@ class CompiledLockstep:
         solver = self._solver
         n, nv = len(Q), solver.model.nv
         Q = np.ascontiguousarray(Q, dtype=float)
-        T, rotations, per_member = self._member_targets(targets, n)
+        T, rotations, per_member = self._member_targets(targets, n) if targets else self._no_targets
         qdot, lower, upper = np.empty((3, n, nv))  # one block: three fresh arrays
         out = (
             qdot, np.zeros(n, dtype=np.int64), lower, upper, np.zeros(n, dtype=bool),
             np.empty((n, len(self._lanes[0].monitor_rows), nv)),
         )  # fmt: skip
-        gains, posture_gains = self._gains()
-        k = self._kernel
-        mode = {"qp": k.QP_MODE, "clip": k.CLIP_MODE, "scale": k.SCALE_MODE}[solver.limit_mode]
-        lam2 = solver.damping**2
+        self._gains()
+        k, mode, lam2 = self._kernel, self._modes[solver.limit_mode], solver.damping**2
+        per = T.shape[0] != 0  # per-member targets: sliced with the members
 
-        def run(lane: _Lane, a: int, b: int) -> None:
-            data = lane.data
-            qdot, code, lower, upper, qp, monitored = (x[a:b] for x in out)
+        def run(lane: int, a: int, b: int) -> None:
+            whole = a == 0 and b == n  # one lane: the arrays themselves, no slices
+            qdot, code, lower, upper, qp, monitored = out if whole else (x[a:b] for x in out)
             k.lockstep(
-                self._fns, solver.model._address, data._address, data.qpos, Q[a:b],
-                lane.frames, gains, T[a:b], rotations[a:b], per_member, lane.target_buffers,
-                lane.postures,
-                posture_gains, lane.boxes, self._box_gains, lane.box_buffers, lane.zeros,
-                lane.A, lane.b, dt, lam2, mode, qdot, lower, upper, code, qp,
-                lane.monitor_rows, monitored, lane.work,
+                self._fns, solver.model._address, self._lanes[lane].data._address,
+                self._tables[lane], Q if whole else Q[a:b], T[a:b] if per else T,
+                rotations[a:b] if per else rotations, per_member, dt, lam2, mode, qdot, lower,
+                upper, code, qp, monitored,
             )  # fmt: skip
 
         self._on_lanes(run, n)
@@ -149,8 +177,8 @@ class CompiledLockstep:
         J = np.empty((n, 6, model.nv))
         kind = {"site": 0, "body": 1, "geom": 2}[frame.frame_type]
 
-        def run(lane: _Lane, a: int, b: int) -> None:
-            d = lane.data
+        def run(lane: int, a: int, b: int) -> None:
+            d = self._lanes[lane].data
             k.kinematics_floor(
                 self._fns, model._address, d._address, d.qpos, Q[a:b], kind, frame._fid, J[a:b]
             )
@@ -158,51 +186,50 @@ class CompiledLockstep:
         self._on_lanes(run, n)
 
     def _on_lanes(self, run: Any, n: int) -> None:
-        """``run(lane, a, b)`` over the members ``0 … n`` split among the lanes (in
-        threads from :data:`THREAD_MEMBERS` members a lane on)."""
+        """``run(lane, a, b)`` over the members ``0 … n`` split among the lanes (``lane``
+        its index; in threads from :data:`THREAD_MEMBERS` members a lane on)."""
         lanes = min(len(self._lanes), max(1, n // THREAD_MEMBERS))
         if lanes == 1:
-            run(self._lanes[0], 0, n)
+            run(0, 0, n)
             return
         if self._pool is None:
             self._pool = ThreadPoolExecutor(len(self._lanes), "qpik-lockstep")
         cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
         jobs = [
             self._pool.submit(run, lane, a, b)
-            for lane, a, b in zip(self._lanes, cuts[:-1], cuts[1:])
+            for lane, a, b in zip(range(lanes), cuts[:-1], cuts[1:])
         ]
         for job in jobs:
             job.result()
 
-    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
+    def _gains(self) -> None:
         """The frame tasks' ``[K, whether an angular feedforward]`` rows and the posture
-        tasks' K, read this tick (the gains are settable), the arrays made again only
-        when one changed."""
-        now = (
-            tuple((t._gain, getattr(t, "_has_omega", False)) for t in self._frames),
-            tuple(t._gain for t in self._postures),
-        )
-        if now != self._gains_of:
-            frames = np.array(now[0], dtype=float).reshape(len(self._frames), 2)
-            self._gain_arrays = (frames, np.array(now[1], dtype=float))
-            self._gains_of = now
-        return self._gain_arrays
+        tasks' K, read this tick (the gains are settable) into the arrays the lanes'
+        tables point at."""
+        frames, postures = self._gain_arrays
+        for f, t in enumerate(self._frames):
+            frames[f, 0], frames[f, 1] = t._gain, getattr(t, "_has_omega", False)
+        for p, posture in enumerate(self._postures):
+            postures[p] = posture._gain
 
     def _member_targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every member's target of every frame task: ``(T, R, per_member)`` — T
         (n × frames × 7) the position, then (a task's own target) its quaternion; R
         (n × frames × 9) the per-member rotations, whose quaternion the kernel makes
-        with ``mju_mat2Quat`` as ``FrameTask.set_target`` does; per_member (frames,)."""
+        with ``mju_mat2Quat`` as ``FrameTask.set_target`` does; per_member (frames,).
+        ``targets``: each frame task's N × 4 × 4 poses by task id, checked here
+        (:func:`qpik.compiled.lockstep.member_poses`, as
+        :func:`~qpik.batch.rows.pose_targets` checks them, which names a bad one)."""
         nf = len(self._frames)
-        T, R = np.empty((n, nf, 7)), np.empty((n, nf if targets else 0, 9))
+        T, R = np.empty((n, nf, 7)), np.empty((n, nf, 9))
         per_member = np.zeros(nf, dtype=np.int64)
         for f, t in enumerate(self._frames):
             given = targets.get(id(t))
             if given is None:  # the task's own target for every member
                 T[:, f, :3], T[:, f, 3:] = t._p_d, t._quat_d
                 continue
-            p_d, R_d = given
-            T[:, f, :3] = p_d
-            R[:, f] = R_d.reshape(n, 9)
+            if self._kernel.member_poses(given, f, T, R) >= 0:
+                p_d, R_d = pose_targets(given)  # raises, naming the bad pose
+                T[:, f, :3], R[:, f] = p_d, R_d.reshape(n, 9)  # (a pose at the tolerance)
             per_member[f] = 1
         return T, R, per_member

@@ -63,7 +63,13 @@ from ..registry import TASKS, lockstep_names, lockstep_types
 from ..solution import Status
 from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
-from ..validation import as_float_array, check_dt, check_members_finite, check_model
+from ..validation import (
+    as_float_array,
+    check_dt,
+    check_members_finite,
+    check_model,
+    short_finite,
+)
 from . import boxes
 from .box_qp import solve_box_batch
 from .compiled_lockstep import CompiledLockstep
@@ -144,13 +150,15 @@ class BatchSolver:
         ``dt`` (s). ``targets``: per-member target poses (N × 4 × 4, m) of the frame
         task (or ``{task: poses}`` with several), else every member uses the task's own
         target; feedforward, gain and costs are the task's."""
-        dt = check_dt(dt)
+        if type(dt) is not float or not 0.0 < dt < math.inf:
+            dt = check_dt(dt)
         Q = _check_configurations(Q, self.model)
         member_targets = self._targets(targets, len(Q))
         if self._compiled is not None:
             done = self._compiled_solve(Q, dt, member_targets)
             if done is not None:
                 return done
+        member_targets = {k: pose_targets(T) for k, T in member_targets.items()}
         A, b = self._rows(Q, member_targets)
         nv = self.model.nv
         H = np.matmul(A.transpose(0, 2, 1), A)
@@ -190,7 +198,9 @@ class BatchSolver:
                 )
 
     def _targets(self, targets: object, n: int) -> dict:
-        """``{frame task: (p_d, R_d)}`` of the per-member targets (checked)."""
+        """``{id(frame task): poses (N × 4 × 4)}`` of the per-member targets, their
+        shapes checked (the poses themselves by :func:`~qpik.batch.rows.pose_targets`, or
+        on the compiled path as it checks them)."""
         if targets is None:
             return {}
         frames = [t for t in self.tasks if isinstance(t, FrameTask)]
@@ -209,7 +219,7 @@ class BatchSolver:
                 raise InvalidValueError(
                     f"targets of {task.frame_name!r} must be {n} x 4 x 4 poses, got {T.shape}"
                 )
-            out[id(task)] = pose_targets(T)
+            out[id(task)] = np.ascontiguousarray(T)
         return out
 
     def _rows(self, Q: np.ndarray, targets: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -294,8 +304,8 @@ def _check_configurations(Q: object, model: mujoco.MjModel) -> np.ndarray:
         and Q.ndim == 2
         and Q.shape[1] == model.nq
         and len(Q)
-        and math.isfinite(float(Q.sum()))
-    ):
+        and (short_finite(Q) if Q.size <= 64 else math.isfinite(float(Q.sum())))
+    ):  # (a few members: floats beat NumPy's reduction)
         return Q
     what = f"an N x {model.nq} array of finite numbers (rad)"
     Q = as_float_array(Q, "configurations", what, copy=False)

@@ -13,9 +13,11 @@ import numpy as np
 from numba import njit
 
 from ..backends.base import EXACT_TOLERANCE
+from ..pose import ROTATION_TOL
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import Fn, call_pp
+from .pointers import int64_view, view
 
 OPTIMAL, CLIPPED, SCALED, NEEDS_CHAIN = range(4)
 """A member's outcome: the closed form or the certified box QP, clipped, scaled, or a
@@ -26,60 +28,127 @@ QP_MODE, CLIP_MODE, SCALE_MODE = range(3)
 
 
 @njit(cache=True, nogil=True)
-def lockstep(
-    fns: np.ndarray, model: int, data: int, qpos: np.ndarray, Q: np.ndarray,
-    frames: np.ndarray, frame_gains: np.ndarray, targets: np.ndarray, rotations: np.ndarray,
+def member_poses(T: np.ndarray, f: int, targets: np.ndarray, rotations: np.ndarray) -> int:
+    """N target poses ``T`` (N × 4 × 4) of frame task ``f`` checked as
+    :func:`qpik.batch.rows.pose_targets` checks them — finite, bottom row ``0 0 0 1``,
+    ``max |RᵀR − I| ≤`` :data:`~qpik.pose.ROTATION_TOL`, det > 0 — and written as the
+    kernel reads them: the position into ``targets[i, f, :3]``, R row-major into
+    ``rotations[i, f]``. Returns the first bad pose's index, or -1."""
+    for i in range(T.shape[0]):
+        M = T[i]
+        total = 0.0
+        for r in range(4):
+            for c in range(4):
+                total += M[r, c]
+        if not np.isfinite(total) or M[3, 0] != 0.0 or M[3, 1] != 0.0 or M[3, 2] != 0.0:
+            return i
+        if M[3, 3] != 1.0:
+            return i
+        off = 0.0
+        for a in range(3):
+            for c in range(3):
+                dot = M[0, a] * M[0, c] + M[1, a] * M[1, c] + M[2, a] * M[2, c]
+                off = max(off, abs(dot - (1.0 if a == c else 0.0)))
+        det = (M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1])
+               - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+               + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]))  # fmt: skip
+        if not (off <= ROTATION_TOL and det > 0.0):
+            return i
+        for r in range(3):
+            targets[i, f, r] = M[r, 3]
+            for c in range(3):
+                rotations[i, f, 3 * r + c] = M[r, c]
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _member_targets(
+    fns: np.ndarray, i: int, targets: np.ndarray, rotations: np.ndarray,
     per_member: np.ndarray, target_buffers: np.ndarray,
-    postures: np.ndarray, posture_gains: np.ndarray, boxes: np.ndarray, box_gains: np.ndarray,
-    box_buffers: np.ndarray, zeros: np.ndarray, A: np.ndarray, b: np.ndarray, dt: float,
+) -> None:  # fmt: skip
+    """Member ``i``'s target of every frame task into ``target_buffers`` (position, then
+    the (w, x, y, z) quaternion: given, or made of the member's ``R_d``)."""
+    for f in range(target_buffers.shape[0]):
+        for j in range(3):
+            target_buffers[f, j] = targets[i, f, j]
+        if per_member[f]:  # the (w, x, y, z) quaternion of the member's R_d
+            quat = target_buffers.ctypes.data + 8 * (7 * f + 3)
+            call_pp(fns[Fn.mat_to_quat], quat, rotations[i, f].ctypes.data)
+        else:
+            for j in range(3, 7):
+                target_buffers[f, j] = targets[i, f, j]
+
+
+LANE = ("qpos", "frames", "own_frames", "n_frames", "target_buffers", "postures",
+        "n_postures", "posture_width", "boxes", "n_boxes", "box_width", "box_buffers",
+        "zeros", "A", "b",
+        "m", "monitor_rows", "n_monitor", "work", "n_work", "frame_gains", "posture_gains",
+        "box_gains")  # fmt: skip
+"""A lane's table (int64): the addresses of its scratch ``qpos``, its records (the frame
+records on the target buffers and on the tasks' own targets, the posture and box
+records), buffers and gains, with their sizes — fixed for the lane's life, so one
+argument instead of a dozen arrays (each unboxed at every call)."""
+L = rows.offsets("Lane", LANE)
+"""The lane table's slots by name."""
+
+
+@njit(cache=True, nogil=True)
+def _table(t: np.ndarray, at: int, n: int, width: int) -> np.ndarray:
+    """The ``n × width`` int64 table at slot ``at`` of lane table ``t``."""
+    return int64_view(t[at], n * width).reshape((n, width))
+
+
+@njit(cache=True, nogil=True)
+def lockstep(
+    fns: np.ndarray, model: int, data: int, lane: np.ndarray, Q: np.ndarray,
+    targets: np.ndarray, rotations: np.ndarray, per_member: np.ndarray, dt: float,
     lam2: float, mode: int, qdot: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-    code: np.ndarray, qp: np.ndarray, monitor_rows: np.ndarray, monitored: np.ndarray,
-    work: np.ndarray,
+    code: np.ndarray, qp: np.ndarray, monitored: np.ndarray,
 ) -> None:  # fmt: skip
     """Every member's tick (module docstring). ``Q`` (N × nq) the members'
-    configurations, written one by one into ``qpos`` (the scratch data's); ``frames`` /
-    ``postures`` / ``boxes`` the records of :mod:`qpik.compiled.rows` (the frame records'
-    targets pointing into ``target_buffers``, one row per frame task, which each member's
-    ``targets[i, f]`` — position, then the (w, x, y, z) quaternion — is copied into,
-    the quaternion made of ``rotations[i, f]`` (a row-major R_d) where ``per_member[f]``;
-    the boxes' rows into ``box_buffers``); ``frame_gains`` rows: K, whether there is an
-    angular feedforward. Out, per member: ``qdot``, its box, ``code``, whether the box
-    QP was solved (``qp``) and the frame tasks' rows (``monitored``: the rows
-    ``monitor_rows`` of A)."""
-    n, nv = Q.shape[0], qdot.shape[1]
-    nq = Q.shape[1]
-    A_at, b_at = A.ctypes.data, b.ctypes.data
+    configurations, written one by one into the lane's scratch ``qpos``; the lane's
+    frame / posture / box records those of :mod:`qpik.compiled.rows` (:data:`LANE`).
+    Each member's ``targets[i, f]`` — position, then the (w, x, y, z) quaternion, or the
+    quaternion made of ``rotations[i, f]`` (a row-major R_d) where ``per_member[f]`` —
+    is copied into the lane's target buffers, which its frame records point at; with no
+    ``targets`` (0 rows) the records on the tasks' own targets are read. Out, per
+    member: ``qdot``, its box, ``code``, whether the box QP was solved (``qp``) and the
+    frame tasks' rows of A (``monitored``)."""
+    n, nv, nq = Q.shape[0], qdot.shape[1], Q.shape[1]
+    nf, m, fw = lane[L.n_frames], lane[L.m], rows.FRAME_WIDTH
+    frames = _table(lane, L.frames if targets.shape[0] != 0 else L.own_frames, nf, fw)
+    postures = _table(lane, L.postures, lane[L.n_postures], lane[L.posture_width])
+    boxes = _table(lane, L.boxes, lane[L.n_boxes], lane[L.box_width])
+    qpos, A_at, b_at = view(lane[L.qpos], nq), lane[L.A], lane[L.b]
+    A, b = view(A_at, m * nv).reshape((m, nv)), view(b_at, m)
+    gains = view(lane[L.frame_gains], 2 * nf).reshape((nf, 2))
+    posture_gains, box_gains = view(lane[L.posture_gains], postures.shape[0]), view(
+        lane[L.box_gains], boxes.shape[0])  # fmt: skip
+    buffers = view(lane[L.target_buffers], 7 * nf).reshape((nf, 7))
+    monitor_rows = int64_view(lane[L.monitor_rows], lane[L.n_monitor])
+    work, zeros_at = view(lane[L.work], lane[L.n_work]), lane[L.zeros]
     diag = np.full(nv, lam2)
     x, y = np.empty(nv), np.empty(nv)
     absolute = boxes.copy()  # the box records with their buffer rows as addresses
     for k in range(boxes.shape[0]):
         if boxes[k, rows.B.kind] != 0:
             for field in (rows.B.lower, rows.B.upper):
-                absolute[k, field] = box_buffers.ctypes.data + 8 * nv * boxes[k, field]
+                absolute[k, field] = lane[L.box_buffers] + 8 * nv * boxes[k, field]
     for i in range(n):
         for j in range(nq):
             qpos[j] = Q[i, j]
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
-        for f in range(frames.shape[0]):
-            for j in range(3):
-                target_buffers[f, j] = targets[i, f, j]
-            if per_member[f]:  # the (w, x, y, z) quaternion of the member's R_d
-                quat = target_buffers.ctypes.data + 8 * (7 * f + 3)
-                call_pp(fns[Fn.mat_to_quat], quat, rotations[i, f].ctypes.data)
-            else:
-                for j in range(3, 7):
-                    target_buffers[f, j] = targets[i, f, j]
-            rows.frame_rows(
-                fns, frames[f], frame_gains[f, 0], frame_gains[f, 1] != 0.0, model, data, nv,
-                A_at, b_at,
-            )  # fmt: skip
+        if targets.shape[0] != 0:  # else the records point at the tasks' own targets
+            _member_targets(fns, i, targets, rotations, per_member, buffers)
+        for f in range(nf):
+            rows.frame_rows(fns, frames[f], gains[f, 0], gains[f, 1] != 0.0, model, data, nv,
+                            A_at, b_at)  # fmt: skip
         for p in range(postures.shape[0]):
-            rows.posture_rows(fns, postures[p], posture_gains[p], model, qpos.ctypes.data, nv,
+            rows.posture_rows(fns, postures[p], posture_gains[p], model, lane[L.qpos], nv,
                               A_at, b_at)  # fmt: skip
         for k in range(boxes.shape[0]):
-            rows.write_box(absolute[k], dt, box_gains[k], qpos.ctypes.data, zeros.ctypes.data,
-                           nv, nq)  # fmt: skip
+            rows.write_box(absolute[k], dt, box_gains[k], lane[L.qpos], zeros_at, nv, nq)
         lo, hi = lower[i], upper[i]
         if boxes.shape[0]:
             rows.intersect(absolute, lo, hi, nv)

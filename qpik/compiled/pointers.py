@@ -55,6 +55,31 @@ def int32_view(address: int, n: int) -> np.ndarray:
     return carray(_int32_pointer(address), (n,))
 
 
+def _as_int64_pointer(typingctx, address):  # type: ignore[no-untyped-def]
+    """An int64 address as an ``int64*`` (compiled code only)."""
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
+
+    return types.CPointer(types.int64)(address), codegen
+
+
+_int64_pointer: Any = intrinsic(_as_int64_pointer)
+
+
+@njit(cache=True, inline="always")
+def int64_view(address: int, n: int) -> np.ndarray:
+    """The ``n`` int64 values at ``address`` as a 1-D array (compiled code only)."""
+    return carray(_int64_pointer(address), (n,))
+
+
+def any_address(array: np.ndarray) -> int:
+    """The address of a C-contiguous array's first element (any dtype)."""
+    if not array.flags.c_contiguous:
+        raise ValueError("a C-contiguous array is needed")
+    return int(array.ctypes.data)
+
+
 def address(array: np.ndarray) -> int:
     """The address of a C-contiguous float64 array's first element."""
     if array.dtype != np.float64 or not array.flags.c_contiguous:

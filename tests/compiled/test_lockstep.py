@@ -159,3 +159,81 @@ def test_a_gain_set_between_ticks_is_the_next_ticks(monkeypatch):
     again = batch.solve(Q, 0.002).qdot
     fresh = qpik.BatchSolver(model, [task, posture], damping=0.01).solve(Q, 0.002).qdot
     np.testing.assert_array_equal(again, fresh)
+
+
+def test_the_tasks_own_target_set_between_ticks_is_read(monkeypatch):
+    """Without per-member targets the lockstep reads the frame task's own target where
+    it lives: a target set between two ticks is the second tick's."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    task.set_target(T)
+    solver = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)], damping=0.02)
+    Q = _members(model, 4, 0.1)
+    first = solver.solve(Q, 0.002).qdot
+    T[:3, 3] += [0.05, -0.02, 0.03]
+    task.set_target(T)
+    second = solver.solve(Q, 0.002).qdot
+    monkeypatch.setenv("QPIK_PURE", "1")
+    ref = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)], damping=0.02)
+    assert not np.allclose(first, second)
+    np.testing.assert_allclose(second, ref.solve(Q, 0.002).qdot, rtol=0, atol=1e-12)
+
+
+def _poses(n, rng):
+    import mujoco
+
+    T = np.tile(np.eye(4), (n, 1, 1))
+    for M in T:
+        quat, R = rng.normal(size=4), np.empty(9)
+        mujoco.mju_quat2Mat(R, quat / np.linalg.norm(quat))
+        M[:3, :3], M[:3, 3] = R.reshape(3, 3), rng.uniform(-1, 1, 3)
+    return T
+
+
+def test_the_compiled_pose_check_is_the_references(monkeypatch):
+    """``member_poses`` flags the pose ``pose_targets`` names first — a NaN, a bottom
+    row off ``0 0 0 1``, a reflection, a rotation off by more than the tolerance — and
+    writes the good ones as the kernel reads them; the BatchSolver's error is the
+    reference's, word for word."""
+    from qpik.batch.rows import pose_targets
+    from qpik.compiled.lockstep import member_poses
+
+    rng = np.random.default_rng(4)
+    spoil = [
+        lambda M: M.__setitem__((0, 3), np.nan),
+        lambda M: M.__setitem__((3, 2), 1e-9),
+        lambda M: M.__setitem__((3, 3), 1.0 + 1e-12),
+        lambda M: M.__setitem__((slice(None, 3), 0), -M[:3, 0]),  # a reflection
+        lambda M: M.__setitem__((0, 0), M[0, 0] + 1e-5),  # RᵀR off by ~2e-5
+        lambda M: M.__setitem__((1, 1), M[1, 1] + 1e-8),  # within ROTATION_TOL: good
+    ]
+    for k, bad in enumerate(spoil):
+        T = _poses(9, rng)
+        bad(T[5])
+        targets, rotations = np.zeros((9, 2, 7)), np.zeros((9, 2, 9))
+        found = member_poses(T, 1, targets, rotations)
+        try:
+            pose_targets(T)
+            expected = -1
+        except qpik.InvalidValueError as e:
+            expected = int(str(e).split("[")[1].split("]")[0])
+        assert found == expected, k
+        if found < 0:
+            p_d, R_d = pose_targets(T)
+            np.testing.assert_array_equal(targets[:, 1, :3], p_d)
+            np.testing.assert_array_equal(rotations[:, 1], R_d.reshape(9, 9))
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site")
+    T = _poses(3, rng)
+    T[2, 3, 0] = 0.5
+    messages = []
+    for pure in (False, True):
+        use_path(monkeypatch, pure)
+        solver = qpik.BatchSolver(model, [task])
+        with pytest.raises(qpik.InvalidValueError) as e:
+            solver.solve(_members(model, 3, 0.1), 0.002, T)
+        messages.append(str(e.value))
+    assert messages[0] == messages[1] and "targets[2]" in messages[0]
