@@ -51,16 +51,14 @@ class _Lane:
             row0 += t.dim
         self.keep: list = []
         self.target_buffers = np.zeros((len(frames), 7))
-        own, records = [], []
+        self.target_views = [(row[:3], row[3:]) for row in self.target_buffers]
+        records = []
         for f, t in enumerate(frames):
             rec = frame_record(t, starts[id(t)], self.data, nv, self.keep)
-            own.append(list(rec))
             rec[rows.F.p_d] = self.target_buffers[f, :3].ctypes.data
             rec[rows.F.quat_d] = self.target_buffers[f, 3:].ctypes.data
             records.append(rec)
         self.frames = np.array(records, dtype=np.int64).reshape(len(records), rows.FRAME_WIDTH)
-        # The same records on the tasks' own targets, for a tick without per-member ones.
-        self.own_frames = np.array(own, dtype=np.int64).reshape(len(own), rows.FRAME_WIDTH)
         self.postures = posture_records(postures, [starts[id(t)] for t in postures], nv, self.keep)
         self.boxes, dynamic = box_records(solver.limits, nv, self.keep)
         self.box_buffers = np.empty((max(2 * sum(not isinstance(d, Box) for d in dynamic), 1), nv))
@@ -72,7 +70,7 @@ class _Lane:
         self.monitor_rows = np.array(
             [starts[id(t)] + r for t in frames for r in range(t.dim)], dtype=np.int64
         )
-        self.keep += [self.frames, self.own_frames, self.postures, self.boxes, self.data]
+        self.keep += [self.frames, self.postures, self.boxes, self.data]
 
     def table(self, gains: tuple[np.ndarray, np.ndarray], box_gains: np.ndarray) -> np.ndarray:
         """The lane's table for the kernel (:data:`qpik.compiled.lockstep.LANE`), with the
@@ -81,7 +79,7 @@ class _Lane:
         from ..compiled.pointers import any_address as at
 
         fields = dict(
-            qpos=at(self.data.qpos), frames=at(self.frames), own_frames=at(self.own_frames),
+            qpos=at(self.data.qpos), frames=at(self.frames),
             n_frames=len(self.frames), target_buffers=at(self.target_buffers),
             postures=at(self.postures), n_postures=self.postures.shape[0],
             posture_width=self.postures.shape[1], boxes=at(self.boxes),
@@ -130,6 +128,7 @@ class CompiledLockstep:
         self._values = tuple(map(getattr, self._owners, self._names))
         nf = len(self._frames)
         self._no_targets = (np.empty((0, nf, 7)), np.empty((0, nf, 9)), np.zeros(nf, np.int64))
+        self._frame_index = {id(t): f for f, t in enumerate(self._frames)}
         self._modes = {"qp": kernel.QP_MODE, "clip": kernel.CLIP_MODE, "scale": kernel.SCALE_MODE}
 
     def stale(self) -> bool:
@@ -137,14 +136,14 @@ class CompiledLockstep:
         return not all(map(is_, map(getattr, self._owners, self._names), self._values))
 
     def solve(
-        self, Q: np.ndarray, dt: float, targets: dict
+        self, Q: np.ndarray, dt: float, targets: tuple[np.ndarray, np.ndarray, np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(qdot, code, lower, upper, qp, monitored)`` of every member (the kernel's
-        outputs; ``targets`` the checked per-member poses by frame task id)."""
+        outputs; ``targets`` the members' targets from :meth:`targets`)."""
         solver = self._solver
         n, nv = len(Q), solver.model.nv
         Q = np.ascontiguousarray(Q, dtype=float)
-        T, rotations, per_member = self._member_targets(targets, n) if targets else self._no_targets
+        T, rotations, per_member = targets
         qdot, lower, upper = np.empty((3, n, nv))  # one block: three fresh arrays
         out = (
             qdot, np.zeros(n, dtype=np.int64), lower, upper, np.zeros(n, dtype=bool),
@@ -153,6 +152,11 @@ class CompiledLockstep:
         self._gains()
         k, mode, lam2 = self._kernel, self._modes[solver.limit_mode], solver.damping**2
         per = T.shape[0] != 0  # per-member targets: sliced with the members
+        if not per:  # the tasks' own targets, copied now: one target for the whole tick
+            for lane in self._lanes[: self._lane_count(n)]:
+                for (p_d, quat_d), t in zip(lane.target_views, self._frames):
+                    np.copyto(p_d, t._p_d)
+                    np.copyto(quat_d, t._quat_d)
 
         def run(lane: int, a: int, b: int) -> None:
             whole = a == 0 and b == n  # one lane: the arrays themselves, no slices
@@ -185,10 +189,14 @@ class CompiledLockstep:
 
         self._on_lanes(run, n)
 
+    def _lane_count(self, n: int) -> int:
+        """How many lanes ``n`` members run on."""
+        return min(len(self._lanes), max(1, n // THREAD_MEMBERS))
+
     def _on_lanes(self, run: Any, n: int) -> None:
         """``run(lane, a, b)`` over the members ``0 … n`` split among the lanes (``lane``
         its index; in threads from :data:`THREAD_MEMBERS` members a lane on)."""
-        lanes = min(len(self._lanes), max(1, n // THREAD_MEMBERS))
+        lanes = self._lane_count(n)
         if lanes == 1:
             run(0, 0, n)
             return
@@ -203,33 +211,38 @@ class CompiledLockstep:
             job.result()
 
     def _gains(self) -> None:
-        """The frame tasks' ``[K, whether an angular feedforward]`` rows and the posture
-        tasks' K, read this tick (the gains are settable) into the arrays the lanes'
-        tables point at."""
+        """The frame tasks' ``[K, whether an angular feedforward]`` rows, the posture
+        tasks' K and the box limits' gains, read this tick (the gains are settable) into
+        the arrays the lanes' tables point at."""
         frames, postures = self._gain_arrays
         for f, t in enumerate(self._frames):
             frames[f, 0], frames[f, 1] = t._gain, getattr(t, "_has_omega", False)
         for p, posture in enumerate(self._postures):
             postures[p] = posture._gain
+        for k, limit in enumerate(self._solver.limits):
+            self._box_gains[k] = getattr(limit, "gain", 0.0)
 
-    def _member_targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every member's target of every frame task: ``(T, R, per_member)`` — T
-        (n × frames × 7) the position, then (a task's own target) its quaternion; R
-        (n × frames × 9) the per-member rotations, whose quaternion the kernel makes
-        with ``mju_mat2Quat`` as ``FrameTask.set_target`` does; per_member (frames,).
-        ``targets``: each frame task's N × 4 × 4 poses by task id, checked here
-        (:func:`qpik.compiled.lockstep.member_poses`, as
+    def targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every member's target of every frame task, for :meth:`solve`: ``(T, R,
+        per_member)`` — T (n × frames × 7) the position, then (a task's own target) its
+        quaternion; R (n × frames × 9) the per-member rotations, whose quaternion the
+        kernel makes with ``mju_mat2Quat`` as ``FrameTask.set_target`` does; per_member
+        (frames,); with no per-member targets, empty T and R (the tasks' own are read).
+        ``targets``: each frame task's N × 4 × 4 poses by task id, checked here in their
+        order (:func:`qpik.compiled.lockstep.member_poses`, as
         :func:`~qpik.batch.rows.pose_targets` checks them, which names a bad one)."""
+        if not targets:
+            return self._no_targets
         nf = len(self._frames)
         T, R = np.empty((n, nf, 7)), np.empty((n, nf, 9))
         per_member = np.zeros(nf, dtype=np.int64)
-        for f, t in enumerate(self._frames):
-            given = targets.get(id(t))
-            if given is None:  # the task's own target for every member
-                T[:, f, :3], T[:, f, 3:] = t._p_d, t._quat_d
-                continue
+        for key, given in targets.items():
+            f = self._frame_index[key]
             if self._kernel.member_poses(given, f, T, R) >= 0:
                 p_d, R_d = pose_targets(given)  # raises, naming the bad pose
                 T[:, f, :3], R[:, f] = p_d, R_d.reshape(n, 9)  # (a pose at the tolerance)
             per_member[f] = 1
+        for f, t in enumerate(self._frames):
+            if not per_member[f]:  # the task's own target for every member
+                T[:, f, :3], T[:, f, 3:] = t._p_d, t._quat_d
         return T, R, per_member

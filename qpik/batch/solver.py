@@ -177,11 +177,12 @@ class BatchSolver:
     def _compiled_solve(self, Q: np.ndarray, dt: float, targets: dict) -> BatchSolution | None:
         """The tick by the compiled lockstep (:mod:`qpik.batch.compiled_lockstep`); None
         when a member's box QP needs the backend chain (then the NumPy code runs)."""
-        self._check_targets(targets)
         lockstep = cast("CompiledLockstep", self._compiled)
         if lockstep.stale():
             lockstep = self._compiled = CompiledLockstep(self)
-        qdot, code, lower, upper, qp, monitored = lockstep.solve(Q, dt, targets)
+        member_targets = lockstep.targets(targets, len(Q))  # the poses first, as the reference
+        self._check_targets(targets)
+        qdot, code, lower, upper, qp, monitored = lockstep.solve(Q, dt, member_targets)
         small = len(code) <= 16  # a list's membership test beats NumPy's on a few
         if (NEEDS_CHAIN in code.tolist()) if small else bool((code == NEEDS_CHAIN).any()):
             return None

@@ -79,15 +79,15 @@ def _member_targets(
                 target_buffers[f, j] = targets[i, f, j]
 
 
-LANE = ("qpos", "frames", "own_frames", "n_frames", "target_buffers", "postures",
+LANE = ("qpos", "frames", "n_frames", "target_buffers", "postures",
         "n_postures", "posture_width", "boxes", "n_boxes", "box_width", "box_buffers",
         "zeros", "A", "b",
         "m", "monitor_rows", "n_monitor", "work", "n_work", "frame_gains", "posture_gains",
         "box_gains")  # fmt: skip
 """A lane's table (int64): the addresses of its scratch ``qpos``, its records (the frame
-records on the target buffers and on the tasks' own targets, the posture and box
-records), buffers and gains, with their sizes — fixed for the lane's life, so one
-argument instead of a dozen arrays (each unboxed at every call)."""
+records, on the lane's target buffers; the posture and box records), buffers and gains,
+with their sizes — fixed for the lane's life, so one argument instead of a dozen arrays
+(each unboxed at every call)."""
 L = rows.offsets("Lane", LANE)
 """The lane table's slots by name."""
 
@@ -111,12 +111,12 @@ def lockstep(
     Each member's ``targets[i, f]`` — position, then the (w, x, y, z) quaternion, or the
     quaternion made of ``rotations[i, f]`` (a row-major R_d) where ``per_member[f]`` —
     is copied into the lane's target buffers, which its frame records point at; with no
-    ``targets`` (0 rows) the records on the tasks' own targets are read. Out, per
+    ``targets`` (0 rows) the buffers hold the tasks' own targets (the caller's copy). Out, per
     member: ``qdot``, its box, ``code``, whether the box QP was solved (``qp``) and the
     frame tasks' rows of A (``monitored``)."""
     n, nv, nq = Q.shape[0], qdot.shape[1], Q.shape[1]
     nf, m, fw = lane[L.n_frames], lane[L.m], rows.FRAME_WIDTH
-    frames = _table(lane, L.frames if targets.shape[0] != 0 else L.own_frames, nf, fw)
+    frames = _table(lane, L.frames, nf, fw)
     postures = _table(lane, L.postures, lane[L.n_postures], lane[L.posture_width])
     boxes = _table(lane, L.boxes, lane[L.n_boxes], lane[L.box_width])
     qpos, A_at, b_at = view(lane[L.qpos], nq), lane[L.A], lane[L.b]
@@ -139,7 +139,7 @@ def lockstep(
             qpos[j] = Q[i, j]
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
-        if targets.shape[0] != 0:  # else the records point at the tasks' own targets
+        if targets.shape[0] != 0:  # else the buffers hold the tasks' own targets
             _member_targets(fns, i, targets, rotations, per_member, buffers)
         for f in range(nf):
             rows.frame_rows(fns, frames[f], gains[f, 0], gains[f, 1] != 0.0, model, data, nv,

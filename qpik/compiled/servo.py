@@ -110,11 +110,9 @@ def run_actuated(
         if counts[table[T_RESETS + r] * WARNING_STRIDE + 1] != before[r]:
             return 1 + r
     qpos, qvel = view(table[T_QPOS], nv), view(table[T_QVEL], nv)
-    total = 0.0
-    for i in range(nv):
-        total += qpos[i] + qvel[i]
-    if not np.isfinite(total):
-        return -1
+    for i in range(nv):  # every entry finite, as the reference's short_finite decides
+        if not (np.isfinite(qpos[i]) and np.isfinite(qvel[i])):
+            return -1
     for i in range(nv):  # the reference advances only with a period that went well
         qd[i] = act[i]
     cfg_qpos = view(table[T_CFG_QPOS], nv)

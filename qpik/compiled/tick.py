@@ -1,18 +1,18 @@
 """The compiled tick: one numba call builds the tick's problem and its command.
 
 :class:`CompiledTick` carries a Solver's ticks when every task, limit and option is of
-the common case (:func:`unsupported` names what is not): frame, posture and damping
-tasks; constant damping; the speed, range and acceleration boxes; the closed form, the
-three limit modes and the box QP. Row limits (collision avoidance, the Cartesian speed
-limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows after the kernel,
-and the reference's command step solves that tick from the kernel's closed form (their
-QP goes through the backends). It writes the very arrays of the reference's
-:class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same object), and
-hands a tick back to the reference where the compiled code would differ from it: a
-closed form the reference takes by SVD, a box QP the compiled active set does not
-certify (then the reference's checked backend chain solves it), and every input the
-reference rejects (it raises its own error). The per-tick input checks run first, as
-in :func:`~qpik.problem.build_problem`.
+the common case (:func:`~qpik.compiled.support.unsupported` names what is not): frame,
+posture and damping tasks; constant damping; the speed, range and acceleration boxes;
+the closed form, the three limit modes and the box QP. Row limits (collision avoidance,
+the Cartesian speed limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows
+after the kernel, and the reference's command step solves that tick from the kernel's
+closed form (their QP goes through the backends). It writes the very arrays of the
+reference's :class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same
+object), and hands a tick back to the reference where the compiled code would differ
+from it: a closed form the reference takes by SVD, a box QP the compiled active set does
+not certify (then the reference's checked backend chain solves it), and every input the
+reference rejects (it raises its own error). The per-tick input checks run first, as in
+:func:`~qpik.problem.build_problem`.
 """
 
 from __future__ import annotations

@@ -237,3 +237,37 @@ def test_the_compiled_pose_check_is_the_references(monkeypatch):
             solver.solve(_members(model, 3, 0.1), 0.002, T)
         messages.append(str(e.value))
     assert messages[0] == messages[1] and "targets[2]" in messages[0]
+
+
+def test_a_limit_gain_set_between_ticks_is_the_next_ticks(monkeypatch):
+    """The range limit's gain is read each tick, as the tasks' are."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", gain=50.0)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]
+    task.set_target(T)
+    limit = qpik.ConfigurationLimit(model, gain=0.9)
+    Q = _members(model, 6, 0.95, seed=3)  # near the ranges: the range boxes bind
+    batch = qpik.BatchSolver(model, [task], [limit], damping=0.01)
+    first = batch.solve(Q, 0.002).qdot
+    limit.gain = 0.05
+    again = batch.solve(Q, 0.002).qdot
+    fresh = qpik.BatchSolver(model, [task], [limit], damping=0.01).solve(Q, 0.002).qdot
+    assert not np.array_equal(first, again)
+    np.testing.assert_array_equal(again, fresh)
+
+
+@pytest.mark.parametrize("pure", [False, True], ids=["compiled", "reference"])
+def test_a_bad_pose_is_named_before_a_missing_target(pure, monkeypatch):
+    """Both paths check the per-member poses before they ask for the other tasks'
+    targets: the same first error."""
+    use_path(monkeypatch, pure)
+    model = qpik.scenes.load("ur5e")
+    task, posture = qpik.FrameTask("attachment_site"), qpik.PostureTask(model, cost=1e-3)
+    T = _poses(3, np.random.default_rng(0))
+    T[1, 0, 0] = 2.0
+    solver = qpik.BatchSolver(model, [task, posture])
+    with pytest.raises(qpik.InvalidValueError, match=r"targets\[1\]"):
+        solver.solve(_members(model, 3, 0.1), 0.002, T)
