@@ -23,9 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import compiled
-from .configuration import Configuration, plain_step
+from .configuration import Configuration
 from .exceptions import InvalidValueError
+from .kinematic_step import KinematicStep
 from .solution import Solution
 from .solver import Solver
 from .tasks.base import DiagonalTask, Task
@@ -49,28 +49,17 @@ class Plant(abc.ABC):
 
 
 class KinematicPlant(Plant):
-    """``q ← q ⊕ qdot·dt`` (``mj_integratePos``), then forward kinematics
-    (:meth:`~qpik.Configuration.integrate_inplace`). On the compiled path
-    (:mod:`qpik.compiled`, chosen when the plant is made) the same three MuJoCo calls run
-    as one compiled call, after the same checks: the same floats, without the Python
-    round trips; a model with equality constraints (whose kinematics also builds them)
-    and an argument that needs converting take the reference."""
+    """``q ← q ⊕ qdot·dt`` (``mj_integratePos``), then forward kinematics: the
+    :class:`~qpik.kinematic_step.KinematicStep`, compiled on the compiled path. A
+    :class:`Controller` with this plant (the class itself) asks its Solver for the tick
+    and the step in one call (:meth:`~qpik.Solver.solve_and_integrate`): the same
+    floats, without the round trips between them."""
 
     def __init__(self) -> None:
-        self._integrate: Callable[..., None] | None = None
-        if compiled.enabled():
-            from .compiled.integrate import integrate, ready
-            from .compiled.mujoco_c import ADDRESSES
-
-            ready()
-            self._integrate, self._fns = integrate, ADDRESSES
+        self._step = KinematicStep()
 
     def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
-        model, data = configuration.model, configuration.data
-        if self._integrate is None or model.neq or not plain_step(qdot, dt, model.nv):
-            configuration.integrate_inplace(qdot, dt)
-        else:
-            self._integrate(self._fns, model._address, data._address, data.qpos, qdot, dt)
+        self._step(configuration, qdot, dt)
 
 
 class Tick(NamedTuple):
@@ -143,6 +132,8 @@ class Controller:
     def _solve_and_apply(self) -> Solution:
         """Solve, then apply; if the plant fails, the solver's previous command goes
         back to the last one carried out (a limit on the change of command reads it)."""
+        if self._one_call():  # which restores the previous command itself
+            return self.solver.solve_and_integrate(self.configuration, self.dt)
         before = self.solver.previous_command
         sol = self.solver.solve(self.configuration, self.dt)
         try:
@@ -151,6 +142,17 @@ class Controller:
             self.solver.previous_command = before
             raise
         return sol
+
+    def _one_call(self) -> bool:
+        """Whether the tick and the plant's step run as one call: the KinematicPlant
+        itself, and the Solver's own ``solve`` (not one a subclass or the instance
+        replaced, which the tick must call)."""
+        solver = self.solver
+        return (
+            type(self.plant) is KinematicPlant
+            and type(solver).solve is Solver.solve
+            and "solve" not in vars(solver)
+        )
 
     def _step_and_tell(self) -> Solution:
         q = self.configuration.data.qpos.copy()

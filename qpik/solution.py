@@ -77,20 +77,22 @@ class Solution:
 
     __slots__ = (
         "_A",
+        "__weakref__",
         "_b",
         "_boxes",
         "_layout",
+        "_live",
+        "_lower",
         "_rows",
         "_s",
+        "_upper",
         "backend",
         "damping",
         "kkt_residual",
-        "lower",
         "qdot",
         "reason",
         "speed_factor",
         "status",
-        "upper",
     )
 
     def __init__(
@@ -116,8 +118,9 @@ class Solution:
         self.reason = reason
         self.backend = backend
         self.damping = damping
-        self.lower = lower
-        self.upper = upper
+        self._lower = lower
+        self._upper = upper
+        self._live = False  # whether the arrays are still a problem's (from_problem)
         self._boxes = boxes
         self._A = A
         self._layout = layout
@@ -138,15 +141,48 @@ class Solution:
         kkt_residual: float | None = None,
         speed_factor: float = 1.0,
     ) -> Solution:
-        """The solution of a tick whose problem was ``P``: its arrays copied (the next
-        tick overwrites them), its boxes, layout and singular values kept."""
-        rows = (P.G.copy(), P.h.copy()) if len(P.h) else None
-        # By position: every tick makes one, and keywords cost more than the copies.
-        return cls(
-            qdot, status, backend, P.damping, P.lower.copy(), P.upper.copy(), P.boxes,
-            P.A.copy(), P.layout, P.singular_values, reason, kkt_residual, P.b.copy(), rows,
-            speed_factor,
+        """The solution of a tick whose problem was ``P``, its boxes, layout and
+        singular values kept. It reads ``P``'s arrays until it owns copies of them:
+        at its first read of one, or when :meth:`detach` is called — which whoever
+        overwrites ``P`` next calls first (the Solver, before its next tick). Copying
+        only what is read keeps the per-tick path free of copies nobody uses."""
+        rows = (P.G, P.h) if len(P.h) else None
+        # By position: every tick makes one, and keywords cost more.
+        sol = cls(
+            qdot, status, backend, P.damping, P.lower, P.upper, P.boxes, P.A, P.layout,
+            P.singular_values, reason, kkt_residual, P.b, rows, speed_factor,
         )  # fmt: skip
+        sol._live = True
+        return sol
+
+    def detach(self) -> None:
+        """Own copies of the problem's arrays this solution still reads (a no-op once
+        it does): call it before the problem is overwritten."""
+        if self._live:
+            self._live = False
+            self._A, self._lower, self._upper = (
+                self._A.copy(),
+                self._lower.copy(),
+                self._upper.copy(),
+            )
+            if self._b is not None:
+                self._b = self._b.copy()
+            if self._rows is not None:
+                self._rows = (self._rows[0].copy(), self._rows[1].copy())
+
+    @property
+    def lower(self) -> np.ndarray:
+        """The lower bounds of the tick's velocity box (rad/s)."""
+        if self._live:
+            self.detach()
+        return self._lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """The upper bounds of the tick's velocity box (rad/s)."""
+        if self._live:
+            self.detach()
+        return self._upper
 
     def _on(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         tol = AT_LIMIT_RTOL * (1.0 + np.abs(self.qdot))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import inspect
 import warnings
+import weakref
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -27,6 +28,7 @@ from .curvature import curvature_term
 from .damping import DEFAULT_DAMPING as DEFAULT_DAMPING  # re-exported: the default λ
 from .damping import DampingSchedule, as_schedule
 from .exceptions import UnknownNameError
+from .kinematic_step import KinematicStep
 from .limits.base import BoxLimit
 from .limits.rows import RowLimit
 from .priority import StrictPriority
@@ -171,6 +173,8 @@ class Solver:
         self._singular_tasks = None if singular_tasks is None else tuple(singular_tasks)
         self._needs_prev = any(lim.uses_previous_command for lim in self._limits)
         self._qdot_prev: np.ndarray | None = None
+        self._handed: weakref.ref[Solution] | None = None  # the last Solution handed out
+        self._kinematic_step: KinematicStep | None = None
         self._problem: Problem | None = None
         self._choose_path()
         if model is not None:
@@ -309,12 +313,46 @@ class Solver:
             TargetNotSetError: a task has no target.
             SolverError: the backend failed and no fallback is configured.
         """
-        mu = None
+        return self._solve(configuration, dt, False)[0]
+
+    def solve_and_integrate(self, configuration: Configuration, dt: float) -> Solution:
+        """:meth:`solve`, then the kinematic step ``q ← q ⊕ q̇·dt`` on ``configuration``
+        with its forward kinematics (:class:`~qpik.kinematic_step.KinematicStep`, what a
+        :class:`~qpik.KinematicPlant` does): one tick of a kinematic loop. On the
+        compiled path the step runs inside the tick's compiled call when the compiled
+        code settled the command; the floats are those of ``solve`` then
+        ``integrate_inplace``. If the step fails, the previous command goes back to the
+        one before this tick (as a :class:`~qpik.Controller` does when its plant fails).
+
+        Raises:
+            As :meth:`solve`, and whatever the step raises.
+        """
+        before = self._qdot_prev
+        sol, stepped = self._solve(configuration, dt, True)
+        if not stepped:
+            if self._kinematic_step is None:
+                self._kinematic_step = KinematicStep()
+            try:
+                self._kinematic_step(configuration, sol.qdot, dt)
+            except BaseException:
+                self._qdot_prev = before
+                raise
+        return sol
+
+    def _solve(self, configuration: Configuration, dt: float, step: bool) -> tuple[Solution, bool]:
+        """The tick's solution, and whether the compiled tick also took the kinematic
+        step (asked by ``step``)."""
+        handed = self._handed
+        if handed is not None and (last := handed()) is not None:
+            last.detach()  # before this tick overwrites the arrays it reads
+        mu, stepped = None, False
         done = None
         if self._compiled is not None:
-            done = self._compiled.tick(configuration, dt, self._qdot_prev, self._mu, self.curvature)
+            done = self._compiled.tick(
+                configuration, dt, self._qdot_prev, self._mu, self.curvature, step
+            )
         if done is not None:
-            P, command, mu = done
+            P, command, mu, stepped = done
             self._problem = P
         else:
             P, command = self._reference_tick(configuration, dt)
@@ -329,7 +367,9 @@ class Solver:
             self._qdot_prev = command.qdot.copy()
         if self.curvature:
             self._mu = curvature_term(P, command.qdot, dt, self.curvature) if mu is None else mu
-        return Solution.from_problem(P, *command, factor)
+        sol = Solution.from_problem(P, *command, factor)
+        self._handed = weakref.ref(sol)
+        return sol, stepped
 
     def _reference_tick(self, configuration: Configuration, dt: float) -> tuple[Problem, Command]:
         """The tick's problem and command by the NumPy reference."""

@@ -29,7 +29,18 @@ LAYERS = (
             "speed_scaling",
         },
     ),
-    ("the tick", {"command", "compiled", "priority", "solver", "solver_options", "controller"}),
+    (
+        "the tick",
+        {
+            "command",
+            "compiled",
+            "kinematic_step",
+            "priority",
+            "solver",
+            "solver_options",
+            "controller",
+        },
+    ),
     (
         "over the tick",
         {

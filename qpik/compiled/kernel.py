@@ -17,19 +17,26 @@ from numba import njit, types
 from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
-from .pointers import view
+from .mujoco_c import Fn, call_pp, call_pppd
+from .pointers import int64_view, view
 
-HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "qpos", "A", "b", "diag",
-        "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n")  # fmt: skip
+HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "can_step", "qpos", "A", "b",
+        "diag", "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n", "fns",
+        "n_fns", "model", "data", "frames", "n_frames", "postures", "n_postures",
+        "posture_width", "boxes", "n_boxes", "box_width", "s", "n_s", "out")  # fmt: skip
 """The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
-2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present), then the
-addresses of the problem's arrays and of the plan's buffers (``work_n``: the work's
-size)."""
+2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present, the model
+stepped by the kinematic step: no equality constraints), then the addresses of the
+problem's arrays and of the plan's buffers (``work_n``: the work's size), of MuJoCo's
+functions (:data:`~qpik.compiled.mujoco_c.ADDRESSES`), model and data, of the records'
+tables with their sizes, and of the per-tick floats and the outputs. One table instead
+of a dozen arguments: numba unboxes every array argument at every call."""
 H = rows.offsets("Head", HEAD)
 """The header's slots by name."""
 
-S_DT, S_LAM2, S_CURVATURE, S_GAINS = 0, 1, 2, 3
-"""The slots of the kernel's per-tick floats: dt (s), λ², κ, then from ``S_GAINS`` per
+S_DT, S_LAM2, S_CURVATURE, S_STEP, S_GAINS = 0, 1, 2, 3, 4
+"""The slots of the kernel's per-tick floats: dt (s), λ², κ, whether to take the kinematic
+step ``q ← q ⊕ q̇·dt`` after a settled command (1.0) or not (0.0), then from ``S_GAINS`` per
 frame task its gain K (1/s) and whether it has an angular feedforward, per posture task
 its gain, and per box limit (in priority order) its gain (0 for the speed and
 acceleration boxes)."""
@@ -45,10 +52,8 @@ def ready() -> None:
     a Solver on the compiled path pays it when it is made, so its first tick costs what
     every later one does."""
     if not kernel.signatures:
-        fns = types.Array(types.int64, 1, "C", readonly=True)  # ADDRESSES
-        i1, i2 = types.int64[::1], types.int64[:, ::1]
-        f1, f2 = types.float64[::1], types.float64[:, ::1]
-        kernel.compile((fns, types.int64, types.int64, i1, i2, i2, i2, f1, f1, f2, f1, f1))
+        i1, f1, f2 = types.int64[::1], types.float64[::1], types.float64[:, ::1]
+        kernel.compile((i1, f1, f2, f1))
 
 
 @njit(cache=True)
@@ -102,14 +107,39 @@ def _residual_term(A: np.ndarray, b: np.ndarray, monitor: np.ndarray, qdot: np.n
 
 
 @njit(cache=True)
-def kernel(
-    fns: np.ndarray, model: int, data: int, head: np.ndarray, frames: np.ndarray,
-    postures: np.ndarray, boxes: np.ndarray, s: np.ndarray, prev: np.ndarray,
-    buffer: np.ndarray, qdot: np.ndarray, out: np.ndarray,
-) -> int:  # fmt: skip
-    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term.
-    ``out`` gets the box QP's KKT residual and the next tick's μ."""
+def _table(head: np.ndarray, at: int, n: int, width: int) -> np.ndarray:
+    """The ``n × width`` int64 table whose address is in slot ``at`` of ``head``."""
+    return int64_view(head[at], n * width).reshape((n, width))
+
+
+@njit(cache=True)
+def _kinematic_step(fns: np.ndarray, head: np.ndarray, qdot: np.ndarray, dt: float) -> None:
+    """``q ← q ⊕ q̇·dt``, then the kinematics the next tick reads: the calls of
+    :func:`qpik.compiled.integrate.integrate`, so the two give the same floats."""
+    model, data = head[H.model], head[H.data]
+    call_pppd(fns[Fn.integrate_pos], model, head[H.qpos], qdot.ctypes.data, dt)
+    call_pp(fns[Fn.kinematics], model, data)
+    call_pp(fns[Fn.com_pos], model, data)
+
+
+@njit(cache=True)
+def kernel(head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndarray) -> int:
+    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term,
+    and — when ``s[S_STEP]`` asks and the model allows — the kinematic step with the
+    settled command. ``out`` (``head``) gets the box QP's KKT residual, the next tick's
+    μ and whether the step was taken."""
     nv, m, mode = head[H.nv], head[H.m], head[H.mode]
+    fns = int64_view(head[H.fns], head[H.n_fns])
+    model, data = head[H.model], head[H.data]
+    frames = _table(head, H.frames, head[H.n_frames], rows.FRAME_WIDTH)
+    postures = _table(head, H.postures, head[H.n_postures], head[H.posture_width])
+    boxes = _table(head, H.boxes, head[H.n_boxes], head[H.box_width])
+    s, out = view(head[H.s], head[H.n_s]), view(head[H.out], 3)
+    out[2] = 0.0
+    qpos = view(head[H.qpos], head[H.nq])
+    for j in range(qpos.shape[0]):
+        if not math.isfinite(qpos[j]):
+            return NEEDS_REFERENCE  # before anything is written: the reference names it
     lam2 = s[S_LAM2]
     i = _task_rows(fns, model, data, head, frames, postures, s)
     A, b = view(head[H.A], m * nv).reshape((m, nv)), view(head[H.b], m)
@@ -145,4 +175,7 @@ def kernel(
     else:
         return NEEDS_QP
     out[1] = _residual_term(A, b, view(head[H.monitor], m), qdot, s[S_CURVATURE], s[S_DT])
+    if s[S_STEP] != 0.0 and head[H.can_step] != 0:
+        _kinematic_step(fns, head, qdot, s[S_DT])
+        out[2] = 1.0
     return code

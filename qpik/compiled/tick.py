@@ -12,7 +12,10 @@ object), and hands a tick back to the reference where the compiled code would di
 from it: a closed form the reference takes by SVD, a box QP the compiled active set does
 not certify (then the reference's checked backend chain solves it), and every input the
 reference rejects (it raises its own error). The per-tick input checks run first, as in
-:func:`~qpik.problem.build_problem`.
+:func:`~qpik.problem.build_problem`: dt, then the configuration's ``q`` (in the kernel,
+before it writes anything), the tasks' binding and targets (when the plan is made: a
+steady plan's tasks are bound and have targets, which they never lose), the previous
+command.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from ..limits.base import Box
 from ..limits.velocity_limit import VelocityLimit
 from ..problem import Problem, check_previous, new_problem, write_rows
 from ..solution import Status
+from ..tasks.base import layout_epoch
 from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
@@ -50,13 +54,14 @@ from .kernel import (
     S_DT,
     S_GAINS,
     S_LAM2,
+    S_STEP,
     UNCHANGED,
     H,
     kernel,
     ready,
 )  # fmt: skip
 from .mujoco_c import ADDRESSES
-from .pointers import address
+from .pointers import address, any_address
 from .records import POSE, box_records, frame_record, posture_records
 
 
@@ -93,16 +98,17 @@ class CompiledTick:
 
     # -- the plan: what the kernel reads, by address ----------------------------------
     def _stale(self, configuration: Configuration) -> bool:
-        """Whether the tables no longer describe the tick: a new model or limit mode, or
-        an attribute whose array (or value) a table holds was replaced — a task's
+        """Whether the tables no longer describe the tick: a new model or limit mode, a
+        task's new row count (the layout's epoch), or an attribute whose array (or
+        value) a table holds was replaced — a task's
         target, weights or kept rows, a limit's bounds or indices. Then they are built
         again (new data only moves the addresses into it: :meth:`_rebind`). Numbers
         read at every tick are not watched: λ, κ, dt, the gains. The replaced arrays
         stay alive in :attr:`_watched` until then."""
-        if configuration.model is not self._model:
+        if configuration.model is not self._model or self._step.limit_mode is not self._mode:
             return True
-        if self._step.limit_mode is not self._mode:
-            return True
+        if cast_layout(cast(Problem, self._P)).epoch != layout_epoch():
+            return True  # a task's row count changed
         return any(getattr(owner, name) is not value for owner, name, value in self._watched)
 
     def _rebind(self, data: object) -> None:
@@ -113,6 +119,7 @@ class CompiledTick:
             rec[rows.F.pos] = address(getattr(data, pos_attr)[t._fid])
             rec[rows.F.mat] = address(getattr(data, mat_attr)[t._fid])
         self._head[H.qpos] = address(data.qpos)  # type: ignore[attr-defined]
+        self._head[H.data] = data._address  # type: ignore[attr-defined]
         self._keep.append(data)
         if len(self._keep) > _KEEP_DATA:  # the tables read only this data from now on
             self._keep = [x for x in self._keep if type(x) is not type(data)] + [data]
@@ -146,20 +153,37 @@ class CompiledTick:
         self._box_table, self._dynamic = box_records(layout.limits, nv, self._keep)
         self._n_dynamic = 2 * sum(1 for d in self._dynamic if not isinstance(d, Box))
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
+        self._out = np.zeros(3)
+        n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
+        self._scalars = np.zeros(S_GAINS + n)
+        tables = (self._frame_table, self._posture_table, self._box_table)
+        self._keep += [*tables, self._out, self._scalars, ADDRESSES]
         head = dict(
             nv=nv, nq=model.nq, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
             box_qp=int(self._step.name == "daqp"), rows=int(bool(P.row_views)),
-            qpos=address(data.qpos),
+            can_step=int(model.neq == 0), qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
             upper=address(P.upper), layout_diag=address(layout.diagonal),
             monitor=address(monitor), x=address(self._x), work=address(self._work),
-            work_n=len(self._work),
+            work_n=len(self._work), fns=any_address(ADDRESSES), n_fns=len(ADDRESSES),
+            model=model._address, data=data._address,
+            frames=any_address(self._frame_table), n_frames=len(self._frame_table),
+            postures=any_address(self._posture_table),
+            n_postures=len(self._posture_table),
+            posture_width=self._posture_table.shape[1],
+            boxes=any_address(self._box_table), n_boxes=len(self._box_table),
+            box_width=self._box_table.shape[1], s=address(self._scalars),
+            n_s=len(self._scalars), out=address(self._out),
         )  # fmt: skip
         self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
         self._zeros = np.zeros(nv)  # writable, as every previous command: one signature
-        self._out = np.zeros(2)
-        n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
-        self._scalars = np.zeros(S_GAINS + n)
+        self._box_limits = layout.limits
+        self._watch_plan(layout)
+        self._model, self._data, self._mode = model, data, self._step.limit_mode
+        self._P = P
+
+    def _watch_plan(self, layout: Layout) -> None:
+        """Watch the attributes whose arrays the plan's records point into."""
         self._watched = []
         for t in self._frames:
             self._watch(t, "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity")
@@ -172,8 +196,6 @@ class CompiledTick:
                 self._watch(limit, "limits")
             else:
                 self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
-        self._model, self._data, self._mode = model, data, self._step.limit_mode
-        self._P = P
 
     # -- one tick ---------------------------------------------------------------------
     def tick(
@@ -183,44 +205,38 @@ class CompiledTick:
         previous: np.ndarray | None,
         mu: float,
         curvature: float,
-    ) -> tuple[Problem, Command, float | None] | None:
-        """The tick's problem, its command and the next tick's curvature term μ (None:
-        the caller computes it) for the Solver's curvature κ; None when this tick needs
-        the reference."""
+        step: bool = False,
+    ) -> tuple[Problem, Command, float | None, bool] | None:
+        """The tick's problem, its command, the next tick's curvature term μ (None: the
+        caller computes it) for the Solver's curvature κ, and whether the kinematic step
+        ``q ← q ⊕ q̇·dt`` was taken (asked by ``step``; taken in the same compiled call
+        when the compiled code settled the command and the model has no equality
+        constraints); None when this tick needs the reference."""
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
-        qpos = configuration.data.qpos
-        if not short_finite(qpos):
-            raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
-        for t in self._tasks:
-            t.prepare(configuration)
         P = self._P
-        if (
-            P is None
-            or self._stale(configuration)
-            or not cast_layout(P).fits(
-                configuration.model, self._tasks, self._limits, self._singular
-            )
-        ):
+        if P is None or self._stale(configuration):
+            _check_q(configuration)  # the reference's order: q, then the tasks
+            for t in self._tasks:  # on a steady plan they are bound and have targets
+                t.prepare(configuration)
             self._plan(configuration)
             P = cast(Problem, self._P)
         elif configuration.data is not self._data:
             self._rebind(configuration.data)
-        layout = cast_layout(P)
-        nv = P.nv
         if previous is not None:
-            check_previous(previous, nv)
-        prev = self._zeros if previous is None else previous
+            try:
+                check_previous(previous, P.nv)
+            except InvalidValueError:
+                _check_q(configuration)  # the reference names a bad q first
+                raise
         lam = self._schedule.lam
         if mu > 0.0:
             lam = math.sqrt(lam * lam + mu)
-        s = self._write_scalars(dt, lam * lam, curvature, layout)
+        self._write_scalars(dt, lam * lam, curvature, step)
+        nv = P.nv
         buffer = np.empty((self._n_dynamic, nv))
         qdot, out = np.empty(nv), self._out
-        code = kernel(
-            ADDRESSES, configuration.model._address, configuration.data._address, self._head,
-            self._frame_table, self._posture_table, self._box_table, s, prev, buffer, qdot, out,
-        )  # fmt: skip
+        code = kernel(self._head, self._zeros if previous is None else previous, buffer, qdot)
         P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
@@ -228,23 +244,22 @@ class CompiledTick:
             return None
         if code == ROWS:  # the row limits' own rows, then the reference's command step
             x = self._x.copy()
-            write_rows(P, configuration, dt, layout.zeros if previous is None else previous,
+            zeros = cast_layout(P).zeros
+            write_rows(P, configuration, dt, zeros if previous is None else previous,
                        lambda _: x)  # fmt: skip
-            return P, self._step(P, previous, None, x), None
+            return P, self._step(P, previous, None, x), None, False
         if code == NEEDS_QP:
-            return P, self._step._qp(P, self._x.copy(), previous, None), None
+            return P, self._step._qp(P, self._x.copy(), previous, None), None, False
         # The skip policy as the reference's command step leaves it (CommandStep._qp):
         # the closed form first next tick, or — after a binding QP answer — not.
-        step = self._step
-        step._skip_next = code == BOXED and step._skip_closed_form_next(True, P)
-        return P, self._command(code, qdot, float(out[0])), float(out[1])
+        command_step = self._step
+        command_step._skip_next = code == BOXED and command_step._skip_closed_form_next(True, P)
+        return P, self._command(code, qdot, float(out[0])), float(out[1]), out[2] != 0.0
 
-    def _write_scalars(
-        self, dt: float, lam2: float, curvature: float, layout: Layout
-    ) -> np.ndarray:
+    def _write_scalars(self, dt: float, lam2: float, curvature: float, step: bool) -> None:
         """The kernel's per-tick floats (see ``S_GAINS``), the gains read now."""
         s = self._scalars
-        s[S_DT], s[S_LAM2], s[S_CURVATURE] = dt, lam2, curvature
+        s[S_DT], s[S_LAM2], s[S_CURVATURE], s[S_STEP] = dt, lam2, curvature, step
         i = S_GAINS
         for t in self._frames:
             s[i], s[i + 1] = t._gain, t._has_omega
@@ -252,21 +267,20 @@ class CompiledTick:
         for posture in self._postures:
             s[i] = posture._gain
             i += 1
-        for limit in layout.limits:
+        for limit in self._box_limits:
             s[i] = getattr(limit, "gain", 0.0)
             i += 1
-        return s
 
     def _boxes(self, buffer: np.ndarray) -> list[Box]:
         """The limits' boxes of this tick: the constant ones, and views on the rows of
-        this tick's ``buffer`` the kernel wrote."""
+        this tick's ``buffer`` the kernel wrote (built as plain tuples: every tick)."""
         boxes, k = [], 0
         for d in self._dynamic:
             if isinstance(d, Box):
                 boxes.append(d)
             else:
-                boxes.append(Box(buffer[2 * k], buffer[2 * k + 1], d))
-                k += 1
+                boxes.append(_new(Box, (buffer[k], buffer[k + 1], d)))
+                k += 2
         return boxes
 
     def _command(self, code: int, qdot: np.ndarray, kkt: float) -> Command:
@@ -284,6 +298,13 @@ class CompiledTick:
 _new = tuple.__new__
 _KEEP_DATA = 64
 """Objects the plan keeps before it drops the data it no longer reads (:meth:`_rebind`)."""
+
+
+def _check_q(configuration: Configuration) -> None:
+    """Raise the reference's error if the configuration's ``q`` is not finite."""
+    qpos = configuration.data.qpos
+    if not short_finite(qpos):
+        raise InvalidValueError(f"configuration q is not finite: {qpos.tolist()}")
 
 
 def cast_layout(P: Problem) -> Layout:
