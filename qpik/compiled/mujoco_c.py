@@ -34,6 +34,8 @@ FUNCTIONS = {
     "com_pos": ("mj_comPos", "pp"),  # (m, d): the centres of mass and cdof (Jacobians)
     "rne": ("mj_rne", "ppip"),  # (m, d, flg_acc, result): inverse dynamics (RNE)
     "step": ("mj_step", "pp"),  # (m, d): one physics step
+    "step1": ("mj_step1", "pp"),  # (m, d): the step's position and velocity stages
+    "step2": ("mj_step2", "pp"),  # (m, d): the rest of the step, the controls read
 }
 """The functions: our name → (MuJoCo's name, argument kinds: ``p`` a pointer, ``i`` an
 int, ``d`` a double; all return void). Compiled code holds the indices of the entries

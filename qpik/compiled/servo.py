@@ -1,9 +1,13 @@
 """The joint servo's control period in compiled code: before each of the period's
 physics steps, the law of :meth:`qpik.servo.JointServo.law` — PD plus the gravity torque
 of ``mj_rne`` on the servo's scratch data, clipped into the motors' ranges — then
-``mj_step``; the reference advancing by ``q̇_d·h`` per step. The same operations in the
-same order as the reference loop of :class:`qpik.servo.PhysicsPlant`, for motors that
-drive their joint directly (``ctrl = τ``), so the two give the same floats."""
+``mj_step``; the reference advancing by ``q̇_d·h`` per step; then the period's checks
+and the configuration at the measured ``q``. The same operations in the same order as
+the reference loop of :class:`qpik.servo.PhysicsPlant`, for motors that drive their
+joint directly (``ctrl = τ``), so the two give the same floats. Where the gravity model
+is the simulated one, each step is MuJoCo's ``mj_step1``, the law, ``mj_step2`` — the
+floats of ``mj_step`` — and g(q) reads stage 1's centres of mass instead of computing
+the same kinematics again on the scratch data."""
 
 from __future__ import annotations
 
@@ -12,53 +16,124 @@ from numba import njit
 
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_ppip
-from .pointers import int32_view, view
+from .pointers import int32_view, int64_view, view
+from .rows import offsets
 
-# The period's floats (``scalars``) and ints (``ints``) by index.
-S_SCALE, S_H = 0, 1
-I_STEPS, I_GRAVITY = 0, 1
+BAD_REFERENCE = -2
+"""A period's code where the servo's reference ``q_d`` or ``q̇_d`` is not finite (nothing
+was stepped: the plant names the bad vector)."""
+
+
+@njit(cache=True)
+def _finite_pair(qd: np.ndarray, vd: np.ndarray) -> bool:
+    """Whether every entry of ``qd`` and ``vd`` is finite."""
+    for i in range(qd.shape[0]):  # noqa: SIM110 - a loop: numba compiles no generator
+        if not (np.isfinite(qd[i]) and np.isfinite(vd[i])):
+            return False
+    return True
+
+
+JOINT_TABLE = ("qpos", "qvel", "ctrl", "cinert", "cdof", "g_qpos", "g_cinert", "g_cdof",
+               "cfg_qpos", "warnings", "reset_0", "reset_1", "reset_2", "fns", "n_fns",
+               "model", "data", "g_model", "g_data", "cfg_model", "cfg_data", "gains",
+               "out", "nv", "split", "nbody")  # fmt: skip
+"""The joint period's table (int64), by slot: the addresses of the simulated data's
+``qpos``, ``qvel``, ``ctrl``, ``cinert`` and ``cdof``, of the gravity data's ``qpos``,
+``cinert`` and ``cdof``, of the configuration's ``qpos`` and of the data's warning
+statistics; the three warnings after which MuJoCo resets the state; the addresses of
+MuJoCo's functions (and their number), of the models and data (simulated, gravity,
+configuration), of the gains (4 × nv: Kp, Kd, τ lower, τ upper) and of the outputs
+(3 × nv); then nv, whether each step is split (stage 1 shared with g(q)) and the
+number of bodies. One table instead of
+fourteen arguments: numba unboxes every array argument at every call."""
+J = offsets("JointTable", JOINT_TABLE)
+"""The joint period's table's slots by name."""
+
+
+@njit(cache=True)
+def _gravity(fns: np.ndarray, table: np.ndarray, nv: int, scale: float, g: np.ndarray) -> None:
+    """g(q) into ``g``: ``mj_rne`` at zero velocity on the gravity data, whose centres
+    of mass and ``cdof`` are copied from the simulated data's stage 1 (``I_SPLIT``: the
+    same model, so the same floats as its own kinematics) or computed from its ``qpos``
+    set to the simulated one."""
+    g_model, g_data = table[J.g_model], table[J.g_data]
+    if table[J.split] != 0:
+        n_inert = 10 * table[J.nbody]
+        view(table[J.g_cinert], n_inert)[:] = view(table[J.cinert], n_inert)
+        view(table[J.g_cdof], 6 * nv)[:] = view(table[J.cdof], 6 * nv)
+    else:
+        view(table[J.g_qpos], nv)[:] = view(table[J.qpos], nv)
+        call_pp(fns[Fn.kinematics], g_model, g_data)
+        call_pp(fns[Fn.com_pos], g_model, g_data)
+    call_ppip(fns[Fn.rne], g_model, g_data, 0, g.ctypes.data)
+    if scale != 1.0:
+        for i in range(nv):
+            g[i] = scale * g[i]
 
 
 @njit(cache=True)
 def run_period(
-    fns: np.ndarray, model: int, data: int, g_model: int, g_data: int,
-    qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray, g_qpos: np.ndarray,
-    gains: np.ndarray, qd: np.ndarray, vd: np.ndarray, scalars: np.ndarray,
-    ints: np.ndarray, out: np.ndarray,
-) -> None:  # fmt: skip
-    """``ints[I_STEPS]`` physics steps of ``model``/``data`` (whose ``qpos``, ``qvel``,
-    ``ctrl`` the arrays are) under the servo. ``gains`` rows: Kp, Kd, τ lower, τ upper;
-    ``g_model``/``g_data`` the gravity model and its scratch data (``g_qpos`` its
-    ``qpos``, velocity zero); ``qd`` advances in place. ``out`` rows: the last step's τ
-    before the clip, after it (= ctrl), and 1.0 where any step clipped."""
-    nv = qvel.shape[0]
-    steps, gravity = ints[I_STEPS], ints[I_GRAVITY] != 0
+    table: np.ndarray, qd: np.ndarray, vd: np.ndarray, steps: int, gravity: bool,
+    scale: float, h: float,
+) -> int:  # fmt: skip
+    """``steps`` physics steps of ``h`` s of the simulated model and data under the servo
+    (:data:`JOINT_TABLE`; the gravity data's velocity is zero), its gravity torque
+    compensated (``gravity``) with ``scale``. Each step: with ``split``, ``mj_step1``, the law,
+    ``mj_step2`` (MuJoCo's split of ``mj_step``, which gives its floats; g(q) then reads
+    the stage-1 centres of mass), else the law and ``mj_step``. ``out`` rows: the last
+    step's τ before the clip, after it (= ctrl), and 1.0 where any step clipped.
+    Returns, as :func:`run_actuated`: 0 (``qd`` advanced by ``vd·h`` per step, the
+    configuration's data at the measured ``qpos`` with its kinematics), 1 + r where
+    MuJoCo raised the r-th reset warning, -1 where the state is not finite (``qd``
+    then unchanged), :data:`BAD_REFERENCE` before any step where ``qd`` or ``vd`` is
+    not."""
+    nv, split = table[J.nv], table[J.split] != 0
+    if not _finite_pair(qd, vd):
+        return BAD_REFERENCE
+    fns = int64_view(table[J.fns], table[J.n_fns])
+    model, data = table[J.model], table[J.data]
+    gains = view(table[J.gains], 4 * nv).reshape((4, nv))
+    out = view(table[J.out], 3 * nv).reshape((3, nv))
+    top = max(table[J.reset_0], table[J.reset_1], table[J.reset_2])
+    counts = int32_view(table[J.warnings], (top + 1) * WARNING_STRIDE)
+    before = np.empty(3, dtype=np.int64)
+    for r in range(3):
+        before[r] = counts[table[J.reset_0 + r] * WARNING_STRIDE + 1]
+    for i in range(nv):
+        out[2, i] = 0.0
+    qpos, qvel, ctrl = view(table[J.qpos], nv), view(table[J.qvel], nv), view(table[J.ctrl], nv)
     moving = False
     for i in range(nv):
         moving = moving or vd[i] != 0.0
-    scale, h = scalars[S_SCALE], scalars[S_H]
-    g = np.zeros(nv)
+    g, ref = np.zeros(nv), qd.copy()
     for _ in range(steps):
+        if split:
+            call_pp(fns[Fn.step1], model, data)
         if gravity:
-            g_qpos[:] = qpos
-            call_pp(fns[Fn.kinematics], g_model, g_data)
-            call_pp(fns[Fn.com_pos], g_model, g_data)
-            call_ppip(fns[Fn.rne], g_model, g_data, 0, g.ctypes.data)
-            if scale != 1.0:
-                for i in range(nv):
-                    g[i] = scale * g[i]
+            _gravity(fns, table, nv, scale, g)
         for i in range(nv):
-            tau = gains[0, i] * (qd[i] - qpos[i]) + gains[1, i] * (vd[i] - qvel[i]) + g[i]
+            tau = gains[0, i] * (ref[i] - qpos[i]) + gains[1, i] * (vd[i] - qvel[i]) + g[i]
             lo, hi = gains[2, i], gains[3, i]
             clipped = lo if tau < lo else (hi if tau > hi else tau)
             out[0, i], out[1, i] = tau, clipped
             if clipped != tau:
                 out[2, i] = 1.0
             ctrl[i] = clipped
-        call_pp(fns[Fn.step], model, data)
+        call_pp(fns[Fn.step2 if split else Fn.step], model, data)
         if moving:
             for i in range(nv):
-                qd[i] = qd[i] + h * vd[i]
+                ref[i] = ref[i] + h * vd[i]
+    for r in range(3):
+        if counts[table[J.reset_0 + r] * WARNING_STRIDE + 1] != before[r]:
+            return 1 + r
+    for i in range(nv):  # every entry finite, as the reference's short_finite decides
+        if not (np.isfinite(qpos[i]) and np.isfinite(qvel[i])):
+            return -1
+    qd[:] = ref
+    view(table[J.cfg_qpos], nv)[:] = qpos
+    call_pp(fns[Fn.kinematics], table[J.cfg_model], table[J.cfg_data])
+    call_pp(fns[Fn.com_pos], table[J.cfg_model], table[J.cfg_data])
+    return 0
 
 
 # The actuated period's table (``table``), by index: the addresses of the simulated
@@ -87,8 +162,11 @@ def run_actuated(
     configuration's data is put at the measured ``qpos`` and its kinematics and centres
     of mass computed, and ``qd`` advanced. Returns 0; or 1 + r where MuJoCo raised the
     r-th of the reset warnings in the period (it reset the state); or -1 where the state
-    is not finite (``qd`` then unchanged)."""
+    is not finite (``qd`` then unchanged); :data:`BAD_REFERENCE` before any step where
+    ``qd`` or ``vd`` is not finite."""
     nv = qd.shape[0]
+    if not _finite_pair(qd, vd):
+        return BAD_REFERENCE
     top = max(table[T_RESETS], table[T_RESETS + 1], table[T_RESETS + 2])
     counts = int32_view(table[T_WARNINGS], (top + 1) * WARNING_STRIDE)
     before = np.empty(3, dtype=np.int64)

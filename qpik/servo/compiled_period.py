@@ -16,48 +16,100 @@ if TYPE_CHECKING:
     from .joint_servo import JointServo
 
 
+BAD_REFERENCE = -2
+"""The compiled periods' code where the servo's reference ``q_d`` or ``q̇_d`` is not finite
+(nothing was stepped): :data:`qpik.compiled.servo.BAD_REFERENCE`, which is numba's side
+of this module (tests hold the two equal)."""
+
+
 class CompiledPeriod:
-    """The compiled period of a plant's servo (its motors drive their joints directly).
+    """The compiled period of a plant's servo (its motors drive their joints directly):
+    the law, the physics steps, the period's checks and the configuration's kinematics
+    in one call (:func:`qpik.compiled.servo.run_period`).
 
     Args:
         servo: The servo; its gains, bounds and gravity model are read once (they are
             fixed for a servo's life).
+        resets: The warnings after which MuJoCo resets the state (their ``mjtWarning``
+            numbers), in the order the kernel's code counts them.
+
+    Raises:
+        ValueError: this MuJoCo lays out the warning statistics otherwise than the
+            kernel reads them (the plant then runs the reference).
     """
 
-    def __init__(self, servo: JointServo):
+    def __init__(self, servo: JointServo, resets: Sequence[int]):
         from ..compiled import servo as kernel
         from ..compiled.mujoco_c import ADDRESSES
+        from ..compiled.pointers import address, any_address
 
-        self._kernel, self._fns = kernel, ADDRESSES
-        self._servo, self._model = servo, servo.model
-        nv = servo.model.nv
-        motors = servo.motors
+        self._kernel, self._servo, model = kernel, servo, servo.model
+        _check_layout(model, kernel, resets)
+        motors, gravity = servo.motors, servo.gravity
         self._gains = np.array([servo.kp, servo.kd, motors.lower, motors.upper], dtype=float)
-        self._gravity = servo.gravity
-        self._scalars = np.zeros(2)
-        self._ints = np.zeros(2, dtype=np.int64)
-        self._out = np.zeros((3, nv))
+        self._out = np.zeros((3, model.nv))
+        # One stage 1 for the step and g(q): the same model, and its split of the step
+        # (every integrator but RK4's) gives mj_step's floats.
+        rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        g = gravity._data
+        J, t = kernel.J, np.zeros(len(kernel.JOINT_TABLE), dtype=np.int64)
+        t[J.reset_0 : J.reset_0 + 3] = resets
+        t[J.fns], t[J.n_fns] = any_address(ADDRESSES), len(ADDRESSES)
+        t[J.model], t[J.g_model], t[J.g_data] = model._address, gravity.model._address, g._address
+        t[J.g_qpos], t[J.g_cinert], t[J.g_cdof] = (
+            address(g.qpos),
+            address(g.cinert),
+            address(g.cdof),
+        )
+        t[J.gains], t[J.out] = address(self._gains), address(self._out)
+        t[J.nv], t[J.nbody] = model.nv, model.nbody
+        t[J.split] = int(gravity.model is model and not rk4)
+        self._table = t
+        self._keep = (ADDRESSES, gravity, g)
+        self._bound: tuple[object, object] | None = None  # (data, configuration data)
 
     def run(
-        self, data: mujoco.MjData, q_d: np.ndarray, qdot_d: np.ndarray, steps: int, h: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``steps`` physics steps (of ``h`` s) of ``data`` under the servo, ``q_d`` advancing in
-        place, the servo's last torques set as the plant's own loop sets them. Returns
-        which joints saturated at any step and the last step's torque (N·m)."""
-        servo, gravity, k = self._servo, self._gravity, self._kernel
-        self._scalars[k.S_SCALE], self._scalars[k.S_H] = servo.gravity_scale, h
-        ints = self._ints
-        ints[k.I_STEPS], ints[k.I_GRAVITY] = steps, servo.gravity_compensation
-        out = self._out
-        out[2] = 0.0
-        g_data = gravity._data
-        k.run_period(
-            self._fns, self._model._address, data._address, gravity.model._address,
-            g_data._address, data.qpos, data.qvel, data.ctrl, g_data.qpos, self._gains, q_d,
-            qdot_d, self._scalars, ints, out,
+        self, data: mujoco.MjData, configuration: Configuration, q_d: np.ndarray,
+        qdot_d: np.ndarray, steps: int, h: float, saturation: bool = True,
+    ) -> tuple[int, np.ndarray | None, np.ndarray]:  # fmt: skip
+        """``steps`` physics steps (of ``h`` s) of ``data`` under the servo, ``q_d``
+        advancing in place, the servo's last torques set as the plant's own loop sets
+        them. Returns the kernel's code (as :meth:`CompiledActuatedPeriod.run`), which
+        joints saturated at any step (None unless ``saturation`` asks) and the last
+        step's torque (N·m)."""
+        bound = self._bound
+        if bound is None or bound[0] is not data or bound[1] is not configuration.data:
+            self._bind(data, configuration)
+        servo = self._servo
+        code = self._kernel.run_period(
+            self._table, q_d, qdot_d, steps, servo.gravity_compensation is True,
+            float(servo.gravity_scale), h,
         )  # fmt: skip
+        out = self._out
         servo._tau, servo._out = out[0].tolist(), out[1].tolist()
-        return out[2] != 0.0, out[1].copy()
+        return code, (out[2] != 0.0) if saturation else None, out[1].copy()
+
+    def _bind(self, data: mujoco.MjData, configuration: Configuration) -> None:
+        """The table's addresses of ``data``'s and the configuration's arrays (they
+        live as long as their MjData, which the binding keeps)."""
+        from ..compiled.pointers import address
+
+        J, t, cfg = self._kernel.J, self._table, configuration.data
+        t[J.qpos], t[J.qvel], t[J.ctrl] = address(data.qpos), address(data.qvel), address(data.ctrl)
+        t[J.cinert], t[J.cdof] = address(data.cinert), address(data.cdof)
+        t[J.data], t[J.cfg_qpos] = data._address, address(cfg.qpos)
+        t[J.cfg_model], t[J.cfg_data] = configuration.model._address, cfg._address
+        t[J.warnings] = data.warning.lastinfo.__array_interface__["data"][0]
+        self._bound = (data, cfg)
+
+
+def _check_layout(model: mujoco.MjModel, kernel: object, resets: Sequence[int]) -> None:
+    """Refuse a MuJoCo whose warning statistics the kernels read otherwise (ValueError)."""
+    if len(resets) != 3:
+        raise ValueError(f"three reset warnings are counted, got {list(resets)}")
+    counters = mujoco.MjData(model).warning.number
+    if counters.strides[0] != 4 * kernel.WARNING_STRIDE:  # type: ignore[attr-defined]
+        raise ValueError("MuJoCo's warning statistics have another layout than the kernel's")
 
 
 class CompiledActuatedPeriod:
@@ -88,13 +140,9 @@ class CompiledActuatedPeriod:
         self._out = np.zeros((2, servo.model.nv))
         self._table = np.zeros(kernel.TABLE_SIZE, dtype=np.int64)
         self._bound: tuple[object, object] | None = None  # (data, configuration data)
-        if len(resets) != 3:
-            raise ValueError(f"three reset warnings are counted, got {list(resets)}")
         if servo.model.actuator_biasprm.shape[1] != kernel.BIAS_STRIDE:
             raise ValueError("MuJoCo's actuator bias has another length than the kernel's")
-        counters = mujoco.MjData(servo.model).warning.number
-        if counters.strides[0] != 4 * kernel.WARNING_STRIDE:
-            raise ValueError("MuJoCo's warning statistics have another layout than the kernel's")
+        _check_layout(servo.model, kernel, resets)
         self._table[kernel.T_RESETS : kernel.T_RESETS + 3] = resets
 
     def run(

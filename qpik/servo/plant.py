@@ -37,10 +37,10 @@ import numpy as np
 from .. import compiled
 from ..configuration import Configuration
 from ..controller import Plant
-from ..exceptions import InvalidValueError, SimulationError
+from ..exceptions import InvalidValueError
 from ..validation import check_dt, short_finite
 from .actuated import ActuatorServo
-from .compiled_period import CompiledActuatedPeriod, CompiledPeriod
+from .compiled_period import BAD_REFERENCE, CompiledActuatedPeriod, CompiledPeriod
 from .joint_servo import JointServo
 from .plant_checks import (
     RESET_WARNINGS,
@@ -48,8 +48,12 @@ from .plant_checks import (
     check_data,
     check_step,
     checked_vector,
+    divergence_error,
     finite_pair,
+    name_bad_reference,
+    plain_pair,
     reset_counts,
+    reset_error,
     warning_counters,
 )
 
@@ -107,6 +111,8 @@ class PhysicsPlant(Plant):
             )
         self.servo = servo
         self.model = servo.model
+        self._opt = servo.model.opt  # a view of the model's options: one lookup
+        self._nv = servo.model.nv
         check_step(self.model, servo)
         self.data = mujoco.MjData(self.model) if data is None else check_data(self.model, data)
         self._counters = (self.data, warning_counters(self.data))
@@ -119,18 +125,22 @@ class PhysicsPlant(Plant):
         self._started = data is not None
         self._compiled: CompiledPeriod | None = None  # the law in compiled code
         self._actuated: CompiledActuatedPeriod | None = None  # ... or inside MuJoCo
+        resets = [int(w) for w in RESET_WARNINGS]
         if compiled.enabled() and isinstance(servo, JointServo) and servo.motors.direct:
-            self._compiled = CompiledPeriod(servo)
+            try:
+                self._compiled = CompiledPeriod(servo, resets)
+            except ValueError:  # another layout of MuJoCo's structs: the reference runs
+                self._compiled = None
         elif compiled.enabled() and isinstance(servo, ActuatorServo) and servo.direct:
             try:
-                self._actuated = CompiledActuatedPeriod(servo, [int(w) for w in RESET_WARNINGS])
+                self._actuated = CompiledActuatedPeriod(servo, resets)
             except ValueError:  # another layout of MuJoCo's structs: the reference runs
                 self._actuated = None
 
     @property
     def physics_dt(self) -> float:
         """The physics step ``h`` (s): the model's ``opt.timestep``."""
-        return float(self.model.opt.timestep)
+        return float(self._opt.timestep)
 
     def steps_per_period(self, dt: float) -> int:
         """``n = dt / h``, the physics steps of one control period of ``dt`` s.
@@ -191,28 +201,32 @@ class PhysicsPlant(Plant):
         n = self._steps.get(dt) if type(dt) is float else None
         if n is None:
             n = self._steps[dt] = self.steps_per_period(dt)
-        nv = self.model.nv
-        self._fit(configuration)
-        if q_d is self.q_d and finite_pair(q_d, qdot_d, nv):  # apply(): one check
+        nv = self._nv
+        if configuration.data is not self._fits:
+            self._fit(configuration)
+        if q_d is self.q_d and plain_pair(q_d, qdot_d, nv):  # apply(): finite checked next
             qdot_d = cast(np.ndarray, qdot_d).copy()  # q_d, the plant's own, advances
         else:
             q_d = checked_vector(q_d, nv, "q_d")
             qdot_d = np.zeros(nv) if qdot_d is None else checked_vector(qdot_d, nv, "qdot_d")
-        saturated = self._run(configuration, q_d, qdot_d, n)
+        saturated = self._run(configuration, q_d, qdot_d, n, tick)
         self.q_d, self.qdot_d = q_d, qdot_d
         if not tick:
             return None
-        out = self._tick(saturated, configuration)
+        out = self._tick(cast(np.ndarray, saturated), configuration)
         for listener in self.listeners:
             listener(out)
         return out
 
     def _run(
-        self, configuration: Configuration, q_d: np.ndarray, qdot_d: np.ndarray, steps: int
-    ) -> np.ndarray:
+        self, configuration: Configuration, q_d: np.ndarray, qdot_d: np.ndarray, steps: int,
+        saturation: bool = True,
+    ) -> np.ndarray | None:  # fmt: skip
         """``steps`` physics steps, the servo before each; ``q_d`` advances in place by
         ``qdot_d·h`` per step; then ``configuration`` at the measured ``q`` (its
-        kinematics). Returns which joints saturated at any step.
+        kinematics). Returns which joints saturated at any step (the compiled period:
+        only when asked, ``saturation``). Checks first that ``q_d`` and ``qdot_d``
+        (float arrays of nv) are finite: a bad one is named and nothing moves.
 
         Raises:
             SimulationError: the state is not finite after the period, or MuJoCo
@@ -221,54 +235,45 @@ class PhysicsPlant(Plant):
         """
         data, servo, h = self.data, self.servo, self.physics_dt
         t0 = float(data.time)
-        if self._actuated is not None and configuration.model.neq == 0:
-            code, saturated, self.tau = self._actuated.run(
-                data, configuration, q_d, qdot_d, steps
-            )  # the configuration's kinematics included, when the state is finite
-            if code > 0:
-                raise self._reset_error(RESET_WARNINGS[code - 1], t0, steps)
-            if code < 0:
-                raise self._divergence_error(t0)
-            return saturated
         if self._counters[0] is not data:  # the plant's data was replaced
             check_data(self.model, data)
             self._counters = (data, warning_counters(data))
+        if configuration.model.neq == 0 and (self._actuated or self._compiled) is not None:
+            saturated: np.ndarray | None
+            if self._actuated is not None:
+                code, saturated, self.tau = self._actuated.run(
+                    data, configuration, q_d, qdot_d, steps
+                )  # the configuration's kinematics included, when the state is finite
+            else:
+                code, saturated, self.tau = cast(CompiledPeriod, self._compiled).run(
+                    data, configuration, q_d, qdot_d, steps, h, saturation
+                )
+            if code == BAD_REFERENCE:
+                name_bad_reference(q_d, qdot_d, self._nv)
+            if code > 0:
+                raise reset_error(data, RESET_WARNINGS[code - 1], t0, steps, h)
+            if code < 0:
+                raise divergence_error(data, t0, h)
+            return saturated
+        if not finite_pair(q_d, qdot_d):
+            name_bad_reference(q_d, qdot_d, self._nv)
         counters = self._counters[1]
         warned = reset_counts(data, counters)
         before = q_d.copy()  # given back if the period fails
         if isinstance(servo, ActuatorServo):
             saturated, self.tau = servo.run(data, q_d, qdot_d, steps)
-        elif self._compiled is not None and servo.motors.direct:
-            saturated, self.tau = self._compiled.run(data, q_d, qdot_d, steps, h)
         else:
             saturated = self._reference_run(q_d, qdot_d, steps)
         for w, was, now in zip(RESET_WARNINGS, warned, reset_counts(data, counters)):
             if now != was:
                 q_d[:] = before
-                raise self._reset_error(w, t0, steps)
+                raise reset_error(data, w, t0, steps, h)
         if not (short_finite(data.qpos) and short_finite(data.qvel)):
             q_d[:] = before
-            raise self._divergence_error(t0)
+            raise divergence_error(data, t0, h)
         configuration.data.qpos[:] = data.qpos
         configuration.update()  # FK, without checking q again
         return saturated
-
-    def _reset_error(self, warning: mujoco.mjtWarning, t0: float, steps: int) -> SimulationError:
-        return SimulationError(
-            f"MuJoCo reset the simulation ({warning.name} at DOF "
-            f"{self.data.warning[warning].lastinfo}) in the control period from t = {t0:.6g}"
-            f" s ({steps} physics steps of {self.physics_dt} s): the state diverged or was "
-            "not finite; lower the gains or the physics step, or check the initial state",
-            t0,
-        )
-
-    def _divergence_error(self, t0: float) -> SimulationError:
-        return SimulationError(
-            f"the simulation diverged in the control period from t = {t0:.6g} s "
-            f"(q = {self.data.qpos.tolist()}): lower the gains or the physics step "
-            f"{self.physics_dt} s",
-            t0,
-        )
 
     def _reference_run(self, q_d: np.ndarray, qdot_d: np.ndarray, steps: int) -> np.ndarray:
         """The physics steps of :meth:`_run` in Python, the servo's law before each."""

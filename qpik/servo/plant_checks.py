@@ -1,7 +1,7 @@
 """What :class:`~qpik.servo.PhysicsPlant` checks: its inputs — the physics step against
 the servo's damping, the simulation's data, the controller's configuration, the
 reference vectors of each control period — and the MuJoCo warnings after which MuJoCo
-resets the state silently during a period.
+resets the state silently during a period, with the errors that name them.
 
 The per-period checks run on the control loop's path, so each tries the cheap test
 first (a float sum, :func:`~qpik.validation.short_finite`; one read of MuJoCo's warning
@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from ..configuration import Configuration
-from ..exceptions import InvalidValueError
+from ..exceptions import InvalidValueError, SimulationError
 from ..validation import check_vector, short_finite
 from .actuated import ActuatorServo
 from .gains import largest_stable_step
@@ -61,19 +61,22 @@ def checked_vector(value: object, size: int, name: str) -> np.ndarray:
     return np.array(check_vector(value, size, name), dtype=float)
 
 
-def finite_pair(q_d: np.ndarray, qdot_d: object, size: int) -> bool:
-    """Whether ``q_d`` and ``qdot_d`` are both float arrays of ``size`` finite numbers
-    (:func:`~qpik.validation.short_finite` on each); ``False`` sends them through
-    :func:`checked_vector` one by one."""
+def plain_pair(q_d: np.ndarray, qdot_d: object, size: int) -> bool:
+    """Whether ``q_d`` and ``qdot_d`` are both float arrays of ``size`` numbers (their
+    finiteness is checked next: by the compiled period, or :func:`finite_pair`)."""
     return (
         type(qdot_d) is np.ndarray
         and qdot_d.dtype == np.float64
         and qdot_d.shape == (size,)
         and q_d.shape == (size,)
         and q_d.dtype == np.float64
-        and short_finite(q_d)
-        and short_finite(qdot_d)
     )
+
+
+def finite_pair(q_d: np.ndarray, qdot_d: np.ndarray) -> bool:
+    """Whether two float arrays are finite (:func:`~qpik.validation.short_finite` on
+    each); ``False`` sends them through :func:`checked_vector` one by one."""
+    return short_finite(q_d) and short_finite(qdot_d)
 
 
 def check_data(model: mujoco.MjModel, data: object) -> mujoco.MjData:
@@ -111,3 +114,34 @@ def check_step(model: mujoco.MjModel, servo: JointServo | ActuatorServo) -> None
             f" the explicit damping diverges above {h_max:.3g} s (at the home keyframe); "
             "lower model.opt.timestep or kd"
         )
+
+
+def name_bad_reference(q_d: np.ndarray, qdot_d: np.ndarray, size: int) -> None:
+    """Raise :func:`checked_vector`'s error for the one of the servo's reference ``q_d``,
+    ``qdot_d`` (float arrays of ``size``) that is not finite."""
+    checked_vector(q_d, size, "q_d")
+    checked_vector(qdot_d, size, "qdot_d")
+    raise AssertionError("a reference that is not finite passed the checks")
+
+
+def reset_error(
+    data: mujoco.MjData, warning: mujoco.mjtWarning, t0: float, steps: int, h: float
+) -> SimulationError:
+    """The error of a control period from ``t0`` s (``steps`` physics steps of ``h`` s)
+    in which MuJoCo raised ``warning`` and reset the state."""
+    return SimulationError(
+        f"MuJoCo reset the simulation ({warning.name} at DOF "
+        f"{data.warning[warning].lastinfo}) in the control period from t = {t0:.6g}"
+        f" s ({steps} physics steps of {h} s): the state diverged or was "
+        "not finite; lower the gains or the physics step, or check the initial state",
+        t0,
+    )
+
+
+def divergence_error(data: mujoco.MjData, t0: float, h: float) -> SimulationError:
+    """The error of a control period from ``t0`` s after which the state is not finite."""
+    return SimulationError(
+        f"the simulation diverged in the control period from t = {t0:.6g} s "
+        f"(q = {data.qpos.tolist()}): lower the gains or the physics step {h} s",
+        t0,
+    )

@@ -120,3 +120,28 @@ def test_a_reset_inside_the_actuated_kernel_is_named():
     cfg = qpik.Configuration(servo.model, np.zeros(1))
     with pytest.raises(qpik.SimulationError, match=r"mjWARN_BADQACC.*from t = 0 s"):
         qpik.servo.run_position(plant, cfg, np.array([1.0]), 100, 0.002)
+
+
+@pytest.mark.parametrize("actuated", [False, True], ids=["joint", "actuated"])
+@pytest.mark.parametrize("bad", ["q_d", "qdot_d"])
+def test_a_reference_that_is_not_finite_is_named_and_nothing_moves(actuated, bad):
+    from qpik.compiled import servo as kernel
+    from qpik.servo import compiled_period
+
+    assert compiled_period.BAD_REFERENCE == kernel.BAD_REFERENCE
+    servo = ActuatorServo("ur5e") if actuated else JointServo(qpik.scenes.load("ur5e"))
+    plant = PhysicsPlant(servo)
+    assert (plant._actuated if actuated else plant._compiled) is not None
+    cfg = qpik.Configuration.from_keyframe(servo.model, "home")
+    plant.reset(cfg)
+    state = (plant.data.time, plant.data.qpos.copy(), plant.q_d.copy(), cfg.q.copy())
+    qdot = np.zeros(6)
+    if bad == "q_d":
+        plant.q_d[2] = np.nan  # the plant's own reference, written from outside
+    else:
+        qdot[4] = np.inf
+    with pytest.raises(qpik.InvalidValueError, match=bad):
+        plant.apply(cfg, qdot, 0.002)
+    assert plant.data.time == state[0]
+    np.testing.assert_array_equal(plant.data.qpos, state[1])
+    np.testing.assert_array_equal(cfg.q, state[3])
