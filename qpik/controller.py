@@ -145,11 +145,12 @@ class Controller:
 
     def _one_call(self) -> bool:
         """Whether the tick and the plant's step run as one call: the KinematicPlant
-        itself, and the Solver's own ``solve`` (not one a subclass or the instance
-        replaced, which the tick must call)."""
-        solver = self.solver
+        itself with its own ``apply``, and the Solver's own ``solve`` (not one a
+        subclass or the instance replaced, which the tick must call)."""
+        solver, plant = self.solver, self.plant
         return (
-            type(self.plant) is KinematicPlant
+            type(plant) is KinematicPlant
+            and "apply" not in vars(plant)
             and type(solver).solve is Solver.solve
             and "solve" not in vars(solver)
         )
@@ -174,6 +175,7 @@ class Controller:
             raise InvalidValueError(f"ticks must be a whole number >= 0, got {ticks!r}")
         sol = None
         for _ in range(int(ticks)):
+            sol = None  # not kept through the next tick: it need not copy its arrays
             if before_tick is not None:
                 before_tick(self)
             sol = self.step()

@@ -145,7 +145,9 @@ class Solution:
         singular values kept. It reads ``P``'s arrays until it owns copies of them:
         at its first read of one, or when :meth:`detach` is called — which whoever
         overwrites ``P`` next calls first (the Solver, before its next tick). Copying
-        only what is read keeps the per-tick path free of copies nobody uses."""
+        only what is read keeps the per-tick path free of copies nobody uses. A
+        solution handed to another thread is detached first, on the thread that
+        ticks."""
         rows = (P.G, P.h) if len(P.h) else None
         # By position: every tick makes one, and keywords cost more.
         sol = cls(
@@ -169,6 +171,15 @@ class Solution:
                 self._b = self._b.copy()
             if self._rows is not None:
                 self._rows = (self._rows[0].copy(), self._rows[1].copy())
+
+    def __copy__(self) -> Solution:
+        """A shallow copy that reads only its own tick's arrays (both own them)."""
+        self.detach()
+        new = object.__new__(Solution)
+        for name in Solution.__slots__:
+            if name != "__weakref__":
+                setattr(new, name, getattr(self, name))
+        return new
 
     @property
     def lower(self) -> np.ndarray:

@@ -335,7 +335,7 @@ class Solver:
             try:
                 self._kinematic_step(configuration, sol.qdot, dt)
             except BaseException:
-                self._qdot_prev = before
+                self.previous_command = before
                 raise
         return sol
 

@@ -200,3 +200,35 @@ def test_a_controller_calls_a_solve_that_was_replaced(monkeypatch):
     logged = Logged(solver.tasks, solver.limits)
     qpik.Controller(logged, cfg, DT).step()
     assert calls == [DT, -DT]
+
+
+def test_a_copy_of_a_solution_keeps_its_tick(monkeypatch):
+    import copy
+
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    solver = _solver(model, "accel")
+    task = solver.tasks[0]
+    task.set_target_from_configuration(cfg)
+    T0 = task.target.as_matrix()
+    sol = solver.solve_and_integrate(cfg, DT)
+    kept = copy.copy(sol)
+    lower, A = sol.lower.copy(), sol.task_jacobian
+    for k in range(20):
+        task.set_target(moving_target(T0[:3, 3], T0[:3, :3], (k + 1) * DT, "jump"))
+        solver.solve_and_integrate(cfg, DT)
+    np.testing.assert_array_equal(kept.lower, lower)
+    np.testing.assert_array_equal(kept.task_jacobian, A)
+
+
+def test_a_plant_whose_apply_was_replaced_is_called():
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    solver = _solver(model, "qp")
+    solver.tasks[0].set_target_from_configuration(cfg)
+    plant = qpik.KinematicPlant()
+    calls = []
+    apply = plant.apply
+    plant.apply = lambda c, qdot, dt: calls.append(dt) or apply(c, qdot, dt)
+    qpik.Controller(solver, cfg, DT, plant=plant).run(5)
+    assert calls == [DT] * 5

@@ -19,6 +19,9 @@ from .mujoco_c import Fn, call_pp, call_ppip
 from .pointers import int32_view, int64_view, view
 from .rows import offsets
 
+MAX_VALUE = 1e10
+"""MuJoCo's ``mjMAXVAL``: ``mj_checkPos`` / ``mj_checkVel`` reset a state with an entry
+beyond it (or NaN)."""
 BAD_REFERENCE = -2
 """A period's code where the servo's reference ``q_d`` or ``q̇_d`` is not finite (nothing
 was stepped: the plant names the bad vector)."""
@@ -36,28 +39,39 @@ def _finite_pair(qd: np.ndarray, vd: np.ndarray) -> bool:
 JOINT_TABLE = ("qpos", "qvel", "ctrl", "cinert", "cdof", "g_qpos", "g_cinert", "g_cdof",
                "cfg_qpos", "warnings", "reset_0", "reset_1", "reset_2", "fns", "n_fns",
                "model", "data", "g_model", "g_data", "cfg_model", "cfg_data", "gains",
-               "out", "nv", "split", "nbody")  # fmt: skip
+               "out", "nv", "nbody")  # fmt: skip
 """The joint period's table (int64), by slot: the addresses of the simulated data's
 ``qpos``, ``qvel``, ``ctrl``, ``cinert`` and ``cdof``, of the gravity data's ``qpos``,
 ``cinert`` and ``cdof``, of the configuration's ``qpos`` and of the data's warning
 statistics; the three warnings after which MuJoCo resets the state; the addresses of
 MuJoCo's functions (and their number), of the models and data (simulated, gravity,
 configuration), of the gains (4 × nv: Kp, Kd, τ lower, τ upper) and of the outputs
-(3 × nv); then nv, whether each step is split (stage 1 shared with g(q)) and the
-number of bodies. One table instead of
+(3 × nv); then nv and the number of bodies. One table instead of
 fourteen arguments: numba unboxes every array argument at every call."""
 J = offsets("JointTable", JOINT_TABLE)
 """The joint period's table's slots by name."""
 
 
 @njit(cache=True)
-def _gravity(fns: np.ndarray, table: np.ndarray, nv: int, scale: float, g: np.ndarray) -> None:
+def _sound(qpos: np.ndarray, qvel: np.ndarray) -> bool:
+    """Whether MuJoCo's ``mj_checkPos`` and ``mj_checkVel`` pass the state: every entry
+    a number of magnitude ≤ :data:`MAX_VALUE`, so stage 1 resets nothing."""
+    for i in range(qpos.shape[0]):
+        if not (abs(qpos[i]) <= MAX_VALUE and abs(qvel[i]) <= MAX_VALUE):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _gravity(
+    fns: np.ndarray, table: np.ndarray, nv: int, scale: float, g: np.ndarray, shared: bool
+) -> None:
     """g(q) into ``g``: ``mj_rne`` at zero velocity on the gravity data, whose centres
-    of mass and ``cdof`` are copied from the simulated data's stage 1 (``I_SPLIT``: the
+    of mass and ``cdof`` are copied from the simulated data's stage 1 (``shared``: the
     same model, so the same floats as its own kinematics) or computed from its ``qpos``
     set to the simulated one."""
     g_model, g_data = table[J.g_model], table[J.g_data]
-    if table[J.split] != 0:
+    if shared:
         n_inert = 10 * table[J.nbody]
         view(table[J.g_cinert], n_inert)[:] = view(table[J.cinert], n_inert)
         view(table[J.g_cdof], 6 * nv)[:] = view(table[J.cdof], 6 * nv)
@@ -74,20 +88,23 @@ def _gravity(fns: np.ndarray, table: np.ndarray, nv: int, scale: float, g: np.nd
 @njit(cache=True)
 def run_period(
     table: np.ndarray, qd: np.ndarray, vd: np.ndarray, steps: int, gravity: bool,
-    scale: float, h: float,
+    scale: float, h: float, split: bool,
 ) -> int:  # fmt: skip
     """``steps`` physics steps of ``h`` s of the simulated model and data under the servo
     (:data:`JOINT_TABLE`; the gravity data's velocity is zero), its gravity torque
-    compensated (``gravity``) with ``scale``. Each step: with ``split``, ``mj_step1``, the law,
-    ``mj_step2`` (MuJoCo's split of ``mj_step``, which gives its floats; g(q) then reads
-    the stage-1 centres of mass), else the law and ``mj_step``. ``out`` rows: the last
-    step's τ before the clip, after it (= ctrl), and 1.0 where any step clipped.
+    compensated (``gravity``) with ``scale``. Each step: with ``split`` (the caller
+    says when it gives ``mj_step``'s floats: the gravity model is the simulated one, no
+    RK4, no control callback) and a sound state, ``mj_step1``, the law, ``mj_step2``
+    (g(q) then reads the stage-1 centres of mass); else the law and ``mj_step`` (which
+    may reset a state that is not sound, after the law read it, as the reference).
+    ``out`` rows: the last step's τ before the clip, after it (= ctrl), and 1.0 where
+    any step clipped.
     Returns, as :func:`run_actuated`: 0 (``qd`` advanced by ``vd·h`` per step, the
     configuration's data at the measured ``qpos`` with its kinematics), 1 + r where
     MuJoCo raised the r-th reset warning, -1 where the state is not finite (``qd``
     then unchanged), :data:`BAD_REFERENCE` before any step where ``qd`` or ``vd`` is
     not."""
-    nv, split = table[J.nv], table[J.split] != 0
+    nv = table[J.nv]
     if not _finite_pair(qd, vd):
         return BAD_REFERENCE
     fns = int64_view(table[J.fns], table[J.n_fns])
@@ -107,10 +124,11 @@ def run_period(
         moving = moving or vd[i] != 0.0
     g, ref = np.zeros(nv), qd.copy()
     for _ in range(steps):
-        if split:
+        shared = split and _sound(qpos, qvel)
+        if shared:
             call_pp(fns[Fn.step1], model, data)
         if gravity:
-            _gravity(fns, table, nv, scale, g)
+            _gravity(fns, table, nv, scale, g, shared)
         for i in range(nv):
             tau = gains[0, i] * (ref[i] - qpos[i]) + gains[1, i] * (vd[i] - qvel[i]) + g[i]
             lo, hi = gains[2, i], gains[3, i]
@@ -119,7 +137,7 @@ def run_period(
             if clipped != tau:
                 out[2, i] = 1.0
             ctrl[i] = clipped
-        call_pp(fns[Fn.step2 if split else Fn.step], model, data)
+        call_pp(fns[Fn.step2 if shared else Fn.step], model, data)
         if moving:
             for i in range(nv):
                 ref[i] = ref[i] + h * vd[i]

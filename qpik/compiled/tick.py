@@ -186,7 +186,10 @@ class CompiledTick:
         """Watch the attributes whose arrays the plan's records point into."""
         self._watched = []
         for t in self._frames:
-            self._watch(t, "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity")
+            # its model too: bound elsewhere since, its frame id would be another model's
+            self._watch(
+                t, "_model", "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity"
+            )
         for posture in self._postures:
             self._watch(posture, "_q_d", "cost", "_weights", "_rows")
         for limit in layout.limits:
@@ -237,11 +240,12 @@ class CompiledTick:
         buffer = np.empty((self._n_dynamic, nv))
         qdot, out = np.empty(nv), self._out
         code = kernel(self._head, self._zeros if previous is None else previous, buffer, qdot)
+        if code == NEEDS_REFERENCE:  # it rewrites the problem (D too: it may be unwritten)
+            P.written_damping = None
+            return None
         P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
-        if code == NEEDS_REFERENCE:
-            return None
         if code == ROWS:  # the row limits' own rows, then the reference's command step
             x = self._x.copy()
             zeros = cast_layout(P).zeros

@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from .joint_servo import JointServo
 
 
+_RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 BAD_REFERENCE = -2
 """The compiled periods' code where the servo's reference ``q_d`` or ``q̇_d`` is not finite
 (nothing was stepped): :data:`qpik.compiled.servo.BAD_REFERENCE`, which is numba's side
@@ -29,7 +30,7 @@ class CompiledPeriod:
 
     Args:
         servo: The servo; its gains, bounds and gravity model are read once (they are
-            fixed for a servo's life).
+            fixed for a servo's life), the model's integrator at every period.
         resets: The warnings after which MuJoCo resets the state (their ``mjtWarning``
             numbers), in the order the kernel's code counts them.
 
@@ -48,9 +49,9 @@ class CompiledPeriod:
         motors, gravity = servo.motors, servo.gravity
         self._gains = np.array([servo.kp, servo.kd, motors.lower, motors.upper], dtype=float)
         self._out = np.zeros((3, model.nv))
-        # One stage 1 for the step and g(q): the same model, and its split of the step
-        # (every integrator but RK4's) gives mj_step's floats.
-        rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+        # One stage 1 for the step and g(q) where it gives mj_step's floats (see run).
+        self._shared_model = gravity.model is model
+        self._opt = model.opt  # a view of the model's options: read at every period
         g = gravity._data
         J, t = kernel.J, np.zeros(len(kernel.JOINT_TABLE), dtype=np.int64)
         t[J.reset_0 : J.reset_0 + 3] = resets
@@ -63,7 +64,6 @@ class CompiledPeriod:
         )
         t[J.gains], t[J.out] = address(self._gains), address(self._out)
         t[J.nv], t[J.nbody] = model.nv, model.nbody
-        t[J.split] = int(gravity.model is model and not rk4)
         self._table = t
         self._keep = (ADDRESSES, gravity, g)
         self._bound: tuple[object, object] | None = None  # (data, configuration data)
@@ -81,9 +81,16 @@ class CompiledPeriod:
         if bound is None or bound[0] is not data or bound[1] is not configuration.data:
             self._bind(data, configuration)
         servo = self._servo
+        # MuJoCo's split of the step gives mj_step's floats but for RK4 (not split) and
+        # a control callback (which runs in stage 1, before the law, instead of after).
+        split = (
+            self._shared_model
+            and self._opt.integrator != _RK4
+            and mujoco.get_mjcb_control() is None
+        )
         code = self._kernel.run_period(
             self._table, q_d, qdot_d, steps, servo.gravity_compensation is True,
-            float(servo.gravity_scale), h,
+            float(servo.gravity_scale), h, split,
         )  # fmt: skip
         out = self._out
         servo._tau, servo._out = out[0].tolist(), out[1].tolist()

@@ -180,6 +180,8 @@ class ControllerLoop:
             cfg = self._controller.configuration
             T_world_tool = cfg.get_transform_frame_to_world(tool.frame_name, tool.frame_type)
             T_world_target = cast(mink.SE3, tool.target)  # set by load_controller
+            if self._last is not None:  # read by the page's thread: its own arrays
+                self._last.detach()
             return Snapshot(
                 cfg.q.copy(),
                 self._last,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -112,7 +113,6 @@ fromto="0 0 0 0.5 0 0" mass="1"/></body></worldbody>
 
 
 def test_a_reset_inside_the_actuated_kernel_is_named():
-    import mujoco
 
     servo = ActuatorServo(mujoco.MjSpec.from_string(DIVERGING), kp=1e9, kd=0.0)
     plant = PhysicsPlant(servo)
@@ -145,3 +145,58 @@ def test_a_reference_that_is_not_finite_is_named_and_nothing_moves(actuated, bad
     assert plant.data.time == state[0]
     np.testing.assert_array_equal(plant.data.qpos, state[1])
     np.testing.assert_array_equal(cfg.q, state[3])
+
+
+def _servo_run(pure, monkeypatch, change, periods=120):
+    """A JointServo plant's run under ``change(model, plant)`` after it is made."""
+    if pure:
+        monkeypatch.setenv("QPIK_PURE", "1")
+    else:
+        monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    model.opt.timestep = 0.0005
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    plant = PhysicsPlant(JointServo(model))
+    assert (plant._compiled is None) is pure
+    error = ""
+    rng = np.random.default_rng(0)
+    try:
+        change(model, plant, cfg)
+        for _ in range(periods):
+            plant.apply(cfg, rng.uniform(-0.5, 0.5, model.nv), 0.002)
+    except qpik.SimulationError as exc:
+        error = str(exc)
+    finally:
+        mujoco.set_mjcb_control(None)
+    d = plant.data
+    return error, d.time, d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), plant.q_d.copy(), cfg.q
+
+
+def _rk4_after(model, plant, cfg):
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+
+
+def _control_callback(model, plant, cfg):
+    def motor_off(m, d):
+        d.ctrl[0] = 0.0
+
+    mujoco.set_mjcb_control(motor_off)
+
+
+def _reset_in_the_period(model, plant, cfg):
+    plant.apply(cfg, np.full(model.nv, 0.3), 0.002)
+    plant.data.qvel[0] = 1e11  # mj_checkVel resets the state in the next step
+
+
+@pytest.mark.parametrize("change", [_rk4_after, _control_callback, _reset_in_the_period])
+def test_the_split_step_stands_back_where_it_would_differ(change, monkeypatch):
+    """RK4 set after the plant was made, a control callback, a state MuJoCo resets: the
+    compiled period gives the reference's floats (and error) in each."""
+    fast = _servo_run(False, monkeypatch, change)
+    ref = _servo_run(True, monkeypatch, change)
+    assert fast[0] == ref[0]
+    if change is _reset_in_the_period:
+        assert "mjWARN_BADQVEL" in fast[0]
+    assert fast[1] == ref[1]
+    for a, b in zip(fast[2:], ref[2:]):
+        np.testing.assert_array_equal(a, b)

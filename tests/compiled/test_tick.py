@@ -420,3 +420,70 @@ def test_one_solver_stepping_many_configurations(monkeypatch):
             out.append(cfg.q.copy())
         runs.append(np.array(out))
     np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
+
+
+_ONE_BODY = """<mujoco><worldbody>
+<body name="wrist_3_link"><joint type="hinge"/><geom size=".1" mass="1"/></body>
+</worldbody></mujoco>"""
+
+
+def _bound_elsewhere(monkeypatch, pure: bool, bind_other: bool) -> list[np.ndarray]:
+    """Ticks of a body task that, at tick 10, is evaluated on another model (which binds
+    it there) while the loop moves to a new MjData of its own model."""
+    use_path(monkeypatch, pure)
+    other = qpik.Configuration(mujoco.MjModel.from_xml_string(_ONE_BODY))
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask("wrist_3_link", "body", gain=60.0)
+    task.set_target_from_configuration(cfg)
+    solver = qpik.Solver([task], [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model, 0.4)])
+    T = task.target.as_matrix()
+    T[0, 3] += 0.05
+    out = []
+    for k in range(30):
+        task.set_target(T)
+        if k == 10:
+            if bind_other:
+                task.compute_error(other)
+            data = mujoco.MjData(model)
+            data.qpos[:] = cfg.data.qpos
+            mujoco.mj_forward(model, data)
+            cfg.data = data
+        out.append(solver.solve_and_integrate(cfg, DT).qdot)
+    return out
+
+
+def test_a_task_bound_to_another_model_between_ticks_is_bound_back(monkeypatch):
+    fast = _bound_elsewhere(monkeypatch, False, True)
+    for ref in (
+        _bound_elsewhere(monkeypatch, True, True),
+        _bound_elsewhere(monkeypatch, False, False),
+    ):
+        for a, b in zip(fast, ref):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_a_bad_q_on_a_steady_plan_leaves_the_problem_to_the_reference(monkeypatch):
+    """The kernel refuses q before it writes D; the problem then says so, and a later
+    reference tick on it (always_qp) writes D for its own λ."""
+    use_path(monkeypatch, False)
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(*_frame("ur5e"), gain=60.0)
+    task.set_target_from_configuration(cfg)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model, 0.4)])
+    T0 = task.target.as_matrix()
+    for k in range(20):
+        T = T0.copy()
+        T[0, 3] += 0.2 * np.sin(0.05 * k)
+        task.set_target(T)
+        solver.solve_and_integrate(cfg, DT)
+    q = cfg.q.copy()
+    cfg.data.qpos[0] = np.nan
+    with pytest.raises(qpik.InvalidValueError, match="configuration q is not finite"):
+        solver.solve(cfg, DT)
+    cfg.update(q)
+    solver.always_qp = True
+    sol = solver.solve(cfg, DT)
+    P = solver.problem
+    np.testing.assert_array_equal(P.diag, P.layout.diagonal + sol.damping**2)
