@@ -82,8 +82,14 @@ class PostureTask(Task):
             )
 
     def set_target(self, q: np.ndarray) -> None:
-        """Set the preferred posture ``q`` (rad, shape ``nq``)."""
-        self._q_d = check_vector(q, self.model.nq, "q")
+        """Set the preferred posture ``q`` (rad, shape ``nq``). It is written into the
+        task's own array (after the first call): whoever reads the target by address,
+        as the compiled tick does, reads the new one."""
+        q_d = check_vector(q, self.model.nq, "q")
+        if self._q_d is None:
+            self._q_d = q_d
+        else:
+            self._q_d[...] = q_d
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
         """Prefer the current posture."""

@@ -291,8 +291,8 @@ def test_a_body_of_a_new_mjdata_is_read(monkeypatch):
 
 
 def test_the_tables_are_built_once_for_a_steady_solver(monkeypatch):
-    """Targets and gains change every tick without a new plan (the tables hold the
-    addresses of the tasks' own target buffers)."""
+    """Targets (a pose's, a posture's) and gains change every tick without a new plan
+    (the tables hold the addresses of the tasks' own target buffers)."""
     monkeypatch.delenv("QPIK_PURE", raising=False)
     from qpik.compiled import tick
 
@@ -310,9 +310,11 @@ def test_the_tables_are_built_once_for_a_steady_solver(monkeypatch):
         [task, posture], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
     )
     T0 = task.target.as_matrix()
+    q0 = cfg.q.copy()
     for k in range(50):
         task.set_target(moving_target(T0[:3, 3], T0[:3, :3], k * DT, ""))
         task.gain = 1.0 + k
+        posture.set_target(q0 + 0.001 * k)  # written into the task's own array
         cfg.integrate_inplace(solver.solve(cfg, DT).qdot, DT)
     assert len(plans) == 1
 
