@@ -100,11 +100,12 @@ class CompiledTick:
     def _stale(self, configuration: Configuration) -> bool:
         """Whether the tables no longer describe the tick: a new model or limit mode, a
         task's new row count (the layout's epoch), or an attribute whose array (or
-        value) a table holds was replaced — a task's
-        target, weights or kept rows, a limit's bounds or indices. Then they are built
-        again (new data only moves the addresses into it: :meth:`_rebind`). Numbers
-        read at every tick are not watched: λ, κ, dt, the gains. The replaced arrays
-        stay alive in :attr:`_watched` until then."""
+        value) a table holds was replaced — a frame task's weights (and with them its
+        kept rows) or model, a posture task's target, a limit's bounds or indices. Then
+        they are built again (new data only moves the addresses into it:
+        :meth:`_rebind`). Not watched: the numbers read at every tick (λ, κ, dt, the
+        gains) and the buffers a task writes in place (a frame task's target). The
+        replaced arrays stay alive in :attr:`_watched` until then."""
         if configuration.model is not self._model or self._step.limit_mode is not self._mode:
             return True
         if cast_layout(cast(Problem, self._P)).epoch != layout_epoch():
@@ -186,10 +187,10 @@ class CompiledTick:
         """Watch the attributes whose arrays the plan's records point into."""
         self._watched = []
         for t in self._frames:
-            # its model too: bound elsewhere since, its frame id would be another model's
-            self._watch(
-                t, "_model", "_weights", "_rows", "_rows_slice", "_p_d", "_quat_d", "_velocity"
-            )
+            # Its model (bound elsewhere since, its frame id is another model's) and its
+            # weights, which the cost setters replace with the kept rows and the rotation
+            # flag; its target buffers are its own, written in place by set_target.
+            self._watch(t, "_model", "_weights")
         for posture in self._postures:
             self._watch(posture, "_q_d", "cost", "_weights", "_rows")
         for limit in layout.limits:
