@@ -34,12 +34,10 @@ of a dozen arguments: numba unboxes every array argument at every call."""
 H = rows.offsets("Head", HEAD)
 """The header's slots by name."""
 
-S_DT, S_LAM2, S_CURVATURE, S_STEP, S_GAINS = 0, 1, 2, 3, 4
-"""The slots of the kernel's per-tick floats: dt (s), λ², κ, whether to take the kinematic
-step ``q ← q ⊕ q̇·dt`` after a settled command (1.0) or not (0.0), then from ``S_GAINS`` per
-frame task its gain K (1/s) and whether it has an angular feedforward, per posture task
-its gain, and per box limit (in priority order) its gain (0 for the speed and
-acceleration boxes)."""
+S_GAINS = 0
+"""The first slot of the kernel's per-tick floats ``s``: per frame task its gain K (1/s)
+and whether it has an angular feedforward, per posture task its gain, and per box limit
+(in priority order) its gain (0 for the speed and acceleration boxes)."""
 
 CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
 """The kernel's outcomes: the closed form (inside the box, or no box), clipped or scaled
@@ -53,7 +51,8 @@ def ready() -> None:
     every later one does."""
     if not kernel.signatures:
         i1, f1, f2 = types.int64[::1], types.float64[::1], types.float64[:, ::1]
-        kernel.compile((i1, f1, f2, f1))
+        f8 = types.float64
+        kernel.compile((i1, f1, f2, f1, f8, f8, f8, types.boolean))
 
 
 @njit(cache=True)
@@ -76,7 +75,7 @@ def _task_rows(
 @njit(cache=True)
 def _box(
     head: np.ndarray, boxes: np.ndarray, s: np.ndarray, i: int, prev: np.ndarray,
-    buffer: np.ndarray,
+    buffer: np.ndarray, dt: float,
 ) -> bool:  # fmt: skip
     """The box limits' boxes (their gains from slot ``i`` of ``s``) intersected into
     the problem's ``lower, upper``; False where the reference decides."""
@@ -86,7 +85,7 @@ def _box(
         if boxes[k, rows.B.kind] != 0:
             for field in (rows.B.lower, rows.B.upper):
                 absolute[k, field] = buffer.ctypes.data + 8 * nv * boxes[k, field]
-        rows.write_box(absolute[k], s[S_DT], s[i], head[H.qpos], prev.ctypes.data, nv,
+        rows.write_box(absolute[k], dt, s[i], head[H.qpos], prev.ctypes.data, nv,
                        head[H.nq])  # fmt: skip
         i += 1
     return rows.intersect(absolute, view(head[H.lower], nv), view(head[H.upper], nv), nv)
@@ -123,11 +122,15 @@ def _kinematic_step(fns: np.ndarray, head: np.ndarray, qdot: np.ndarray, dt: flo
 
 
 @njit(cache=True)
-def kernel(head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndarray) -> int:
-    """The tick: rows, damping, box, closed form, limit mode, box QP, curvature term,
-    and — when ``s[S_STEP]`` asks and the model allows — the kinematic step with the
-    settled command. ``out`` (``head``) gets the box QP's KKT residual, the next tick's
-    μ and whether the step was taken."""
+def kernel(
+    head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndarray, dt: float,
+    lam2: float, curvature: float, step: bool,
+) -> int:  # fmt: skip
+    """The tick of ``dt`` s at damping λ² = ``lam2`` and curvature κ: rows, damping,
+    box, closed form, limit mode, box QP, curvature term, and — when ``step`` asks and
+    the model allows — the kinematic step with the settled command. ``out``
+    (``head``) gets the box QP's KKT residual, the next tick's μ and whether the step
+    was taken."""
     nv, m, mode = head[H.nv], head[H.m], head[H.mode]
     fns = int64_view(head[H.fns], head[H.n_fns])
     model, data = head[H.model], head[H.data]
@@ -140,13 +143,12 @@ def kernel(head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndar
     for j in range(qpos.shape[0]):
         if not math.isfinite(qpos[j]):
             return NEEDS_REFERENCE  # before anything is written: the reference names it
-    lam2 = s[S_LAM2]
     i = _task_rows(fns, model, data, head, frames, postures, s)
     A, b = view(head[H.A], m * nv).reshape((m, nv)), view(head[H.b], m)
     diag, base = view(head[H.diag], nv), view(head[H.layout_diag], nv)
     for j in range(nv):
         diag[j] = base[j] + lam2
-    if not _box(head, boxes, s, i, prev, buffer):
+    if not _box(head, boxes, s, i, prev, buffer, dt):
         return NEEDS_REFERENCE
     lower, upper = view(head[H.lower], nv), view(head[H.upper], nv)
     x, work = view(head[H.x], nv), view(head[H.work], head[H.work_n])
@@ -174,8 +176,8 @@ def kernel(head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndar
         code = BOXED
     else:
         return NEEDS_QP
-    out[1] = _residual_term(A, b, view(head[H.monitor], m), qdot, s[S_CURVATURE], s[S_DT])
-    if s[S_STEP] != 0.0 and head[H.can_step] != 0:
-        _kinematic_step(fns, head, qdot, s[S_DT])
+    out[1] = _residual_term(A, b, view(head[H.monitor], m), qdot, curvature, dt)
+    if step and head[H.can_step] != 0:
+        _kinematic_step(fns, head, qdot, dt)
         out[2] = 1.0
     return code

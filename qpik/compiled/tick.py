@@ -50,11 +50,7 @@ from .kernel import (
     NEEDS_QP,
     NEEDS_REFERENCE,
     ROWS,
-    S_CURVATURE,
-    S_DT,
     S_GAINS,
-    S_LAM2,
-    S_STEP,
     UNCHANGED,
     H,
     kernel,
@@ -236,11 +232,14 @@ class CompiledTick:
         lam = self._schedule.lam
         if mu > 0.0:
             lam = math.sqrt(lam * lam + mu)
-        self._write_scalars(dt, lam * lam, curvature, step)
+        self._write_gains()
         nv = P.nv
         buffer = np.empty((self._n_dynamic, nv))
-        qdot, out = np.empty(nv), self._out
-        code = kernel(self._head, self._zeros if previous is None else previous, buffer, qdot)
+        qdot = np.empty(nv)
+        code = kernel(
+            self._head, self._zeros if previous is None else previous, buffer, qdot, dt,
+            lam * lam, float(curvature), step,
+        )  # fmt: skip
         if code == NEEDS_REFERENCE:  # it rewrites the problem (D too: it may be unwritten)
             P.written_damping = None
             return None
@@ -259,12 +258,12 @@ class CompiledTick:
         # the closed form first next tick, or — after a binding QP answer — not.
         command_step = self._step
         command_step._skip_next = code == BOXED and command_step._skip_closed_form_next(True, P)
-        return P, self._command(code, qdot, float(out[0])), float(out[1]), out[2] != 0.0
+        kkt, mu, stepped = self._out.tolist()
+        return P, self._command(code, qdot, kkt), mu, stepped != 0.0
 
-    def _write_scalars(self, dt: float, lam2: float, curvature: float, step: bool) -> None:
-        """The kernel's per-tick floats (see ``S_GAINS``), the gains read now."""
+    def _write_gains(self) -> None:
+        """The kernel's per-tick floats (see ``S_GAINS``): the gains, read now."""
         s = self._scalars
-        s[S_DT], s[S_LAM2], s[S_CURVATURE], s[S_STEP] = dt, lam2, curvature, step
         i = S_GAINS
         for t in self._frames:
             s[i], s[i + 1] = t._gain, t._has_omega
