@@ -2,9 +2,10 @@
 reference's arrays, and makes the command by the limit mode.
 
 Its inputs are int64 tables of addresses (:data:`HEAD`, and the records of
-:mod:`qpik.compiled.records`) and one float vector of the tick's scalars (the ``S_*``
-slots); :class:`~qpik.compiled.tick.CompiledTick` plans and fills them. The kernel
-returns one of the outcome codes below.
+:mod:`qpik.compiled.records`), one float vector of the gains (from ``S_GAINS``), three
+arrays and the tick's dt, λ², κ and step request;
+:class:`~qpik.compiled.tick.CompiledTick` plans and fills them. The kernel returns one
+of the outcome codes below.
 """
 
 from __future__ import annotations

@@ -236,9 +236,10 @@ class CompiledTick:
         nv = P.nv
         buffer = np.empty((self._n_dynamic, nv))
         qdot = np.empty(nv)
+        # Floats, the one signature compiled: λ and κ may be given as ints or float32.
         code = kernel(
             self._head, self._zeros if previous is None else previous, buffer, qdot, dt,
-            lam * lam, float(curvature), step,
+            float(lam * lam), float(curvature), step,
         )  # fmt: skip
         if code == NEEDS_REFERENCE:  # it rewrites the problem (D too: it may be unwritten)
             P.written_damping = None

@@ -82,11 +82,14 @@ class CompiledPeriod:
             self._bind(data, configuration)
         servo = self._servo
         # MuJoCo's split of the step gives mj_step's floats but for RK4 (not split) and
-        # a control callback (which runs in stage 1, before the law, instead of after).
+        # callbacks of stage 1 (control, passive forces, sensors), which would run
+        # before the law writes ctrl instead of after it.
         split = (
             self._shared_model
             and self._opt.integrator != _RK4
             and mujoco.get_mjcb_control() is None
+            and mujoco.get_mjcb_passive() is None
+            and mujoco.get_mjcb_sensor() is None
         )
         code = self._kernel.run_period(
             self._table, q_d, qdot_d, steps, servo.gravity_compensation is True,

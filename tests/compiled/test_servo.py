@@ -168,6 +168,7 @@ def _servo_run(pure, monkeypatch, change, periods=120):
         error = str(exc)
     finally:
         mujoco.set_mjcb_control(None)
+        mujoco.set_mjcb_passive(None)
     d = plant.data
     return error, d.time, d.qpos.copy(), d.qvel.copy(), d.ctrl.copy(), plant.q_d.copy(), cfg.q
 
@@ -183,15 +184,25 @@ def _control_callback(model, plant, cfg):
     mujoco.set_mjcb_control(motor_off)
 
 
+def _passive_callback(model, plant, cfg):
+    def reads_ctrl(m, d):
+        d.qfrc_passive[:] -= 0.01 * d.ctrl * d.qvel  # stage 1 reading the law's ctrl
+
+    mujoco.set_mjcb_passive(reads_ctrl)
+
+
 def _reset_in_the_period(model, plant, cfg):
     plant.apply(cfg, np.full(model.nv, 0.3), 0.002)
     plant.data.qvel[0] = 1e11  # mj_checkVel resets the state in the next step
 
 
-@pytest.mark.parametrize("change", [_rk4_after, _control_callback, _reset_in_the_period])
+@pytest.mark.parametrize(
+    "change", [_rk4_after, _control_callback, _passive_callback, _reset_in_the_period]
+)
 def test_the_split_step_stands_back_where_it_would_differ(change, monkeypatch):
-    """RK4 set after the plant was made, a control callback, a state MuJoCo resets: the
-    compiled period gives the reference's floats (and error) in each."""
+    """RK4 set after the plant was made, a control or passive-force callback, a state
+    MuJoCo resets: the compiled period gives the reference's floats (and error) in
+    each."""
     fast = _servo_run(False, monkeypatch, change)
     ref = _servo_run(True, monkeypatch, change)
     assert fast[0] == ref[0]

@@ -489,3 +489,23 @@ def test_a_bad_q_on_a_steady_plan_leaves_the_problem_to_the_reference(monkeypatc
     sol = solver.solve(cfg, DT)
     P = solver.problem
     np.testing.assert_array_equal(P.diag, P.layout.diagonal + sol.damping**2)
+
+
+def test_a_damping_or_curvature_of_another_number_type_compiles_nothing(monkeypatch):
+    """λ and κ given as an int or a float32 reach the kernel as floats: its one
+    compiled signature serves them (no compile inside a tick)."""
+    use_path(monkeypatch, False)
+    from qpik.compiled.kernel import kernel
+
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(*_frame("ur5e"), gain=10.0)
+    task.set_target_from_configuration(cfg)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model)], curvature=0.0)
+    solver.solve(cfg, DT)
+    signatures = list(kernel.signatures)
+    for lam, curvature in ((1, 0), (np.float32(0.1), np.float32(2.0)), (np.int64(1), 3)):
+        solver.damping.lam, solver.curvature = lam, curvature
+        solver.solve(cfg, DT)
+        solver.solve(cfg, DT)
+    assert list(kernel.signatures) == signatures
