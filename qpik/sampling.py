@@ -75,6 +75,22 @@ class ConfigurationSampler:
         self._mid, self._half = _scalar_mid_half(model, scalar, half_width, 1.0)
         self._others = [j for j in range(model.njnt) if types[j] in (_FREE, _BALL)]
 
+    def intervals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(qpos entries, centres, half-widths, limited)`` of the hinges and slides, in
+        joint order: :meth:`draw` and :meth:`place` put entry ``k`` at ``centre + h·u``,
+        ``u`` uniform in [−1, 1), ``h`` the half-width (times ``shrink`` where limited)."""
+        return self._adr, self._mid, self._half, self._limited
+
+    def place(self, U: np.ndarray, shrink: np.ndarray) -> np.ndarray:
+        """Configurations (M × ``nq``) from numbers ``U`` (M × the hinges and slides)
+        uniform in [−1, 1): row ``i`` puts hinge or slide ``k`` at ``centre + h·U[i, k]``,
+        ``h`` its half-width, times ``shrink[i]`` where limited; the ball and free joints
+        stay at ``qpos0``."""
+        half = np.where(self._limited, shrink[:, None] * self._half, self._half)
+        Q = np.tile(self._model.qpos0, (len(U), 1))
+        Q[:, self._adr] = self._mid + half * U
+        return Q
+
     def draw(self, rng: np.random.Generator | int, shrink: float = 1.0) -> np.ndarray:
         """A random configuration (``nq``) from ``rng`` (see :func:`random_configuration`)."""
         if not 0.0 < shrink <= 1.0:
@@ -96,6 +112,49 @@ class ConfigurationSampler:
                 max_angle = shrink * model.jnt_range[j, 1] if model.jnt_limited[j] else None
                 q[a : a + 4] = random_quaternion(rng, max_angle)
         return q
+
+
+STREAM_STEP = 0x9E3779B97F4A7C15
+"""The step between a keyed stream's states: SplitMix64's increment (⌊2⁶⁴/φ⌋, odd)."""
+MIX_SHIFTS, MIX_FACTORS = (30, 27, 31), (0xBF58476D1CE4E5B9, 0x94D049BB133111EB)
+"""SplitMix64's output function: ``z ^= z >> 30; z *= a; z ^= z >> 27; z *= b;
+z ^= z >> 31`` (64-bit words, products modulo 2⁶⁴)."""
+_U64 = 2**64 - 1
+
+
+def mix64(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's output function (:data:`MIX_SHIFTS`) of each uint64 word of ``z``: a
+    bijection of 64-bit words whose every output bit depends on every input bit."""
+    (s1, s2, s3), (a, b) = MIX_SHIFTS, MIX_FACTORS
+    z = (z ^ (z >> s1)) * np.uint64(a)
+    z = (z ^ (z >> s2)) * np.uint64(b)
+    return z ^ (z >> s3)
+
+
+def stream_keys(seed: int, keys: np.ndarray) -> np.ndarray:
+    """The first states (uint64) of the keyed streams of ``(seed, key)`` for each of the
+    non-negative integers ``keys``: ``mix64(mix64(seed + s) + (key + 1)·s)``, ``s`` the
+    :data:`STREAM_STEP` (``seed`` taken modulo 2⁶⁴)."""
+    step = np.uint64(STREAM_STEP)
+    with np.errstate(over="ignore"):
+        start = mix64(np.array([seed & _U64], dtype=np.uint64) + step)
+        return mix64(start + (np.asarray(keys, dtype=np.uint64) + np.uint64(1)) * step)
+
+
+def keyed_uniform(states: np.ndarray, first: np.ndarray, n: int) -> np.ndarray:
+    """Numbers uniform in [−1, 1) (M × ``n``): row ``i`` the draws ``first[i]`` …
+    ``first[i] + n − 1`` of the stream whose first state is ``states[i]``
+    (:func:`stream_keys`), draw ``j`` being ``mix64(state + (j + 1)·s)``'s 53 high bits
+    over 2⁵² minus 1 — SplitMix64, indexed.
+
+    A stream is a function of its key and draw index only: the restarts of a batch
+    member depend on the member alone, and compiled code draws the same numbers
+    without a generator object (:mod:`qpik.compiled.draws`)."""
+    step = np.uint64(STREAM_STEP)
+    j = np.asarray(first, dtype=np.uint64)[:, None] + np.arange(1, n + 1, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        z = mix64(np.asarray(states, dtype=np.uint64)[:, None] + j * step)
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-52 - 1.0
 
 
 def _scalar_mid_half(

@@ -144,3 +144,68 @@ def test_the_sampler_draws_what_random_configuration_draws(mixed, models, shrink
             np.testing.assert_array_equal(
                 sampler.draw(a, shrink), random_configuration(model, b, shrink)
             )
+
+
+def _splitmix64(state: int, count: int) -> list[int]:
+    """SplitMix64 written from its published definition on Python ints (the test's
+    own statement of the generator the keyed streams index)."""
+    out, mask = [], 2**64 - 1
+    for _ in range(count):
+        state = (state + 0x9E3779B97F4A7C15) & mask
+        z = state
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+        out.append(z ^ (z >> 31))
+    return out
+
+
+def test_a_keyed_stream_is_splitmix64_indexed():
+    from qpik.sampling import keyed_uniform, stream_keys
+
+    seed, keys = 12345, np.array([0, 1, 7, 2**40])
+    states = stream_keys(seed, keys)
+    (start,) = _splitmix64(seed, 1)  # mix64(seed + step)
+    step, mask = 0x9E3779B97F4A7C15, 2**64 - 1
+    for key, state in zip(keys.tolist(), states.tolist()):  # mix64(start + (key + 1)·step)
+        assert state == _splitmix64((start + key * step) & mask, 1)[0]
+    U = keyed_uniform(states, np.array([0, 3, 10, 0]), 5)
+    for row, state, first in zip(U, states.tolist(), [0, 3, 10, 0]):
+        words = _splitmix64(state, first + 5)[first:]
+        assert row.tolist() == [(w >> 11) * 2.0**-52 - 1.0 for w in words]
+    assert stream_keys(seed + 2**64, keys).tolist() == states.tolist()  # seed modulo 2^64
+
+
+def test_keyed_streams_are_uniform_and_unrelated():
+    from qpik.sampling import keyed_uniform, stream_keys
+
+    n = 40000
+    U = keyed_uniform(stream_keys(3, np.arange(n)), np.zeros(n, dtype=int), 6)
+    assert U.min() >= -1.0 and U.max() < 1.0
+    assert abs(U.mean()) < 0.01 and abs(U.var() - 1 / 3) < 0.01
+    C = np.corrcoef(U.T)  # the draws of one stream, and neighbouring keys' first draws
+    assert np.abs(C - np.eye(6)).max() < 0.02
+    assert abs(np.corrcoef(U[:-1, 0], U[1:, 0])[0, 1]) < 0.02
+    hist, _ = np.histogram(U[:, 0], bins=20, range=(-1, 1))
+    assert np.abs(hist / (n / 20) - 1).max() < 0.1
+    other = keyed_uniform(stream_keys(4, np.arange(n)), np.zeros(n, dtype=int), 1)
+    assert abs(np.corrcoef(U[:, 0], other[:, 0])[0, 1]) < 0.02  # another seed
+
+
+@pytest.mark.parametrize("shrink", [1.0, 0.3])
+def test_place_puts_the_joints_where_draw_would(mixed, models, shrink):
+    from qpik.sampling import ConfigurationSampler
+
+    for model in (models["panda"], models["ur5e"], mixed):
+        sampler = ConfigurationSampler(model)
+        adr, mid, half, limited = sampler.intervals()
+        U = np.random.default_rng(2).uniform(-1, 1, (4, len(adr)))
+        Q = sampler.place(U, np.full(4, shrink))
+        h = np.where(limited, shrink * half, half)
+        np.testing.assert_array_equal(Q[:, adr], mid + h * U)
+        others = np.setdiff1d(np.arange(model.nq), adr)
+        np.testing.assert_array_equal(Q[:, others], np.tile(model.qpos0[others], (4, 1)))
+        scalar = model.jnt_type >= int(mujoco.mjtJoint.mjJNT_SLIDE)  # slides and hinges
+        ranged = scalar & model.jnt_limited.astype(bool)
+        lo, hi = model.jnt_range[ranged].T
+        inside = Q[:, model.jnt_qposadr[ranged]]
+        assert ranged.any() and ((lo <= inside) & (inside <= hi)).all()

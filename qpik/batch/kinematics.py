@@ -28,15 +28,15 @@ class FrameKinematics:
     """
 
     _views: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # per member: Jp, Jr, pose row
+    _pos: np.ndarray  # the frame's position and rotation in the scratch data
+    _mat: np.ndarray
 
     def __init__(self, model: mujoco.MjModel, frame_name: str, frame_type: str = "site"):
         self.model = model
         self.frame = (frame_name, frame_type)
         self._id = frame_id(model, frame_name, frame_type)
-        self._data = mujoco.MjData(model)
+        self._data: mujoco.MjData | None = None  # made at the first compute
         self._jac = _JAC[frame_type]
-        self._pos = getattr(self._data, _POS[frame_type])[self._id]
-        self._mat = getattr(self._data, _MAT[frame_type])[self._id]
         self._pose, self._J, self._views = np.empty((0, 12)), np.empty((0, 6, model.nv)), []
 
     def compute(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -44,7 +44,7 @@ class FrameKinematics:
         (N × nq): the frame's world position, rotation matrix, and MuJoCo's
         world-aligned Jacobian, translational rows first — views on this object's
         buffers, overwritten by the next call (use or copy them first)."""
-        m, d, fid, jac = self.model, self._data, self._id, self._jac
+        m, d, fid, jac = self.model, self._scratch(), self._id, self._jac
         n = len(Q)
         pose, J, views = self._buffers(n)  # per member: p, then R's rows; J
         kinematics, com = mujoco.mj_kinematics, mujoco.mj_comPos
@@ -57,6 +57,17 @@ class FrameKinematics:
             row[:3] = pos
             row[3:] = mat
         return pose[:, :3], pose[:, 3:].reshape(n, 3, 3), J
+
+    def _scratch(self) -> mujoco.MjData:
+        """The scratch data of :meth:`compute`, made at its first call (an ``MjData``
+        costs as much as hundreds of members' kinematics, and a batch on the compiled
+        path needs none)."""
+        if self._data is None:
+            self._data = mujoco.MjData(self.model)
+            frame = self.frame[1]
+            self._pos = getattr(self._data, _POS[frame])[self._id]
+            self._mat = getattr(self._data, _MAT[frame])[self._id]
+        return self._data
 
     def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray, list]:
         """The first ``n`` members' pose rows and Jacobians, and every member's views on

@@ -53,6 +53,7 @@ from ..terminal import count, progress_bar
 from . import ik_peers as peers
 from .branches import branch_lines
 from .checks import Checks, add_speed_check_argument
+from .ik_batch import batch_table
 from .ik_judge import ORIENTATION_TOL, POSITION_TOL, Judge, Runs
 from .report import PEER_DISTS, Report, Table, add_markdown_argument, finish, run_environment
 from .targets import poses
@@ -133,6 +134,9 @@ def main(args: argparse.Namespace) -> int:
         print()
         _print_table(scene, runs, report)
         hold_checks(scene, runs["qpik"], checks)
+        print()
+        batch_table(scene, poses(scene, args.poses, args.seed),
+                    {n: NAMES[n] for n in names}, report, checks)  # fmt: skip
     bar.close()
     if args.branches:
         print()

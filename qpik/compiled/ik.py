@@ -149,7 +149,7 @@ I_ATTEMPT, I_CLIPPED = 7, 8
 
 
 @njit(cache=True)
-def _central_rows(qpos: np.ndarray, idx: np.ndarray, centre: np.ndarray) -> None:
+def central_rows(qpos: np.ndarray, idx: np.ndarray, centre: np.ndarray) -> None:
     """:meth:`qpik.ik.joints.Wrap.central_rows` on one configuration, in place."""
     for k in range(idx.shape[0]):
         c = centre[k]
@@ -200,7 +200,7 @@ def member_attempt(
     x, y, lower, upper, diag = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     for i in range(nv):
         qpos[i] = start[i]
-    _central_rows(qpos, wrap_idx, wrap_centre)
+    central_rows(qpos, wrap_idx, wrap_centre)
     history[:] = math.inf
     step = 0
     while True:
@@ -239,5 +239,5 @@ def member_attempt(
         for i in range(nv):
             d = min(max(x[i], lower[i]), upper[i])
             qpos[i] = min(max(qpos[i] + d, lo[i]), hi[i])
-        _central_rows(qpos, wrap_idx, wrap_centre)
+        central_rows(qpos, wrap_idx, wrap_centre)
         step += 1

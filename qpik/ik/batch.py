@@ -11,10 +11,10 @@ lockstep — kinematics per member (:mod:`qpik.batch.kinematics`), the rows and 
 damped step for all of them at once, the exact step's box QP only for the members
 whose step leaves the box (:mod:`qpik.batch.box_qp`'s batched active set, else the
 checked DAQP chain member by member) — and a member
-leaves the batch when it converges or runs out of attempts. Restarts draw from a
-generator per target, seeded by ``(seed, index)``: a member's search depends on its own
-target, start and index only (not on the other members), and the same arguments give
-the same answers.
+leaves the batch when it converges or runs out of attempts. A member's restarts are
+drawn from its keyed stream (:func:`qpik.sampling.keyed_uniform`, keyed by
+``(seed, index)``): a member's search depends on its own target, start and index only
+(not on the other members), and the same arguments give the same answers.
 
 Not offered here: collision checks (use :func:`qpik.solve_ik` with
 ``check_collisions=True`` on the results that need it) and the ``candidates`` choice.
@@ -36,12 +36,13 @@ from ..configuration import home_qpos
 from ..exceptions import InvalidValueError
 from ..limits import handling
 from ..problem import Problem
-from ..sampling import ConfigurationSampler
+from ..sampling import keyed_uniform, stream_keys
 from ..tasks import FrameTask
 from ..validation import as_float_array, check_members_finite, check_model, check_scalar
 from .arguments import check_frame_name, count
 from .compiled_batch import CompiledBatch
-from .joints import Wrap, has_scalar_joints, held_qpos, ranges
+from .joints import has_scalar_joints, ranges
+from .search import workspace
 from .tuning import IKTuning, check_tuning
 
 
@@ -155,10 +156,11 @@ class _BatchSearch:
         self.position_only = position_only
         self.tol_p, self.tol_r = tol
         self.max_iterations, self.restarts = budget
-        self.lo, self.hi = ranges(model)
-        self.wrap = Wrap(model)
-        self.sampler = ConfigurationSampler(model)
-        self.held = held_qpos(model, frame_name, frame_type)  # restarts keep them
+        ws = workspace(model)  # this thread's (solve_ik's): made once per model
+        self.lo, self.hi = ws.ranges
+        self.wrap, self.sampler = ws.wrap, ws.sampler
+        self.held = ws.held(frame_name, frame_type)  # restarts keep them
+        self.scratch = ws.cfg.data  # a data for the compiled members of this thread
         self.chain = BackendChain(backends.make("daqp"), "daqp")
 
     def run(self, Q, p_d, R_d, seed) -> BatchIKResult:
@@ -173,7 +175,7 @@ class _BatchSearch:
         self.best = (np.full(n, np.inf), self.Q.copy(), np.full(n, np.inf), np.zeros(n))
         self.done = np.zeros(n, dtype=bool)
         self.success = np.zeros(n, dtype=bool)
-        self.rngs: dict[int, np.random.Generator] = {}
+        self.streams = stream_keys(seed, np.arange(n))
         active = np.arange(n)
         while len(active):
             active = self._iterate(active)
@@ -218,20 +220,19 @@ class _BatchSearch:
 
     def _restart_or_stop(self, ended: np.ndarray) -> None:
         """The members ``ended`` stop when out of attempts, else restart: each from a
-        random configuration drawn by its own generator (seeded by ``(seed, index)``)."""
+        random configuration drawn from its keyed stream, restart ``a`` taking the
+        stream's draws ``(a − 1)·n … a·n − 1`` (``n`` joints)."""
         left = self.attempt[ended] < self.restarts
         self.done[ended[~left]] = True
         again = ended[left]
         if not len(again):
             return
         self.attempt[again] += 1
-        for i, attempt in zip(again.tolist(), self.attempt[again].tolist()):
-            rng = self.rngs.get(i)
-            if rng is None:
-                rng = self.rngs[i] = np.random.default_rng([self.seed, i])
-            self.Q[i] = self.sampler.draw(rng, self.tuning.spread(attempt))
-            self.Q[i, self.held] = self.start[i, self.held]
-        Q = self.Q[again]
+        attempt, n = self.attempt[again], self.model.nq  # (hinges and slides: nq of them)
+        U = keyed_uniform(self.streams[again], (attempt - 1) * n, n)
+        first, growth = self.tuning.restart_spread
+        Q = self.sampler.place(U, np.minimum(1.0, first + (attempt - 1) * growth))
+        Q[:, self.held] = self.start[again][:, self.held]
         self.wrap.central_rows(Q)
         self.Q[again] = Q
         self.history[again] = np.inf

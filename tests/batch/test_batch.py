@@ -250,10 +250,10 @@ def test_batch_ik_position_targets_and_one_out_of_reach(models):
     T, _ = _poses(model, site, 5, 8)
     P = T[:, :3, 3].copy()
     P[2] = [3.0, 0.0, 0.5]  # out of reach
-    r = solve_ik_batch(model, site, P, max_iterations=50, restarts=3)
+    r = solve_ik_batch(model, site, P, max_iterations=50, restarts=6)
     assert r.success.tolist() == [True, True, False, True, True]
     assert (r.orientation_error == 0.0).all()
-    assert r.iterations[2] <= 4 * 50 and r.restarts[2] == 3
+    assert r.iterations[2] <= 7 * 50 and r.restarts[2] == 6
     assert 3.0 - 1.1 < r.position_error[2] < 3.0  # the closest found: the arm stretched
 
 

@@ -44,9 +44,10 @@ def test_bench_ik_prints_the_table_and_checks_and_passes_check(capsys):
             assert label in rows
     correct = [line for line in out.splitlines() if line.startswith("check ")]
     correct = [line for line in correct if " (speed): " not in line]
-    assert correct[-2:] == [
+    assert correct[-3:] == [
         "check qpik's claimed successes that fail MuJoCo's FK or the ranges on ur5e = 0: ok",
         "check qpik's success rate on ur5e ≥ 99.9 %: ok",
+        "check solve_ik_batch's claimed successes that fail MuJoCo's FK on ur5e = 0: ok",
     ]
     assert "solve_ik_all on 2 ur5e poses (128 attempts" in out
     assert "target" not in out and "met)" not in out
@@ -235,3 +236,32 @@ def test_tracik_limits_are_float32_numbers_inside_the_ranges():
             assert float(np.float32(value)) == value
             assert abs(value - inside) <= 2.5e-7
         assert lo <= float(limit.get("lower")) and float(limit.get("upper")) <= hi
+
+
+def test_the_batch_table_times_solve_ik_batch_beside_the_loops(monkeypatch, capsys):
+    from qpik.benchmarks import ik_batch
+
+    argv = ["bench", "ik", "--poses", "4", "--scenes", "ur5e", "--peers", "--branches", "0"]
+    assert cli.main([*argv, "--check"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    i = lines.index("ur5e: solve_ik_batch on the 4 poses, beside one-at-a-time loops")
+    batch, loop = lines[i + 1].split(), lines[i + 2].split()
+    assert batch[0] == "solve_ik_batch" and batch[1] == "100.0" and batch[-1] == "1.00"
+    assert loop[:2] == ["qpik", "loop"] and float(loop[-1]) == pytest.approx(
+        float(loop[-2]) / float(batch[-2]), rel=0.05
+    )  # the loop's time a pose over the batch's (both rounded in print)
+    assert "check solve_ik_batch's claimed successes that fail MuJoCo's FK on ur5e = 0: ok" in lines
+    assert not any("fastest C++ peer" in line for line in lines)  # no C++ peer asked
+
+    real = ik_batch.solve_ik_batch  # a batch claiming answers 0.1 rad off: refused
+
+    def off(*args, **kwargs):
+        r = real(*args, **kwargs)
+        r.q[:] = r.q + 0.1
+        return r
+
+    monkeypatch.setattr(ik_batch, "solve_ik_batch", off)
+    assert cli.main([*argv, "--check"]) == 1
+    out = capsys.readouterr().out
+    wrong = "check solve_ik_batch's claimed successes that fail MuJoCo's FK on ur5e = 0: FAILED (4"
+    assert wrong in out

@@ -98,3 +98,23 @@ def test_lanes_in_threads_give_the_one_lane_answers(monkeypatch):
         )
     for field in ("success", "q", "iterations", "restarts", "position_error"):
         np.testing.assert_array_equal(getattr(answers[0], field), getattr(answers[1], field))
+
+
+@pytest.mark.parametrize("scene", ["ur5e", "panda"])
+def test_the_compiled_draw_is_the_reference_restart_bit_for_bit(scene):
+    from qpik.compiled.draws import draw
+    from qpik.sampling import ConfigurationSampler, keyed_uniform, stream_keys
+
+    model = qpik.scenes.load(scene)
+    sampler = ConfigurationSampler(model)
+    adr, mid, half, limited = sampler.intervals()
+    n = len(adr)
+    states = stream_keys(5, np.arange(30))
+    q = np.empty(model.nq)
+    for attempt, shrink in ((1, 0.25), (2, 0.5), (7, 1.0)):
+        U = keyed_uniform(states, np.full(30, (attempt - 1) * n), n)
+        Q = sampler.place(U, np.full(30, shrink))
+        for m in range(30):
+            draw(q, states[m], (attempt - 1) * n, model.qpos0, adr.astype(np.int64), mid,
+                 half, limited, shrink)  # fmt: skip
+            assert q.tobytes() == Q[m].tobytes()
