@@ -162,11 +162,13 @@ def box_qp(
 ) -> bool:  # fmt: skip
     """The box QP's minimiser into ``y`` from the unconstrained one ``x``, by the
     active-set steps of ``closed_form.solve_clamped`` (at most :data:`BOX_QP_PASSES`
-    sets); True only when the KKT conditions certify it."""
+    sets); True only when the KKT conditions certify it. ``work``: at least
+    ``2n² + 4n`` floats."""
     m, n = A.shape
     H, K = work[: n * n].reshape((n, n)), work[n * n : 2 * n * n].reshape((n, n))
     c, side = work[2 * n * n : 2 * n * n + n], work[2 * n * n + n : 2 * n * n + 2 * n]
     r = work[2 * n * n + 2 * n : 2 * n * n + 3 * n]
+    free = work[2 * n * n + 3 * n : 2 * n * n + 4 * n]  # indices, held as floats: no allocation
     normal_matrix(A, diag, H)
     for j in range(n):
         s = 0.0
@@ -174,7 +176,6 @@ def box_qp(
             s += b[i] * A[i, j]
         c[j] = -s
         side[j] = -1.0 if x[j] < lower[j] else (1.0 if x[j] > upper[j] else 0.0)
-    free = np.empty(n, dtype=np.int64)
     for _ in range(BOX_QP_PASSES):
         # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C on the free joints only.
         nf = 0
@@ -185,19 +186,19 @@ def box_qp(
                 nf += 1
         KF = K.reshape(-1)[: nf * nf].reshape((nf, nf))
         for a in range(nf):
-            i = free[a]
+            i = int(free[a])
             t = -c[i]
             for j in range(n):
                 if side[j] != 0.0:
                     t -= H[i, j] * y[j]
             r[a] = t
             for e in range(nf):
-                KF[a, e] = H[i, free[e]]
+                KF[a, e] = H[i, int(free[e])]
         if not cholesky_solve(KF, r[:nf]):
             return False
         left = False
         for a in range(nf):
-            j = free[a]
+            j = int(free[a])
             y[j] = r[a]
             if not (lower[j] <= y[j] <= upper[j]):
                 side[j] = -1.0 if y[j] < lower[j] else 1.0

@@ -75,8 +75,9 @@ class CompiledPeriod:
         """``steps`` physics steps (of ``h`` s) of ``data`` under the servo, ``q_d``
         advancing in place, the servo's last torques set as the plant's own loop sets
         them. Returns the kernel's code (as :meth:`CompiledActuatedPeriod.run`), which
-        joints saturated at any step (None unless ``saturation`` asks) and the last
-        step's torque (N·m)."""
+        joints saturated at any step (None unless ``saturation`` asks) and the rows
+        whose second is the last step's torque (N·m; rows this object overwrites at its
+        next run)."""
         bound = self._bound
         if bound is None or bound[0] is not data or bound[1] is not configuration.data:
             self._bind(data, configuration)
@@ -96,8 +97,8 @@ class CompiledPeriod:
             float(servo.gravity_scale), h, split,
         )  # fmt: skip
         out = self._out
-        servo._tau, servo._out = out[0].tolist(), out[1].tolist()
-        return code, (out[2] != 0.0) if saturation else None, out[1].copy()
+        servo.hold_last(out)
+        return code, (out[2] != 0.0) if saturation else None, out
 
     def _bind(self, data: mujoco.MjData, configuration: Configuration) -> None:
         """The table's addresses of ``data``'s and the configuration's arrays (they

@@ -89,6 +89,7 @@ class JointServo:
         self._zero = [0.0] * model.nv
         self._tau: list[float] = list(self._zero)  # the last call's, before the clip
         self._out: list[float] = list(self._zero)  # ... and after it
+        self._rows: np.ndarray | None = None  # or a compiled period's, read on demand
 
     def compute(
         self, data: mujoco.MjData, q_d: np.ndarray, qdot_d: np.ndarray | None = None
@@ -120,23 +121,39 @@ class JointServo:
         ]
         bounds = zip(tau, self._lower, self._upper)
         out = [lo if t < lo else hi if t > hi else t for t, lo, hi in bounds]
-        self._tau, self._out = tau, out
+        self._tau, self._out, self._rows = tau, out, None
         return out
+
+    def hold_last(self, rows: np.ndarray) -> None:
+        """Take a compiled physics period's last law as this servo's last: ``rows``
+        (2 × nv, N·m) the torque before and after the clip, read when asked for (the
+        period writes them at every step; copying them out each period would cost more
+        than the reads)."""
+        self._rows = rows
+
+    def _last(self) -> tuple[list[float], list[float]]:
+        """The last law's torques before and after the clip."""
+        if self._rows is not None:
+            self._tau, self._out = self._rows[0].tolist(), self._rows[1].tolist()
+            self._rows = None
+        return self._tau, self._out
 
     @property
     def saturated(self) -> np.ndarray:
         """Per joint, whether the last :meth:`compute` clipped the torque."""
-        return np.array([a != b for a, b in zip(self._tau, self._out)], dtype=bool)
+        tau, out = self._last()
+        return np.array([a != b for a, b in zip(tau, out)], dtype=bool)
 
     @property
     def any_saturated(self) -> bool:
         """Whether the last :meth:`compute` clipped any joint's torque."""
-        return self._tau != self._out
+        tau, out = self._last()
+        return tau != out
 
     @property
     def tau_unsaturated(self) -> np.ndarray:
         """The last :meth:`compute`'s torque before the clip (N·m), ``(nv,)``."""
-        return np.array(self._tau)
+        return np.array(self._last()[0])
 
     def apply(
         self, data: mujoco.MjData, q_d: np.ndarray, qdot_d: np.ndarray | None = None

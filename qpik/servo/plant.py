@@ -120,6 +120,7 @@ class PhysicsPlant(Plant):
         self.q_d = self.data.qpos.copy()
         self.qdot_d = np.zeros(self.model.nv)
         self.tau = np.zeros(self.model.nv)
+        self._tau_rows: np.ndarray | None  # (set by tau's setter) a compiled period's rows
         self.listeners: list[Callable[[ServoTick], None]] = []
         self._steps: dict[float, int] = {}  # steps_per_period of each dt seen
         self._started = data is not None
@@ -172,6 +173,17 @@ class PhysicsPlant(Plant):
         self.q_d[:] = configuration.q
         self.qdot_d[:] = 0.0
         self._started = True
+
+    @property
+    def tau(self) -> np.ndarray:
+        """The torque of the last physics step (N·m), ``(nv,)``."""
+        if self._tau_rows is not None:  # a compiled period's, copied at the first read
+            self._tau, self._tau_rows = self._tau_rows[1].copy(), None
+        return self._tau
+
+    @tau.setter
+    def tau(self, value: np.ndarray) -> None:
+        self._tau, self._tau_rows = value, None
 
     def apply(self, configuration: Configuration, qdot: np.ndarray, dt: float) -> None:
         """Velocity mode: hold ``qdot`` (rad/s) for ``dt`` s, the reference integrating
@@ -245,9 +257,10 @@ class PhysicsPlant(Plant):
                     data, configuration, q_d, qdot_d, steps
                 )  # the configuration's kinematics included, when the state is finite
             else:
-                code, saturated, self.tau = cast(CompiledPeriod, self._compiled).run(
+                code, saturated, rows = cast(CompiledPeriod, self._compiled).run(
                     data, configuration, q_d, qdot_d, steps, h, saturation
                 )
+                self._tau_rows = rows  # read as tau when asked for
             if code == BAD_REFERENCE:
                 name_bad_reference(q_d, qdot_d, self._nv)
             if code > 0:

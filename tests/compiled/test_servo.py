@@ -211,3 +211,33 @@ def test_the_split_step_stands_back_where_it_would_differ(change, monkeypatch):
     assert fast[1] == ref[1]
     for a, b in zip(fast[2:], ref[2:]):
         np.testing.assert_array_equal(a, b)
+
+
+def test_the_last_torques_read_after_each_period_are_that_periods(monkeypatch):
+    model = qpik.scenes.load("ur5e")
+    model.opt.timestep = 0.0005
+    cfgs, plants = [], []
+    for pure in (False, True):
+        if pure:
+            monkeypatch.setenv("QPIK_PURE", "1")
+        plant = PhysicsPlant(JointServo(model, kp=3000.0))  # stiff: some torques clip
+        assert (plant._compiled is None) is pure
+        cfgs.append(qpik.Configuration.from_keyframe(model, "home"))
+        plants.append(plant)
+    qdot = np.array([3.0, -2.5, 2.5, 0.0, 1.5, 0.0])
+    first = None
+    clipped = False
+    for k in range(12):
+        for cfg, plant in zip(cfgs, plants):
+            plant.apply(cfg, qdot * (-1.0) ** (k // 4), 0.002)
+        fast, ref = plants
+        np.testing.assert_array_equal(fast.tau, ref.tau)
+        np.testing.assert_array_equal(fast.servo.saturated, ref.servo.saturated)
+        np.testing.assert_array_equal(fast.servo.tau_unsaturated, ref.servo.tau_unsaturated)
+        assert fast.servo.any_saturated == ref.servo.any_saturated
+        clipped |= ref.servo.any_saturated
+        if first is None:
+            first, kept = fast.tau, fast.tau.copy()
+        assert fast.tau is fast.tau  # one copy per period, read as often as asked
+    np.testing.assert_array_equal(first, kept)  # a period's torque is not the next one's buffer
+    assert clipped
