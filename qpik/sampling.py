@@ -56,8 +56,10 @@ def random_configuration(
 
 class ConfigurationSampler:
     """:func:`random_configuration` with the model's sampling intervals worked out once,
-    for loops that draw many (batch IK's restarts): ``draw(rng, shrink)`` gives the
-    same ``q`` as ``random_configuration(model, rng, shrink, half_width)``.
+    for loops that draw many (IK's restarts): ``draw(rng, shrink)`` gives the same ``q``
+    as ``random_configuration(model, rng, shrink, half_width)``; ``place(U, shrink)``
+    puts the hinges and slides where given uniform numbers say (batch IK's restarts,
+    from :func:`keyed_uniform`).
 
     Args:
         model: MuJoCo model.
@@ -79,7 +81,12 @@ class ConfigurationSampler:
         """``(qpos entries, centres, half-widths, limited)`` of the hinges and slides, in
         joint order: :meth:`draw` and :meth:`place` put entry ``k`` at ``centre + h·u``,
         ``u`` uniform in [−1, 1), ``h`` the half-width (times ``shrink`` where limited)."""
-        return self._adr, self._mid, self._half, self._limited
+        out = []
+        for a in (self._adr, self._mid, self._half, self._limited):
+            view = a.view()
+            view.setflags(write=False)  # the sampler's own: read, never written
+            out.append(view)
+        return out[0], out[1], out[2], out[3]
 
     def place(self, U: np.ndarray, shrink: np.ndarray) -> np.ndarray:
         """Configurations (M × ``nq``) from numbers ``U`` (M × the hinges and slides)
@@ -123,12 +130,15 @@ _U64 = 2**64 - 1
 
 
 def mix64(z: np.ndarray) -> np.ndarray:
-    """SplitMix64's output function (:data:`MIX_SHIFTS`) of each uint64 word of ``z``: a
-    bijection of 64-bit words whose every output bit depends on every input bit."""
+    """SplitMix64's output function (:data:`MIX_SHIFTS`) of each uint64 word of the
+    array ``z``: a bijection of 64-bit words whose every output bit depends on every
+    input bit (products modulo 2⁶⁴)."""
     (s1, s2, s3), (a, b) = MIX_SHIFTS, MIX_FACTORS
-    z = (z ^ (z >> s1)) * np.uint64(a)
-    z = (z ^ (z >> s2)) * np.uint64(b)
-    return z ^ (z >> s3)
+    z = np.asarray(z, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        z = (z ^ (z >> np.uint64(s1))) * np.uint64(a)
+        z = (z ^ (z >> np.uint64(s2))) * np.uint64(b)
+    return z ^ (z >> np.uint64(s3))
 
 
 def stream_keys(seed: int, keys: np.ndarray) -> np.ndarray:
@@ -137,7 +147,7 @@ def stream_keys(seed: int, keys: np.ndarray) -> np.ndarray:
     :data:`STREAM_STEP` (``seed`` taken modulo 2⁶⁴)."""
     step = np.uint64(STREAM_STEP)
     with np.errstate(over="ignore"):
-        start = mix64(np.array([seed & _U64], dtype=np.uint64) + step)
+        start = mix64(np.array([int(seed) & _U64], dtype=np.uint64) + step)
         return mix64(start + (np.asarray(keys, dtype=np.uint64) + np.uint64(1)) * step)
 
 

@@ -103,8 +103,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--check",
         action="store_true",
         help=f"exit 1 if a qpik answer claimed success but misses {POSITION_TOL:g} m / "
-        f"{ORIENTATION_TOL:g} rad by MuJoCo's FK or lies outside the ranges, or qpik solves "
-        f"fewer than {100 * SUCCESS_CHECK:g} %% of the poses",
+        f"{ORIENTATION_TOL:g} rad by MuJoCo's FK or lies outside the ranges (solve_ik or "
+        f"solve_ik_batch), or qpik solves fewer than {100 * SUCCESS_CHECK:g} %% of the poses",
     )
     add_speed_check_argument(p)
     add_markdown_argument(p)

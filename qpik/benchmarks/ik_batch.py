@@ -5,10 +5,12 @@ Each of :data:`ROUNDS` rounds times one ``solve_ik_batch`` call over all N poses
 targets, starts as ``q0``; its own restart seeds) and, right after it, each loop over
 the same N poses one solve at a time, the garbage collector off; a row's figure is the
 median over the rounds of its mean time a pose, and its ratio that time over the
-batch's (> 1: the batch is faster). Success is judged as for the per-pose table
-(:class:`~qpik.benchmarks.ik_judge.Judge`). The checks: no batch answer that claims
-success fails the judgement; the speed check, the fastest C++ peer's loop at least
-:data:`THROUGHPUT_BOUND` times the batch's time a pose.
+batch's (> 1: the batch is faster). The batch runs its members on every usable CPU
+(its lanes in threads), the loops one solve at a time. Success is judged as for the
+per-pose table (:class:`~qpik.benchmarks.ik_judge.Judge`) and printed beside each row.
+The checks: no batch answer that claims success fails the judgement; the speed check,
+the fastest C++ peer's loop at least :data:`THROUGHPUT_BOUND` times the batch's time a
+pose.
 """
 
 from __future__ import annotations
@@ -61,16 +63,17 @@ def batch_table(
     """Print (and report) the batch table of ``scene`` on ``cases`` (the per-pose
     table's poses), beside it the loops of ``labels`` (solver name → row label) that
     :data:`LOOPS` holds; hold its checks."""
-    model, site = scenes.load(scene), scenes.facts(scene).tool_frame
+    model, facts = scenes.load(scene), scenes.facts(scene)
+    site, frame_type = facts.tool_frame, facts.tool_frame_type
     tol = peers.Tolerances(POSITION_TOL, ORIENTATION_TOL)
     loops = {n: peers.make(n, model, site, tol) for n in LOOPS if n in labels}
     T = np.array([c[0] for c in cases])
     Q = np.array([c[1] for c in cases])
-    solve_ik_batch(model, site, T[:2], q0=Q[:2])  # its first call, outside the rounds
+    solve_ik_batch(model, site, T[:2], frame_type, q0=Q[:2])  # its first call, outside the rounds
     times: dict[str, list[float]] = {"batch": [], **{n: [] for n in loops}}
     answers: dict[str, list] = {n: [] for n in loops}
     for _ in range(ROUNDS):
-        t, result = _timed(lambda: solve_ik_batch(model, site, T, q0=Q))
+        t, result = _timed(lambda: solve_ik_batch(model, site, T, frame_type, q0=Q))
         times["batch"].append(t)
         for name, solver in loops.items():
             t, answers[name] = _timed(functools.partial(_loop, solver, cases))

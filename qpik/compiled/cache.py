@@ -25,9 +25,13 @@ SOURCES = (
     os.path.join(_PACKAGE, "so3.py"),
     os.path.join(_PACKAGE, "backends", "closed_form.py"),
     os.path.join(_PACKAGE, "backends", "base.py"),
+    os.path.join(_PACKAGE, "sampling.py"),
+    os.path.join(_PACKAGE, "pose.py"),
+    os.path.join(_PACKAGE, "optimality.py"),
 )
 """The files the compiled functions are built from (this package, the rotation error,
-the constants of the reference's closed form and checks)."""
+the constants of the reference's closed form and checks, of the keyed streams, of the
+pose check and of the KKT residual)."""
 
 
 def digest(paths: tuple[str, ...] = SOURCES) -> str:

@@ -30,6 +30,14 @@ or the reference must run it."""
 S_TOL_P, S_TOL_R, S_LM_WEIGHT, S_BASE, S_KEEP, S_GAIN = range(6)
 I_MAX, I_WINDOW, I_EXACT, I_POSITION_ONLY, I_UNIT, I_A, I_B = range(7)
 TWO_PI = 2.0 * math.pi
+COUNT_CAP = 2**62
+"""Counts (iterations, attempts) above it are held as it in the int64 tables: a search
+that long never ends, so the answers are the same."""
+
+
+def capped(count: int) -> int:
+    """``count`` as the tables hold it (:data:`COUNT_CAP`)."""
+    return min(int(count), COUNT_CAP)
 
 
 @njit(cache=True)

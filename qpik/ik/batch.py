@@ -89,7 +89,9 @@ def solve_ik_batch(
         q0: Start (``nq``, for all, or N × nq), clipped into the ranges; default the
             ``home`` keyframe (else ``qpos0``).
         position_tolerance: As for :func:`qpik.solve_ik`; so are ``orientation_tolerance``,
-            ``max_iterations``, ``restarts``, ``seed`` and ``tuning``.
+            ``max_iterations``, ``restarts`` and ``tuning``.
+        seed: The key of the members' restart streams with their indices (an integer
+            ≥ 0, taken modulo 2⁶⁴).
 
     Raises:
         InvalidValueError, InvalidFrameError: bad input, named (never for a target
@@ -228,7 +230,7 @@ class _BatchSearch:
         if not len(again):
             return
         self.attempt[again] += 1
-        attempt, n = self.attempt[again], self.model.nq  # (hinges and slides: nq of them)
+        attempt, n = self.attempt[again], len(self.sampler.intervals()[0])  # the joints
         U = keyed_uniform(self.streams[again], (attempt - 1) * n, n)
         first, growth = self.tuning.restart_spread
         Q = self.sampler.place(U, np.minimum(1.0, first + (attempt - 1) * growth))

@@ -67,12 +67,12 @@ class _Lane:
         s[k.S_LM_WEIGHT], s[k.S_BASE2] = tuning.lm_weight, tuning.base_damping**2
         s[b.S_SPREAD_FIRST], s[b.S_SPREAD_GROWTH] = tuning.restart_spread
         self._ints = i = np.zeros(b.INTS, dtype=np.int64)
-        i[k.I_MAX], i[k.I_WINDOW] = search.max_iterations, tuning.stall_window
+        i[k.I_MAX], i[k.I_WINDOW] = k.capped(search.max_iterations), tuning.stall_window
         i[k.I_POSITION_ONLY], i[k.I_UNIT] = search.position_only, dim  # I_UNIT: the rows
-        i[k.I_CLIPPED] = tuning.clipped_attempts
+        i[k.I_CLIPPED] = k.capped(tuning.clipped_attempts)
         i[k.I_A], i[k.I_B] = address(self._P.A), address(self._P.b)
         self._mat = np.zeros(9)
-        i[b.I_RESTARTS], i[b.I_MAT] = search.restarts, address(self._mat)
+        i[b.I_RESTARTS], i[b.I_MAT] = k.capped(search.restarts), address(self._mat)
         i[b.I_P_D], i[b.I_QUAT_D] = address(self.task._p_d), address(self.task._quat_d)
         adr, mid, half, limited = search.sampler.intervals()
         self._sampler = (  # (the batch's models have hinges and slides only: nq of each)
@@ -145,6 +145,6 @@ class CompiledBatch:
         best_q, errors, counts = out
         q = self._search.wrap.nearest_rows(best_q, Q)
         return (
-            counts[:, k.C_SUCCESS] != 0, q, errors[:, k.R_EP], errors[:, k.R_ER],
+            counts[:, k.C_SUCCESS] != 0, q, errors[:, k.R_EP].copy(), errors[:, k.R_ER].copy(),
             counts[:, k.C_ITERATIONS].astype(int), counts[:, k.C_ATTEMPTS].astype(int),
         )  # fmt: skip

@@ -118,3 +118,23 @@ def test_the_compiled_draw_is_the_reference_restart_bit_for_bit(scene):
             draw(q, states[m], (attempt - 1) * n, model.qpos0, adr.astype(np.int64), mid,
                  half, limited, shrink)  # fmt: skip
             assert q.tobytes() == Q[m].tobytes()
+
+
+def test_held_joints_and_threaded_lanes_take_the_batch_steps(monkeypatch):
+    model, facts, T, q0 = _case("bimanual", 130, seed=4)  # the other arm's joints held
+    monkeypatch.setattr(compiled_batch, "usable_cpus", lambda: 2)  # two lanes of 65
+    fast, ref = _both(model, facts, T, q0, monkeypatch, max_iterations=30, restarts=3)
+    _assert_same(fast, ref)
+    assert (fast.restarts > 0).any() and fast.success.any()
+    held = qpik.ik.joints.held_qpos(model, facts.tool_frame, facts.tool_frame_type)
+    assert len(held) and np.array_equal(fast.q[:, held], q0[:, held])
+
+
+def test_counts_beyond_int64_and_any_integer_seed(monkeypatch):
+    model, facts, T, q0 = _case("ur5e", 4, seed=2)
+    options = dict(max_iterations=15, restarts=2**63, seed=np.int64(7))
+    fast, ref = _both(model, facts, T[:2], q0[:2], monkeypatch, **options)
+    _assert_same(fast, ref)
+    assert fast.success.all()
+    again, _ = _both(model, facts, T[:2], q0[:2], monkeypatch, max_iterations=15, seed=7 + 2**64)
+    np.testing.assert_array_equal(again.q, fast.q)  # the seed is taken modulo 2**64
