@@ -67,6 +67,7 @@ from .limits import (
     SupportPolygonLimit,
     VelocityLimit,
 )
+from .path import PathResult, follow_path
 from .problem import Problem, build_problem
 from .servo import PhysicsPlant
 from .solution import Solution, Status
@@ -110,6 +111,7 @@ __all__ = [
     "ManipulabilityDamping",
     "MinkLimit",
     "MinkTask",
+    "PathResult",
     "PhysicsPlant",
     "Plant",
     "PostureTask",
@@ -138,6 +140,7 @@ __all__ = [
     "batch",
     "build_problem",
     "damping",
+    "follow_path",
     "frame_id",
     "ik",
     "limits",

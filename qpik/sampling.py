@@ -122,10 +122,12 @@ class ConfigurationSampler:
 
 
 STREAM_STEP = 0x9E3779B97F4A7C15
-"""The step between a keyed stream's states: SplitMix64's increment (⌊2⁶⁴/φ⌋, odd)."""
-MIX_SHIFTS, MIX_FACTORS = (30, 27, 31), (0xBF58476D1CE4E5B9, 0x94D049BB133111EB)
-"""SplitMix64's output function: ``z ^= z >> 30; z *= a; z ^= z >> 27; z *= b;
-z ^= z >> 31`` (64-bit words, products modulo 2⁶⁴)."""
+"""SplitMix64's increment (⌊2⁶⁴/φ⌋, odd), the step between a keyed stream's states."""
+MIX_SHIFTS = (30, 27, 31)
+"""The shifts of SplitMix64's output function ``z ^= z >> 30; z *= a; z ^= z >> 27;
+z *= b; z ^= z >> 31`` (64-bit words, products modulo 2⁶⁴)."""
+MIX_FACTORS = (0xBF58476D1CE4E5B9, 0x94D049BB133111EB)
+"""The factors ``a``, ``b`` of SplitMix64's output function (:data:`MIX_SHIFTS`)."""
 _U64 = 2**64 - 1
 
 
@@ -159,7 +161,7 @@ def keyed_uniform(states: np.ndarray, first: np.ndarray, n: int) -> np.ndarray:
 
     A stream is a function of its key and draw index only: the restarts of a batch
     member depend on the member alone, and compiled code draws the same numbers
-    without a generator object (:mod:`qpik.compiled.draws`)."""
+    without a generator object (``qpik.compiled.draws``)."""
     step = np.uint64(STREAM_STEP)
     j = np.asarray(first, dtype=np.uint64)[:, None] + np.arange(1, n + 1, dtype=np.uint64)
     with np.errstate(over="ignore"):

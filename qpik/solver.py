@@ -46,6 +46,7 @@ from .solver_options import (
 )
 from .speed_scaling import SingularitySpeedScaling, scaled_command
 from .tasks.base import DiagonalTask, Task
+from .tasks.frame_task import FrameTask
 from .validation import check_scalar, check_vector, short_finite
 
 
@@ -370,6 +371,30 @@ class Solver:
         sol = Solution.from_problem(P, *command, factor)
         self._handed = weakref.ref(sol)
         return sol, stepped
+
+    def _path_span(
+        self, configuration: Configuration, task: FrameTask, p: np.ndarray, R: np.ndarray,
+        first: int, dt: float, out: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> int:  # fmt: skip
+        """Ticks ``first`` … of a path (:func:`qpik.path.follow_path`) in one compiled call
+        (:meth:`~qpik.compiled.tick.CompiledTick.run_path`), this Solver's previous
+        command and μ carried as its ticks carry them; returns the first tick not taken
+        (``first`` off the compiled path, or with speed scaling)."""
+        if self._compiled is None or self._speed_scaling is not None:
+            return first
+        handed = self._handed
+        if handed is not None and (last := handed()) is not None:
+            last.detach()  # before the span overwrites the arrays it reads
+        k, prev, mu = self._compiled.run_path(
+            configuration, task, p, R, first, dt, self._qdot_prev, self._mu, self.curvature,
+            self._needs_prev, out,
+        )  # fmt: skip
+        if k > first:
+            if self._needs_prev:
+                self._qdot_prev = prev
+            if self.curvature:
+                self._mu = mu
+        return k
 
     def _reference_tick(self, configuration: Configuration, dt: float) -> tuple[Problem, Command]:
         """The tick's problem and command by the NumPy reference."""

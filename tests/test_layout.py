@@ -49,6 +49,7 @@ LAYERS = (
             "ik",
             "servo",
             "workspace",
+            "path",
             "urdf",
             "telemetry",
             "video",

@@ -36,7 +36,9 @@ their medians, the ratios qpik/mink, NumPy/mink and qpik/PlaCo, the largest dist
 between the compiled and the reference trajectory and the reference's and PlaCo's worst
 limit excess; below it, the time a first compiled Solver takes in a fresh process, with
 an empty and with a filled numba cache. A third table replays the QPs of the daqp run
-through each backend's persistent native path and through qpsolvers.
+through each backend's persistent native path and through qpsolvers. Before it, each
+daqp case's whole run as one :func:`qpik.follow_path` call
+(:mod:`qpik.benchmarks.path_table`), beside the per-call ticks.
 
 The checks (:mod:`qpik.benchmarks.checks`), printed after the tables as ``check
 <figure> ≤ <bound>: ok`` or ``: FAILED (<worst>, <case>)``; ``--check`` exits with
@@ -86,6 +88,7 @@ from .cases import (  # noqa: F401 - the scenario's names, read by tests as benc
     run_case,
 )
 from .checks import Checks, add_speed_check_argument
+from .path_table import path_table
 from .replay import EXACT_TOL, GAP_TOL, REFERENCE, replay_table
 from .report import Report, Table, add_markdown_argument, finish, run_environment
 from .tick_peers import compile_times, placo_missing
@@ -182,6 +185,7 @@ def _main(args: argparse.Namespace) -> int:
     _print_header(args.ticks)
     problems, peers = _case_table(args.scenes, names, args.ticks, checks, report)
     _peer_table(peers, checks, report)
+    path_table(peers, checks, report)
     if problems:
         replay_table(problems, names, checks, report)
     print()

@@ -16,6 +16,10 @@ reference rejects (it raises its own error). The per-tick input checks run first
 before it writes anything), the tasks' binding and targets (when the plan is made: a
 steady plan's tasks are bound and have targets, which they never lose), the previous
 command.
+
+The plan, the tick and a path's spans (:meth:`CompiledTick.run_path`) are one module:
+all three read the one plan and leave the problem and the command step as the
+reference's tick leaves them.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
-from . import rows
+from . import path, rows
 from .kernel import (
     BOXED,
     CHANGED,
@@ -91,6 +95,7 @@ class CompiledTick:
         self._keep: list = []  # every object whose memory a table points into
         self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
         self._head = np.zeros(len(HEAD), dtype=np.int64)
+        self._mat = np.zeros(9)  # a path's rotation, turned into its quaternion
 
     # -- the plan: what the kernel reads, by address ----------------------------------
     def _stale(self, configuration: Configuration) -> bool:
@@ -261,6 +266,46 @@ class CompiledTick:
         command_step._skip_next = code == BOXED and command_step._skip_closed_form_next(True, P)
         kkt, mu, stepped = self._out.tolist()
         return P, self._command(code, qdot, kkt), mu, stepped != 0.0
+
+    def run_path(
+        self, configuration: Configuration, task: FrameTask, p: np.ndarray, R: np.ndarray,
+        first: int, dt: float, previous: np.ndarray | None, mu: float, curvature: float,
+        needs_prev: bool, out: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> tuple[int, np.ndarray | None, float]:  # fmt: skip
+        """Ticks ``first`` … of a path (:mod:`qpik.compiled.path`): ``task``'s targets
+        ``p`` (K × 3), ``R`` (K × 9); ``out``: the commands, configurations and kernel
+        codes, a row per tick. Returns the first tick not taken (``first`` itself when
+        the plan must be made or rebound first — a whole tick does that — or when row
+        limits write their rows at every tick, or the model is not stepped in compiled
+        code), and the previous command and μ after the last tick taken. ``dt`` is
+        checked."""
+        P = self._P
+        if (
+            P is None or not any(t is task for t in self._frames)
+            or configuration.data is not self._data or self._head[H.can_step] == 0
+            or self._head[H.rows] != 0 or self._stale(configuration)
+        ):  # fmt: skip
+            return first, previous, mu  # (row limits: every tick is a whole one)
+        if previous is not None:
+            try:
+                check_previous(previous, P.nv)
+            except InvalidValueError:  # the whole tick names it (after a bad q)
+                return first, previous, mu
+        self._write_gains()
+        buffer = np.empty((self._n_dynamic, P.nv))
+        prev = self._zeros.copy() if previous is None else previous.copy()
+        state = np.array([self._schedule.lam, curvature, dt, mu, 0.0])
+        targets = np.array([address(task._p_d), address(task._quat_d), address(self._mat)])
+        k = path.span(self._head, prev, needs_prev, buffer, p, R, first, targets, state, *out)
+        if k == first:  # nothing taken: the tick that stopped it is the caller's
+            return first, previous, mu
+        lam = float(state[path.P_LAM])
+        P.damping, P.written_damping = lam, lam
+        P.svd = P.singular_values = None
+        P.boxes = self._boxes(buffer)
+        step = self._step
+        step._skip_next = out[2][k - 1] == BOXED and step._skip_closed_form_next(True, P)
+        return k, (prev if needs_prev else previous), float(state[path.P_MU])
 
     def _write_gains(self) -> None:
         """The kernel's per-tick floats (see ``S_GAINS``): the gains, read now."""

@@ -23,7 +23,10 @@ arm), while :math:`q_d` keeps integrating its own commands.
   :math:`q_d` (e.g. from :func:`qpik.solve_ik`).
 
 Both are the one loop of :meth:`track`. What the plant refuses (its inputs) and
-detects (MuJoCo's silent resets) is :mod:`qpik.servo.plant_checks`.
+detects (MuJoCo's silent resets) is :mod:`qpik.servo.plant_checks`. The period stays
+one module — its reference loop beside the compiled periods it dispatches to, and the
+state they leave (the reference, the last torque) — because each path must leave the
+plant as the other does.
 """
 
 from __future__ import annotations

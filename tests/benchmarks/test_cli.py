@@ -247,13 +247,16 @@ def test_markdown_writes_the_header_the_tables_and_the_checks(tmp_path, monkeypa
         f"--markdown {out_file}`"
     )
     rows = [line for line in text.splitlines() if line.startswith("| ur5e |")]
-    assert len(rows) == 3  # two backends, one peer row
+    assert len(rows) == 4  # two backends, one peer row, one path row
     assert rows[0].startswith("| ur5e | daqp | ") and rows[1].startswith("| ur5e | osqp | ")
+    assert rows[3].endswith(" | 0.0e+00 |")  # the path: the per-call ticks, float for float
+    assert "**A case's whole run as one follow_path call (daqp): µs per tick**" in text
     assert "| daqp | " in text and "| osqp | " in text  # the replay table
     assert "qpik\\* med / p95" in text  # a Markdown-escaped header cell
     assert "first Solver in a new process takes 9.5 s" in text
     checks = [line for line in out.splitlines() if line.startswith("check ")]
-    assert len(checks) == 8  # six correctness checks, two speed checks
+    assert len(checks) == 9  # seven correctness checks, two speed checks
+    assert "check |q_path − q_per-call| of follow_path over each case's run = 0 rad: ok" in checks
     speed = [line for line in checks if "/mink, daqp, circle cases ≤ 0.4 (speed): " in line]
     assert [line.split(" ≤ ")[0] for line in speed] == [
         "check qpik/mink, daqp, circle cases",

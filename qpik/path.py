@@ -1,0 +1,103 @@
+"""Following a path of target poses with a kinematic loop, many ticks in one call.
+
+:meth:`qpik.Solver.follow_path` runs, for each target ``T_k`` of a path (K × 4 × 4,
+m), one tick of a kinematic loop: ``task.set_target(T_k)`` (a resting target), then
+:meth:`~qpik.Solver.solve_and_integrate` — the Solver's command for the period ``dt``
+and the step ``q ← q ⊕ q̇·dt`` of the configuration. The answers are that loop's, float
+for float, tick for tick. On the compiled path the ticks the compiled code settles run
+as spans of one compiled call each, with no Python between them (no
+:class:`~qpik.Solution` is made for them); a tick it does not settle (a QP for the
+backends, row limits such as collision avoidance, the reference's own) runs as a whole
+tick, and the next span starts after it. Use it where the targets are known ahead:
+converting a Cartesian path into a joint one, simulating a controller offline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import cast
+
+import numpy as np
+
+from .batch.rows import pose_targets
+from .command import LimitMode
+from .configuration import Configuration
+from .exceptions import InvalidValueError
+from .solution import Status
+from .solver import Solver
+from .tasks.frame_task import FrameTask
+from .validation import as_float_array, check_dt
+
+
+@dataclass
+class PathResult:
+    """The ticks of :func:`follow_path`, a row per target.
+
+    Attributes:
+        q: (K × nq) the configuration after each tick's step (rad, m).
+        qdot: (K × nv) each tick's command (rad/s).
+        status: Each tick's :class:`~qpik.Status`, as its :class:`~qpik.Solution` says.
+        compiled: (K,) whether the tick ran in a compiled span (else as a whole tick).
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    status: list[Status]
+    compiled: np.ndarray
+
+
+def follow_path(
+    solver: Solver, configuration: Configuration, task: FrameTask, targets: object, dt: float
+) -> PathResult:
+    """One tick of a kinematic loop per target of ``targets`` (module docstring).
+
+    Args:
+        solver: The Solver.
+        configuration: The configuration the loop steps (its ``q`` moves).
+        task: One of the Solver's frame tasks: it gets each target in turn, and keeps
+            the last.
+        targets: K × 4 × 4 poses (m), K ≥ 1, checked as ``set_target`` checks one.
+        dt: The period of each tick (s).
+
+    Raises:
+        InvalidValueError: bad arguments, named, before any tick; then what the ticks
+            raise (the ticks before the failing one stay taken).
+    """
+    if not isinstance(solver, Solver):
+        raise InvalidValueError(f"solver must be a qpik.Solver, got {solver!r}")
+    if not isinstance(configuration, Configuration):
+        raise InvalidValueError(
+            f"configuration must be a qpik.Configuration, got {configuration!r}"
+        )
+    if not isinstance(task, FrameTask) or not any(t is task for t in solver.tasks):
+        raise InvalidValueError(f"task must be one of the Solver's frame tasks, got {task!r}")
+    dt = check_dt(dt)
+    T = as_float_array(targets, "targets", "K x 4 x 4 poses (m)")
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or not len(T):
+        raise InvalidValueError(f"targets must be K x 4 x 4 poses (m), got shape {T.shape}")
+    p, R = pose_targets(T)
+    K, model = len(T), configuration.model
+    out = (np.empty((K, model.nv)), np.empty((K, model.nq)), np.zeros(K, dtype=np.int64))
+    qdot, q, codes = out
+    status: list[Status | None] = [None] * K
+    compiled = np.zeros(K, dtype=bool)
+    R9 = R.reshape(K, 9)
+    k = 0
+    while k < K:
+        j = solver._path_span(configuration, task, p, R9, k, dt, out)
+        compiled[k:j] = True
+        if j == K:
+            break
+        task.set_target(T[j])  # tick j whole
+        sol = solver.solve_and_integrate(configuration, dt)
+        qdot[j], q[j], status[j] = sol.qdot, configuration.data.qpos, sol.status
+        k = j + 1
+    if compiled.any():  # the kernel's codes: the closed form, clipped or scaled, the box QP
+        from .compiled.kernel import CHANGED
+
+        changed = Status.CLIPPED if solver.limit_mode is LimitMode.CLIP else Status.SCALED
+        for i in np.flatnonzero(compiled).tolist():
+            status[i] = changed if codes[i] == CHANGED else Status.OPTIMAL
+    if compiled[-1]:
+        task.set_target(T[-1])  # the task's own record of its target: the last one
+    return PathResult(q, qdot, cast(list[Status], status), compiled)

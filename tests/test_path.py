@@ -1,0 +1,161 @@
+"""qpik.follow_path: the per-call kinematic loop's ticks, float for float, on both paths;
+its inputs checked before any tick; the Solver's state after it as after that loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import qpik
+from qpik.benchmarks.cases import COLLISION_PAIRS, COLLISION_SETTINGS, moving_target
+
+from helpers import use_path
+
+DT = 0.002
+
+
+def _setup(scene, kind="", extra=(), task_gain=50.0, posture=False, **options):
+    model = qpik.scenes.load(scene)
+    facts = qpik.scenes.facts(scene)
+    cfg = qpik.Configuration.from_keyframe(model, facts.home_keyframe)
+    frame = (facts.tool_frame, facts.tool_frame_type)
+    task = qpik.FrameTask(*frame, gain=task_gain, model=model)
+    tasks = [task]
+    if posture:
+        p = qpik.PostureTask(model, cost=1e-2, gain=10.0)
+        p.set_target(cfg.q)
+        tasks.append(p)
+    limits = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model)]
+    for make in extra:
+        limits.append(make(model))
+    solver = qpik.Solver(tasks, limits, **options)
+    T0 = cfg.get_transform_frame_to_world(*frame).as_matrix()
+    return cfg, task, solver, T0
+
+
+def _targets(T0, n, kind=""):
+    return np.array([moving_target(T0[:3, 3], T0[:3, :3], k * DT, kind) for k in range(n)])
+
+
+def _per_call(cfg, task, solver, targets):
+    q, qdot, status = [], [], []
+    for T in targets:
+        task.set_target(T)
+        sol = solver.solve_and_integrate(cfg, DT)
+        q.append(cfg.q.copy())
+        qdot.append(sol.qdot.copy())
+        status.append(sol.status)
+    return np.array(q), np.array(qdot), status
+
+
+def _accel(model):
+    return qpik.AccelerationLimit(model, np.full(model.nv, 40.0))
+
+
+def _collide(model):
+    return qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
+
+
+CASES = {
+    "ur5e": dict(scene="ur5e"),
+    "panda-posture": dict(scene="panda", posture=True),
+    "acceleration": dict(scene="ur5e", extra=(_accel,)),
+    "no-curvature": dict(scene="ur5e", curvature=0.0),
+    "clip": dict(scene="panda", limit_mode="clip"),
+    "scale": dict(scene="ur5e", limit_mode="scale"),
+    "reach": dict(scene="panda", kind="reach"),
+    "collide": dict(scene="ur5e", kind="collide", extra=(_collide,)),
+}
+
+
+@pytest.mark.parametrize("pure", [False, True], ids=["compiled", "reference"])
+@pytest.mark.parametrize("name", list(CASES))
+def test_the_path_is_the_per_call_loop_float_for_float(name, pure, monkeypatch):
+    use_path(monkeypatch, pure)
+    case = dict(CASES[name])
+    scene, kind = case.pop("scene"), case.pop("kind", "")
+    n = 700  # the jumps at 0.5 s: the speed limits bind, the box QP solves some ticks
+    runs = []
+    for _ in range(2):
+        cfg, task, solver, T0 = _setup(scene, **case)
+        runs.append((cfg, task, solver, _targets(T0, n, kind)))
+    cfg, task, solver, targets = runs[0]
+    q, qdot, status = _per_call(cfg, task, solver, targets)
+    cfg2, task2, solver2, _ = runs[1]
+    r = qpik.follow_path(solver2, cfg2, task2, targets, DT)
+    np.testing.assert_array_equal(r.q, q)
+    np.testing.assert_array_equal(r.qdot, qdot)
+    assert r.status == status
+    assert r.q.shape == (n, cfg.model.nq) and r.compiled.shape == (n,)
+    spans = not pure and name != "collide"
+    assert r.compiled[1:].all() if spans else not r.compiled.any()
+    if name in ("clip", "scale"):
+        assert set(status) - {qpik.Status.OPTIMAL}  # the box bound: clipped or scaled
+    if name in ("reach", "ur5e"):  # the speed box binds (the box QP's ticks, in spans too)
+        vmax = qpik.scenes.velocity_limits(cfg.model)
+        assert np.isclose(np.abs(r.qdot), vmax, rtol=0, atol=1e-12).any()
+    # Afterwards the two Solvers tick alike: previous command, μ, the QP skip policy.
+    np.testing.assert_array_equal(task2.target.as_matrix(), task.target.as_matrix())
+    more = _targets(np.eye(4) @ targets[-1], 30, kind)
+    a, b = _per_call(cfg, task, solver, more), _per_call(cfg2, task2, solver2, more)
+    for x, y in zip(a[:2], b[:2]):
+        np.testing.assert_array_equal(x, y)
+    if solver.previous_command is not None:
+        np.testing.assert_array_equal(solver.previous_command, solver2.previous_command)
+
+
+def test_the_compiled_path_follows_the_reference(monkeypatch):
+    out = []
+    for pure in (False, True):
+        use_path(monkeypatch, pure)
+        cfg, task, solver, T0 = _setup("panda", posture=True)
+        out.append(qpik.follow_path(solver, cfg, task, _targets(T0, 600), DT))
+    np.testing.assert_allclose(out[0].q, out[1].q, rtol=0, atol=1e-9)
+    assert out[0].status == out[1].status
+
+
+def test_a_path_across_configurations_and_a_replaced_weight(monkeypatch):
+    use_path(monkeypatch, False)
+    cfg, task, solver, T0 = _setup("ur5e")
+    targets = _targets(T0, 200)
+    first = qpik.follow_path(solver, cfg, task, targets[:100], DT)
+    other = qpik.Configuration(cfg.model, cfg.q)  # another MjData: the plan is rebound
+    task.set_position_cost(2.0)  # a replaced weight: the plan is made again
+    second = qpik.follow_path(solver, other, task, targets[100:], DT)
+    cfg_r, task_r, solver_r, _ = _setup("ur5e")
+    q1, _, _ = _per_call(cfg_r, task_r, solver_r, targets[:100])
+    other_r = qpik.Configuration(cfg_r.model, cfg_r.q)
+    task_r.set_position_cost(2.0)
+    q2, _, _ = _per_call(other_r, task_r, solver_r, targets[100:])
+    np.testing.assert_array_equal(first.q, q1)
+    np.testing.assert_array_equal(second.q, q2)
+    assert not second.compiled[0] and second.compiled[1:].all()  # the first re-plans
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (dict(solver="no"), "solver must be a qpik.Solver"),
+        (dict(configuration=None), "configuration must be a qpik.Configuration"),
+        (dict(task="other"), "task must be one of the Solver's frame tasks"),
+        (dict(targets=np.eye(4)), r"targets must be K x 4 x 4 poses \(m\), got shape \(4, 4\)"),
+        (dict(targets=np.zeros((0, 4, 4))), "targets must be K x 4 x 4 poses"),
+        (dict(targets="bad"), "targets"),
+        (dict(bad_pose=3), r"targets\[3\] must be a pose"),
+        (dict(dt=0.0), "dt"),
+    ],
+)
+def test_bad_input_is_named_before_any_tick(change, message):
+    cfg, task, solver, T0 = _setup("ur5e")
+    targets = _targets(T0, 6)
+    args = dict(solver=solver, configuration=cfg, task=task, targets=targets, dt=DT)
+    if "bad_pose" in change:
+        targets[change.pop("bad_pose"), 0, 0] = np.nan
+    if change.get("task") == "other":
+        change["task"] = qpik.FrameTask("attachment_site", model=cfg.model)
+    args.update(change)
+    q = cfg.q.copy()
+    with pytest.raises(qpik.InvalidValueError, match=message):
+        qpik.follow_path(**args)
+    np.testing.assert_array_equal(cfg.q, q)
+    assert solver.problem is None  # no tick ran
