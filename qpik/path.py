@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import cast
 
+import mink
 import numpy as np
 
 from .batch.rows import pose_targets
@@ -49,14 +50,20 @@ class PathResult:
 def follow_path(
     solver: Solver, configuration: Configuration, task: FrameTask, targets: object, dt: float
 ) -> PathResult:
-    """One tick of a kinematic loop per target of ``targets`` (module docstring).
+    """One tick of a kinematic loop per target of ``targets``: ``task.set_target(T_k)``
+    (a resting target), then ``solver.solve_and_integrate(configuration, dt)`` — the
+    answers and the state left (the configuration, the Solver's previous command and
+    curvature term, the task's target) are that loop's, float for float. On the
+    compiled path the ticks the compiled code settles run in spans of one compiled
+    call each (module docstring).
 
     Args:
         solver: The Solver.
         configuration: The configuration the loop steps (its ``q`` moves).
-        task: One of the Solver's frame tasks: it gets each target in turn, and keeps
-            the last.
-        targets: K × 4 × 4 poses (m), K ≥ 1, checked as ``set_target`` checks one.
+        task: One of the Solver's frame tasks (or of its constraints or primary tasks):
+            it gets each target in turn, and keeps the last.
+        targets: K ≥ 1 poses: a K × 4 × 4 array (m) or a sequence of 4 × 4 arrays or
+            ``mink.SE3``, all checked first, as ``set_target`` checks one.
         dt: The period of each tick (s).
 
     Raises:
@@ -69,9 +76,12 @@ def follow_path(
         raise InvalidValueError(
             f"configuration must be a qpik.Configuration, got {configuration!r}"
         )
-    if not isinstance(task, FrameTask) or not any(t is task for t in solver.tasks):
+    own = (*solver.tasks, *solver.constraints)
+    if not isinstance(task, FrameTask) or not any(t is task for t in own):
         raise InvalidValueError(f"task must be one of the Solver's frame tasks, got {task!r}")
     dt = check_dt(dt)
+    if isinstance(targets, list | tuple):
+        targets = [t.as_matrix() if isinstance(t, mink.SE3) else t for t in targets]
     T = as_float_array(targets, "targets", "K x 4 x 4 poses (m)")
     if T.ndim != 3 or T.shape[1:] != (4, 4) or not len(T):
         raise InvalidValueError(f"targets must be K x 4 x 4 poses (m), got shape {T.shape}")
@@ -84,11 +94,13 @@ def follow_path(
     R9 = R.reshape(K, 9)
     k = 0
     while k < K:
+        task.set_target(T[k])  # tick k's, as the loop sets it: resting, the twist zeroed
         j = solver._path_span(configuration, task, p, R9, k, dt, out)
         compiled[k:j] = True
         if j == K:
             break
-        task.set_target(T[j])  # tick j whole
+        if j > k:
+            task.set_target(T[j])  # tick j whole
         sol = solver.solve_and_integrate(configuration, dt)
         qdot[j], q[j], status[j] = sol.qdot, configuration.data.qpos, sol.status
         k = j + 1

@@ -159,3 +159,61 @@ def test_bad_input_is_named_before_any_tick(change, message):
         qpik.follow_path(**args)
     np.testing.assert_array_equal(cfg.q, q)
     assert solver.problem is None  # no tick ran
+
+
+def _pair(scene="ur5e", **options):
+    """Two identical set-ups: (cfg, task, solver, T0) each."""
+    return _setup(scene, **options), _setup(scene, **options)
+
+
+def test_a_warm_solver_and_a_twist_set_before_the_path(monkeypatch):
+    use_path(monkeypatch, False)
+    (cfg, task, solver, T0), (cfg2, task2, solver2, _) = _pair()
+    targets = _targets(T0, 150)
+    for c, t, s in ((cfg, task, solver), (cfg2, task2, solver2)):  # warm, then a moving target
+        t.set_target(T0, velocity=([0.05, 0.0, 0.0], [0.0, 0.0, 0.4]))
+        for _ in range(5):
+            s.solve_and_integrate(c, DT)
+    q, qdot, _ = _per_call(cfg, task, solver, targets)
+    r = qpik.follow_path(solver2, cfg2, task2, targets, DT)
+    assert r.compiled.all()  # the warm plan: from the first tick on
+    np.testing.assert_array_equal(r.q, q)
+    np.testing.assert_array_equal(r.qdot, qdot)
+
+
+def test_spans_stop_at_a_backend_tick_and_resume(monkeypatch):
+    use_path(monkeypatch, False)
+    (cfg, task, solver, T0), (cfg2, task2, solver2, _) = _pair(backend="osqp")
+    targets = _targets(T0, 700)  # the jumps: a QP for osqp (a whole tick), spans between
+    q, qdot, status = _per_call(cfg, task, solver, targets)
+    r = qpik.follow_path(solver2, cfg2, task2, targets, DT)
+    np.testing.assert_array_equal(r.q, q)
+    np.testing.assert_array_equal(r.qdot, qdot)
+    assert r.status == status
+    whole = np.flatnonzero(~r.compiled[1:]) + 1
+    assert len(whole) and r.compiled[whole[-1] + 1 :].any() and r.compiled[1 : whole[0]].all()
+
+
+def test_targets_as_a_list_of_se3_and_a_primary_task(monkeypatch):
+    import mink
+
+    use_path(monkeypatch, False)
+    cfg, task, solver, T0 = _setup("ur5e")
+    targets = _targets(T0, 40)
+    a = qpik.follow_path(solver, cfg, task, [mink.SE3.from_matrix(T) for T in targets], DT)
+    cfg2, task2, solver2, _ = _setup("ur5e")
+    b = qpik.follow_path(solver2, cfg2, task2, list(targets), DT)
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)  # SE3 rounds its rotation
+    model = cfg.model
+    runs = []
+    for _ in range(2):
+        c = qpik.Configuration.from_keyframe(model, "home")
+        t = qpik.FrameTask("attachment_site", position_cost=1.0, orientation_cost=0.0,
+                           gain=50.0, model=model)  # fmt: skip
+        posture = qpik.PostureTask(model, cost=1e-2)
+        posture.set_target(c.q)
+        runs.append((c, t, qpik.Solver([posture], [qpik.VelocityLimit(model)], primary=[t])))
+    (c, t, s), (c2, t2, s2) = runs
+    q, _, _ = _per_call(c, t, s, targets)
+    r = qpik.follow_path(s2, c2, t2, targets, DT)
+    np.testing.assert_array_equal(r.q, q)

@@ -64,3 +64,25 @@ def test_non_numeric_poses_are_refused(T):
     for check in (checked_pose, checked_pose_reference):
         with pytest.raises(qpik.InvalidValueError):
             check(T, "T")
+
+
+def _at_the_tolerance(rng, n):
+    """Scaled rotations ``(1 + s) R`` whose ``(RᵀR)_ii − 1 = 2s + s²`` straddles
+    ROTATION_TOL within ~1e-15."""
+    s = (np.sqrt(1.0 + ROTATION_TOL) - 1.0) * (1.0 + rng.uniform(-1e-9, 1e-9, n))
+    return np.array(
+        [pose_matrix(rng.normal(size=3), (1.0 + x) * random_rotation(rng).as_matrix()) for x in s]
+    )
+
+
+def test_the_batched_check_is_the_single_one_at_the_tolerance():
+    from qpik.batch.rows import pose_targets
+
+    T = _at_the_tolerance(np.random.default_rng(7), 3000)
+    single = np.array([verdict(checked_pose, t)[0] == "ok" for t in T])
+    assert 0.2 < single.mean() < 0.8  # both sides of the tolerance are drawn
+    good = T[single]
+    pose_targets(good)  # all at once (NumPy's batched arithmetic), none refused
+    for i in np.flatnonzero(~single).tolist():  # each bad one refused among good ones
+        with pytest.raises(qpik.InvalidValueError, match=r"targets\[5\]"):
+            pose_targets(np.concatenate([good[:5], T[i : i + 1], good[5:300]]))

@@ -152,9 +152,8 @@ def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     R = T[:, :3, :3]
     bad = ~np.isfinite(T).all(axis=(1, 2))
     bad |= np.any(T[:, 3] != [0.0, 0.0, 0.0, 1.0], axis=1)
-    with np.errstate(invalid="ignore"):
-        off = np.abs(np.matmul(R.transpose(0, 2, 1), R) - np.eye(3)).max(axis=(1, 2))
-        bad |= ~(off <= ROTATION_TOL) | ~(_det(R) > 0.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        bad |= ~(_orthonormality(R) <= ROTATION_TOL) | ~(_det(R) > 0.0)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
         raise InvalidValueError(
@@ -162,6 +161,19 @@ def pose_targets(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             f"got {T[i].tolist()}"
         )
     return np.ascontiguousarray(T[:, :3, 3]), np.ascontiguousarray(R)
+
+
+def _orthonormality(R: np.ndarray) -> np.ndarray:
+    """``max |RᵀR − I|`` of N 3 × 3 matrices, each entry of RᵀR summed in the order
+    :func:`~qpik.pose.checked_pose` sums it (a column's products top to bottom), so the
+    verdict at the tolerance is the single check's, to the last bit."""
+    u, v, w = R[:, :, 0].T, R[:, :, 1].T, R[:, :, 2].T  # the columns' entries, by row
+
+    def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+    entries = (dot(u, u) - 1.0, dot(v, v) - 1.0, dot(w, w) - 1.0, dot(u, v), dot(u, w), dot(v, w))
+    return np.max(np.abs(np.array(entries)), axis=0)
 
 
 def _det(R: np.ndarray) -> np.ndarray:

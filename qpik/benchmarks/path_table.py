@@ -5,8 +5,10 @@ the per-call ticks of the same run — qpik's ``Controller.step`` and PlaCo's ti
 Per case: the per-call medians (µs, from the case's interleaved run), the path's µs per
 tick (the median over rounds of the whole call over the ticks: its set-up, the plan's
 first tick and the targets' checks included), the path's time over qpik's and over
-PlaCo's per-call tick, and the largest distance between the path's trajectory and the
-per-call loop's. The check: that distance is 0 — the same ticks, float for float.
+PlaCo's per-call tick, the share of the path's ticks that ran in compiled spans (none
+with collision rows: each of their ticks runs whole), and the largest distance between
+the path's trajectory and the per-call loop's. The check: that distance is 0 — the same
+ticks, float for float.
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ PATH_ROUNDS = 3
 """The rounds :func:`path_times` takes the median of."""
 
 
-def path_times(case: str, ticks: int) -> tuple[float, np.ndarray]:
-    """``(µs per tick, q)`` of ``case``'s run as one :func:`qpik.follow_path` call on the
-    daqp qpik side (the median over :data:`PATH_ROUNDS` rounds of the whole call over
-    the ticks, each round on a fresh Solver from the start; the garbage collector off);
-    ``q`` the configurations after each tick (ticks × nq) of the last round."""
-    times, q = [], np.empty(0)
+def path_times(case: str, ticks: int) -> tuple[float, np.ndarray, float]:
+    """``(µs per tick, q, spans)`` of ``case``'s run as one :func:`qpik.follow_path` call
+    on the daqp qpik side (the median over :data:`PATH_ROUNDS` rounds of the whole call
+    over the ticks, each round on a fresh Solver from the start; the garbage collector
+    off); ``q`` the configurations after each tick (ticks × nq) of the last round,
+    ``spans`` the share of its ticks that ran in compiled spans."""
+    times, q, spans = [], np.empty(0), 0.0
     for _ in range(PATH_ROUNDS):
         side = Side(case, "qpik", "daqp", ticks)
         T = np.array([moving_target(side.center, side.R, k * DT, side.kind) for k in range(ticks)])
@@ -44,13 +47,13 @@ def path_times(case: str, ticks: int) -> tuple[float, np.ndarray]:
             times.append(time.perf_counter() - t0)
         finally:
             gc.enable()
-        q = r.q
-    return 1e6 * float(np.median(times)) / ticks, q
+        q, spans = r.q, float(r.compiled.mean())
+    return 1e6 * float(np.median(times)) / ticks, q, spans
 
 
 PATH_CHECK = "|q_path − q_per-call| of follow_path over each case's run"
 COLUMNS = ("case", "qpik per call", "PlaCo per call", "qpik path", "path / per call",
-           "path / PlaCo", "Δq path vs per call")  # fmt: skip
+           "path / PlaCo", "in spans %", "Δq path vs per call")  # fmt: skip
 
 
 def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = None) -> None:
@@ -60,21 +63,22 @@ def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = N
         return
     caption = "A case's whole run as one follow_path call (daqp): µs per tick"
     print(f"\n{caption}:")
-    widths = (15, 16, 11, 17, 14, 21)
+    widths = (15, 16, 11, 17, 14, 12, 21)
     print(f"{COLUMNS[0]:<14}" + "".join(f"{c:>{w}}" for c, w in zip(COLUMNS[1:], widths)))
     table = Table(caption, COLUMNS)
     if report is not None:
         report.add(table)
     for case, sides in peers.items():
         per_call = sides["qpik"]
-        us, q = path_times(case, len(per_call.times))
+        us, q, spans = path_times(case, len(per_call.times))
         dev = float(np.abs(q - per_call.q).max())
         checks.hold(PATH_CHECK, dev, "=", 0.0, unit="rad", where=case, fmt=".1e")
         mine = float(np.median(per_call.times))
         placo = float(np.median(sides["placo"].times)) if "placo" in sides else None
         cells = (
             f"{mine:.1f}", "-" if placo is None else f"{placo:.1f}", f"{us:.1f}",
-            f"{us / mine:.2f}", "-" if placo is None else f"{us / placo:.2f}", f"{dev:.1e}",
+            f"{us / mine:.2f}", "-" if placo is None else f"{us / placo:.2f}",
+            f"{100 * spans:.1f}", f"{dev:.1e}",
         )  # fmt: skip
         print(f"{case:<14}" + "".join(f"{c:>{w}}" for c, w in zip(cells, widths)))
         table.add(case, *cells)

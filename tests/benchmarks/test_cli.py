@@ -28,8 +28,8 @@ def test_bench_smoke_and_checks():
         assert word in out
     lines = [line for line in out.splitlines() if line.startswith("check ")]
     checks = [line for line in lines if " (speed): " not in line]
-    assert len(checks) == 6 and all(line.endswith(": ok") for line in checks)
-    assert len(lines) == 9  # and three speed checks, printed (timings: not asserted)
+    assert len(checks) == 7 and all(line.endswith(": ok") for line in checks)  # + the path's
+    assert len(lines) == 10  # and three speed checks, printed (timings: not asserted)
     assert f"check {bench.LIMIT_CHECK} ≤ 1e-09 rad or rad/s: ok" in checks
     for column in ("worst KKT", "rescued qpik/qpik*", "qpik/PlaCo", "NumPy/mink"):
         assert column in out
