@@ -373,8 +373,8 @@ class Solver:
         return sol, stepped
 
     def _path_span(
-        self, configuration: Configuration, task: FrameTask, p: np.ndarray, R: np.ndarray,
-        first: int, dt: float, out: tuple[np.ndarray, np.ndarray, np.ndarray],
+        self, configuration: Configuration, task: FrameTask, targets: tuple, first: int,
+        dt: float, out: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> int:  # fmt: skip
         """Ticks ``first`` … of a path (:func:`qpik.path.follow_path`) in one compiled call
         (:meth:`~qpik.compiled.tick.CompiledTick.run_path`), this Solver's previous
@@ -386,8 +386,8 @@ class Solver:
         if handed is not None and (last := handed()) is not None:
             last.detach()  # before the span overwrites the arrays it reads
         k, prev, mu = self._compiled.run_path(
-            configuration, task, p, R, first, dt, self._qdot_prev, self._mu, self.curvature,
-            self._needs_prev, out,
+            configuration, task, targets, first, dt, self._qdot_prev, self._mu,
+            self.curvature, self._needs_prev, out,
         )  # fmt: skip
         if k > first:
             if self._needs_prev:

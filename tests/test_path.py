@@ -217,3 +217,31 @@ def test_targets_as_a_list_of_se3_and_a_primary_task(monkeypatch):
     q, _, _ = _per_call(c, t, s, targets)
     r = qpik.follow_path(s2, c2, t2, targets, DT)
     np.testing.assert_array_equal(r.q, q)
+
+
+def test_targets_with_their_twists(monkeypatch):
+    use_path(monkeypatch, False)
+    (cfg, task, solver, T0), (cfg2, task2, solver2, _) = _pair(task_gain=10.0)
+    n = 400
+    t = np.arange(n) * DT
+    targets = np.tile(T0, (n, 1, 1))
+    targets[:, 0, 3] += 0.1 * (np.cos(np.pi * t) - 1.0)
+    targets[:, 1, 3] += 0.1 * np.sin(np.pi * t)
+    V = np.zeros((n, 6))
+    V[:, 0], V[:, 1] = -0.1 * np.pi * np.sin(np.pi * t), 0.1 * np.pi * np.cos(np.pi * t)
+    V[100:200, 5] = 0.2  # an angular feedforward on some ticks only
+    q = []
+    for T, v in zip(targets, V):
+        task.set_target(T, velocity=v)
+        solver.solve_and_integrate(cfg, DT)
+        q.append(cfg.q.copy())
+    r = qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V)
+    assert r.compiled[1:].all()
+    np.testing.assert_array_equal(r.q, np.array(q))
+    with pytest.raises(
+        qpik.InvalidValueError, match=r"velocities must be K x 6 .* got shape \(3, 6\)"
+    ):
+        qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V[:3])
+    V[7, 2] = np.inf
+    with pytest.raises(qpik.InvalidValueError, match=r"velocities\[7\] must be finite"):
+        qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V)

@@ -268,17 +268,17 @@ class CompiledTick:
         return P, self._command(code, qdot, kkt), mu, stepped != 0.0
 
     def run_path(
-        self, configuration: Configuration, task: FrameTask, p: np.ndarray, R: np.ndarray,
-        first: int, dt: float, previous: np.ndarray | None, mu: float, curvature: float,
+        self, configuration: Configuration, task: FrameTask, targets: tuple, first: int,
+        dt: float, previous: np.ndarray | None, mu: float, curvature: float,
         needs_prev: bool, out: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> tuple[int, np.ndarray | None, float]:  # fmt: skip
         """Ticks ``first`` … of a path (:mod:`qpik.compiled.path`): ``task``'s targets
-        ``p`` (K × 3), ``R`` (K × 9); ``out``: the commands, configurations and kernel
-        codes, a row per tick. Returns the first tick not taken (``first`` itself when
-        the plan must be made or rebound first — a whole tick does that — or when row
-        limits write their rows at every tick, or the model is not stepped in compiled
-        code), and the previous command and μ after the last tick taken. ``dt`` is
-        checked."""
+        ``(p (K × 3), R (K × 9), V (K × 6 or 0 × 6))``; ``out``: the commands,
+        configurations and kernel codes, a row per tick. Returns the first tick not
+        taken (``first`` itself when the plan must be made or rebound first — a whole
+        tick does that — or when row limits write their rows at every tick, or the model
+        is not stepped in compiled code), and the previous command and μ after the last
+        tick taken. ``dt`` is checked."""
         P = self._P
         if (
             P is None or not any(t is task for t in self._frames)
@@ -295,8 +295,13 @@ class CompiledTick:
         buffer = np.empty((self._n_dynamic, P.nv))
         prev = self._zeros.copy() if previous is None else previous.copy()
         state = np.array([self._schedule.lam, curvature, dt, mu, 0.0])
-        targets = np.array([address(task._p_d), address(task._quat_d), address(self._mat)])
-        k = path.span(self._head, prev, needs_prev, buffer, p, R, first, targets, state, *out)
+        f = next(i for i, t in enumerate(self._frames) if t is task)
+        at = np.array([
+            address(task._p_d), address(task._quat_d), address(self._mat),
+            address(task._velocity), address(self._scalars) + 8 * (S_GAINS + 2 * f + 1),
+        ])  # fmt: skip
+        p, R, V = targets
+        k = path.span(self._head, prev, needs_prev, buffer, p, R, V, first, at, state, *out)
         if k == first:  # nothing taken: the tick that stopped it is the caller's
             return first, previous, mu
         lam = float(state[path.P_LAM])
