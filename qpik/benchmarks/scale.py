@@ -250,6 +250,8 @@ def batch_ik(scene: str, n: int, checks: Checks, table: Table | None = None) -> 
     model, site = scenes.load(scene), scenes.facts(scene).tool_frame
     P = poses(scene, n, 0)
     T, Q0 = np.array([p[0] for p in P]), np.array([p[1] for p in P])
+    solve_ik_batch(model, site, T[:2], q0=Q0[:2])  # first calls (a compile, a load) untimed
+    solve_ik(model, site, T[0], q0=Q0[0])
     t0 = time.perf_counter()
     r = solve_ik_batch(model, site, T, q0=Q0)
     t_batch = time.perf_counter() - t0
