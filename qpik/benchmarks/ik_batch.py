@@ -96,6 +96,13 @@ def batch_table(
         )  # fmt: skip
 
 
+def _loop_label(label: str) -> str:
+    """A loop's row label: ``qpik`` is solve_ik's loop; a label naming a loop stays."""
+    if label == "qpik":
+        return "solve_ik loop"
+    return label if label.endswith(" loop") else f"{label} loop"
+
+
 def _print(
     scene: str, n: int, per_pose: dict, ok: dict, labels: dict[str, str], report: Report | None
 ) -> None:
@@ -104,7 +111,7 @@ def _print(
     table = Table(caption, COLUMNS)
     batch = per_pose["batch"]
     for name, ms in per_pose.items():
-        label = "solve_ik_batch" if name == "batch" else f"{labels[name]} loop"
+        label = "solve_ik_batch" if name == "batch" else _loop_label(labels[name])
         cells = (f"{100 * np.mean(ok[name]):.1f}", f"{ms:.4f}", f"{ms / batch:.2f}")
         print(f"  {label:<20}" + "".join(f"{c:>12}" for c in cells))
         table.add(label, *cells)

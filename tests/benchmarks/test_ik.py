@@ -247,7 +247,7 @@ def test_the_batch_table_times_solve_ik_batch_beside_the_loops(monkeypatch, caps
     i = lines.index("ur5e: solve_ik_batch on the 4 poses, beside one-at-a-time loops")
     batch, loop = lines[i + 1].split(), lines[i + 2].split()
     assert batch[0] == "solve_ik_batch" and batch[1] == "100.0" and batch[-1] == "1.00"
-    assert loop[:2] == ["qpik", "loop"] and float(loop[-1]) == pytest.approx(
+    assert loop[:2] == ["solve_ik", "loop"] and float(loop[-1]) == pytest.approx(
         float(loop[-2]) / float(batch[-2]), rel=0.05
     )  # the loop's time a pose over the batch's (both rounded in print)
     assert "check solve_ik_batch's claimed successes that fail MuJoCo's FK on ur5e = 0: ok" in lines
