@@ -245,3 +245,39 @@ def test_targets_with_their_twists(monkeypatch):
     V[7, 2] = np.inf
     with pytest.raises(qpik.InvalidValueError, match=r"velocities\[7\] must be finite"):
         qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V)
+
+
+def test_twists_to_the_second_of_two_frame_tasks(monkeypatch):
+    use_path(monkeypatch, False)
+    model = qpik.scenes.load("panda")
+    runs = []
+    for _ in range(2):
+        cfg = qpik.Configuration.from_keyframe(model, "home")
+        posture = qpik.PostureTask(model, cost=1e-2)
+        posture.set_target(cfg.q)
+        elbow = qpik.FrameTask("link4", "body", position_cost=0.1, orientation_cost=0.1,
+                               gain=5.0, model=model)  # fmt: skip
+        elbow.set_target_from_configuration(cfg)
+        elbow.set_target(elbow.target.as_matrix(), velocity=[0, 0, 0, 0.0, 0.0, 0.3])
+        hand = qpik.FrameTask("attachment_site", gain=10.0, model=model)
+        limits = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model)]
+        runs.append((cfg, hand, qpik.Solver([posture, elbow, hand], limits, damping=0.01)))
+    (cfg, hand, solver), (cfg2, hand2, solver2) = runs
+    T0 = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    targets = _targets(T0, 300)
+    V = np.zeros((300, 6))
+    V[:, 3:] = 0.4 * np.sin(np.arange(300)[:, None] * 0.05 + np.arange(3))  # ω varies
+    V[150:170, 3:] = 0.0  # and stops: the flag off, then on again (the elbow's stays on)
+    q, qdot, status = [], [], []
+    for T, v in zip(targets, V):
+        hand.set_target(T, velocity=v)
+        sol = solver.solve_and_integrate(cfg, DT)
+        q.append(cfg.q.copy())
+        qdot.append(sol.qdot.copy())
+        status.append(sol.status)
+    r = qpik.follow_path(solver2, cfg2, hand2, targets, DT, velocities=V)
+    assert r.compiled[1:].all()
+    np.testing.assert_array_equal(r.q, np.array(q))
+    np.testing.assert_array_equal(r.qdot, np.array(qdot))
+    assert r.status == status
+    np.testing.assert_array_equal(hand2.target_velocity, hand.target_velocity)

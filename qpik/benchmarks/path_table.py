@@ -5,8 +5,8 @@ the per-call ticks of the same run — qpik's ``Controller.step`` and PlaCo's ti
 Per case: the per-call medians (µs, from the case's interleaved run), the path's µs per
 tick (the median over rounds of the whole call over the ticks: its set-up, the plan's
 first tick and the targets' checks included), the path's time over qpik's and over
-PlaCo's per-call tick, the share of the path's ticks that ran in compiled spans (none
-with collision rows: each of their ticks runs whole), and the largest distance between
+PlaCo's per-call tick, how many of the path's ticks ran in compiled spans (not the
+first, which makes the plan; none with collision rows: each of their ticks runs whole), and the largest distance between
 the path's trajectory and the per-call loop's. The check: that distance is 0 — the same
 ticks, float for float.
 """
@@ -29,13 +29,13 @@ PATH_ROUNDS = 3
 """The rounds :func:`path_times` takes the median of."""
 
 
-def path_times(case: str, ticks: int) -> tuple[float, np.ndarray, float]:
+def path_times(case: str, ticks: int) -> tuple[float, np.ndarray, int]:
     """``(µs per tick, q, spans)`` of ``case``'s run as one :func:`qpik.follow_path` call
     on the daqp qpik side (the median over :data:`PATH_ROUNDS` rounds of the whole call
     over the ticks, each round on a fresh Solver from the start; the garbage collector
     off); ``q`` the configurations after each tick (ticks × nq) of the last round,
-    ``spans`` the share of its ticks that ran in compiled spans."""
-    times, q, spans = [], np.empty(0), 0.0
+    ``spans`` how many of its ticks ran in compiled spans."""
+    times, q, spans = [], np.empty(0), 0
     for _ in range(PATH_ROUNDS):
         side = Side(case, "qpik", "daqp", ticks)
         T = np.array([moving_target(side.center, side.R, k * DT, side.kind) for k in range(ticks)])
@@ -47,13 +47,13 @@ def path_times(case: str, ticks: int) -> tuple[float, np.ndarray, float]:
             times.append(time.perf_counter() - t0)
         finally:
             gc.enable()
-        q, spans = r.q, float(r.compiled.mean())
+        q, spans = r.q, int(r.compiled.sum())
     return 1e6 * float(np.median(times)) / ticks, q, spans
 
 
 PATH_CHECK = "|q_path − q_per-call| of follow_path over each case's run"
 COLUMNS = ("case", "qpik per call", "PlaCo per call", "qpik path", "path / per call",
-           "path / PlaCo", "in spans %", "Δq path vs per call")  # fmt: skip
+           "path / PlaCo", "in spans", "Δq path vs per call")  # fmt: skip
 
 
 def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = None) -> None:
@@ -78,7 +78,7 @@ def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = N
         cells = (
             f"{mine:.1f}", "-" if placo is None else f"{placo:.1f}", f"{us:.1f}",
             f"{us / mine:.2f}", "-" if placo is None else f"{us / placo:.2f}",
-            f"{100 * spans:.1f}", f"{dev:.1e}",
+            f"{spans}/{len(q)}", f"{dev:.1e}",
         )  # fmt: skip
         print(f"{case:<14}" + "".join(f"{c:>{w}}" for c, w in zip(cells, widths)))
         table.add(case, *cells)
