@@ -6,9 +6,9 @@ Per case: the per-call medians (µs, from the case's interleaved run), the path'
 tick (the median over rounds of the whole call over the ticks: its set-up, the plan's
 first tick and the targets' checks included), the path's time over qpik's and over
 PlaCo's per-call tick, how many of the path's ticks ran in compiled spans (not the
-first, which makes the plan; none with collision rows: each of their ticks runs whole), and the largest distance between
-the path's trajectory and the per-call loop's. The check: that distance is 0 — the same
-ticks, float for float.
+first, which makes the plan; none with collision rows: each of their ticks runs whole),
+and the largest distance between the path's trajectory and the per-call loop's. The
+check: that distance is 0 — the same ticks, float for float.
 """
 
 from __future__ import annotations
