@@ -53,12 +53,11 @@ def follow_path(
     dt: float, velocities: object = None,
 ) -> PathResult:  # fmt: skip
     """One tick of a kinematic loop per target of ``targets``:
-    ``task.set_target(T_k, velocity=V_k)``, then
-    ``solver.solve_and_integrate(configuration, dt)`` — the
-    answers and the state left (the configuration, the Solver's previous command and
-    curvature term, the task's target) are that loop's, float for float. On the
-    compiled path the ticks the compiled code settles run in spans of one compiled
-    call each (module docstring).
+    ``task.set_target(T_k, velocity=V_k)``, then ``solver.solve_and_integrate(
+    configuration, dt)``. The answers and the state left (the configuration, the
+    Solver's previous command and curvature term, the task's target) are that loop's,
+    float for float; on the compiled path the ticks the compiled code settles run in
+    spans of one compiled call each (module docstring).
 
     Args:
         solver: The Solver.
