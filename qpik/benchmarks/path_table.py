@@ -1,14 +1,15 @@
 """``qpik bench``'s path table: each daqp case's whole run of targets as one
-:func:`qpik.follow_path` call (:func:`path_times`), beside
-the per-call ticks of the same run — qpik's ``Controller.step`` and PlaCo's tick.
+:func:`qpik.follow_path` call, beside the per-call ticks — qpik's ``Controller.step``
+and PlaCo's tick — timed in the same rounds (:func:`path_times`), so a ratio compares
+moments of one machine load.
 
-Per case: the per-call medians (µs, from the case's interleaved run), the path's µs per
-tick (the median over rounds of the whole call over the ticks: its set-up, the plan's
-first tick and the targets' checks included), the path's time over qpik's and over
-PlaCo's per-call tick, how many of the path's ticks ran in compiled spans (not the
-first, which makes the plan; none with collision rows: each of their ticks runs whole),
-and the largest distance between the path's trajectory and the per-call loop's. The
-check: that distance is 0 — the same ticks, float for float.
+Per case: the per-call medians (µs), the path's µs per tick (its whole call over the
+ticks: its set-up, the plan's first tick and the targets' checks included), the path's
+time over qpik's and over PlaCo's per-call tick, how many of the path's ticks ran in
+compiled spans (not the first, which makes the plan; none with collision rows: each of
+their ticks runs whole), and the largest distance between the path's trajectory and
+the per-call loop's of the same round. The check: that distance is 0 — the same ticks,
+float for float.
 """
 
 from __future__ import annotations
@@ -21,34 +22,49 @@ import numpy as np
 
 from ..path import follow_path
 from ..tasks import FrameTask
-from .cases import DT, Side, moving_target
+from .cases import DT, LAMBDA2, Side, moving_target
 from .checks import Checks
 from .report import Report, Table
+from .tick_peers import PlacoSide
 
 PATH_ROUNDS = 3
-"""The rounds :func:`path_times` takes the median of."""
+"""The rounds :func:`path_times` takes the medians of."""
 
 
-def path_times(case: str, ticks: int) -> tuple[float, np.ndarray, int]:
-    """``(µs per tick, q, spans)`` of ``case``'s run as one :func:`qpik.follow_path` call
-    on the daqp qpik side (the median over :data:`PATH_ROUNDS` rounds of the whole call
-    over the ticks, each round on a fresh Solver from the start; the garbage collector
-    off); ``q`` the configurations after each tick (ticks × nq) of the last round,
-    ``spans`` how many of its ticks ran in compiled spans."""
-    times, q, spans = [], np.empty(0), 0
+def path_times(case: str, ticks: int, placo: bool) -> dict:
+    """``case``'s run timed in :data:`PATH_ROUNDS` rounds, each in turn on fresh sides
+    from the start: one :func:`qpik.follow_path` call over the ticks on the daqp qpik
+    side, the same qpik side's per-call loop (``Controller.step``), and PlaCo's (with
+    ``placo``); the garbage collector off. Returns ``{"path", "per call", "placo"}``
+    (µs per tick: the medians over the rounds of the path's whole call over the ticks
+    and of the loops' median tick), and of the last round ``q`` and ``per call q`` (the
+    configurations after each tick, ticks × nq) and ``spans`` (how many of the path's
+    ticks ran in compiled spans)."""
+    times: dict[str, list[float]] = {"path": [], "per call": [], "placo": []}
+    out: dict = {}
     for _ in range(PATH_ROUNDS):
         side = Side(case, "qpik", "daqp", ticks)
         T = np.array([moving_target(side.center, side.R, k * DT, side.kind) for k in range(ticks)])
+        loop = Side(case, "qpik", "daqp", ticks)
+        others = [loop] + ([PlacoSide(case, ticks, LAMBDA2, DT, moving_target)] if placo else [])
         gc.collect()
         gc.disable()
         try:
             t0 = time.perf_counter()
             r = follow_path(side.solver, side.cfg, cast(FrameTask, side.task), T, DT)
-            times.append(time.perf_counter() - t0)
+            times["path"].append(1e6 * (time.perf_counter() - t0) / ticks)
+            for other in others:
+                for k in range(ticks):
+                    other.tick(k)
         finally:
             gc.enable()
-        q, spans = r.q, int(r.compiled.sum())
-    return 1e6 * float(np.median(times)) / ticks, q, spans
+        times["per call"].append(float(np.median(loop.times)))
+        if placo:
+            times["placo"].append(float(np.median(others[1].times)))
+        out.update(q=r.q, spans=int(r.compiled.sum()))
+        out["per call q"] = loop.q
+    out.update({k: float(np.median(v)) if v else None for k, v in times.items()})
+    return out
 
 
 PATH_CHECK = "|q_path − q_per-call| of follow_path over each case's run"
@@ -69,16 +85,15 @@ def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = N
     if report is not None:
         report.add(table)
     for case, sides in peers.items():
-        per_call = sides["qpik"]
-        us, q, spans = path_times(case, len(per_call.times))
-        dev = float(np.abs(q - per_call.q).max())
+        t = path_times(case, len(sides["qpik"].times), "placo" in sides)
+        q = t["q"]
+        dev = float(np.abs(q - t["per call q"]).max())
         checks.hold(PATH_CHECK, dev, "=", 0.0, unit="rad", where=case, fmt=".1e")
-        mine = float(np.median(per_call.times))
-        placo = float(np.median(sides["placo"].times)) if "placo" in sides else None
+        us, mine, placo = t["path"], t["per call"], t["placo"]
         cells = (
             f"{mine:.1f}", "-" if placo is None else f"{placo:.1f}", f"{us:.1f}",
             f"{us / mine:.2f}", "-" if placo is None else f"{us / placo:.2f}",
-            f"{spans}/{len(q)}", f"{dev:.1e}",
+            f"{t['spans']}/{len(q)}", f"{dev:.1e}",
         )  # fmt: skip
         print(f"{case:<14}" + "".join(f"{c:>{w}}" for c, w in zip(cells, widths)))
         table.add(case, *cells)
