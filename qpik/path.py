@@ -108,6 +108,7 @@ def follow_path(
             task.set_target(T[j], None if V is None else V[j])  # tick j whole
         sol = solver.solve_and_integrate(configuration, dt)
         qdot[j], q[j], status[j] = sol.qdot, configuration.data.qpos, sol.status
+        del sol  # none kept: the Solver need not copy it out before its next tick
         k = j + 1
     if compiled.any():  # the kernel's codes: the closed form, clipped or scaled, the box QP
         from .compiled.kernel import CHANGED

@@ -3,13 +3,13 @@
 and PlaCo's tick — timed in the same rounds (:func:`path_times`), so a ratio compares
 moments of one machine load.
 
-Per case: the per-call medians (µs), the path's µs per tick (its whole call over the
-ticks: its set-up, the plan's first tick and the targets' checks included), the path's
-time over qpik's and over PlaCo's per-call tick, how many of the path's ticks ran in
-compiled spans (not the first, which makes the plan; none with collision rows: each of
-their ticks runs whole), and the largest distance between the path's trajectory and
-the per-call loop's of the same round. The check: that distance is 0 — the same ticks,
-float for float.
+Per case, in µs per tick, each the mean over the run (a path's call has only its total):
+the per-call loops' and the path's (its set-up, the plan's first tick and the targets'
+checks included); the path's time over qpik's and over PlaCo's per-call tick; how many
+of the path's ticks ran in compiled spans (not the first, which makes the plan; none
+with collision rows: each of their ticks runs whole); and the largest distance between
+the path's trajectory and the per-call loop's of the same round. The check: that
+distance is 0 — the same ticks, float for float.
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ def path_times(case: str, ticks: int, placo: bool) -> dict:
     from the start: one :func:`qpik.follow_path` call over the ticks on the daqp qpik
     side, the same qpik side's per-call loop (``Controller.step``), and PlaCo's (with
     ``placo``); the garbage collector off. Returns ``{"path", "per call", "placo"}``
-    (µs per tick: the medians over the rounds of the path's whole call over the ticks
-    and of the loops' median tick), and of the last round ``q`` and ``per call q`` (the
-    configurations after each tick, ticks × nq) and ``spans`` (how many of the path's
-    ticks ran in compiled spans)."""
+    (µs per tick: the medians over the rounds of each one's mean tick — the path's
+    whole call over the ticks, the loops' ticks summed over the ticks), and of the last
+    round ``q`` and ``per call q`` (the configurations after each tick, ticks × nq) and
+    ``spans`` (how many of the path's ticks ran in compiled spans)."""
     times: dict[str, list[float]] = {"path": [], "per call": [], "placo": []}
     out: dict = {}
     for _ in range(PATH_ROUNDS):
@@ -58,9 +58,9 @@ def path_times(case: str, ticks: int, placo: bool) -> dict:
                     other.tick(k)
         finally:
             gc.enable()
-        times["per call"].append(float(np.median(loop.times)))
+        times["per call"].append(float(np.mean(loop.times)))
         if placo:
-            times["placo"].append(float(np.median(others[1].times)))
+            times["placo"].append(float(np.mean(others[1].times)))
         out.update(q=r.q, spans=int(r.compiled.sum()))
         out["per call q"] = loop.q
     out.update({k: float(np.median(v)) if v else None for k, v in times.items()})
@@ -77,7 +77,7 @@ def path_table(peers: dict[str, dict], checks: Checks, report: Report | None = N
     check."""
     if not peers:
         return
-    caption = "A case's whole run as one follow_path call (daqp): µs per tick"
+    caption = "A case's whole run as one follow_path call (daqp): mean µs per tick"
     print(f"\n{caption}:")
     widths = (15, 16, 11, 17, 14, 12, 21)
     print(f"{COLUMNS[0]:<14}" + "".join(f"{c:>{w}}" for c, w in zip(COLUMNS[1:], widths)))

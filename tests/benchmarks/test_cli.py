@@ -250,7 +250,7 @@ def test_markdown_writes_the_header_the_tables_and_the_checks(tmp_path, monkeypa
     assert len(rows) == 4  # two backends, one peer row, one path row
     assert rows[0].startswith("| ur5e | daqp | ") and rows[1].startswith("| ur5e | osqp | ")
     assert rows[3].endswith(" | 0.0e+00 |")  # the path: the per-call ticks, float for float
-    assert "**A case's whole run as one follow_path call (daqp): µs per tick**" in text
+    assert "**A case's whole run as one follow_path call (daqp): mean µs per tick**" in text
     assert "| daqp | " in text and "| osqp | " in text  # the replay table
     assert "qpik\\* med / p95" in text  # a Markdown-escaped header cell
     assert "first Solver in a new process takes 9.5 s" in text
