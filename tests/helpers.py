@@ -167,3 +167,21 @@ def use_path(monkeypatch, pure):
         monkeypatch.setenv("QPIK_PURE", "1")
     else:
         monkeypatch.delenv("QPIK_PURE", raising=False)
+
+
+def far_target_problems(seed, count, nv):
+    """Box QPs of a far target at speed limits ±π rad/s: rows of a random Jacobian, a
+    desired velocity 50 times its size, λ² = 1e-4 — the unconstrained answer leaves the
+    box on most joints, many on the side opposite to the answer's."""
+    from qpik.problem import Problem
+
+    rng = np.random.default_rng(seed)
+    problems = []
+    for _ in range(count):
+        P = Problem(6, nv)
+        P.A[:] = rng.normal(size=(6, nv))
+        P.b[:] = rng.normal(size=6) * 50.0
+        P.diag[:] = 1e-4
+        P.lower[:], P.upper[:] = -np.pi, np.pi
+        problems.append(P)
+    return problems

@@ -187,8 +187,8 @@ def test_all_finite_has_the_right_meaning():
 @pytest.mark.parametrize("n", [2, 6, 7])
 def test_the_clamped_closed_form_is_the_box_qp_answer_whenever_it_answers(n):
     """solve_clamped returns only the box QP's minimiser (equal to DAQP's to 1e-9, KKT
-    residual at rounding), and answers many of them (here, many bounds binding at
-    once: 50–100%; on batch IK's steps 97% on the Panda, all on the UR5e)."""
+    residual at rounding), and answers most of them (here, many bounds binding at
+    once: 93–100%)."""
     from qpik.backends import make
     from qpik.backends.closed_form import solve_clamped, solve_unconstrained
     from qpik.optimality import kkt_residual
@@ -217,4 +217,36 @@ def test_the_clamped_closed_form_is_the_box_qp_answer_whenever_it_answers(n):
         np.testing.assert_allclose(y, ref, atol=1e-9)
         assert np.all(P.lower <= y) and np.all(y <= P.upper)
         assert kkt_residual(P, y) <= 1e-12
-    assert answered >= 0.4 * (answered + refused)  # measured: 50-100%
+    assert answered >= 0.85 * (answered + refused)  # measured: 93-100% (51-100% one joint a pass)
+
+
+@pytest.mark.parametrize("nv", [6, 7])
+def test_a_far_target_across_the_boxes_is_solved_in_a_few_passes(nv):
+    """A far target sends most joints to their speed limits, many to the bound opposite
+    the unconstrained answer's: block pivoting with the Newton step finds the box QP's
+    answer within CLAMPED_PASSES sets on almost all of them (one joint exchanged a pass
+    would on about a third), equal to DAQP's; the batched form answers the same
+    members with the same answers."""
+    from qpik.backends import make
+    from qpik.backends.closed_form import solve_clamped, solve_unconstrained
+    from qpik.batch.box_qp import solve_box_batch
+
+    from helpers import far_target_problems
+
+    problems = far_target_problems(nv, 200, nv)
+    daqp = make("daqp")
+    xs = np.array([solve_unconstrained(P) for P in problems])
+    ys = [solve_clamped(P, x) for P, x in zip(problems, xs)]
+    for P, x, y in zip(problems, xs, ys):
+        if y is not None:
+            daqp.reset()
+            np.testing.assert_allclose(y, daqp.solve(P, x).x, atol=1e-9)
+    answered = np.array([y is not None for y in ys])
+    assert answered.mean() >= 0.9  # measured: 0.96-0.97 (0.31-0.33 one joint a pass)
+    H = np.array([P.A.T @ P.A + np.diag(P.diag) for P in problems])
+    g = np.array([P.b @ P.A for P in problems])
+    lower, upper = np.array([P.lower for P in problems]), np.array([P.upper for P in problems])
+    batch, solved = solve_box_batch(H, g, lower, upper, xs)
+    np.testing.assert_array_equal(solved, answered)
+    np.testing.assert_allclose(batch[solved], np.array([y for y in ys if y is not None]),
+                               rtol=0, atol=1e-12)  # fmt: skip

@@ -194,10 +194,13 @@ CLAMPED_TOL = 1e-12
 """Relative tolerance of :func:`solve_clamped`'s multiplier signs (rounding only)."""
 CLAMPED_PASSES = 4
 """Active sets :func:`solve_clamped` tries before it leaves the problem to a backend."""
+BLOCK_TRIES = 3
+"""Passes :func:`solve_clamped` exchanges every violating joint at once without fewer
+violations than its best pass; after them it exchanges one joint (Murty's rule)."""
 
 
 def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
-    r"""The box QP's minimiser by a few steps of a primal active-set method from the
+    r"""The box QP's minimiser by a few steps of block principal pivoting from the
     bounds that the unconstrained minimiser ``x`` leaves, or None (then ask a QP
     backend). No rows; D > 1e-10.
 
@@ -206,31 +209,54 @@ def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
     KKT conditions hold, which are checked: :math:`l_F \le y_F \le u_F`, and the gradient
     :math:`g = Hy + c` is :math:`\ge 0` on the joints held at a lower bound and
     :math:`\le 0` at an upper one (non-negative multipliers; :data:`CLAMPED_TOL`
-    relative to :math:`\max(|c|, |Hy|)`). Else the next active set: the free joints
-    that left the box held at the bound they passed, or, if none did, the held joint
-    with the most negative multiplier freed — at most :data:`CLAMPED_PASSES` sets.
+    relative to :math:`\max(|c|, |Hy|)`). Else the next active set exchanges every
+    joint that breaks them: a free joint outside the box is held at the bound it passed;
+    a held joint with a negative multiplier is held at the other bound if its own Newton
+    step :math:`y_i - g_i / H_{ii}` passes that bound, else freed. A pass with no fewer
+    of them than the best one so far frees the held ones without the Newton step, and
+    after :data:`BLOCK_TRIES` such passes only the last joint that breaks them is
+    exchanged (Murty's rule, which cannot cycle): at most :data:`CLAMPED_PASSES` sets.
+    Exchanging them all at once, and sending a joint straight across its box, is why a
+    few passes suffice when a far target drives most joints to their speed limits.
     """
     # A handful of joints: index lists and floats cost less than numpy's masks.
     xs, los, his = x.tolist(), problem.lower.tolist(), problem.upper.tolist()
     sides = {i: -1 for i, v in enumerate(xs) if v < los[i]}
     sides.update({i: 1 for i, v in enumerate(xs) if v > his[i]})
     H, c = problem.hessian(), problem.gradient()
+    fewest, tries = len(xs) + 1, BLOCK_TRIES
     for _ in range(CLAMPED_PASSES):
         y = _on_active_set(H, c, problem.lower, problem.upper, sides)
         ys = y.tolist()
-        left = {i: -1 if v < los[i] else 1 for i, v in enumerate(ys) if not los[i] <= v <= his[i]}
-        if left:
-            sides.update(left)
-            continue
         Hy = H @ y
         g = (Hy + c).tolist()
         if not math.isfinite(sum(g)):
             return None
         tol = CLAMPED_TOL * max(max(map(abs, Hy.tolist())), max(map(abs, c.tolist())), 1e-300)
-        wrong = max(sides, key=lambda i: sides[i] * g[i], default=None)
-        if wrong is None or sides[wrong] * g[wrong] <= tol:
+        violated = [
+            i for i, v in enumerate(ys)
+            if (sides[i] * g[i] > tol if i in sides else not los[i] <= v <= his[i])
+        ]  # fmt: skip
+        if not violated:
             return y
-        del sides[wrong]  # its multiplier -side·g is negative: let it go
+        newton = len(violated) < fewest
+        if newton:
+            fewest, tries = len(violated), BLOCK_TRIES
+        elif tries > 0:
+            tries -= 1
+        else:
+            violated = violated[-1:]  # no progress: one exchange (Murty's rule)
+        for i in violated:
+            if i not in sides:
+                sides[i] = -1 if ys[i] < los[i] else 1
+                continue
+            t = ys[i] - g[i] / float(H[i, i])  # its own Newton step
+            if newton and t > his[i]:
+                sides[i] = 1
+            elif newton and t < los[i]:
+                sides[i] = -1
+            else:
+                del sides[i]  # its multiplier -side·g is negative: let it go
     return None
 
 

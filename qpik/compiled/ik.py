@@ -138,7 +138,7 @@ def attempt(
                 lower[i], upper[i], diag[i] = glo[i] - gq, ghi[i] - gq, lam2
             if not solve.box_qp(A, b, diag, lower, upper, x, xs, work):
                 return NEEDS_REFERENCE
-            if not solve.kkt_residual(A, b, diag, lower, upper, xs) <= EXACT_TOLERANCE:
+            if not solve.kkt_residual(A, b, diag, lower, upper, xs, work) <= EXACT_TOLERANCE:
                 return NEEDS_REFERENCE
         for i in range(nv):  # q + Δq inside the ranges, the wrapping hinges in windows
             qpos[i] = min(max(qpos[i] + xs[i], lo[i]), hi[i])
@@ -241,7 +241,7 @@ def member_attempt(
         if outside and exact:  # the box QP's step
             if not solve.box_qp(A, b, diag, lower, upper, x, y, work[nv * nv :]):
                 return NEEDS_REFERENCE
-            if not solve.kkt_residual(A, b, diag, lower, upper, y) <= EXACT_TOLERANCE:
+            if not solve.kkt_residual(A, b, diag, lower, upper, y, work) <= EXACT_TOLERANCE:
                 return NEEDS_REFERENCE
             x[:] = y
         for i in range(nv):

@@ -178,7 +178,7 @@ def _command(
         out[:] = x
         return OPTIMAL, False
     ok = solve.box_qp(A, b, diag, lo, hi, x, y, work)
-    if ok and solve.kkt_residual(A, b, diag, lo, hi, y) <= EXACT_TOLERANCE:
+    if ok and solve.kkt_residual(A, b, diag, lo, hi, y, work) <= EXACT_TOLERANCE:
         out[:] = y
         return OPTIMAL, True
     return NEEDS_CHAIN, True

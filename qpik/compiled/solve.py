@@ -3,8 +3,9 @@
 The same problem and the same answers as the reference (``qpik.backends.closed_form``,
 ``qpik.limits.handling``, ``qpik.command``), computed by loops over the few joints of
 an arm: a Cholesky factorisation of the smaller normal system for the closed form, and
-for the box QP a primal active-set method whose answer is accepted only when the KKT
-conditions certify it (otherwise the tick asks the reference's checked backend chain).
+for the box QP the active-set steps of block principal pivoting, whose answer is
+accepted only when the KKT conditions certify it (otherwise the tick asks the
+reference's checked backend chain).
 Rounding differs from LAPACK's, so the two paths agree to about ``1e-15 κ`` relative
 (κ the normal system's condition number), not bit for bit.
 """
@@ -16,13 +17,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ..backends.closed_form import CLAMPED_TOL, TINY_DAMPING, TINY_DIAGONAL
+from ..backends.closed_form import BLOCK_TRIES, CLAMPED_TOL, TINY_DAMPING, TINY_DIAGONAL
 from ..optimality import SCALE_FLOOR
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 
 BOX_QP_PASSES = 32
 """Active sets the compiled box QP tries before it leaves the problem to the backend
-chain (each pass holds the joints that left the box, or frees the worst multiplier)."""
+chain (each pass exchanges the joints that break the KKT conditions: see
+``closed_form.solve_clamped``)."""
 
 
 @njit(cache=True)
@@ -161,7 +163,7 @@ def box_qp(
     x: np.ndarray, y: np.ndarray, work: np.ndarray,
 ) -> bool:  # fmt: skip
     """The box QP's minimiser into ``y`` from the unconstrained one ``x``, by the
-    active-set steps of ``closed_form.solve_clamped`` (at most :data:`BOX_QP_PASSES`
+    block-pivoting steps of ``closed_form.solve_clamped`` (at most :data:`BOX_QP_PASSES`
     sets); True only when the KKT conditions certify it. ``work``: at least
     ``2n² + 4n`` floats."""
     m, n = A.shape
@@ -176,6 +178,7 @@ def box_qp(
             s += b[i] * A[i, j]
         c[j] = -s
         side[j] = -1.0 if x[j] < lower[j] else (1.0 if x[j] > upper[j] else 0.0)
+    fewest, tries = n + 1, BLOCK_TRIES
     for _ in range(BOX_QP_PASSES):
         # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C on the free joints only.
         nf = 0
@@ -196,45 +199,91 @@ def box_qp(
                 KF[a, e] = H[i, int(free[e])]
         if not cholesky_solve(KF, r[:nf]):
             return False
-        left = False
         for a in range(nf):
-            j = int(free[a])
-            y[j] = r[a]
-            if not (lower[j] <= y[j] <= upper[j]):
-                side[j] = -1.0 if y[j] < lower[j] else 1.0
-                left = True
-        if left:
-            continue
-        worst, at, big = 0.0, -1, 1e-300
-        for i in range(n):
-            hy = 0.0
-            for j in range(n):
-                hy += H[i, j] * y[j]
-            big = max(big, abs(hy), abs(c[i]))
-            g = hy + c[i]
-            if not math.isfinite(g):
-                return False
-            wrong = side[i] * g  # > 0: the multiplier −side·g has the wrong sign
-            if side[i] != 0.0 and wrong > worst:
-                worst, at = wrong, i
-        if at < 0 or worst <= CLAMPED_TOL * big:
+            y[int(free[a])] = r[a]
+        tol = _gradient(H, c, y, r)  # r = g = Hy + c from here on
+        if tol < 0.0:
+            return False
+        count, last = 0, -1
+        for j in range(n):
+            if _violated(side[j], y[j], r[j], lower[j], upper[j], tol):
+                count, last = count + 1, j
+        if count == 0:
             return True
-        side[at] = 0.0
+        newton = count < fewest
+        if newton:
+            fewest, tries = count, BLOCK_TRIES
+        elif tries > 0:
+            tries -= 1
+        else:  # no progress: exchange only the last violating joint (Murty's rule)
+            side[last] = _exchanged(side[last], y[last], r[last], H[last, last],
+                                    lower[last], upper[last], False)  # fmt: skip
+            continue
+        for j in range(n):
+            if _violated(side[j], y[j], r[j], lower[j], upper[j], tol):
+                side[j] = _exchanged(side[j], y[j], r[j], H[j, j], lower[j], upper[j], newton)
     return False
+
+
+@njit(cache=True)
+def _gradient(H: np.ndarray, c: np.ndarray, y: np.ndarray, g: np.ndarray) -> float:
+    """``g = Hy + c`` into ``g``; the multipliers' tolerance ``CLAMPED_TOL ·
+    max(‖Hy‖∞, ‖c‖∞)``, or -1 when ``g`` is not finite."""
+    n = c.shape[0]
+    big = 1e-300
+    for i in range(n):
+        hy = 0.0
+        for j in range(n):
+            hy += H[i, j] * y[j]
+        big = max(big, abs(hy), abs(c[i]))
+        g[i] = hy + c[i]
+        if not math.isfinite(g[i]):
+            return -1.0
+    return CLAMPED_TOL * big
+
+
+@njit(cache=True)
+def _violated(side: float, y: float, g: float, lower: float, upper: float, tol: float) -> bool:
+    """Whether a joint breaks the KKT conditions: free outside its box, or held with a
+    multiplier ``−side·g`` of the wrong sign (beyond ``tol``)."""
+    if side == 0.0:
+        return not (lower <= y <= upper)
+    return side * g > tol
+
+
+@njit(cache=True)
+def _exchanged(
+    side: float, y: float, g: float, h: float, lower: float, upper: float, newton: bool
+) -> float:  # fmt: skip
+    """A violating joint's next side (``closed_form.solve_clamped``): a free one held at
+    the bound it passed; a held one freed, or with ``newton`` held at the other bound
+    when its own Newton step ``y − g/h`` passes that."""
+    if side == 0.0:
+        return -1.0 if y < lower else 1.0
+    if newton:
+        t = y - g / h
+        if t > upper:
+            return 1.0
+        if t < lower:
+            return -1.0
+    return 0.0
 
 
 @njit(cache=True)
 def kkt_residual(
     A: np.ndarray, b: np.ndarray, diag: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-    x: np.ndarray,
+    x: np.ndarray, work: np.ndarray,
 ) -> float:  # fmt: skip
     """``qpik.optimality.kkt_residual`` of a box-only problem: the projected-gradient
-    step ``‖x − clip(x − (Hx + c))‖∞`` relative to ``max(‖Hx‖∞, ‖c‖∞)``."""
+    step ``‖x − clip(x − (Hx + c))‖∞`` relative to ``max(‖Hx‖∞, ‖c‖∞)``. ``work``: at
+    least ``m`` floats (no allocation: threads share the allocator's counters)."""
     m, n = A.shape
-    Ax = np.zeros(m)
+    Ax = work[:m]
     for i in range(m):
+        s = 0.0
         for j in range(n):
-            Ax[i] += A[i, j] * x[j]
+            s += A[i, j] * x[j]
+        Ax[i] = s
     r, scale = 0.0, SCALE_FLOOR
     big_h, big_c = 0.0, 0.0
     for j in range(n):

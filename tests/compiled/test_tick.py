@@ -149,6 +149,28 @@ def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
     np.testing.assert_allclose(sol.qdot, daqp, rtol=0, atol=1e-10)
 
 
+def test_the_compiled_box_qp_certifies_a_far_targets_answers():
+    """The compiled box QP (up to BOX_QP_PASSES sets) certifies every far-target box
+    QP: its answer is DAQP's and, where the reference's fewer passes answer, theirs."""
+    from qpik.backends import make
+    from qpik.backends.closed_form import solve_clamped, solve_unconstrained
+    from qpik.compiled import solve
+
+    from helpers import far_target_problems
+
+    daqp = make("daqp")
+    for P in far_target_problems(7, 200, 7):
+        x = solve_unconstrained(P)
+        y, work = np.empty(P.nv), np.empty(2 * P.nv**2 + 4 * P.nv)
+        assert solve.box_qp(P.A, P.b, P.diag, P.lower, P.upper, x, y, work)
+        assert solve.kkt_residual(P.A, P.b, P.diag, P.lower, P.upper, y, work) <= 1e-12
+        daqp.reset()
+        np.testing.assert_allclose(y, daqp.solve(P, x).x, rtol=0, atol=1e-9)
+        reference = solve_clamped(P, x)
+        if reference is not None:
+            np.testing.assert_allclose(y, reference, rtol=0, atol=1e-12)
+
+
 class _SubclassedLimit(qpik.VelocityLimit):
     """A box limit of a type the kernel does not know (a subclass may change the box)."""
 
