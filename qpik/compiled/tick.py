@@ -91,7 +91,7 @@ class CompiledTick:
         self._model: object = None  # the plan's model, data and limit mode
         self._data: object = None
         self._mode: object = None
-        self._watched: list[tuple[object, str, object]] = []
+        self._watched: list[list] = []  # [owner, name, value, slot]: see _stale
         self._keep: list = []  # every object whose memory a table points into
         self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
         self._head = np.zeros(len(HEAD), dtype=np.int64)
@@ -104,14 +104,25 @@ class CompiledTick:
         value) a table holds was replaced — a frame task's weights (and with them its
         kept rows) or model, a posture task's target, a limit's bounds or indices. Then
         they are built again (new data only moves the addresses into it:
-        :meth:`_rebind`). Not watched: the numbers read at every tick (λ, κ, dt, the
-        gains) and the buffers a task writes in place (a frame task's target). The
-        replaced arrays stay alive in :attr:`_watched` until then."""
+        :meth:`_rebind`). A gain (a task's K, a frame task's angular-feedforward flag,
+        a range limit's gain) is watched the same way, and a new one is written into the
+        kernel's floats at its slot instead: one pass over the attributes for both. Not
+        watched: the numbers read at every tick (λ, κ, dt) and the buffers a task writes
+        in place (a frame task's target). The replaced arrays stay alive in
+        :attr:`_watched` until then."""
         if configuration.model is not self._model or self._step.limit_mode is not self._mode:
             return True
-        if cast_layout(cast(Problem, self._P)).epoch != layout_epoch():
+        if self._layout.epoch != layout_epoch():
             return True  # a task's row count changed
-        return any(getattr(owner, name) is not value for owner, name, value in self._watched)
+        scalars = self._scalars
+        for entry in self._watched:
+            owner, name, value, slot = entry
+            new = getattr(owner, name)
+            if new is not value:
+                if slot < 0:
+                    return True
+                scalars[slot] = entry[2] = new
+        return False
 
     def _rebind(self, data: object) -> None:
         """The tables on another ``MjData`` of the same model (one Solver stepping many
@@ -127,9 +138,14 @@ class CompiledTick:
             self._keep = [x for x in self._keep if type(x) is not type(data)] + [data]
         self._data = data
 
-    def _watch(self, owner: object, *names: str) -> None:
-        """Watch ``owner``'s attributes ``names`` (see :meth:`_stale`)."""
-        self._watched += [(owner, name, getattr(owner, name)) for name in names]
+    def _watch(self, owner: object, *names: str, slot: int = -1) -> None:
+        """Watch ``owner``'s attributes ``names`` (see :meth:`_stale`); with a ``slot``
+        (≥ 0), one gain written there now and whenever it changes."""
+        for name in names:
+            value = getattr(owner, name)
+            self._watched.append([owner, name, value, slot])
+            if slot >= 0:
+                self._scalars[slot] = value
 
     def _plan(self, configuration: Configuration) -> None:
         model, data = configuration.model, configuration.data
@@ -152,8 +168,11 @@ class CompiledTick:
         ).reshape(-1, rows.FRAME_WIDTH)
         row0s = [layout.row_slices[t].start for t in self._postures]
         self._posture_table = posture_records(self._postures, row0s, nv, self._keep)
-        self._box_table, self._dynamic = box_records(layout.limits, nv, self._keep)
-        self._n_dynamic = 2 * sum(1 for d in self._dynamic if not isinstance(d, Box))
+        self._box_table, dynamic = box_records(layout.limits, nv, self._keep)
+        self._constant_boxes = [d if isinstance(d, Box) else None for d in dynamic]
+        rows_of = [i for i, d in enumerate(dynamic) if not isinstance(d, Box)]
+        self._dynamic = [(i, 2 * k, dynamic[i]) for k, i in enumerate(rows_of)]
+        self._n_dynamic = 2 * len(rows_of)
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
         self._out = np.zeros(3)
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
@@ -179,21 +198,27 @@ class CompiledTick:
         )  # fmt: skip
         self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
         self._zeros = np.zeros(nv)  # writable, as every previous command: one signature
-        self._box_limits = layout.limits
         self._watch_plan(layout)
         self._model, self._data, self._mode = model, data, self._step.limit_mode
-        self._P = P
+        self._P, self._layout, self._nv = P, layout, nv
 
     def _watch_plan(self, layout: Layout) -> None:
-        """Watch the attributes whose arrays the plan's records point into."""
+        """Watch the attributes whose arrays the plan's records point into, and the
+        gains (their slots in the kernel's floats: see ``S_GAINS``)."""
         self._watched = []
+        slot = S_GAINS
         for t in self._frames:
             # Its model (bound elsewhere since, its frame id is another model's) and its
             # weights, which the cost setters replace with the kept rows and the rotation
             # flag; its target buffers are its own, written in place by set_target.
             self._watch(t, "_model", "_weights")
+            self._watch(t, "_gain", slot=slot)
+            self._watch(t, "_has_omega", slot=slot + 1)
+            slot += 2
         for posture in self._postures:
             self._watch(posture, "_q_d", "cost", "_weights", "_rows")
+            self._watch(posture, "_gain", slot=slot)
+            slot += 1
         for limit in layout.limits:
             if type(limit) is VelocityLimit:
                 self._watch(limit, "_box")
@@ -201,6 +226,8 @@ class CompiledTick:
                 self._watch(limit, "limits")
             else:
                 self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
+                self._watch(limit, "gain", slot=slot)
+            slot += 1
 
     # -- one tick ---------------------------------------------------------------------
     def tick(
@@ -237,8 +264,7 @@ class CompiledTick:
         lam = self._schedule.lam
         if mu > 0.0:
             lam = math.sqrt(lam * lam + mu)
-        self._write_gains()
-        nv = P.nv
+        nv = self._nv
         buffer = np.empty((self._n_dynamic, nv))
         qdot = np.empty(nv)
         # Floats, the one signature compiled: λ and κ may be given as ints or float32.
@@ -291,7 +317,6 @@ class CompiledTick:
                 check_previous(previous, P.nv)
             except InvalidValueError:  # the whole tick names it (after a bad q)
                 return first, previous, mu
-        self._write_gains()
         buffer = np.empty((self._n_dynamic, P.nv))
         prev = self._zeros.copy() if previous is None else previous.copy()
         state = np.array([self._schedule.lam, curvature, dt, mu, 0.0])
@@ -312,30 +337,12 @@ class CompiledTick:
         step._skip_next = out[2][k - 1] == BOXED and step._skip_closed_form_next(True, P)
         return k, (prev if needs_prev else previous), float(state[path.P_MU])
 
-    def _write_gains(self) -> None:
-        """The kernel's per-tick floats (see ``S_GAINS``): the gains, read now."""
-        s = self._scalars
-        i = S_GAINS
-        for t in self._frames:
-            s[i], s[i + 1] = t._gain, t._has_omega
-            i += 2
-        for posture in self._postures:
-            s[i] = posture._gain
-            i += 1
-        for limit in self._box_limits:
-            s[i] = getattr(limit, "gain", 0.0)
-            i += 1
-
     def _boxes(self, buffer: np.ndarray) -> list[Box]:
         """The limits' boxes of this tick: the constant ones, and views on the rows of
         this tick's ``buffer`` the kernel wrote (built as plain tuples: every tick)."""
-        boxes, k = [], 0
-        for d in self._dynamic:
-            if isinstance(d, Box):
-                boxes.append(d)
-            else:
-                boxes.append(_new(Box, (buffer[k], buffer[k + 1], d)))
-                k += 2
+        boxes = cast(list[Box], self._constant_boxes.copy())  # its Nones replaced now
+        for i, k, limit in self._dynamic:
+            boxes[i] = _new(Box, (buffer[k], buffer[k + 1], limit))
         return boxes
 
     def _command(self, code: int, qdot: np.ndarray, kkt: float) -> Command:

@@ -3,6 +3,8 @@ and trajectories, the same errors, and the reference where the compiled code sto
 
 from __future__ import annotations
 
+import itertools
+
 import mujoco
 import numpy as np
 import pytest
@@ -294,6 +296,55 @@ def test_a_new_cost_or_posture_target_is_read_on_the_next_tick(monkeypatch):
     for fast, ref in zip(results[False], results[True]):
         np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-12)
     assert not np.allclose(results[False][2], results[False][1])
+
+
+def test_every_gain_set_between_ticks_is_read_by_the_next_tick(monkeypatch):
+    """A frame task's and a posture task's K, a range limit's gain and an angular
+    feedforward given or dropped: each set between two ticks of a steady plan is in the
+    next tick's rows and box, as in the reference's, and no new plan is made."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    from qpik.compiled import tick
+
+    plans = []
+    original = tick.CompiledTick._plan
+    monkeypatch.setattr(
+        tick.CompiledTick, "_plan", lambda self, c: plans.append(1) or original(self, c)
+    )
+    model = qpik.scenes.load("panda")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    cfg.data.qpos[3] = model.jnt_range[3, 0] + 0.001  # its range box is the tighter one
+    cfg.update()
+    task, posture = qpik.FrameTask("tcp", gain=20.0), qpik.PostureTask(model, cost=0.1)
+    posture.set_target(cfg.q + 0.2)
+    T = cfg.get_transform_frame_to_world("tcp", "site").as_matrix()
+    T[:3, 3] += [0.03, -0.02, 0.02]
+    task.set_target(T)
+    ranges = qpik.ConfigurationLimit(model, gain=0.9)
+    solver = qpik.Solver([task, posture], [qpik.VelocityLimit(model), ranges])
+    reference = qpik.Solver([task, posture], [qpik.VelocityLimit(model), ranges])
+    reference._compiled = None  # the reference's tick, on the same parts
+    twist = np.array([0.0, 0.0, 0.0, 0.3, -0.2, 0.1])
+    changes = [
+        lambda: None,
+        lambda: setattr(task, "gain", 5.0),
+        lambda: setattr(posture, "gain", 3.0),
+        lambda: setattr(ranges, "gain", 0.2),
+        lambda: task.set_target(T, velocity=twist),
+        lambda: task.set_target(T),
+    ]
+    seen = []
+    for change in changes:
+        change()
+        solver.solve(cfg, DT)
+        P = solver.problem.copy()
+        reference.solve(cfg, DT)
+        R = reference.problem
+        for name in ("A", "b", "lower", "upper"):
+            np.testing.assert_allclose(getattr(P, name), getattr(R, name), rtol=0, atol=1e-12)
+        seen.append((P.b.copy(), P.lower.copy()))
+    assert len(plans) == 1
+    for (b0, lo0), (b1, lo1) in itertools.pairwise(seen):
+        assert not (np.array_equal(b0, b1) and np.array_equal(lo0, lo1))  # each one shows
 
 
 def test_a_body_of_a_new_mjdata_is_read(monkeypatch):
