@@ -247,6 +247,36 @@ def test_targets_with_their_twists(monkeypatch):
         qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V)
 
 
+@pytest.mark.parametrize("last", ["with", "without"])
+def test_the_feedforward_after_a_path_is_the_one_set_next(last, monkeypatch):
+    """A path whose twists start with an angular part and end with or without one, then
+    a twist with an angular part set and ticks per call: the rows are those of the
+    loop written out (the flag the span left behind is the one the next tick reads)."""
+    use_path(monkeypatch, False)
+    (cfg, task, solver, T0), (cfg2, task2, solver2, _) = _pair()
+    w = np.array([0.0, 0.0, 0.0, 0.3, -0.2, 0.1])
+    V = np.zeros((5, 6))
+    V[0] = w
+    V[-1] = w if last == "with" else 0.0
+    targets = np.tile(T0, (5, 1, 1))
+    for c, t, s in ((cfg, task, solver), (cfg2, task2, solver2)):
+        t.set_target(T0, velocity=w)  # the flag set, read by a tick before the path
+        s.solve_and_integrate(c, DT)
+    for T, v in zip(targets, V):
+        task.set_target(T, velocity=v)
+        solver.solve_and_integrate(cfg, DT)
+    r = qpik.follow_path(solver2, cfg2, task2, targets, DT, velocities=V)
+    assert r.compiled[1:].all()
+    T1 = T0.copy()
+    T1[:3, 3] += [0.01, 0.0, 0.0]
+    for twist in (w, np.zeros(6), w):
+        for c, t, s in ((cfg, task, solver), (cfg2, task2, solver2)):
+            t.set_target(T1, velocity=twist)
+            s.solve_and_integrate(c, DT)
+        np.testing.assert_array_equal(solver2.problem.b, solver.problem.b)
+        np.testing.assert_array_equal(cfg2.q, cfg.q)
+
+
 def test_twists_to_the_second_of_two_frame_tasks(monkeypatch):
     use_path(monkeypatch, False)
     model = qpik.scenes.load("panda")

@@ -194,9 +194,10 @@ CLAMPED_TOL = 1e-12
 """Relative tolerance of :func:`solve_clamped`'s multiplier signs (rounding only)."""
 CLAMPED_PASSES = 4
 """Active sets :func:`solve_clamped` tries before it leaves the problem to a backend."""
-BLOCK_TRIES = 3
-"""Passes :func:`solve_clamped` exchanges every violating joint at once without fewer
-violations than its best pass; after them it exchanges one joint (Murty's rule)."""
+BLOCK_TRIES = 1
+"""Passes without fewer violating joints than the best pass so far on which
+:func:`solve_clamped` still exchanges them all; on the next such pass it exchanges one
+(Murty's rule)."""
 
 
 def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
@@ -214,8 +215,8 @@ def solve_clamped(problem: Problem, x: np.ndarray) -> np.ndarray | None:
     a held joint with a negative multiplier is held at the other bound if its own Newton
     step :math:`y_i - g_i / H_{ii}` passes that bound, else freed. A pass with no fewer
     of them than the best one so far frees the held ones without the Newton step, and
-    after :data:`BLOCK_TRIES` such passes only the last joint that breaks them is
-    exchanged (Murty's rule, which cannot cycle): at most :data:`CLAMPED_PASSES` sets.
+    after :data:`BLOCK_TRIES` such passes the next one exchanges only the last joint that
+    breaks them (Murty's rule, which cannot cycle): at most :data:`CLAMPED_PASSES` sets.
     Exchanging them all at once, and sending a joint straight across its box, is why a
     few passes suffice when a far target drives most joints to their speed limits.
     """

@@ -11,8 +11,8 @@ box, and the gradient :math:`Hx - g` :math:`\ge 0` at a lower bound, :math:`\le 
 upper one (:data:`~qpik.backends.closed_form.CLAMPED_TOL` relative to
 :math:`\max(|Hx|, |g|)`). The others change their sets by the reference's rule — every
 joint that breaks these conditions exchanged (a free joint held at the bound it passed,
-a held one freed or, on a pass with fewer of them than before, held at the other bound
-its own Newton step passes), or only the last one after
+a held one freed or, on a pass with fewer of them than the best pass so far, held at
+the other bound its own Newton step passes), or only the last one after
 :data:`~qpik.backends.closed_form.BLOCK_TRIES` passes without progress — for at most
 :data:`~qpik.backends.closed_form.CLAMPED_PASSES` passes; what is left goes to the
 caller (a checked QP backend, member by member).

@@ -136,7 +136,7 @@ def attempt(
             for i in range(nv):
                 gq = qpos[i] * g
                 lower[i], upper[i], diag[i] = glo[i] - gq, ghi[i] - gq, lam2
-            if not solve.box_qp(A, b, diag, lower, upper, x, xs, work):
+            if solve.box_qp(A, b, diag, lower, upper, x, xs, work) == 0:
                 return NEEDS_REFERENCE
             if not solve.kkt_residual(A, b, diag, lower, upper, xs, work) <= EXACT_TOLERANCE:
                 return NEEDS_REFERENCE
@@ -239,7 +239,7 @@ def member_attempt(
             lower[i], upper[i] = g * (lo[i] - qpos[i]), g * (hi[i] - qpos[i])
             outside = outside or not (lower[i] <= x[i] <= upper[i])
         if outside and exact:  # the box QP's step
-            if not solve.box_qp(A, b, diag, lower, upper, x, y, work[nv * nv :]):
+            if solve.box_qp(A, b, diag, lower, upper, x, y, work[nv * nv :]) == 0:
                 return NEEDS_REFERENCE
             if not solve.kkt_residual(A, b, diag, lower, upper, y, work) <= EXACT_TOLERANCE:
                 return NEEDS_REFERENCE

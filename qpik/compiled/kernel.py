@@ -170,7 +170,7 @@ def kernel(
     elif solve.inside(x, lower, upper):
         code = CLOSED
         qdot[:] = x
-    elif head[H.box_qp] != 0 and solve.box_qp(A, b, diag, lower, upper, x, qdot, work):
+    elif head[H.box_qp] != 0 and solve.box_qp(A, b, diag, lower, upper, x, qdot, work) > 0:
         out[0] = solve.kkt_residual(A, b, diag, lower, upper, qdot, work)
         if not out[0] <= EXACT_TOLERANCE:
             return NEEDS_QP

@@ -177,7 +177,7 @@ def _command(
     if solve.inside(x, lo, hi):
         out[:] = x
         return OPTIMAL, False
-    ok = solve.box_qp(A, b, diag, lo, hi, x, y, work)
+    ok = solve.box_qp(A, b, diag, lo, hi, x, y, work) > 0
     if ok and solve.kkt_residual(A, b, diag, lo, hi, y, work) <= EXACT_TOLERANCE:
         out[:] = y
         return OPTIMAL, True

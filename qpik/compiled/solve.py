@@ -161,11 +161,11 @@ def inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
 def box_qp(
     A: np.ndarray, b: np.ndarray, diag: np.ndarray, lower: np.ndarray, upper: np.ndarray,
     x: np.ndarray, y: np.ndarray, work: np.ndarray,
-) -> bool:  # fmt: skip
+) -> int:  # fmt: skip
     """The box QP's minimiser into ``y`` from the unconstrained one ``x``, by the
     block-pivoting steps of ``closed_form.solve_clamped`` (at most :data:`BOX_QP_PASSES`
-    sets); True only when the KKT conditions certify it. ``work``: at least
-    ``2n² + 4n`` floats."""
+    sets); the number of the pass whose set the KKT conditions certify, 0 when none
+    does. ``work``: at least ``2n² + 4n`` floats."""
     m, n = A.shape
     H, K = work[: n * n].reshape((n, n)), work[n * n : 2 * n * n].reshape((n, n))
     c, side = work[2 * n * n : 2 * n * n + n], work[2 * n * n + n : 2 * n * n + 2 * n]
@@ -179,7 +179,7 @@ def box_qp(
         c[j] = -s
         side[j] = -1.0 if x[j] < lower[j] else (1.0 if x[j] > upper[j] else 0.0)
     fewest, tries = n + 1, BLOCK_TRIES
-    for _ in range(BOX_QP_PASSES):
+    for passes in range(1, BOX_QP_PASSES + 1):
         # y_C at the held bounds; H_FF y_F = −c_F − H_FC y_C on the free joints only.
         nf = 0
         for j in range(n):
@@ -198,18 +198,18 @@ def box_qp(
             for e in range(nf):
                 KF[a, e] = H[i, int(free[e])]
         if not cholesky_solve(KF, r[:nf]):
-            return False
+            return 0
         for a in range(nf):
             y[int(free[a])] = r[a]
         tol = _gradient(H, c, y, r)  # r = g = Hy + c from here on
         if tol < 0.0:
-            return False
+            return 0
         count, last = 0, -1
         for j in range(n):
             if _violated(side[j], y[j], r[j], lower[j], upper[j], tol):
                 count, last = count + 1, j
         if count == 0:
-            return True
+            return passes
         newton = count < fewest
         if newton:
             fewest, tries = count, BLOCK_TRIES
@@ -222,7 +222,7 @@ def box_qp(
         for j in range(n):
             if _violated(side[j], y[j], r[j], lower[j], upper[j], tol):
                 side[j] = _exchanged(side[j], y[j], r[j], H[j, j], lower[j], upper[j], newton)
-    return False
+    return 0
 
 
 @njit(cache=True)

@@ -92,6 +92,7 @@ class CompiledTick:
         self._data: object = None
         self._mode: object = None
         self._watched: list[list] = []  # [owner, name, value, slot]: see _stale
+        self._omega_entries: list[list] = []  # the frame tasks' _has_omega entries
         self._keep: list = []  # every object whose memory a table points into
         self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
         self._head = np.zeros(len(HEAD), dtype=np.int64)
@@ -205,7 +206,7 @@ class CompiledTick:
     def _watch_plan(self, layout: Layout) -> None:
         """Watch the attributes whose arrays the plan's records point into, and the
         gains (their slots in the kernel's floats: see ``S_GAINS``)."""
-        self._watched = []
+        self._watched, self._omega_entries = [], []
         slot = S_GAINS
         for t in self._frames:
             # Its model (bound elsewhere since, its frame id is another model's) and its
@@ -214,6 +215,7 @@ class CompiledTick:
             self._watch(t, "_model", "_weights")
             self._watch(t, "_gain", slot=slot)
             self._watch(t, "_has_omega", slot=slot + 1)
+            self._omega_entries.append(self._watched[-1])
             slot += 2
         for posture in self._postures:
             self._watch(posture, "_q_d", "cost", "_weights", "_rows")
@@ -226,7 +228,7 @@ class CompiledTick:
                 self._watch(limit, "limits")
             else:
                 self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
-                self._watch(limit, "gain", slot=slot)
+                self._watch(limit, "_gain", slot=slot)
             slot += 1
 
     # -- one tick ---------------------------------------------------------------------
@@ -327,6 +329,9 @@ class CompiledTick:
         ])  # fmt: skip
         p, R, V = targets
         k = path.span(self._head, prev, needs_prev, buffer, p, R, V, first, at, state, *out)
+        # The span wrote the task's angular-feedforward flag into its slot: the watched
+        # value is now the flag held there (bools are singletons), as if read then.
+        self._omega_entries[f][2] = bool(self._scalars[S_GAINS + 2 * f + 1] != 0.0)
         if k == first:  # nothing taken: the tick that stopped it is the caller's
             return first, previous, mu
         lam = float(state[path.P_LAM])

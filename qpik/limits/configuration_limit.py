@@ -36,10 +36,7 @@ class ConfigurationLimit(BoxLimit):
     kind = BoxKind.POSITION
 
     def __init__(self, model: mujoco.MjModel, gain: float = 0.95, margin: float = 0.0):
-        gain = check_scalar(gain, "gain", strict=True)
-        if gain > 1.0:
-            raise InvalidValueError(f"gain must be in (0, 1], got {gain}")
-        self.gain = gain  # read every tick
+        self.gain = gain  # checked by its setter; read every tick
         self._margin = check_scalar(margin, "margin")
         self.nv = model.nv
         joints = [
@@ -59,13 +56,27 @@ class ConfigurationLimit(BoxLimit):
             raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
         self._q = np.empty(len(joints))
         self._sq = np.empty(model.nq)
-        self._scale: float | None = None
+        self._scale: float | None = None  # the g/dt, q_min and q_max of _smin, _smax
+        self._of: np.ndarray | None = None
+        self._of_max: np.ndarray | None = None
         # Every degree of freedom limited, in order, with qpos = qvel layout: no indexing.
         self._dense = (
             len(joints) == model.nv == model.nq
             and np.array_equal(self.dof_indices, np.arange(model.nv))
             and np.array_equal(self.qpos_indices, np.arange(model.nq))
         )
+
+    @property
+    def gain(self) -> float:
+        """g in (0, 1] (settable: checked, a float, read by the next tick)."""
+        return self._gain
+
+    @gain.setter
+    def gain(self, value: float) -> None:
+        gain = check_scalar(value, "gain", strict=True)
+        if gain > 1.0:
+            raise InvalidValueError(f"gain must be in (0, 1], got {gain}")
+        self._gain = gain
 
     @property
     def margin(self) -> float:
@@ -78,9 +89,11 @@ class ConfigurationLimit(BoxLimit):
     def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
         scale = self.gain / dt
         if self._dense:  # fast path: every dof limited, qpos = qvel layout, no indexing
-            if scale != self._scale:  # g·q_min/dt, g·q_max/dt: once per dt
-                self._scale = scale
-                self._smin, self._smax = scale * self.q_min, scale * self.q_max
+            q_min, q_max = self.q_min, self.q_max
+            if scale != self._scale or self._of is not q_min or self._of_max is not q_max:
+                # g·q_min/dt, g·q_max/dt: once per dt (and per bound arrays set)
+                self._scale, self._of, self._of_max = scale, q_min, q_max
+                self._smin, self._smax = scale * q_min, scale * q_max
             sq = np.multiply(configuration.data.qpos, scale, out=self._sq)
             return Box(self._smin - sq, self._smax - sq, BoxKind.POSITION)
         return self._plain_box(configuration, scale)

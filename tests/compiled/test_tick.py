@@ -153,24 +153,30 @@ def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
 
 def test_the_compiled_box_qp_certifies_a_far_targets_answers():
     """The compiled box QP (up to BOX_QP_PASSES sets) certifies every far-target box
-    QP: its answer is DAQP's and, where the reference's fewer passes answer, theirs."""
+    QP: its answer is DAQP's, and it takes the reference's passes — within
+    CLAMPED_PASSES exactly where the reference answers, with its answer — two or
+    three on average."""
     from qpik.backends import make
-    from qpik.backends.closed_form import solve_clamped, solve_unconstrained
+    from qpik.backends.closed_form import CLAMPED_PASSES, solve_clamped, solve_unconstrained
     from qpik.compiled import solve
 
     from helpers import far_target_problems
 
-    daqp = make("daqp")
+    daqp, counts = make("daqp"), []
     for P in far_target_problems(7, 200, 7):
         x = solve_unconstrained(P)
         y, work = np.empty(P.nv), np.empty(2 * P.nv**2 + 4 * P.nv)
-        assert solve.box_qp(P.A, P.b, P.diag, P.lower, P.upper, x, y, work)
+        passes = solve.box_qp(P.A, P.b, P.diag, P.lower, P.upper, x, y, work)
+        assert passes > 0
         assert solve.kkt_residual(P.A, P.b, P.diag, P.lower, P.upper, y, work) <= 1e-12
         daqp.reset()
         np.testing.assert_allclose(y, daqp.solve(P, x).x, rtol=0, atol=1e-9)
         reference = solve_clamped(P, x)
+        assert (reference is not None) == (passes <= CLAMPED_PASSES)
         if reference is not None:
             np.testing.assert_allclose(y, reference, rtol=0, atol=1e-12)
+        counts.append(passes)
+    assert np.mean(counts) <= 3.0  # measured: 2.71
 
 
 class _SubclassedLimit(qpik.VelocityLimit):

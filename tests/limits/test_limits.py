@@ -192,6 +192,39 @@ def test_configuration_fast_path_equals_reference(scene):
             np.testing.assert_allclose(fast.upper, plain.upper, rtol=1e-13, atol=1e-12)
 
 
+@pytest.mark.parametrize("bad", [0.0, 1.5, float("nan"), True, "0.5", np.array([0.5, 0.6])])
+def test_a_configuration_gain_set_later_is_checked_as_at_construction(bad):
+    limit = qpik.ConfigurationLimit(qpik.scenes.load("ur5e"), gain=0.7)
+    with pytest.raises(qpik.InvalidValueError, match="gain"):
+        limit.gain = bad
+    assert limit.gain == 0.7
+    limit.gain = np.float32(0.25)  # any real number in (0, 1], kept as a float
+    assert type(limit.gain) is float and limit.gain == 0.25
+
+
+def test_new_range_arrays_are_read_by_the_next_box(monkeypatch):
+    """Bounds set as new arrays (a narrower range) are read by the next tick on both
+    paths: the fast path's scaled bounds are made again, the compiled plan again."""
+    from helpers import use_path
+
+    boxes = []
+    for pure in (False, True):
+        use_path(monkeypatch, pure)
+        model = load("ur5e")
+        cfg = qpik.Configuration.from_keyframe(model, "home")
+        limit = qpik.ConfigurationLimit(model, gain=0.5)
+        task = qpik.FrameTask("attachment_site", gain=10.0)
+        task.set_target_from_configuration(cfg)
+        solver = qpik.Solver([task], [limit])
+        solver.solve(cfg, 0.01)
+        limit.q_min, limit.q_max = cfg.q - 0.01, cfg.q + 0.02
+        solver.solve(cfg, 0.01)
+        boxes.append((solver.problem.lower.copy(), solver.problem.upper.copy()))
+        np.testing.assert_allclose(boxes[-1][0], -0.5, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(boxes[-1][1], 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(boxes[0][0], boxes[1][0])
+
+
 def test_velocity_limit_by_name_accepts_a_free_joint():
     model = load("floating")
     lim = qpik.VelocityLimit(model, {"root": 3.0, "j1": 1.0})
