@@ -19,7 +19,7 @@ from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import Fn, call_pp
-from .pointers import view
+from .pointers import int64_view, view
 
 CONVERGED, FAILED, NEEDS_REFERENCE = range(3)
 """The attempt's outcomes: both errors within their tolerances (``q`` the iterate), the
@@ -149,6 +149,34 @@ def attempt(
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
     return FAILED  # not reached: the loop returns on its last step
+
+
+ATTEMPT_HEAD = (
+    "fns", "n_fns", "model", "data", "record", "qpos", "nv", "scalars", "ints", "bounds",
+    "wrap_idx", "wrap_centre", "n_wrap", "weights", "dim", "history", "n_history", "best",
+    "scratch", "work", "n_work", "out",
+)  # fmt: skip
+"""The table of :func:`attempt_at` (int64): the addresses of :func:`attempt`'s arrays,
+which live as long as the compiled attempt that made them, and their sizes — one
+argument instead of sixteen (each unboxed at every call)."""
+AH = rows.offsets("AttemptHead", ATTEMPT_HEAD)
+"""The attempt table's slots by name."""
+
+
+@njit(cache=True)
+def attempt_at(head: np.ndarray, start: np.ndarray) -> int:
+    """:func:`attempt` on the arrays of the table ``head`` (:data:`ATTEMPT_HEAD`)."""
+    nv, dim, n_wrap = head[AH.nv], head[AH.dim], head[AH.n_wrap]
+    return attempt(
+        int64_view(head[AH.fns], head[AH.n_fns]), head[AH.model], head[AH.data],
+        int64_view(head[AH.record], rows.FRAME_WIDTH), view(head[AH.qpos], nv), start,
+        view(head[AH.scalars], 6), int64_view(head[AH.ints], 7),
+        view(head[AH.bounds], 4 * nv).reshape((4, nv)), int64_view(head[AH.wrap_idx], n_wrap),
+        view(head[AH.wrap_centre], n_wrap), view(head[AH.weights], dim),
+        view(head[AH.history], head[AH.n_history]), view(head[AH.best], nv),
+        view(head[AH.scratch], 5 * nv).reshape((5, nv)), view(head[AH.work], head[AH.n_work]),
+        view(head[AH.out], 3),
+    )  # fmt: skip
 
 
 # The batched search's member attempt: its floats and ints beyond the attempt's.

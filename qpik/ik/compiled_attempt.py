@@ -26,7 +26,7 @@ class CompiledAttempt:
         from ..compiled import ik as kernel
         from ..compiled.kernel import ready
         from ..compiled.mujoco_c import ADDRESSES
-        from ..compiled.pointers import address
+        from ..compiled.pointers import address, any_address
         from ..compiled.records import frame_record
 
         ready()  # the tick's kernel shares this one's compiled pieces
@@ -53,6 +53,20 @@ class CompiledAttempt:
         self._work = np.zeros(4 * n * n + 4 * n)
         self._history = np.zeros(0)
         self._out = np.zeros(3)
+        self._settings: tuple = ()  # what the scalars and ints were last written for
+        self._keep += [self._model, self._data, self._fns]
+        at = {
+            "fns": any_address(self._fns), "n_fns": len(self._fns), "model": cfg.model._address,
+            "data": cfg.data._address, "record": any_address(self._record),
+            "qpos": address(cfg.data.qpos), "nv": nv, "scalars": address(self._scalars),
+            "ints": any_address(self._ints), "bounds": address(self._bounds),
+            "wrap_idx": any_address(self._wrap_idx), "wrap_centre": address(self._wrap_centre),
+            "n_wrap": len(self._wrap_idx), "weights": address(self._weights),
+            "dim": len(self._weights), "history": 0, "n_history": 0,
+            "best": address(self._best), "scratch": address(self._scratch),
+            "work": address(self._work), "n_work": len(self._work), "out": address(self._out),
+        }  # fmt: skip
+        self._head = np.array([at[name] for name in kernel.ATTEMPT_HEAD], dtype=np.int64)
 
     def run(
         self,
@@ -68,23 +82,27 @@ class CompiledAttempt:
         steps)`` — the outcome one of :mod:`qpik.compiled.ik`'s (``q`` the converged
         iterate or the best one; on ``NEEDS_REFERENCE`` the rest is meaningless)."""
         k = self._kernel
-        s = self._scalars
+        settings = (max_iterations, exact, tolerances, position_only, unit_weights, tuning)
+        if settings != self._settings:  # a search's attempts share all but ``exact``
+            self._write(settings)
+        code = k.attempt_at(self._head, np.ascontiguousarray(q, dtype=float))
+        out = self._out
+        q_out = self._data.qpos.copy() if code == k.CONVERGED else self._best.copy()
+        return code, q_out, float(out[0]), float(out[1]), int(out[2])
+
+    def _write(self, settings: tuple) -> None:
+        """The kernel's scalars and ints for ``settings`` (:meth:`run`'s arguments but
+        ``q``), and a history long enough for its iterations."""
+        max_iterations, exact, tolerances, position_only, unit_weights, tuning = settings
+        k, s, ints = self._kernel, self._scalars, self._ints
         s[k.S_TOL_P], s[k.S_TOL_R] = tolerances
         s[k.S_LM_WEIGHT], s[k.S_BASE] = tuning.lm_weight, tuning.base_damping
         s[k.S_KEEP], s[k.S_GAIN] = 1.0 - tuning.stall_decrease, self._gain
-        ints = self._ints
         ints[k.I_MAX], ints[k.I_WINDOW] = max_iterations, tuning.stall_window
         ints[k.I_EXACT] = exact
         ints[k.I_POSITION_ONLY], ints[k.I_UNIT] = position_only, unit_weights
         if len(self._history) < max_iterations + 1:
             self._history = np.zeros(max_iterations + 1)
-        data = self._data
-        start = np.ascontiguousarray(q, dtype=float)
-        code = k.attempt(
-            self._fns, self._model._address, data._address, self._record, data.qpos, start,
-            s, ints, self._bounds, self._wrap_idx, self._wrap_centre, self._weights,
-            self._history, self._best, self._scratch, self._work, self._out,
-        )  # fmt: skip
-        out = self._out
-        q_out = data.qpos.copy() if code == k.CONVERGED else self._best.copy()
-        return code, q_out, float(out[0]), float(out[1]), int(out[2])
+            self._head[k.AH.history] = self._history.ctypes.data
+            self._head[k.AH.n_history] = len(self._history)
+        self._settings = settings

@@ -69,6 +69,30 @@ def test_the_compiled_attempt_takes_the_reference_steps(scene, options, monkeypa
         assert not all(r.success for r in fast)
 
 
+def test_settings_that_change_between_searches_are_each_searchs_own(monkeypatch):
+    """One model, searches alternating their budget, tolerances, tuning and target kind:
+    each is the reference's (the compiled attempt writes its settings only when they
+    change, and a longer budget gets a longer history)."""
+    model, facts, targets = _targets("ur5e", 6, seed=7)
+    frame = (facts.tool_frame, facts.tool_frame_type)
+    settings = [
+        {"max_iterations": 8, "restarts": 2},
+        {"max_iterations": 150, "position_tolerance": 1e-6},
+        {"max_iterations": 8, "restarts": 2},
+        {"tuning": qpik.IKTuning(clipped_attempts=0, lm_weight=0.5)},
+        {"orientation_tolerance": 1e-2},
+        {},
+    ]
+    results = {}
+    for pure in (False, True):
+        use_path(monkeypatch, pure)
+        results[pure] = [
+            qpik.solve_ik(model, frame[0], T[:3, 3] if k == 4 else T, frame[1], seed=k, **opts)
+            for k, (T, opts) in enumerate(zip(targets, settings))
+        ]
+    _assert_same(results[False], results[True], model)
+
+
 def test_position_only_and_unreachable_targets(monkeypatch):
     model, facts, targets = _targets("ur5e", 20, seed=4)
     points = [T[:3, 3] for T in targets] + [np.array([2.0, 0.0, 0.5])]  # the last: too far
