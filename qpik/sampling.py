@@ -76,6 +76,11 @@ class ConfigurationSampler:
         self._limited = model.jnt_limited[scalar].astype(bool)
         self._mid, self._half = _scalar_mid_half(model, scalar, half_width, 1.0)
         self._others = [j for j in range(model.njnt) if types[j] in (_FREE, _BALL)]
+        # An arm: every qpos entry a limited hinge or slide, in order (no copy, no mask).
+        self._dense = (
+            not self._others and bool(self._limited.all())
+            and np.array_equal(self._adr, np.arange(model.nq))
+        )  # fmt: skip
 
     def intervals(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(qpos entries, centres, half-widths, limited)`` of the hinges and slides, in
@@ -103,6 +108,9 @@ class ConfigurationSampler:
         if not 0.0 < shrink <= 1.0:
             raise InvalidValueError(f"shrink must be in (0, 1], got {shrink!r}")
         rng = _generator(rng)
+        if self._dense:  # the same floats as below, without the copy and the masks
+            half = self._half if shrink == 1.0 else shrink * self._half
+            return self._mid + half * rng.uniform(-1, 1, len(self._adr))
         model = self._model
         q = model.qpos0.copy()
         half = self._half

@@ -146,6 +146,22 @@ def test_the_sampler_draws_what_random_configuration_draws(mixed, models, shrink
             )
 
 
+@pytest.mark.parametrize("shrink", [1.0, 0.4])
+def test_an_arms_draw_is_the_masked_draw_float_for_float(mixed, models, shrink):
+    """On an arm (every qpos entry a limited hinge or slide) the sampler skips the copy
+    of qpos0 and the masks: the same floats as the general path's."""
+    from qpik.sampling import ConfigurationSampler
+
+    assert not ConfigurationSampler(mixed)._dense  # ball and free joints: the masks
+    for name in ("panda", "ur5e"):
+        fast, general = ConfigurationSampler(models[name]), ConfigurationSampler(models[name])
+        assert fast._dense
+        general._dense = False
+        a, b = np.random.default_rng(3), np.random.default_rng(3)
+        for _ in range(20):
+            np.testing.assert_array_equal(fast.draw(a, shrink), general.draw(b, shrink))
+
+
 def _splitmix64(state: int, count: int) -> list[int]:
     """SplitMix64 written from its published definition on Python ints (the test's
     own statement of the generator the keyed streams index)."""

@@ -89,7 +89,8 @@ def start_and_reference(
     :func:`~qpik.ik.joints.ranges` of the model, if at hand)."""
     for name, value in (("q0", q0), ("posture", posture)):
         if value is not None:
-            q = as_float_array(value, name)
+            plain = type(value) is np.ndarray and value.dtype == np.float64  # checked as is
+            q = value if plain else as_float_array(value, name)
             if q.shape != (model.nq,) or not short_finite(q):
                 shown = np.asarray(value).tolist()
                 raise InvalidValueError(
@@ -106,6 +107,8 @@ def start_and_reference(
 def count(value: object, name: str, minimum: int) -> int:
     """``value`` as an int if it is an integer ≥ ``minimum`` (a bool is not), else
     refused by name."""
+    if type(value) is int and value >= minimum:
+        return value  # the common case (a bool's type is bool)
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
         raise InvalidValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
