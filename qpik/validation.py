@@ -51,12 +51,9 @@ def check_dt(dt: Any) -> float:
 
 def check_scalar(value: Any, name: str, *, minimum: float = 0.0, strict: bool = False) -> float:
     """A finite real number ``>= minimum`` (``> minimum`` if ``strict``)."""
-    if (
-        type(value) is float
-        and value < math.inf
-        and (value > minimum if strict else value >= minimum)
-    ):
-        return value  # the common case, decided by two comparisons (NaN fails both)
+    plain = type(value) is float and math.isfinite(value)  # the common case, decided here
+    if plain and (value > minimum if strict else value >= minimum):
+        return value
     if not is_real_number(value):
         raise InvalidValueError(f"{name} must be a number, got {value!r}")
     x = float(value)

@@ -227,7 +227,7 @@ class CompiledTick:
             elif type(limit) is AccelerationLimit:
                 self._watch(limit, "limits")
             else:
-                self._watch(limit, "q_min", "q_max", "dof_indices", "qpos_indices", "_dense")
+                self._watch(limit, "_q_min", "_q_max", "dof_indices", "qpos_indices", "_dense")
                 self._watch(limit, "_gain", slot=slot)
             slot += 1
 

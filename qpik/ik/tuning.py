@@ -69,6 +69,7 @@ class IKTuning:
             raise InvalidValueError(
                 f"restart_spread must be (s1, ds) with 0 < s1 <= 1 and ds >= 0, got {spread!r}"
             )
+        object.__setattr__(self, "restart_spread", (float(spread[0]), float(spread[1])))
 
     def spread(self, attempt: int) -> float:
         """The share of each range that restart ``attempt`` (≥ 1) draws from."""
@@ -83,9 +84,12 @@ class IKTuning:
 
 
 def _real(tuning: IKTuning, name: str, ok, words: str) -> None:
+    """Check setting ``name`` and keep it as a float (a 0-d array given could be changed
+    in place later: the tuning is a value)."""
     value = getattr(tuning, name)
     if not (is_real_number(value) and math.isfinite(value) and ok(value)):
         raise InvalidValueError(f"{name} must be a finite number {words}, got {value!r}")
+    object.__setattr__(tuning, name, float(value))
 
 
 DEFAULT_TUNING = IKTuning()

@@ -7,7 +7,7 @@ import numpy as np
 
 from ..configuration import SCALAR_JOINTS, Configuration
 from ..exceptions import InvalidValueError
-from ..validation import check_scalar
+from ..validation import as_float_array, check_scalar
 from .base import Box, BoxKind, BoxLimit, check_model
 
 
@@ -49,8 +49,6 @@ class ConfigurationLimit(BoxLimit):
         rng = model.jnt_range[joints].reshape(-1, 2)
         self.q_min = rng[:, 0] + self._margin
         self.q_max = rng[:, 1] - self._margin
-        for bound in (self.q_min, self.q_max):
-            bound.setflags(write=False)
         if np.any(self.q_min > self.q_max):
             bad = [model.joint(j).name for j, ok in zip(joints, self.q_min <= self.q_max) if not ok]
             raise InvalidValueError(f"margin {margin} leaves no range for joints {bad}")
@@ -65,6 +63,37 @@ class ConfigurationLimit(BoxLimit):
             and np.array_equal(self.dof_indices, np.arange(model.nv))
             and np.array_equal(self.qpos_indices, np.arange(model.nq))
         )
+
+    @property
+    def q_min(self) -> np.ndarray:
+        """The lower bounds of the limited joints, in ``dof_indices`` order (rad or m,
+        the margin added; read-only: set a new array, which is copied)."""
+        return self._q_min
+
+    @q_min.setter
+    def q_min(self, value: np.ndarray) -> None:
+        self._q_min = self._bound(value, "q_min")
+
+    @property
+    def q_max(self) -> np.ndarray:
+        """The upper bounds (as :attr:`q_min`, the margin subtracted)."""
+        return self._q_max
+
+    @q_max.setter
+    def q_max(self, value: np.ndarray) -> None:
+        self._q_max = self._bound(value, "q_max")
+
+    def _bound(self, value: np.ndarray, name: str) -> np.ndarray:
+        """A read-only float copy of bounds ``value``, one finite number per limited
+        joint: changed only by setting a new one, which the next tick reads."""
+        bound = as_float_array(value, name)
+        n = len(self.dof_indices)
+        if bound.shape != (n,) or not np.isfinite(bound).all():
+            raise InvalidValueError(
+                f"{name} must be {n} finite numbers, got {np.asarray(value).tolist()}"
+            )
+        bound.setflags(write=False)
+        return bound
 
     @property
     def gain(self) -> float:

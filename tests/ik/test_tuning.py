@@ -48,6 +48,18 @@ def test_bad_settings_are_refused_by_name(name, value):
         IKTuning(**{name: value})
 
 
+def test_numbers_given_as_arrays_are_kept_as_floats(models):
+    """A tuning is a value: 0-d arrays become floats (a later change in place to the
+    array given is no change to the tuning), and the search takes it (its key hashes)."""
+    gain = np.array(0.9)
+    t = IKTuning(lm_weight=np.array(0.02), range_gain=gain, restart_spread=(np.array(0.4), 0.2))
+    gain[()] = 0.1
+    assert (t.lm_weight, t.range_gain, t.restart_spread) == (0.02, 0.9, (0.4, 0.2))
+    assert all(type(v) is float for v in (t.lm_weight, t.range_gain, *t.restart_spread))
+    assert t == IKTuning(range_gain=0.9)
+    assert solve_ik(models["ur5e"], SITE["ur5e"], np.array([0.3, 0.2, 0.4]), tuning=t).success
+
+
 def test_the_searches_refuse_anything_but_a_tuning(models):
     model, site = models["ur5e"], SITE["ur5e"]
     for call in (

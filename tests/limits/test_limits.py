@@ -225,6 +225,21 @@ def test_new_range_arrays_are_read_by_the_next_box(monkeypatch):
     np.testing.assert_array_equal(boxes[0][0], boxes[1][0])
 
 
+def test_range_bounds_are_copied_read_only_and_checked():
+    model = load("ur5e")
+    limit = qpik.ConfigurationLimit(model)
+    mine = np.full(model.nv, -1.0)
+    limit.q_min = mine
+    mine[:] = -3.0  # the limit holds its own copy
+    np.testing.assert_array_equal(limit.q_min, -1.0)
+    with pytest.raises(ValueError, match="read-only"):
+        limit.q_max[0] = 0.0
+    for bad in (np.zeros(model.nv + 1), np.full(model.nv, np.nan), "low"):
+        with pytest.raises(qpik.InvalidValueError, match="q_min"):
+            limit.q_min = bad
+    np.testing.assert_array_equal(limit.q_min, -1.0)
+
+
 def test_velocity_limit_by_name_accepts_a_free_joint():
     model = load("floating")
     lim = qpik.VelocityLimit(model, {"root": 3.0, "j1": 1.0})
