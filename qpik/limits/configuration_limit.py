@@ -116,9 +116,9 @@ class ConfigurationLimit(BoxLimit):
         check_model(self, self.nv, model)
 
     def compute_box(self, configuration: Configuration, dt: float, qdot_prev: np.ndarray) -> Box:
-        scale = self.gain / dt
+        scale = self._gain / dt  # the private fields: no property call per tick
         if self._dense:  # fast path: every dof limited, qpos = qvel layout, no indexing
-            q_min, q_max = self.q_min, self.q_max
+            q_min, q_max = self._q_min, self._q_max
             if scale != self._scale or self._of is not q_min or self._of_max is not q_max:
                 # g·q_min/dt, g·q_max/dt: once per dt (and per bound arrays set)
                 self._scale, self._of, self._of_max = scale, q_min, q_max
@@ -131,6 +131,6 @@ class ConfigurationLimit(BoxLimit):
         """The reference version of :meth:`compute_box` (any joint layout)."""
         lower, upper = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
         q = np.take(configuration.data.qpos, self.qpos_indices, out=self._q)
-        lower[self.dof_indices] = (self.q_min - q) * scale
-        upper[self.dof_indices] = (self.q_max - q) * scale
+        lower[self.dof_indices] = (self._q_min - q) * scale
+        upper[self.dof_indices] = (self._q_max - q) * scale
         return Box(lower, upper, BoxKind.POSITION)
