@@ -66,8 +66,8 @@ class ConfigurationLimit(BoxLimit):
 
     @property
     def q_min(self) -> np.ndarray:
-        """The lower bounds of the limited joints, in ``dof_indices`` order (rad or m,
-        the margin added; read-only: set a new array, which is copied)."""
+        """The lower bounds of the limited joints in ``dof_indices`` order, rad or m, the
+        margin added; read-only, and settable to a new array (checked and copied)."""
         return self._q_min
 
     @q_min.setter
@@ -97,7 +97,8 @@ class ConfigurationLimit(BoxLimit):
 
     @property
     def gain(self) -> float:
-        """g in (0, 1] (settable: checked, a float, read by the next tick)."""
+        """The gain g, in (0, 1]; settable (checked and kept as a float), read by the
+        next tick."""
         return self._gain
 
     @gain.setter
