@@ -304,18 +304,24 @@ def test_a_new_cost_or_posture_target_is_read_on_the_next_tick(monkeypatch):
     assert not np.allclose(results[False][2], results[False][1])
 
 
-def test_every_gain_set_between_ticks_is_read_by_the_next_tick(monkeypatch):
-    """A frame task's and a posture task's K, a range limit's gain and an angular
-    feedforward given or dropped: each set between two ticks of a steady plan is in the
-    next tick's rows and box, as in the reference's, and no new plan is made."""
+def _counted_plans(monkeypatch) -> list:
+    """On the compiled path, a list that grows by one at each plan the tick makes."""
     monkeypatch.delenv("QPIK_PURE", raising=False)
     from qpik.compiled import tick
 
-    plans = []
+    plans: list = []
     original = tick.CompiledTick._plan
     monkeypatch.setattr(
         tick.CompiledTick, "_plan", lambda self, c: plans.append(1) or original(self, c)
     )
+    return plans
+
+
+def test_every_gain_set_between_ticks_is_read_by_the_next_tick(monkeypatch):
+    """A frame task's and a posture task's K, a range limit's gain and an angular
+    feedforward given or dropped: each set between two ticks of a steady plan is in the
+    next tick's rows and box, as in the reference's, and no new plan is made."""
+    plans = _counted_plans(monkeypatch)
     model = qpik.scenes.load("panda")
     cfg = qpik.Configuration.from_keyframe(model, "home")
     cfg.data.qpos[3] = model.jnt_range[3, 0] + 0.001  # its range box is the tighter one
@@ -372,14 +378,7 @@ def test_a_body_of_a_new_mjdata_is_read(monkeypatch):
 def test_the_tables_are_built_once_for_a_steady_solver(monkeypatch):
     """Targets (a pose's, a posture's) and gains change every tick without a new plan
     (the tables hold the addresses of the tasks' own target buffers)."""
-    monkeypatch.delenv("QPIK_PURE", raising=False)
-    from qpik.compiled import tick
-
-    plans = []
-    original = tick.CompiledTick._plan
-    monkeypatch.setattr(
-        tick.CompiledTick, "_plan", lambda self, c: plans.append(1) or original(self, c)
-    )
+    plans = _counted_plans(monkeypatch)
     model = qpik.scenes.load("panda")
     cfg = qpik.Configuration.from_keyframe(model, "home")
     task, posture = qpik.FrameTask("tcp"), qpik.PostureTask(model, cost=1e-2)
