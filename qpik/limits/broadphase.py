@@ -24,13 +24,12 @@ class BroadPhase:
     """The pairs sorted for the broad phase, and this tick's candidates.
 
     Args:
-        model: The model (its ``geom_rbound``).
+        rbound: The model's ``geom_rbound`` (m).
         pairs: The limit's pair records, in row order.
         reach: The detection distance d_i (m).
     """
 
-    def __init__(self, model: mujoco.MjModel, pairs: Sequence[PairRecord], reach: float):
-        rbound = model.geom_rbound
+    def __init__(self, rbound: np.ndarray, pairs: Sequence[PairRecord], reach: float):
         self.planes = sorted({pair.plane for pair in pairs if pair.plane >= 0})
         """The planes among the pairs' geoms (ids, ascending)."""
         self._sphere_tests: list[tuple[int, int, int, float]] = []
@@ -76,6 +75,17 @@ class BroadPhase:
                 if nx * (x[b] - ox) + ny * (x[b + 1] - oy) + nz * (x[b + 2] - oz) <= reach:
                     near.append(k)
         return near
+
+    def tests(self) -> list[tuple[int, int, int, int, float]]:
+        """The tests of :meth:`candidates`, in its order, as ``(pair, kind, a, b,
+        reach)``: kind 0 always a candidate; 1 the bounding spheres of geoms ``a`` and
+        ``b``, ``reach`` the square of ``r1 + r2 + d_i`` (negative when that is); 2 geom
+        ``b``'s centre above plane ``a``, ``reach`` = ``r + d_i`` (m)."""
+        tests = [(k, 0, -1, -1, 0.0) for k in self._always]
+        tests += [(k, 1, a // 3, b // 3, r2) for k, a, b, r2 in self._sphere_tests]
+        for plane, _, plane_tests in self._plane_tests:
+            tests += [(k, 2, plane, b // 3, reach) for k, b, reach in plane_tests]
+        return tests
 
     def _views(self, data: mujoco.MjData) -> tuple[np.ndarray, list[np.ndarray]]:
         """Views of ``data`` read every tick: ``geom_xpos`` flat, each plane's

@@ -44,10 +44,11 @@ from .flat_pairs import (
 from .rows import RowLimit, write_inactive
 
 __all__ = ["CollisionAvoidanceLimit", "collision_pairs"]
-# Below this |d| (m) the witness points (p2 - p1 = d·n) are too close to give a normal
-# to 1e-6; the pair's previous normal is used instead.
-_NORMAL_MIN_DISTANCE = 1e-10
-_SAME_POINT = 1e-3  # a support point this close (m) to the witness point is its row
+NORMAL_MIN_DISTANCE = 1e-10
+"""Below this |d| (m) the witness points (p2 − p1 = d·n̂) are too close to give a
+normal to 1e-6; the pair's previous normal is used instead."""
+SAME_POINT = 1e-3
+"""A support point this close (m) to the witness point is the pair's own row."""
 
 
 # -- the limit ----------------------------------------------------------------------------
@@ -157,8 +158,6 @@ class CollisionAvoidanceLimit(RowLimit):
     Attributes:
         geom_id_pairs: The pairs, ``(geom1, geom2)`` ids, in the order of the first
             rows (one per pair).
-        distances: The signed distance of each pair at the last tick (m), ``+inf`` for
-            a pair at :math:`d_i` or beyond (inactive); overwritten every tick.
 
     Raises:
         InvalidFrameError: a geom name is not in the model (the valid names listed).
@@ -181,7 +180,7 @@ class CollisionAvoidanceLimit(RowLimit):
         name: str = "collision",
     ):
         self.gain = _check_gain(gain)
-        self.minimum_distance_from_collisions, self.collision_detection_distance = _check_distances(
+        self.minimum_distance_from_collisions, self._d_i = _check_distances(
             minimum_distance_from_collisions, collision_detection_distance
         )
         self.bound_relaxation = check_scalar(
@@ -197,23 +196,51 @@ class CollisionAvoidanceLimit(RowLimit):
         self._pairs = [pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
         self._names = _row_names(model, name, self.geom_id_pairs, self._pairs)
         n = len(self._pairs)
-        self.distances = np.full(n, np.inf)
-        self._live: list[int] = []  # the rows written on the last tick
+        self._distances = np.full(n, np.inf)
+        # Flat pairs (a plane and a capsule, cylinder or box): their support rows
+        # follow the n first rows, as many per pair as its geom has support points.
+        self._flat, self._num_rows = support_rows(model, self._pairs, n)
+        # The state kept between ticks, in arrays that the compiled rows write too: the
+        # rows written on the last tick (the first _live_count[0] of _live_rows), and
+        # per pair its last witness normal, [1, nx, ny, nz] (or [0, ...]: none yet).
+        self._live_rows = np.zeros(self._num_rows, dtype=np.int64)
+        self._live_count = np.zeros(1, dtype=np.int64)
+        self._normals = np.zeros((n, 4))
         # Per-tick buffers: the witness points, one Jacobian per geom, each pair's normal.
         self._fromto = np.zeros(6)
         self._p1, self._p2 = self._fromto[:3], self._fromto[3:]
         self._jac1 = np.zeros((3, model.nv))
         self._jac2 = np.zeros((3, model.nv))
         self._normal = np.zeros(3)
-        self._last_normals: list[tuple[float, float, float] | None] = [None] * n
-        # Flat pairs (a plane and a capsule, cylinder or box): their support rows
-        # follow the n first rows, as many per pair as its geom has support points.
-        self._flat, self._num_rows = support_rows(model, self._pairs, n)
         self._support = np.zeros((MAX_SUPPORT_POINTS, 3))
         self._second_pts = (np.zeros(3), np.zeros(3))  # a support row's p1, p2 (world)
         self._dt = 1.0
-        self._broadphase = BroadPhase(model, self._pairs, self.collision_detection_distance)
+        self._rbound = model.geom_rbound.copy()
+        self._broadphase = BroadPhase(self._rbound, self._pairs, self._d_i)
         self._all_pairs = range(len(self._pairs))
+
+    @property
+    def distances(self) -> np.ndarray:
+        """The signed distance of each pair at the last tick (m), ``+inf`` for a pair at
+        :math:`d_i` or beyond (inactive), in the order of :attr:`geom_id_pairs`.
+
+        One array, overwritten at every tick (the compiled tick writes into it too).
+        """
+        return self._distances
+
+    @property
+    def collision_detection_distance(self) -> float:
+        """The detection distance d_i (m), below which a pair's row is active.
+
+        Set it to a number at least ``minimum_distance_from_collisions``: the broad
+        phase is made again for the new reach.
+        """
+        return self._d_i
+
+    @collision_detection_distance.setter
+    def collision_detection_distance(self, value: float) -> None:
+        _, self._d_i = _check_distances(self.minimum_distance_from_collisions, value)
+        self._broadphase = BroadPhase(self._rbound, self._pairs, self._d_i)
 
     # -- RowLimit ----------------------------------------------------------------------
 
@@ -229,9 +256,9 @@ class CollisionAvoidanceLimit(RowLimit):
     def reset(self) -> None:
         """Forget the pairs' last normals (used only while two geoms touch, ``|d| < 1e-10``
         m) and distances."""
-        self._last_normals = [None] * len(self._pairs)
+        self._normals.fill(0.0)
         self.distances.fill(np.inf)
-        self._live.clear()
+        self._live_count[0] = 0
 
     def num_rows(self, model: mujoco.MjModel) -> int:
         """One row per geom pair, then the flat pairs' support rows."""
@@ -240,7 +267,7 @@ class CollisionAvoidanceLimit(RowLimit):
     def live_rows(self) -> list[int]:
         """The rows the last tick wrote: the pairs within the detection distance and
         their support rows (the others are inactive)."""
-        return self._live
+        return self._live_rows[: self._live_count[0]].tolist()
 
     def row_names(self) -> list[str]:
         """``"<name>: <geom1>–<geom2>"`` per pair (``geom<id>`` for an unnamed geom),
@@ -258,8 +285,7 @@ class CollisionAvoidanceLimit(RowLimit):
         """Write one row per pair: the damper row if :math:`d < d_i`, else inactive."""
         model, data = configuration.model, configuration.data
         write_inactive(G, h)
-        live = self._live
-        live.clear()
+        live: list[int] = []
         distances = self.distances
         distances.fill(np.inf)
         distmax = self.collision_detection_distance
@@ -292,7 +318,9 @@ class CollisionAvoidanceLimit(RowLimit):
             h[k] = (bound if bound >= cap else cap) + relaxation
             live.append(k)
             if k in self._flat and d - d_s <= SUPPORT_BAND:
-                self._support_rows(k, model, data, z, n, d, G, h)
+                self._support_rows(k, model, data, z, n, d, G, h, live)
+        self._live_rows[: len(live)] = live
+        self._live_count[0] = len(live)
 
     def _write_gradient(
         self,
@@ -333,10 +361,11 @@ class CollisionAvoidanceLimit(RowLimit):
         d: float,
         G: np.ndarray,
         h: np.ndarray,
+        live: list[int],
     ) -> None:
         """Flat pair ``k``'s support-point rows (see the class docstring): one per point
         of the geom within ``SUPPORT_BAND`` of the deepest one, closer than d_i and not
-        the witness point itself; the others stay inactive."""
+        the witness point itself (appended to ``live``); the others stay inactive."""
         pair = self._pairs[k]
         plane_first = pair.plane == pair.geom1
         geom = pair.geom2 if plane_first else pair.geom1
@@ -351,7 +380,7 @@ class CollisionAvoidanceLimit(RowLimit):
         for i, p in enumerate(points.tolist()):
             dp = z[0] * (p[0] - plane_at[0]) + z[1] * (p[1] - plane_at[1])
             dp += z[2] * (p[2] - plane_at[2])
-            if dp >= distmax or dp - d > SUPPORT_BAND or not _farther(p, witness, _SAME_POINT):
+            if dp >= distmax or dp - d > SUPPORT_BAND or not _farther(p, witness, SAME_POINT):
                 continue
             point[0], point[1], point[2] = p
             foot[0], foot[1], foot[2] = p[0] - dp * z[0], p[1] - dp * z[1], p[2] - dp * z[2]
@@ -359,7 +388,7 @@ class CollisionAvoidanceLimit(RowLimit):
             self._write_gradient(model, data, pair, p1, p2, n, G[first + i])
             bound = rate * (dp - d_s)
             h[first + i] = (bound if bound >= cap else cap) + relaxation
-            self._live.append(first + i)
+            live.append(first + i)
 
     # -- the normal ----------------------------------------------------------------------
 
@@ -368,16 +397,16 @@ class CollisionAvoidanceLimit(RowLimit):
     ) -> tuple[float, float, float]:
         """Pair ``k``'s unit normal n̂ (two geoms without a plane) from this tick's
         witness points in ``self._fromto``."""
-        if abs(d) >= _NORMAL_MIN_DISTANCE:
+        if abs(d) >= NORMAL_MIN_DISTANCE:
             # p2 - p1 = d·n̂ on both sides of contact: divide by d, not by |p2 - p1|.
             f = self._fromto.tolist()
             inv = 1.0 / d
             n = ((f[3] - f[0]) * inv, (f[4] - f[1]) * inv, (f[5] - f[2]) * inv)
-            self._last_normals[k] = n
+            self._normals[k] = (1.0, *n)
             return n
-        last = self._last_normals[k]
-        if last is not None:
-            return last
+        known, *last = self._normals[k].tolist()
+        if known:
+            return last[0], last[1], last[2]
         # First tick, touching: the direction between the centres (for convex geoms it
         # makes an acute angle with the true normal).
         a, b = data.geom_xpos[g1].tolist(), data.geom_xpos[g2].tolist()

@@ -85,20 +85,25 @@ def support_points(
         return 2
     if kind == _CYLINDER:
         r, half = float(size[0]), float(size[1])
-        rim = r * (R[:, :2] @ _RIM_DIRECTIONS)  # 3 × 3: one column per angle
+        rim = r * (R[:, :2] @ RIM_DIRECTIONS)  # 3 × 3: one column per angle
         out[0:3] = (x + half * R[:, 2]) + rim.T
         out[3:6] = (x - half * R[:, 2]) + rim.T
         return 6
-    out[:] = x + (_BOX_CORNERS * size) @ R.T
+    out[:] = x + (BOX_CORNERS * size) @ R.T
     return 8
 
 
-_RIM_DIRECTIONS = np.array(
+RIM_DIRECTIONS = np.array(
     [
         [np.cos(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
         [np.sin(a) for a in (0.0, 2 * np.pi / 3, 4 * np.pi / 3)],
     ]
 )
-_BOX_CORNERS = np.array(
+"""A cylinder's rim directions in its own x–y plane (2 × 3: cos and sin of 0°, 120°,
+240°), in the order of the support points."""
+BOX_CORNERS = np.array(
     [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float
 )
+"""A box's corners in units of its half-sizes, in the order of the support points."""
+RIM_DIRECTIONS.setflags(write=False)
+BOX_CORNERS.setflags(write=False)

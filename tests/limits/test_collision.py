@@ -502,6 +502,16 @@ def test_live_rows_are_the_rows_written_active(scene):
     assert supported > 0 or scene == "two_link"
 
 
+def test_the_distances_are_one_array_that_every_tick_writes():
+    model = load("ur5e")
+    limit = CollisionAvoidanceLimit(model, collision_pairs(model), collision_detection_distance=1.0)
+    distances = limit.distances
+    rows(limit, qpik.Configuration.from_keyframe(model, "home"))
+    assert limit.distances is distances and np.isfinite(distances).any()
+    with pytest.raises(AttributeError):
+        limit.distances = np.zeros(len(distances))
+
+
 def test_rows_are_written_into_views_and_overwrite_them():
     model = load("ur5e")
     limit = CollisionAvoidanceLimit(
@@ -697,10 +707,10 @@ def test_solver_reset_forgets_the_limits_memory():
     task = qpik.FrameTask(qpik.scenes.facts("ur5e").tool_frame, model=model)
     task.set_target_from_configuration(cfg)
     solver = qpik.Solver([task], [limit])
-    limit._last_normals[0] = (0.0, 0.0, 1.0)
+    limit._normals[0] = (1.0, 0.0, 0.0, 1.0)
     limit.distances[0] = 0.1
     solver.reset()
-    assert limit._last_normals[0] is None and np.isinf(limit.distances).all()
+    assert not limit._normals.any() and np.isinf(limit.distances).all()
 
 
 # -- flat contacts: support rows -------------------------------------------------------------
