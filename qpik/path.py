@@ -7,8 +7,9 @@ optional twist ``V_k`` (the feedforward), one tick of a kinematic loop:
 configuration. The answers are that loop's, float for float, tick for tick. On the
 compiled path the ticks the compiled code settles run as spans of one compiled call
 each, with no Python between them (no :class:`~qpik.Solution` is made for them); a
-tick it does not settle (a QP for the backends, row limits such as collision avoidance,
-the reference's own) runs as a whole tick, and the next span starts after it. Use it
+tick it does not settle (a QP for the backends, row limits other than collision
+avoidance, the reference's own) runs as a whole tick, and the next span starts after
+it. Use it
 where the targets are known ahead: converting a Cartesian path into a joint one,
 simulating a controller offline.
 """

@@ -87,8 +87,12 @@ def test_the_path_is_the_per_call_loop_float_for_float(name, pure, monkeypatch):
     np.testing.assert_array_equal(r.qdot, qdot)
     assert r.status == status
     assert r.q.shape == (n, cfg.model.nq) and r.compiled.shape == (n,)
-    spans = not pure and name != "collide"
-    assert r.compiled[1:].all() if spans else not r.compiled.any()
+    if pure:
+        assert not r.compiled.any()
+    elif name == "collide":  # spans, and whole ticks where the rows need the QP
+        assert r.compiled.mean() > 0.8 and not r.compiled[1:].all()
+    else:
+        assert r.compiled[1:].all()
     if name in ("clip", "scale"):
         assert set(status) - {qpik.Status.OPTIMAL}  # the box bound: clipped or scaled
     if name in ("reach", "ur5e"):  # the speed box binds (the box QP's ticks, in spans too)

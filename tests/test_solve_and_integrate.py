@@ -20,10 +20,12 @@ DT = 0.002
 
 def _solver(model, case: str) -> qpik.Solver:
     """A Solver of the case: the box QP binding, clip, scale, the acceleration limit
-    (reads the previous command), collision rows (the reference's command step)."""
+    (reads the previous command), collision rows (the QP's ticks: the reference's command
+    step)."""
     facts = qpik.scenes.facts("ur5e" if model.nv == 6 else "panda")
     task = qpik.FrameTask(facts.tool_frame, facts.tool_frame_type, gain=60.0)
-    limits: list = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model, 0.4)]
+    speeds = None if case == "collide" else 0.4  # the scene's: the arm reaches the floor
+    limits: list = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model, speeds)]
     options: dict = {}
     if case in ("clip", "scale"):
         options["limit_mode"] = case

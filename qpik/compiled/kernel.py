@@ -17,21 +17,27 @@ from numba import njit, types
 
 from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
-from . import rows, solve
+from . import collision, rows, solve
 from .mujoco_c import Fn, call_pp, call_pppd
 from .pointers import int64_view, view
 
 HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "can_step", "qpos", "A", "b",
         "diag", "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n", "fns",
         "n_fns", "model", "data", "frames", "n_frames", "postures", "n_postures",
-        "posture_width", "boxes", "n_boxes", "box_width", "s", "n_s", "out")  # fmt: skip
+        "posture_width", "boxes", "n_boxes", "box_width", "s", "n_s", "out", "collisions",
+        "n_collisions", "G", "h", "n_G", "live", "skip", "skip_binding")  # fmt: skip
 """The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
-2 scale), flags (a uniform D = λ²I, the box QP allowed, row limits present, the model
-stepped by the kinematic step: no equality constraints), then the addresses of the
+2 scale), flags (a uniform D = λ²I, the box QP allowed, the row limits — 0 none, 1 rows
+of their own, 2 collision limits only, whose rows the kernel writes — the model stepped
+by the kinematic step: no equality constraints), then the addresses of the
 problem's arrays and of the plan's buffers (``work_n``: the work's size), of MuJoCo's
 functions (:data:`~qpik.compiled.mujoco_c.ADDRESSES`), model and data, of the records'
-tables with their sizes, and of the per-tick floats and the outputs. One table instead
-of a dozen arguments: numba unboxes every array argument at every call."""
+tables with their sizes, and of the per-tick floats and the outputs; the collision
+limits' records (:mod:`qpik.compiled.collision`), the problem's rows ``G, h`` (``n_G``
+of them) and its live rows, which the records write,
+and the command step's skip policy (whether this tick's QP is solved without trying the
+closed form first, and the policy after a binding answer). One table instead of a dozen
+arguments: numba unboxes every array argument at every call."""
 H = rows.offsets("Head", HEAD)
 """The header's slots by name."""
 
@@ -40,10 +46,13 @@ S_GAINS = 0
 and whether it has an angular feedforward, per posture task its gain, and per box limit
 (in priority order) its gain (0 for the speed and acceleration boxes)."""
 
-CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS = range(7)
-"""The kernel's outcomes: the closed form (inside the box, or no box), clipped or scaled
-(changed or not), the certified box QP, a QP for the backend chain, the reference's
-tick, the row limits' turn (then the reference's command step)."""
+CLOSED, CHANGED, UNCHANGED, BOXED, NEEDS_QP, NEEDS_REFERENCE, ROWS, ROWS_QP, ROWS_STEP = range(9)
+"""The kernel's outcomes: the closed form (inside the box and the rows, or no box), clipped
+or scaled (changed or not), the certified box QP, a QP for the backend chain, the
+reference's tick, the row limits' turn (then the reference's command step), and for
+collision rows the kernel wrote with some of them live: a QP for the backend chain, or
+the reference's command step (limit modes clip and scale)."""
+_GO_ON = -1
 
 
 def ready() -> None:
@@ -123,6 +132,53 @@ def _kinematic_step(fns: np.ndarray, head: np.ndarray, qdot: np.ndarray, dt: flo
 
 
 @njit(cache=True)
+def _collision_rows(
+    fns: np.ndarray, head: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    dt: float,
+) -> int:  # fmt: skip
+    """The collision limits' rows (and the problem's live rows), then what the reference's
+    command step does with them: ``_GO_ON`` when none is live (the tick is then the box's
+    alone, decided as without rows: the closed form first, whatever the skip policy),
+    the closed form when it meets the box and the live rows (and the skip policy does
+    not send the tick to the QP), else the QP or the reference's step."""
+    nv, model, data = head[H.nv], head[H.model], head[H.data]
+    records = _table(head, H.collisions, head[H.n_collisions], collision.LIMIT_WIDTH)
+    n_rows = 0
+    for r in range(records.shape[0]):
+        n_rows += records[r, collision.L.n_rows]
+    live = int64_view(head[H.live], max(n_rows, 1))
+    n_live = 0
+    for r in range(records.shape[0]):
+        rec = records[r]
+        count = collision.limit_rows(fns, model, data, rec, dt, nv)
+        if count < 0:
+            return NEEDS_REFERENCE
+        own = int64_view(rec[collision.L.live], rec[collision.L.n_rows])
+        for i in range(count):
+            live[n_live + i] = rec[collision.L.start] + own[i]
+        n_live += count
+    view(head[H.out], 4)[3] = n_live
+    if n_live == 0:
+        return _GO_ON
+    if head[H.mode] != 0:
+        return ROWS_STEP
+    if head[H.skip] != 0 or not solve.inside(x, lower, upper):
+        return ROWS_QP
+    G = view(head[H.G], head[H.n_G] * nv)
+    h = view(head[H.h], head[H.n_G])
+    # Σ g_ij x_j in order, as handling.rows_met sums them (from Python 3.12 its sum()
+    # compensates: at a row's bound to the last bit the two may then choose differently,
+    # the closed form or the QP, whose answer is that point to its tolerance).
+    for i in range(n_live):
+        row, total = live[i], 0.0
+        for j in range(nv):
+            total += G[row * nv + j] * x[j]
+        if not total <= h[row]:
+            return ROWS_QP
+    return CLOSED
+
+
+@njit(cache=True)
 def kernel(
     head: np.ndarray, prev: np.ndarray, buffer: np.ndarray, qdot: np.ndarray, dt: float,
     lam2: float, curvature: float, step: bool,
@@ -130,8 +186,8 @@ def kernel(
     """The tick of ``dt`` s at damping λ² = ``lam2`` and curvature κ: rows, damping,
     box, closed form, limit mode, box QP, curvature term, and — when ``step`` asks and
     the model allows — the kinematic step with the settled command. ``out``
-    (``head``) gets the box QP's KKT residual, the next tick's μ and whether the step
-    was taken."""
+    (``head``) gets the box QP's KKT residual, the next tick's μ, whether the step
+    was taken and the number of live collision rows."""
     nv, m, mode = head[H.nv], head[H.m], head[H.mode]
     fns = int64_view(head[H.fns], head[H.n_fns])
     model, data = head[H.model], head[H.data]
@@ -158,9 +214,14 @@ def kernel(
     for j in range(nv):
         if not math.isfinite(x[j]):
             return NEEDS_REFERENCE  # the reference names the bad task data
-    if head[H.rows] != 0:
+    code = _GO_ON
+    if head[H.rows] == 1:
         return ROWS
-    if boxes.shape[0] == 0:
+    if head[H.rows] == 2:
+        code = _collision_rows(fns, head, x, lower, upper, dt)
+        if code != CLOSED and code != _GO_ON:
+            return code
+    if code == CLOSED or boxes.shape[0] == 0:
         code = CLOSED
         qdot[:] = x
     elif mode == 1:
@@ -177,6 +238,7 @@ def kernel(
         code = BOXED
     else:
         return NEEDS_QP
+    head[H.skip] = head[H.skip_binding] if code == BOXED else 0  # the policy next tick
     out[1] = _residual_term(A, b, view(head[H.monitor], m), qdot, curvature, dt)
     if step and head[H.can_step] != 0:
         _kinematic_step(fns, head, qdot, dt)

@@ -36,10 +36,13 @@ FUNCTIONS = {
     "step": ("mj_step", "pp"),  # (m, d): one physics step
     "step1": ("mj_step1", "pp"),  # (m, d): the step's position and velocity stages
     "step2": ("mj_step2", "pp"),  # (m, d): the rest of the step, the controls read
+    "jac": ("mj_jac", "pppppi"),  # (m, d, jacp, jacr, point, body): at a world point
+    "geom_distance": ("mj_geomDistance", "ppiidp"),  # (m, d, g1, g2, distmax, fromto) → d
 }
 """The functions: our name → (MuJoCo's name, argument kinds: ``p`` a pointer, ``i`` an
-int, ``d`` a double; all return void). Compiled code holds the indices of the entries
-it calls; its disk cache is stamped by this file too (:mod:`qpik.compiled.cache`)."""
+int, ``d`` a double; all return void but ``mj_geomDistance``, which returns a double).
+Compiled code holds the indices of the entries it calls; its disk cache is stamped by
+this file too (:mod:`qpik.compiled.cache`)."""
 
 Fn: Any = namedtuple("Fn", list(FUNCTIONS))(*range(len(FUNCTIONS)))  # type: ignore[misc]
 """Each function's index in :data:`ADDRESSES` (constants in compiled code)."""
@@ -72,12 +75,13 @@ _IR = {"p": ir.IntType(8).as_pointer(), "i": ir.IntType(32), "d": ir.DoubleType(
 _TYPES = {"p": types.int64, "i": types.int64, "d": types.float64}
 
 
-def _codegen(kinds: str):  # type: ignore[no-untyped-def]
-    """The code of a call of the void C function at ``values[0]`` with arguments of
-    ``kinds`` (pointers and ints given as integers)."""
+def _codegen(kinds: str, returns_double: bool = False):  # type: ignore[no-untyped-def]
+    """The code of a call of the C function at ``values[0]`` with arguments of
+    ``kinds`` (pointers and ints given as integers), void or returning a double."""
 
     def codegen(context, builder, signature, values):  # type: ignore[no-untyped-def]
-        fnty = ir.FunctionType(ir.VoidType(), [_IR[k] for k in kinds])
+        result = ir.DoubleType() if returns_double else ir.VoidType()
+        fnty = ir.FunctionType(result, [_IR[k] for k in kinds])
         at = context.cast(builder, values[0], signature.args[0], types.int64)
         c_args = []
         for kind, value, ty in zip(kinds, values[1:], signature.args[1:]):
@@ -87,8 +91,8 @@ def _codegen(kinds: str):  # type: ignore[no-untyped-def]
             elif kind == "i":
                 value = builder.trunc(value, _IR["i"])
             c_args.append(value)
-        builder.call(builder.inttoptr(at, fnty.as_pointer()), c_args)
-        return context.get_dummy_value()
+        value = builder.call(builder.inttoptr(at, fnty.as_pointer()), c_args)
+        return value if returns_double else context.get_dummy_value()
 
     return codegen
 
@@ -139,3 +143,20 @@ def _call_ppip(typingctx, at, a, b, c, d):  # type: ignore[no-untyped-def]
 
 
 call_ppip: Any = intrinsic(_call_ppip)
+
+
+def _call_pppppi(typingctx, at, a, b, c, d, e, f):  # type: ignore[no-untyped-def]
+    """``f(a, b, c, d, e, f)``: five pointers and an int."""
+    return types.void(at, a, b, c, d, e, f), _codegen("pppppi")
+
+
+call_pppppi: Any = intrinsic(_call_pppppi)
+
+
+def _call_ppiidp(typingctx, at, a, b, c, d, e, f):  # type: ignore[no-untyped-def]
+    """``f(a, b, c, d, e, f)``: two pointers, two ints, a double and a pointer; returns
+    a double."""
+    return types.float64(at, a, b, c, d, e, f), _codegen("ppiidp", returns_double=True)
+
+
+call_ppiidp: Any = intrinsic(_call_ppiidp)

@@ -25,9 +25,10 @@ if TYPE_CHECKING:
 TASKS = (FrameTask, PostureTask, DampingTask)
 """The task types the compiled tick computes (exactly these: a subclass may change them)."""
 LIMITS = (VelocityLimit, ConfigurationLimit, AccelerationLimit)
-"""The box limit types the compiled tick computes. Row limits of every type write their
-own rows (:meth:`~qpik.limits.rows.RowLimit.compute_rows`) after the kernel, and the
-reference's command step solves the tick from the kernel's closed form."""
+"""The box limit types the compiled tick computes. Row limits of every type are carried:
+the collision limits' rows in compiled code when they are the only row limits, else
+each limit writes its own rows (:meth:`~qpik.limits.rows.RowLimit.compute_rows`) after
+the kernel and the reference's command step solves the tick from its closed form."""
 
 
 def unsupported(

@@ -3,8 +3,12 @@
 :class:`CompiledTick` carries a Solver's ticks when every task, limit and option is of
 the common case (:func:`~qpik.compiled.support.unsupported` names what is not): frame,
 posture and damping tasks; constant damping; the speed, range and acceleration boxes;
-the closed form, the three limit modes and the box QP. Row limits (collision avoidance,
-the Cartesian speed limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows
+the closed form, the three limit modes and the box QP. When every row limit is a
+:class:`~qpik.CollisionAvoidanceLimit`, the kernel writes their rows too
+(:mod:`qpik.compiled.collision`) and settles the ticks the closed form or, with no row
+live, the box QP answers; the others go to the backend chain (in the limit modes clip
+and scale, to the reference's command step). Other row limits (the
+Cartesian speed limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows
 after the kernel, and the reference's command step solves that tick from the kernel's
 closed form (their QP goes through the backends). It writes the very arrays of the
 reference's :class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same
@@ -37,6 +41,7 @@ from ..exceptions import InvalidValueError
 from ..layout import Layout
 from ..limits.acceleration_limit import AccelerationLimit
 from ..limits.base import Box
+from ..limits.collision_avoidance_limit import CollisionAvoidanceLimit
 from ..limits.velocity_limit import VelocityLimit
 from ..problem import Problem, check_previous, new_problem, write_rows
 from ..solution import Status
@@ -45,7 +50,7 @@ from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
-from . import path, rows
+from . import collision, path, rows
 from .kernel import (
     BOXED,
     CHANGED,
@@ -54,6 +59,8 @@ from .kernel import (
     NEEDS_QP,
     NEEDS_REFERENCE,
     ROWS,
+    ROWS_QP,
+    ROWS_STEP,
     S_GAINS,
     UNCHANGED,
     H,
@@ -95,6 +102,8 @@ class CompiledTick:
         self._omega_entries: list[list] = []  # the frame tasks' _has_omega entries
         self._keep: list = []  # every object whose memory a table points into
         self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
+        self._collision_table = np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
+        self._collision_limits: list = []
         self._head = np.zeros(len(HEAD), dtype=np.int64)
         self._mat = np.zeros(9)  # a path's rotation, turned into its quaternion
 
@@ -132,6 +141,8 @@ class CompiledTick:
             pos_attr, mat_attr = POSE[t.frame_type]
             rec[rows.F.pos] = address(getattr(data, pos_attr)[t._fid])
             rec[rows.F.mat] = address(getattr(data, mat_attr)[t._fid])
+        for record in self._collision_table:
+            collision.rebind(record, data)  # type: ignore[arg-type]
         self._head[H.qpos] = address(data.qpos)  # type: ignore[attr-defined]
         self._head[H.data] = data._address  # type: ignore[attr-defined]
         self._keep.append(data)
@@ -175,14 +186,16 @@ class CompiledTick:
         self._dynamic = [(i, 2 * k, dynamic[i]) for k, i in enumerate(rows_of)]
         self._n_dynamic = 2 * len(rows_of)
         mode = {LimitMode.QP: 0, LimitMode.CLIP: 1, LimitMode.SCALE: 2}[self._step.limit_mode]
-        self._out = np.zeros(3)
+        self._out = np.zeros(4)
+        self._collision_table = self._collision_records(P, model, data)
         n = len(self._frames) * 2 + len(self._postures) + len(layout.limits)
         self._scalars = np.zeros(S_GAINS + n)
         tables = (self._frame_table, self._posture_table, self._box_table)
         self._keep += [*tables, self._out, self._scalars, ADDRESSES]
         head = dict(
             nv=nv, nq=model.nq, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
-            box_qp=int(self._step.name == "daqp"), rows=int(bool(P.row_views)),
+            box_qp=int(self._step.name == "daqp"),
+            rows=(2 if len(self._collision_table) else 1) if P.row_views else 0,
             can_step=int(model.neq == 0), qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
             upper=address(P.upper), layout_diag=address(layout.diagonal),
@@ -196,12 +209,32 @@ class CompiledTick:
             boxes=any_address(self._box_table), n_boxes=len(self._box_table),
             box_width=self._box_table.shape[1], s=address(self._scalars),
             n_s=len(self._scalars), out=address(self._out),
+            collisions=any_address(self._collision_table),
+            n_collisions=len(self._collision_table), G=address(P.G), h=address(P.h),
+            n_G=len(P.h), live=any_address(self._live), skip=0, skip_binding=0,
         )  # fmt: skip
         self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
         self._zeros = np.zeros(nv)  # writable, as every previous command: one signature
         self._watch_plan(layout)
         self._model, self._data, self._mode = model, data, self._step.limit_mode
         self._P, self._layout, self._nv = P, layout, nv
+
+    def _collision_records(self, P: Problem, model: object, data: object) -> np.ndarray:
+        """The collision limits' records (:mod:`qpik.compiled.collision`) when every row
+        limit is one (then the kernel writes their rows), else none; and the buffer of
+        the problem's live rows."""
+        views = P.row_views
+        self._live = np.zeros(max(len(P.h), 1), dtype=np.int64)
+        self._keep.append(self._live)
+        self._collision_limits = [limit for limit, *_ in views]
+        if not views or any(type(limit) is not CollisionAvoidanceLimit for limit, *_ in views):
+            self._collision_limits = []
+            return np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
+        return np.array(
+            [collision.limit_record(lim, model, data, G, h, self._keep, start)
+             for lim, G, h, start in views],
+            dtype=np.int64,
+        )  # fmt: skip
 
     def _watch_plan(self, layout: Layout) -> None:
         """Watch the attributes whose arrays the plan's records point into, and the
@@ -230,6 +263,10 @@ class CompiledTick:
                 self._watch(limit, "_q_min", "_q_max", "dof_indices", "qpos_indices", "_dense")
                 self._watch(limit, "_gain", slot=slot)
             slot += 1
+        for limit in self._collision_limits:
+            # The settings a record holds (a new detection distance makes a new broad phase).
+            self._watch(limit, "gain", "minimum_distance_from_collisions", "_broadphase",
+                        "bound_relaxation", "max_separation_speed", "broadphase")  # fmt: skip
 
     # -- one tick ---------------------------------------------------------------------
     def tick(
@@ -266,12 +303,14 @@ class CompiledTick:
         lam = self._schedule.lam
         if mu > 0.0:
             lam = math.sqrt(lam * lam + mu)
-        nv = self._nv
+        nv, head, collides = self._nv, self._head, len(self._collision_limits)
         buffer = np.empty((self._n_dynamic, nv))
         qdot = np.empty(nv)
+        if collides:
+            head[H.skip] = self._step._skip_next
         # Floats, the one signature compiled: λ and κ may be given as ints or float32.
         code = kernel(
-            self._head, self._zeros if previous is None else previous, buffer, qdot, dt,
+            head, self._zeros if previous is None else previous, buffer, qdot, dt,
             float(lam * lam), float(curvature), step,
         )  # fmt: skip
         if code == NEEDS_REFERENCE:  # it rewrites the problem (D too: it may be unwritten)
@@ -280,19 +319,26 @@ class CompiledTick:
         P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
+        if collides:
+            self._live_rows(P)
         if code == ROWS:  # the row limits' own rows, then the reference's command step
             x = self._x.copy()
             zeros = cast_layout(P).zeros
             write_rows(P, configuration, dt, zeros if previous is None else previous,
                        lambda _: x)  # fmt: skip
             return P, self._step(P, previous, None, x), None, False
+        if code == ROWS_STEP:  # collision rows written, some live: clip or scale
+            return P, self._step(P, previous, None, self._x.copy()), None, False
+        if code == ROWS_QP:  # ... in "qp" mode, and the closed form does not meet them
+            x = None if self._step._skip_next else self._x.copy()  # as the step passes it
+            return P, self._step._qp(P, x, previous, None), None, False
         if code == NEEDS_QP:
             return P, self._step._qp(P, self._x.copy(), previous, None), None, False
         # The skip policy as the reference's command step leaves it (CommandStep._qp):
         # the closed form first next tick, or — after a binding QP answer — not.
         command_step = self._step
         command_step._skip_next = code == BOXED and command_step._skip_closed_form_next(True, P)
-        kkt, mu, stepped = self._out.tolist()
+        kkt, mu, stepped, _ = self._out.tolist()
         return P, self._command(code, qdot, kkt), mu, stepped != 0.0
 
     def run_path(
@@ -311,9 +357,9 @@ class CompiledTick:
         if (
             P is None or not any(t is task for t in self._frames)
             or configuration.data is not self._data or self._head[H.can_step] == 0
-            or self._head[H.rows] != 0 or self._stale(configuration)
+            or self._head[H.rows] == 1 or self._stale(configuration)
         ):  # fmt: skip
-            return first, previous, mu  # (row limits: every tick is a whole one)
+            return first, previous, mu  # (rows of their own: every tick is a whole one)
         if previous is not None:
             try:
                 check_previous(previous, P.nv)
@@ -328,6 +374,10 @@ class CompiledTick:
             address(task._velocity), address(self._scalars) + 8 * (S_GAINS + 2 * f + 1),
         ])  # fmt: skip
         p, R, V = targets
+        step = self._step
+        if self._collision_limits:  # the skip policy, which the span's kernel carries on
+            self._head[H.skip] = step._skip_next
+            self._head[H.skip_binding] = step._skip_closed_form_next(True, P)
         k = path.span(self._head, prev, needs_prev, buffer, p, R, V, first, at, state, *out)
         # The span wrote the task's angular-feedforward flag into its slot: the watched
         # value is now the flag held there (bools are singletons), as if read then.
@@ -338,9 +388,16 @@ class CompiledTick:
         P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
-        step = self._step
+        if self._collision_limits:
+            self._live_rows(P)
         step._skip_next = out[2][k - 1] == BOXED and step._skip_closed_form_next(True, P)
         return k, (prev if needs_prev else previous), float(state[path.P_MU])
+
+    def _live_rows(self, P: Problem) -> None:
+        """The problem's live rows as the collision rows of the kernel left them (and no
+        wish: no collision limit reads one)."""
+        n = int(self._out[3])
+        P.live, P.wish = (self._live[:n].tolist() if n else []), None
 
     def _boxes(self, buffer: np.ndarray) -> list[Box]:
         """The limits' boxes of this tick: the constant ones, and views on the rows of

@@ -80,9 +80,27 @@ def _setups():
         tasks, limits, _ = pose(model, name)
         return tasks, [*limits, limit], {"target": "collide"}
 
+    def collide_clip(model, name):  # rows in the limit modes that act joint by joint
+        tasks, limits, options = collide(model, name)
+        return tasks, limits, {**options, "limit_mode": "clip"}
+
+    def collide_two_limits(model, name):  # two collision limits: the second's rows after
+        pairs = COLLISION_PAIRS[name]
+        settings = {**COLLISION_SETTINGS, "max_separation_speed": 0.2}
+        first = qpik.CollisionAvoidanceLimit(model, pairs[:5], **COLLISION_SETTINGS)
+        second = qpik.CollisionAvoidanceLimit(model, pairs[5:], broadphase=False, **settings)
+        tasks, limits, _ = pose(model, name)
+        return tasks, [first, *limits, second], {"target": "collide"}
+
+    def collide_and_speed(model, name):  # a row limit of another type: rows of their own
+        tasks, limits, options = collide(model, name)
+        speed = qpik.FrameVelocityLimit(*_frame(name), max_linear=0.3)
+        return tasks, [*limits, speed], options
+
     makers = (pose, posture_accel, position_only_weighted, clip, scale, body_frame_two_tasks)
     setups = [(scene, make) for scene in ("ur5e", "panda") for make in (*makers, cartesian_speed)]
-    return [*setups, ("ur5e", collide)]
+    collisions = (collide, collide_clip, collide_two_limits, collide_and_speed)
+    return [*setups, *(("ur5e", make) for make in collisions)]
 
 
 def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
@@ -104,7 +122,10 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
             t.set_target(T, velocity=np.r_[0.0, 0.05, 0.0, 0.0, 0.0, 0.1] if k % 7 else None)
         sol = solver.solve(cfg, DT)
         P = solver.problem
-        out.append((sol, P.A.copy(), P.b.copy(), P.lower.copy(), P.upper.copy(), cfg.q.copy()))
+        rows = (P.G.copy(), P.h.copy(), None if P.live is None else sorted(P.live))
+        out.append(
+            (sol, P.A.copy(), P.b.copy(), P.lower.copy(), P.upper.copy(), cfg.q.copy(), rows)
+        )
         cfg.integrate_inplace(sol.qdot, DT)
     return out
 
@@ -114,8 +135,11 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
     fast = _run(scene, make, monkeypatch, pure=False)
     ref = _run(scene, make, monkeypatch, pure=True)
     statuses, backends = set(), set()
-    for (s, A, b, lo, hi, q), (r, rA, rb, rlo, rhi, rq) in zip(fast, ref):
+    for (s, A, b, lo, hi, q, rows), (r, rA, rb, rlo, rhi, rq, r_rows) in zip(fast, ref):
         np.testing.assert_allclose(q, rq, rtol=0, atol=1e-9)  # the trajectories
+        np.testing.assert_allclose(rows[0], r_rows[0], rtol=0, atol=1e-9)  # G, h, live
+        np.testing.assert_allclose(rows[1], r_rows[1], rtol=1e-9, atol=1e-9)
+        assert rows[2] == r_rows[2]
         np.testing.assert_allclose(A, rA, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b, rb, rtol=0, atol=1e-9 * (1 + np.abs(rb).max()))
         np.testing.assert_allclose(lo, rlo, rtol=0, atol=1e-9)
@@ -129,7 +153,7 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
         statuses.add(str(s.status))
         backends.add(s.backend)
     assert statuses  # the runs made commands; which statuses depends on the case
-    if make.__name__ in ("collide", "cartesian_speed"):  # the rows bound: QP ticks
+    if make.__name__ in ("collide", "cartesian_speed", "collide_two_limits"):  # QP ticks
         assert "daqp" in backends, backends
 
 
@@ -447,6 +471,45 @@ def test_changes_between_ticks_are_read_as_the_reference_reads_them(monkeypatch)
     """Replaced limit arrays, λ, κ, kept rows, targets and gains set between ticks: the
     compiled tick sees each as the reference does."""
     fast, ref = _scripted(monkeypatch, False), _scripted(monkeypatch, True)
+    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
+
+
+def _collision_script(monkeypatch, pure: bool, ticks: int = 240) -> tuple[np.ndarray, set]:
+    """A UR5e pulled toward the floor whose collision limit's settings change between
+    ticks, and whose Solver steps a second configuration now and then; the first
+    configuration's trajectory and the backends used."""
+    use_path(monkeypatch, pure)
+    model = qpik.scenes.load("ur5e")
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    other = qpik.Configuration.from_keyframe(model, "home")
+    task = qpik.FrameTask(*_frame("ur5e"), gain=40.0)
+    T = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
+    T[2, 3] = 0.02  # below the safety distance: the floor rows bind
+    task.set_target(T)
+    limit = qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), limit])
+    assert (solver.path == "compiled") is not pure
+    q, backends = [], set()
+    for k in range(ticks):
+        if k == 60:
+            limit.gain, limit.max_separation_speed = 0.3, 0.1
+        if k == 100:
+            limit.collision_detection_distance = 0.25
+            limit.bound_relaxation = 0.01
+        if k == 140:
+            limit.minimum_distance_from_collisions, limit.broadphase = 0.08, False
+        if k % 50 == 7:
+            other.integrate_inplace(solver.solve(other, DT).qdot, DT)
+        sol = solver.solve(cfg, DT)
+        backends.add(sol.backend)
+        cfg.integrate_inplace(sol.qdot, DT)
+        q.append(cfg.q.copy())
+    return np.array(q), backends
+
+
+def test_collision_settings_set_between_ticks_are_read_by_the_next_tick(monkeypatch):
+    (fast, backends), (ref, _) = (_collision_script(monkeypatch, pure) for pure in (False, True))
+    assert "daqp" in backends  # the rows bound
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
 
 
