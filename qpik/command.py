@@ -15,9 +15,10 @@ from typing import NamedTuple
 import numpy as np
 
 from . import backends as _backends
+from . import compiled
 from .backends import Backend
 from .backends.base import ResultStatus
-from .backends.chain import BackendChain
+from .backends.chain import AnswerCheck, BackendChain
 from .backends.closed_form import solve_unconstrained, solve_with_equalities
 from .damping import ConstantDamping, DampingSchedule
 from .exceptions import InvalidValueError, SolverError
@@ -93,12 +94,6 @@ def _closed_form(x: np.ndarray) -> Command:
     return _new(Command, (x, Status.OPTIMAL, _backends.CLOSED_FORM, "", None))
 
 
-def _on_a_row(x: np.ndarray, P: Problem) -> bool:
-    """Whether ``x`` sits on an active inequality row (within 1e-12 relative)."""
-    h = P.h
-    return bool(np.any((h < np.inf) & (h - P.G @ x <= _BINDING_TOL * (1.0 + np.abs(h)))))
-
-
 class CommandStep:
     """The problem → command step of :class:`~qpik.Solver` (its docstring tells the
     limit modes, the relaxation and the fallback).
@@ -110,6 +105,8 @@ class CommandStep:
         fallback: None (a failure raises) or ``"clip"``.
         always_qp: In ``"qp"`` mode, call the backend even when the closed form fits.
         schedule: The damping schedule (the skip policy asks whether D > 0).
+        rows: Whether the problems have rows (then, on the compiled path, the chain
+            checks answers in compiled code, made ready now).
     """
 
     def __init__(
@@ -120,12 +117,13 @@ class CommandStep:
         fallback: str | None,
         always_qp: bool,
         schedule: DampingSchedule,
+        rows: bool = False,
     ):
         self.backend, self.name = backend, name
         self.limit_mode = LimitMode(limit_mode)
         self.fallback, self.always_qp = fallback, always_qp
         self.schedule = schedule
-        self._chain = BackendChain(backend, name)
+        self._chain = BackendChain(backend, name, _row_checks() if rows else None)
         self._relaxer: Relaxer | None = None  # made on the first infeasible tick
         self._skip_next = always_qp
 
@@ -217,7 +215,7 @@ class CommandStep:
                     return relaxed
             return self._fallback(P, x_closed, answer.reason, held)
         binding = not handling.strictly_inside(x, P.lower, P.upper, _BINDING_TOL) or (
-            len(P.h) > 0 and _on_a_row(x, P)
+            len(P.h) > 0 and handling.on_a_row(x, P.G, P.h, P.live, _BINDING_TOL)
         )
         self._skip_next = self._skip_closed_form_next(binding, P)
         status = Status.INACCURATE if answer.status is ResultStatus.INACCURATE else Status.OPTIMAL
@@ -289,6 +287,17 @@ class CommandStep:
                 )
             y = fitted[0]
         return Command(y, Status.FALLBACK, _backends.CLOSED_FORM, reason)
+
+
+def _row_checks() -> AnswerCheck | None:
+    """The compiled check of answers with rows (:mod:`qpik.compiled.optimality`) when
+    the compiled path is on, else None (the reference's)."""
+    if not compiled.enabled():
+        return None
+    from .compiled.optimality import problem_check, ready
+
+    ready()  # compiled or loaded now, not at the first QP with rows
+    return problem_check
 
 
 def _fits(held: np.ndarray | None, P: Problem) -> bool:

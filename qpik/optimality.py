@@ -63,16 +63,16 @@ zero."""
 
 def box_violation(problem: Problem, x: np.ndarray) -> float:
     """Largest amount by which ``x`` leaves the box (rad/s; 0 inside, inf for NaN)."""
-    worst = max(
-        float(np.maximum.reduce(problem.lower - x, initial=0.0)),
-        float(np.maximum.reduce(x - problem.upper, initial=0.0)),
-    )
-    return worst if worst == worst else float("inf")  # NaN compares unequal
+    below = float(np.maximum.reduce(problem.lower - x, initial=0.0))
+    above = float(np.maximum.reduce(x - problem.upper, initial=0.0))
+    if below != below or above != above:  # a NaN (NaN compares unequal)
+        return float("inf")
+    return max(below, above)
 
 
 def row_violation(problem: Problem, x: np.ndarray) -> float:
     """Largest violation of ``G x ≤ h`` and ``E x = f`` (rows scaled to unit norm:
-    rad/s; 0 when met or when there are no rows, inf for NaN)."""
+    rad/s; 0 when met or when there are no rows, inf for a NaN on a nonzero row)."""
     worst = 0.0
     for M, rhs, equality in ((problem.G, problem.h, False), (problem.E, problem.f, True)):
         if not len(rhs):
@@ -81,11 +81,12 @@ def row_violation(problem: Problem, x: np.ndarray) -> float:
         gap = M @ x - rhs
         gap = np.abs(gap) if equality else np.maximum(gap, 0.0)
         on = norms > 0.0
-        scaled = gap[on] / norms[on]
-        worst = max(worst, float(np.max(scaled, initial=0.0)))
-        if np.any(gap[~on] > 0.0):  # a zero row that cannot be met (0 ≤ h < 0, 0 = f ≠ 0)
+        scaled = float(np.max(gap[on] / norms[on], initial=0.0))
+        # A NaN, or a zero row that cannot be met (0 ≤ h < 0, 0 = f ≠ 0).
+        if scaled != scaled or np.any(gap[~on] > 0.0):
             return float("inf")
-    return worst if worst == worst else float("inf")
+        worst = max(worst, scaled)
+    return worst
 
 
 def kkt_residual(problem: Problem, x: np.ndarray) -> float:

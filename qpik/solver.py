@@ -156,9 +156,11 @@ class Solver:
         self._schedule = as_schedule(damping)
         qp_backend = make_backend(backend, backend_settings, limit_mode, limits)
         self._backend = backend
+        rows = bool(constraints or primary) or any(isinstance(x, RowLimit) for x in limits)
         self._step = CommandStep(
-            qp_backend, backend, LimitMode(limit_mode), fallback, always_qp, self._schedule
-        )
+            qp_backend, backend, LimitMode(limit_mode), fallback, always_qp, self._schedule,
+            rows=rows,
+        )  # fmt: skip
         self._tasks = tuple(tasks)
         self._limits = tuple(limits)
         self._constraints = tuple(constraints) + tuple(primary)

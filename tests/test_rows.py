@@ -361,6 +361,25 @@ def test_fast_row_checks_equal_the_plain_ones():
             assert handling.rows_met(x, G, h) == bool(np.all(G @ x <= h))
 
 
+def test_a_point_on_a_live_row_is_found_as_on_every_row():
+    """``handling.on_a_row`` over the live rows (floats) and over every row (NumPy) agree
+    when the other rows are inactive, at points on, just inside and outside a row."""
+    rng = np.random.default_rng(11)
+    found = 0
+    for _ in range(300):
+        G, h, x = rng.normal(size=(6, 4)), rng.normal(size=6), rng.normal(size=4)
+        live = sorted(rng.choice(6, size=rng.integers(0, 4), replace=False).tolist())
+        dead = [i for i in range(6) if i not in live]
+        G[dead], h[dead] = 0.0, np.inf
+        if live and rng.random() < 0.5:  # on a row, to rounding or just inside it
+            i = live[0]
+            h[i] = float(G[i] @ x) + rng.choice([0.0, 1e-13, 1e-9])
+        on = handling.on_a_row(x, G, h, live, 1e-12)
+        assert on == handling.on_a_row(x, G, h, None, 1e-12)
+        found += on
+    assert 0 < found < 300
+
+
 class _Push(qpik.BoxLimit):
     """Test box: joint 0 must move at ≥ 0.1 rad/s (as from outside its range)."""
 

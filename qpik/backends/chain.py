@@ -17,6 +17,7 @@ configured).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -70,11 +71,21 @@ class Answer(NamedTuple):
     reason: str
 
 
-def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[float, str]:
+AnswerCheck = Callable[[Problem, np.ndarray, float], tuple[float, float, float]]
+"""Another implementation of the checks of an answer with rows: ``(box violation, row
+violation, KKT residual)`` of a finite answer at a tolerance, the answer projected onto
+the box in place when both violations are within it (as :func:`check` computes them)."""
+
+
+def check(
+    result: BackendResult, problem: Problem, tolerance: float, rows: AnswerCheck | None = None
+) -> tuple[float, str]:
     """``(kkt_residual, why not)`` of a backend result; ``why not`` is "" when it passes.
 
     ``tolerance`` is the backend's; a result that says it is exact (a qpsolvers path to
-    an exact solver, say) is held to the exact tolerance.
+    an exact solver, say) is held to the exact tolerance. A problem with rows is checked
+    by ``rows`` where given (the compiled check, held equal to the reference's by
+    tests).
 
     On success ``result.x`` is projected onto the box in place (it then meets the
     bounds exactly) and the residual is that of the projected point.
@@ -92,18 +103,28 @@ def check(result: BackendResult, problem: Problem, tolerance: float) -> tuple[fl
         and np.isfinite(x).all()
     ):
         return float("inf"), f"a non-finite or misshapen answer {np.asarray(x).tolist()}"
-    outside = box_violation(problem, x)
+    checked = rows if rows is not None and problem.has_rows else _checks
+    outside, off, residual = checked(problem, x, tolerance)
     if outside > tolerance:
         return float("inf"), f"an answer {outside:.1e} rad/s outside the box"
-    if problem.has_rows:
-        off = row_violation(problem, x)
-        if off > tolerance:
-            return float("inf"), f"an answer {off:.1e} rad/s off its rows (G, E)"
-    np.minimum(np.maximum(x, problem.lower, out=x), problem.upper, out=x)
-    residual = kkt_residual(problem, x)
+    if off > tolerance:
+        return float("inf"), f"an answer {off:.1e} rad/s off its rows (G, E)"
     if not residual <= tolerance:
         return residual, f"KKT residual {residual:.1e} > {tolerance:.0e}"
     return residual, ""
+
+
+def _checks(problem: Problem, x: np.ndarray, tolerance: float) -> tuple[float, float, float]:
+    """The reference's :data:`AnswerCheck`: :mod:`qpik.optimality`'s box and row
+    violations, then ``x`` projected onto the box and its KKT residual (inf where a
+    violation exceeds ``tolerance``)."""
+    outside, off = box_violation(problem, x), 0.0
+    if outside <= tolerance and problem.has_rows:
+        off = row_violation(problem, x)
+    if not (outside <= tolerance and off <= tolerance):
+        return outside, off, float("inf")
+    np.minimum(np.maximum(x, problem.lower, out=x), problem.upper, out=x)
+    return outside, off, kkt_residual(problem, x)
 
 
 def remedy(problem: Problem) -> str:
@@ -130,12 +151,14 @@ class BackendChain:
     Args:
         backend: The chosen backend.
         name: The name it was chosen by (reported in answers).
+        rows: The check of answers with rows, where not the reference's.
     """
 
-    def __init__(self, backend: Backend, name: str):
+    def __init__(self, backend: Backend, name: str, rows: AnswerCheck | None = None):
         self.backend = backend
         self.name = name
         self._rescuers: dict[str, Backend] = {}
+        self._rows = rows
 
     def _rescuer(self, proximal: bool = False) -> Backend:
         """A cold DAQP: plain (exact on a positive definite H), or with proximal-point
@@ -150,7 +173,7 @@ class BackendChain:
     def solve(self, problem: Problem, x0: np.ndarray) -> Answer:
         """A checked answer for ``problem`` (warm start ``x0``)."""
         result = self._solve(self.backend, problem, x0)
-        residual, why = check(result, problem, self.backend.tolerance)
+        residual, why = check(result, problem, self.backend.tolerance, self._rows)
         if not why:
             status = result.status
             reason = result.message if status is ResultStatus.INACCURATE else ""
@@ -161,7 +184,7 @@ class BackendChain:
         for proximal in (False, True) if semidefinite else (False,):
             rescuer = self._rescuer(proximal)
             rescued = self._solve(rescuer, problem, x0)
-            residual, why_not = check(rescued, problem, rescuer.tolerance)
+            residual, why_not = check(rescued, problem, rescuer.tolerance, self._rows)
             if not why_not:
                 return Answer(rescued.x, ResultStatus.OPTIMAL, RESCUE, residual, why)
             why = f"{why}; {RESCUE}{' (proximal)' if proximal else ''}: {why_not}"
@@ -177,7 +200,7 @@ class BackendChain:
         mu = REGULARISATION * max(1.0, float(np.max(np.diag(problem.hessian()))))
         regularised.diag += mu
         result = self._solve(self._rescuer(), regularised, x0)
-        residual, why_not = check(result, problem, APPROXIMATE_TOLERANCE)
+        residual, why_not = check(result, problem, APPROXIMATE_TOLERANCE, self._rows)
         if not why_not:
             words = f"{why}; solved with D + {mu:.0e}·I"
             return Answer(result.x, ResultStatus.INACCURATE, RESCUE, residual, words)

@@ -115,6 +115,21 @@ def rows_met(
     return all(sum(map(mul, G[i].tolist(), xs)) <= h[i] for i in live)
 
 
+def on_a_row(
+    x: np.ndarray, G: np.ndarray, h: np.ndarray, live: Sequence[int] | None, tol: float
+) -> bool:
+    """Whether ``x`` sits on an active row of ``G x ≤ h`` (``h − g·x ≤ tol (1 + |h|)``);
+    over the rows ``live`` only, on plain floats, when the others are known inactive."""
+    if live is None:
+        return bool(np.any((h < np.inf) & (h - G @ x <= tol * (1.0 + np.abs(h)))))
+    xs = x.tolist()
+    for i in live:
+        bound = float(h[i])
+        if bound - sum(map(mul, G[i].tolist(), xs)) <= tol * (1.0 + abs(bound)):
+            return True
+    return False
+
+
 def scale_to_rows(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, bool] | None:
     r"""The largest :math:`\beta \in [0, 1]` with :math:`G (\beta x) \le h`, applied.
 
