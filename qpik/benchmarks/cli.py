@@ -110,7 +110,7 @@ COMPILED_PATH_CHECK = "|q − q_NumPy| of the compiled circle trajectories"
 RATIO_BOUND = 0.40
 """The speed check on the circle cases: qpik's median tick at most this share of mink's
 (daqp, the same run), on the compiled path and on the NumPy reference."""
-RATIO_BOUND_COLLISION = 0.50
+RATIO_BOUND_COLLISION = 0.25
 """The same with collision rows (the collide cases), on the compiled path."""
 RATIO_CHECK = "qpik/mink, daqp, circle cases"
 REFERENCE_RATIO_CHECK = "qpik (NumPy reference)/mink, daqp, circle cases"
