@@ -222,7 +222,7 @@ class CollisionAvoidanceLimit(RowLimit):
     @property
     def distances(self) -> np.ndarray:
         """The signed distance of each pair at the last tick (m), ``+inf`` for a pair at
-        :math:`d_i` or beyond (inactive), in the order of :attr:`geom_id_pairs`.
+        :math:`d_i` or beyond (inactive), in the order of ``geom_id_pairs``.
 
         One array, overwritten at every tick (the compiled tick writes into it too).
         """
