@@ -48,9 +48,11 @@ class LimitMode(str, enum.Enum):
     :class:`~qpik.FrameVelocityLimit`, :class:`~qpik.MinkLimit`) are constraints of the
     QP in "qp" mode. In "clip" and "scale" mode, which act joint by joint, the clipped
     or scaled command is scaled once more by the largest common factor that meets the
-    rows (:func:`~qpik.limits.handling.scale_to_rows`); when no factor can — a row
-    excludes ``q̇ = 0`` (a collision row demanding separation), or the factor would
-    leave a box that excludes it — that tick is solved as the QP, which ``reason`` says.
+    rows (:func:`~qpik.limits.handling.scale_to_rows`). A tick with a row that excludes
+    ``q̇ = 0`` (a collision row demanding separation) is solved as the QP — also when
+    the fitted command happens to meet it, so that a separation is one motion, not an
+    alternation of two answers — and so is a tick whose factor would leave a box that
+    excludes ``q̇ = 0``; ``reason`` says which.
     """
 
     QP = "qp"
@@ -184,12 +186,20 @@ class CommandStep:
             y, changed = handling.scale(x, P.lower, P.upper)
             status = Status.SCALED
         if P.has_rows:
-            fitted = handling.scale_to_rows(y, P.G, P.h)
+            # A row that excludes q̇ = 0 (a separation demanded) makes the tick the QP's,
+            # even where the fitted command meets it: the two answers differ, and a
+            # separation taken by turns of each chatters.
+            separating = bool(np.any(P.h < 0.0))
+            fitted = None if separating else handling.scale_to_rows(y, P.G, P.h)
             if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
-                # A row excludes q̇ = 0, or the box does (a joint outside its range)
-                # and the factor left it: only the QP meets both.
+                # Or the box excludes q̇ = 0 (a joint outside its range) and the factor
+                # left it: only the QP meets both.
                 qp = self._qp(P, x, prev, held)
-                why = "no common factor meets the rows inside the box: solved as the QP"
+                why = (
+                    "a row excludes zero velocity (a separation): solved as the QP"
+                    if separating
+                    else "no common factor meets the rows inside the box: solved as the QP"
+                )
                 return qp._replace(reason=why + (f"; {qp.reason}" if qp.reason else ""))
             y, scaled = fitted
             changed = changed or scaled

@@ -190,6 +190,23 @@ def test_clip_and_scale_solve_the_qp_when_a_row_excludes_the_origin(models):
         assert "solved as the QP" in sol.reason and sol.backend == "daqp"
 
 
+def test_clip_and_scale_solve_the_qp_while_a_row_demands_a_separation(models):
+    """A row that excludes q̇ = 0 makes the tick the QP's even where the fitted command
+    meets it (here the closed form, q̇₀ = +0.93, meets q̇₀ ≥ 0.2): the answer is the QP's
+    minimiser, the closed form itself, and a separation is never taken by turns of the
+    two limit-mode answers."""
+    model = models["ur5e"]
+    cfg, task = _reach(model, "ur5e", [0.2, 0.1, -0.2])
+    row = np.zeros(6)
+    row[0] = -1.0  # q̇₀ ≥ 0.2
+    closed = qpik.Solver([task], []).solve(cfg, 0.01).qdot
+    assert closed[0] > 0.2
+    for mode in ("clip", "scale"):
+        sol = qpik.Solver([task], [_Plane(row, -0.2)], limit_mode=mode).solve(cfg, 0.01)
+        assert sol.backend == "daqp" and "a separation" in sol.reason
+        np.testing.assert_allclose(sol.qdot, closed, rtol=0, atol=1e-9)
+
+
 def test_fallback_with_rows_holds_still_when_nothing_else_is_safe(models, monkeypatch):
     """Two rows that exclude each other are relaxed (``qpik.relaxation``); only when no
     backend answers at all does the configured policy decide: raise, or hold still."""
