@@ -18,14 +18,14 @@ from numba import njit, types
 from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import collision, rows, solve
-from .mujoco_c import Fn, call_pp, call_pppd
+from .mujoco_c import Fn, call_llllldl, call_pp, call_pppd
 from .pointers import int64_view, view
 
 HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "can_step", "qpos", "A", "b",
         "diag", "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n", "fns",
         "n_fns", "model", "data", "frames", "n_frames", "postures", "n_postures",
         "posture_width", "boxes", "n_boxes", "box_width", "s", "n_s", "out", "collisions",
-        "n_collisions", "G", "h", "n_G", "live", "skip", "skip_binding")  # fmt: skip
+        "n_collisions", "collide", "G", "h", "n_G", "live", "skip", "skip_binding")  # fmt: skip
 """The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
 2 scale), flags (a uniform D = λ²I, the box QP allowed, the row limits — 0 none, 1 rows
 of their own, 2 collision limits only, whose rows the kernel writes — the model stepped
@@ -33,8 +33,9 @@ by the kinematic step: no equality constraints), then the addresses of the
 problem's arrays and of the plan's buffers (``work_n``: the work's size), of MuJoCo's
 functions (:data:`~qpik.compiled.mujoco_c.ADDRESSES`), model and data, of the records'
 tables with their sizes, and of the per-tick floats and the outputs; the collision
-limits' records (:mod:`qpik.compiled.collision`), the problem's rows ``G, h`` (``n_G``
-of them) and its live rows, which the records write,
+limits' records (:mod:`qpik.compiled.collision`) and the address of the callback that
+writes their rows (:mod:`qpik.compiled.collision_call`), the problem's rows ``G, h``
+(``n_G`` of them) and its live rows,
 and the command step's skip policy (whether this tick's QP is solved without trying the
 closed form first, and the policy after a binding answer). One table instead of a dozen
 arguments: numba unboxes every array argument at every call."""
@@ -150,7 +151,8 @@ def _collision_rows(
     n_live = 0
     for r in range(records.shape[0]):
         rec = records[r]
-        count = collision.limit_rows(fns, model, data, rec, dt, nv)
+        count = call_llllldl(head[H.collide], head[H.fns], head[H.n_fns], model, data,
+                             rec.ctypes.data, dt, nv)  # fmt: skip
         if count < 0:
             return NEEDS_REFERENCE
         own = int64_view(rec[collision.L.live], rec[collision.L.n_rows])

@@ -71,17 +71,24 @@ ADDRESSES = np.array(
 """The functions' addresses in this process, in :data:`FUNCTIONS` order."""
 ADDRESSES.setflags(write=False)
 
-_IR = {"p": ir.IntType(8).as_pointer(), "i": ir.IntType(32), "d": ir.DoubleType()}
-_TYPES = {"p": types.int64, "i": types.int64, "d": types.float64}
+_IR = {
+    "p": ir.IntType(8).as_pointer(), "i": ir.IntType(32), "l": ir.IntType(64),
+    "d": ir.DoubleType(),
+}  # fmt: skip
+_TYPES = {"p": types.int64, "i": types.int64, "l": types.int64, "d": types.float64}
 
 
-def _codegen(kinds: str, returns_double: bool = False):  # type: ignore[no-untyped-def]
+_RESULTS = {"v": ir.VoidType(), "d": ir.DoubleType(), "l": ir.IntType(64)}
+
+
+def _codegen(kinds: str, result: str = "v"):  # type: ignore[no-untyped-def]
     """The code of a call of the C function at ``values[0]`` with arguments of
-    ``kinds`` (pointers and ints given as integers), void or returning a double."""
+    ``kinds`` (pointers and ints given as integers; ``l`` a 64-bit int), returning
+    ``result``: void (``v``), a double (``d``) or a 64-bit int (``l``)."""
 
     def codegen(context, builder, signature, values):  # type: ignore[no-untyped-def]
-        result = ir.DoubleType() if returns_double else ir.VoidType()
-        fnty = ir.FunctionType(result, [_IR[k] for k in kinds])
+        returned = _RESULTS[result]
+        fnty = ir.FunctionType(returned, [_IR[k] for k in kinds])
         at = context.cast(builder, values[0], signature.args[0], types.int64)
         c_args = []
         for kind, value, ty in zip(kinds, values[1:], signature.args[1:]):
@@ -92,7 +99,7 @@ def _codegen(kinds: str, returns_double: bool = False):  # type: ignore[no-untyp
                 value = builder.trunc(value, _IR["i"])
             c_args.append(value)
         value = builder.call(builder.inttoptr(at, fnty.as_pointer()), c_args)
-        return value if returns_double else context.get_dummy_value()
+        return context.get_dummy_value() if result == "v" else value
 
     return codegen
 
@@ -156,7 +163,16 @@ call_pppppi: Any = intrinsic(_call_pppppi)
 def _call_ppiidp(typingctx, at, a, b, c, d, e, f):  # type: ignore[no-untyped-def]
     """``f(a, b, c, d, e, f)``: two pointers, two ints, a double and a pointer; returns
     a double."""
-    return types.float64(at, a, b, c, d, e, f), _codegen("ppiidp", returns_double=True)
+    return types.float64(at, a, b, c, d, e, f), _codegen("ppiidp", "d")
 
 
 call_ppiidp: Any = intrinsic(_call_ppiidp)
+
+
+def _call_llllldl(typingctx, at, a, b, c, d, e, f, g):  # type: ignore[no-untyped-def]
+    """``f(a, b, c, d, e, f, g)``: five 64-bit ints, a double and a 64-bit int; returns a
+    64-bit int (a callback of this package's, as :mod:`qpik.compiled.collision_call`)."""
+    return types.int64(at, a, b, c, d, e, f, g), _codegen("llllldl", "l")
+
+
+call_llllldl: Any = intrinsic(_call_llllldl)

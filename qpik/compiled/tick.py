@@ -104,6 +104,7 @@ class CompiledTick:
         self._frame_table = np.zeros((0, rows.FRAME_WIDTH), dtype=np.int64)
         self._collision_table = np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
         self._collision_limits: list = []
+        self._collide_at = 0  # the collision rows' callback (collision_call.ADDRESS)
         self._head = np.zeros(len(HEAD), dtype=np.int64)
         self._mat = np.zeros(9)  # a path's rotation, turned into its quaternion
 
@@ -210,7 +211,8 @@ class CompiledTick:
             box_width=self._box_table.shape[1], s=address(self._scalars),
             n_s=len(self._scalars), out=address(self._out),
             collisions=any_address(self._collision_table),
-            n_collisions=len(self._collision_table), G=address(P.G), h=address(P.h),
+            n_collisions=len(self._collision_table), collide=self._collide_at,
+            G=address(P.G), h=address(P.h),
             n_G=len(P.h), live=any_address(self._live), skip=0, skip_binding=0,
         )  # fmt: skip
         self._head = np.array([head[name] for name in HEAD], dtype=np.int64)
@@ -230,6 +232,9 @@ class CompiledTick:
         if not views or any(type(limit) is not CollisionAvoidanceLimit for limit, *_ in views):
             self._collision_limits = []
             return np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
+        from . import collision_call  # the rows' callback: compiled or loaded now
+
+        self._collide_at = collision_call.ADDRESS
         return np.array(
             [collision.limit_record(lim, model, data, G, h, self._keep, start)
              for lim, G, h, start in views],
