@@ -29,6 +29,8 @@ from .solution import Status
 from .validation import all_finite
 
 _BINDING_TOL = 1e-12
+_SEPARATING = "a row excludes zero velocity (a separation): solved as the QP"
+_NO_FACTOR = "no common factor meets the rows inside the box: solved as the QP"
 
 
 class LimitMode(str, enum.Enum):
@@ -49,10 +51,11 @@ class LimitMode(str, enum.Enum):
     QP in "qp" mode. In "clip" and "scale" mode, which act joint by joint, the clipped
     or scaled command is scaled once more by the largest common factor that meets the
     rows (:func:`~qpik.limits.handling.scale_to_rows`). A tick with a row that excludes
-    ``q̇ = 0`` (a collision row demanding separation) is solved as the QP — also when
-    the fitted command happens to meet it, so that a separation is one motion, not an
-    alternation of two answers — and so is a tick whose factor would leave a box that
-    excludes ``q̇ = 0``; ``reason`` says which.
+    ``q̇ = 0`` (a collision row demanding separation; a bound that only rounding puts
+    below 0, within :data:`~qpik.limits.handling.ORIGIN_TOL`, counts as 0) is solved as
+    the QP — also when the fitted command happens to meet it, so that a separation is
+    one motion, not an alternation of two answers — and so is a tick whose factor would
+    leave a box that excludes ``q̇ = 0``; ``reason`` says which.
     """
 
     QP = "qp"
@@ -186,20 +189,14 @@ class CommandStep:
             y, changed = handling.scale(x, P.lower, P.upper)
             status = Status.SCALED
         if P.has_rows:
-            # A row that excludes q̇ = 0 (a separation demanded) makes the tick the QP's,
-            # even where the fitted command meets it: the two answers differ, and a
-            # separation taken by turns of each chatters.
-            separating = bool(np.any(P.h < 0.0))
+            # A row that excludes q̇ = 0 beyond rounding (a separation) makes the tick the
+            # QP's even where the fitted command meets it: by turns of both, it chatters.
+            separating = bool(np.any(P.h < -handling.ORIGIN_TOL))
             fitted = None if separating else handling.scale_to_rows(y, P.G, P.h)
             if fitted is None or not handling.inside(fitted[0], P.lower, P.upper):
-                # Or the box excludes q̇ = 0 (a joint outside its range) and the factor
-                # left it: only the QP meets both.
+                # Or the box excludes q̇ = 0 and the factor left it: only the QP meets both.
                 qp = self._qp(P, x, prev, held)
-                why = (
-                    "a row excludes zero velocity (a separation): solved as the QP"
-                    if separating
-                    else "no common factor meets the rows inside the box: solved as the QP"
-                )
+                why = _SEPARATING if separating else _NO_FACTOR
                 return qp._replace(reason=why + (f"; {qp.reason}" if qp.reason else ""))
             y, scaled = fitted
             changed = changed or scaled
@@ -300,8 +297,8 @@ class CommandStep:
 
 
 def _row_checks() -> AnswerCheck | None:
-    """The compiled check of answers with rows (:mod:`qpik.compiled.optimality`) when
-    the compiled path is on, else None (the reference's)."""
+    """The compiled check of answers with rows (:mod:`qpik.compiled.optimality`, held equal
+    to the reference's) where compiled code may run, whatever path the tick takes."""
     if not compiled.enabled():
         return None
     from .compiled.optimality import problem_check, ready
@@ -312,11 +309,8 @@ def _row_checks() -> AnswerCheck | None:
 
 def _fits(held: np.ndarray | None, P: Problem) -> bool:
     """Whether the primary level's command meets this tick's box and rows."""
-    return (
-        held is not None
-        and handling.inside(held, P.lower, P.upper)
-        and handling.rows_met(held, P.G, P.h)
-    )
+    fits = held is not None and handling.inside(held, P.lower, P.upper)
+    return fits and handling.rows_met(held, P.G, P.h)  # type: ignore[arg-type]
 
 
 def _check_finite(P: Problem) -> None:

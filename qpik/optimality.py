@@ -80,7 +80,7 @@ def row_violation(problem: Problem, x: np.ndarray) -> float:
         norms = np.linalg.norm(M, axis=1)
         gap = M @ x - rhs
         gap = np.abs(gap) if equality else np.maximum(gap, 0.0)
-        on = norms > 0.0
+        on = norms != 0.0  # a row with a NaN is "on": its NaN is found
         scaled = float(np.max(gap[on] / norms[on], initial=0.0))
         # A NaN, or a zero row that cannot be met (0 ≤ h < 0, 0 = f ≠ 0).
         if scaled != scaled or np.any(gap[~on] > 0.0):

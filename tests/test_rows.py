@@ -393,6 +393,7 @@ def test_a_point_on_a_live_row_is_found_as_on_every_row():
             h[i] = float(G[i] @ x) + rng.choice([0.0, 1e-13, 1e-9])
         on = handling.on_a_row(x, G, h, live, 1e-12)
         assert on == handling.on_a_row(x, G, h, None, 1e-12)
+        assert on == handling.on_a_row(x, G, h, live + dead, 1e-12)  # inactive ones listed
         found += on
     assert 0 < found < 300
 

@@ -78,9 +78,10 @@ def limit_record(
     pairs = np.zeros((len(lim._pairs), PAIR_WIDTH), dtype=np.int64)  # type: ignore[attr-defined]
     for k, p in enumerate(lim._pairs):  # type: ignore[attr-defined]
         geom = p.geom2 if p.plane == p.geom1 else p.geom1
-        count = support_count(model, p)
+        count = support_count(lim._geom_type, p)  # type: ignore[attr-defined]
+        kind = int(lim._geom_type[geom])  # type: ignore[attr-defined]  # its rows' layout
         values = (p.geom1, p.geom2, p.body1, p.body2, int(p.moves1), int(p.moves2), p.plane,
-                  int(p.plane_sign), geom, int(model.geom_type[geom]), count,
+                  int(p.plane_sign), geom, kind, count,
                   lim._flat.get(k, -1))  # type: ignore[attr-defined]  # fmt: skip
         pairs[k] = values
     broadphase: BroadPhase = lim._broadphase  # type: ignore[attr-defined]

@@ -35,10 +35,10 @@ def row_violation(G: np.ndarray, h: np.ndarray, E: np.ndarray, f: np.ndarray,
             for j in range(x.shape[0]):
                 norm2 += M[i, j] * M[i, j]
                 gap += M[i, j] * x[j]
-            if norm2 > 0.0 and gap != gap:
+            if norm2 != 0.0 and gap != gap:  # a NaN in the row, in x or in its bound
                 return math.inf
             gap = abs(gap) if equality else max(gap, 0.0)
-            if norm2 > 0.0:
+            if norm2 != 0.0:
                 worst = max(worst, gap / math.sqrt(norm2))
             elif gap > 0.0:  # a zero row that cannot be met (0 ≤ h < 0, 0 = f ≠ 0)
                 return math.inf

@@ -192,6 +192,8 @@ class CollisionAvoidanceLimit(RowLimit):
 
         self._nv = model.nv
         self._ngeom = model.ngeom
+        self._geom_type = model.geom_type.copy()  # the rows' layout depends on them
+        self._geom_type.setflags(write=False)
         self.geom_id_pairs = resolve_geom_pairs(model, geom_pairs)
         self._pairs = [pair_record(model, g1, g2) for g1, g2 in self.geom_id_pairs]
         self._names = _row_names(model, name, self.geom_id_pairs, self._pairs)
@@ -245,12 +247,20 @@ class CollisionAvoidanceLimit(RowLimit):
     # -- RowLimit ----------------------------------------------------------------------
 
     def bind(self, model: mujoco.MjModel) -> None:
-        """Refuse a model of another size (degrees of freedom or geoms)."""
+        """Refuse a model of another size (degrees of freedom or geoms) or with other
+        geom types (a flat pair's support rows are laid out by them)."""
         check_model(self, self._nv, model)  # type: ignore[arg-type]
         if model.ngeom != self._ngeom:
             raise InvalidValueError(
                 f"{type(self).__name__} was built for ngeom={self._ngeom}, "
                 f"the model has ngeom={model.ngeom}"
+            )
+        if not np.array_equal(model.geom_type, self._geom_type):
+            g = int(np.flatnonzero(model.geom_type != self._geom_type)[0])
+            built, given = (_type_name(t[g]) for t in (self._geom_type, model.geom_type))
+            raise InvalidValueError(
+                f"{type(self).__name__} was built for a model whose geom "
+                f"{geom_name(model, g)} is a {built}; in this model it is a {given}"
             )
 
     def reset(self) -> None:
@@ -417,6 +427,11 @@ class CollisionAvoidanceLimit(RowLimit):
         return gap[0] / length, gap[1] / length, gap[2] / length
 
 
+def _type_name(geom_type: int) -> str:
+    """A MuJoCo geom type's name ("capsule" for ``mjGEOM_CAPSULE``)."""
+    return mujoco.mjtGeom(int(geom_type)).name.removeprefix("mjGEOM_").lower()
+
+
 def _farther(a: Sequence[float], b: np.ndarray, distance: float) -> bool:
     """Whether points ``a`` and ``b`` are more than ``distance`` apart."""
     dx, dy, dz = a[0] - float(b[0]), a[1] - float(b[1]), a[2] - float(b[2])
@@ -438,7 +453,7 @@ def _row_names(
     names += [
         f"{name}: {geom_name(model, g1)}–{geom_name(model, g2)} (point {i + 1})"
         for (g1, g2), pair in zip(geom_id_pairs, pairs)
-        for i in range(support_count(model, pair))
+        for i in range(support_count(model.geom_type, pair))
     ]
     return names
 

@@ -37,13 +37,13 @@ MAX_SUPPORT_POINTS = max(_SUPPORT_COUNTS.values())
 of a buffer that :func:`support_points` fills for any flat pair."""
 
 
-def support_count(model: mujoco.MjModel, pair: PairRecord) -> int:
+def support_count(geom_type: np.ndarray, pair: PairRecord) -> int:
     """How many support points the pair's geom has against its plane (0: not a flat
-    pair — no plane, or a smooth or general geom)."""
+    pair — no plane, or a smooth or general geom), by the model's ``geom_type``."""
     if pair.plane < 0:
         return 0
     geom = pair.geom2 if pair.plane == pair.geom1 else pair.geom1
-    return _SUPPORT_COUNTS.get(int(model.geom_type[geom]), 0)
+    return _SUPPORT_COUNTS.get(int(geom_type[geom]), 0)
 
 
 def support_rows(
@@ -55,7 +55,7 @@ def support_rows(
     flat: dict[int, int] = {}
     row = first
     for k, pair in enumerate(pairs):
-        count = support_count(model, pair)
+        count = support_count(model.geom_type, pair)
         if count:
             flat[k] = row
             row += count

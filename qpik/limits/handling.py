@@ -18,6 +18,7 @@ r"""How limit boxes become one box, and how a command is made to fit it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from operator import attrgetter, le, mul
 from typing import TypeVar
@@ -101,6 +102,12 @@ def strictly_inside(x: np.ndarray, lower: np.ndarray, upper: np.ndarray, tol: fl
 SCALE_MARGIN = 1e-12
 """The relative amount :func:`scale_to_rows` lowers a factor that rounding left over a
 row: far below any tolerance a limit is read with, far above the rounding of a row."""
+ORIGIN_TOL = 1e-10
+"""How far below 0 a row's bound ``h`` (m/s or rad/s) may be and still count as met by
+``q̇ = 0`` (read as 0 by :func:`scale_to_rows`): a pair resting at its safety distance
+has ``h = γ (d − d_s)/dt = 0`` up to the rounding of its distance, some 1e-14 m/s,
+which must not decide between the fitted command and the QP. A separation demanded in
+earnest is far larger: 1e-9 m inside d_s asks for 4e-7 m/s at the defaults."""
 
 
 def rows_met(
@@ -125,6 +132,8 @@ def on_a_row(
     xs = x.tolist()
     for i in live:
         bound = float(h[i])
+        if bound == math.inf:  # listed, but written inactive
+            continue
         if bound - sum(map(mul, G[i].tolist(), xs)) <= tol * (1.0 + abs(bound)):
             return True
     return False
@@ -134,13 +143,15 @@ def scale_to_rows(x: np.ndarray, G: np.ndarray, h: np.ndarray) -> tuple[np.ndarr
     r"""The largest :math:`\beta \in [0, 1]` with :math:`G (\beta x) \le h`, applied.
 
     Every row :math:`g_i^T x > h_i` needs :math:`\beta \le h_i / g_i^T x`, which works
-    when :math:`h_i \ge 0` (the origin meets the row). Where rounding leaves the binding
+    when :math:`h_i \ge 0` (the origin meets the row; a bound within
+    :data:`ORIGIN_TOL` below 0 is read as 0). Where rounding leaves the binding
     row of :math:`G (\beta x)` a few ulps over :math:`h_i`, β is lowered by a relative
     :data:`SCALE_MARGIN` once, so a command that a factor meets is scaled whatever the
     last bits of the rows. Returns ``(β x, changed)``, or None when no β does (a row
     excludes the origin, e.g. a collision row that demands separation: only the QP can
     find a command then).
     """
+    h = np.where((h < 0.0) & (h >= -ORIGIN_TOL), 0.0, h)  # 0 but for rounding
     Gx = G @ x
     over = Gx > h
     if not over.any():

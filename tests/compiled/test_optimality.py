@@ -100,6 +100,12 @@ def test_the_compiled_row_violation_names_what_the_reference_does():
     assert optimality.row_violation(P, x) == pytest.approx(2.0)
     x[0] = np.nan
     assert fast().row_violation(P.G, P.h, P.E, P.f, x) == optimality.row_violation(P, x) == np.inf
+    x[0] = 1.0
+    for M in (P.G, P.E):  # a NaN in a row
+        M[0, 0] = np.nan
+        assert fast().row_violation(P.G, P.h, P.E, P.f, x) == np.inf
+        assert optimality.row_violation(P, x) == np.inf
+        M[0, 0] = 0.0 if M is P.G else 3.0
 
 
 def test_the_chain_gives_the_same_verdicts_with_either_check():

@@ -474,43 +474,54 @@ def test_changes_between_ticks_are_read_as_the_reference_reads_them(monkeypatch)
     np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
 
 
-def _collision_script(monkeypatch, pure: bool, ticks: int = 240) -> tuple[np.ndarray, set]:
-    """A UR5e pulled toward the floor whose collision limit's settings change between
-    ticks, and whose Solver steps a second configuration now and then; the first
-    configuration's trajectory and the backends used."""
+def _collision_solver(model, pure: bool, monkeypatch):
+    """A UR5e tool Solver with the collide bench's collision limit, on either path."""
     use_path(monkeypatch, pure)
-    model = qpik.scenes.load("ur5e")
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    other = qpik.Configuration.from_keyframe(model, "home")
     task = qpik.FrameTask(*_frame("ur5e"), gain=40.0)
-    T = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
-    T[2, 3] = 0.02  # below the safety distance: the floor rows bind
-    task.set_target(T)
     limit = qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
     solver = qpik.Solver([task], [qpik.VelocityLimit(model), limit])
     assert (solver.path == "compiled") is not pure
-    q, backends = [], set()
-    for k in range(ticks):
-        if k == 60:
-            limit.gain, limit.max_separation_speed = 0.3, 0.1
-        if k == 100:
-            limit.collision_detection_distance = 0.25
-            limit.bound_relaxation = 0.01
-        if k == 140:
-            limit.minimum_distance_from_collisions, limit.broadphase = 0.08, False
-        if k % 50 == 7:
-            other.integrate_inplace(solver.solve(other, DT).qdot, DT)
-        sol = solver.solve(cfg, DT)
-        backends.add(sol.backend)
-        cfg.integrate_inplace(sol.qdot, DT)
-        q.append(cfg.q.copy())
-    return np.array(q), backends
+    return solver, task, limit
 
 
 def test_collision_settings_set_between_ticks_are_read_by_the_next_tick(monkeypatch):
-    (fast, backends), (ref, _) = (_collision_script(monkeypatch, pure) for pure in (False, True))
+    """A tool pulled toward the floor; the collision limit's settings change between
+    ticks, and the Solver steps a second configuration now and then. At every tick the
+    compiled and the reference Solver solve the same configuration (stepped by the
+    compiled command): the same rows, live rows and commands. (A trajectory compared as
+    a whole would also carry the loop's own sensitivity where the rows hold the arm
+    against the floor, which grows a difference of rounding by about 1.5 a tick.)"""
+    model = qpik.scenes.load("ur5e")
+    (fast, task, limit), (ref, ref_task, ref_limit) = (
+        _collision_solver(model, pure, monkeypatch) for pure in (False, True)
+    )
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    other = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
+    T[2, 3] = 0.02  # below the safety distance: the floor rows bind
+    task.set_target(T)
+    ref_task.set_target(T)
+    backends = set()
+    for k in range(240):
+        for lim in (limit, ref_limit):
+            if k == 60:
+                lim.gain, lim.max_separation_speed = 0.3, 0.1
+            if k == 100:
+                lim.collision_detection_distance = 0.25
+                lim.bound_relaxation = 0.01
+            if k == 140:
+                lim.minimum_distance_from_collisions, lim.broadphase = 0.08, False
+        at = [cfg] if k % 50 != 7 else [other, cfg]
+        for c in at:
+            s, r = fast.solve(c, DT), ref.solve(c, DT)
+            np.testing.assert_allclose(s.qdot, r.qdot, rtol=0, atol=1e-9)
+            P, R = fast.problem, ref.problem
+            np.testing.assert_allclose(P.G, R.G, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(P.h, R.h, rtol=1e-9, atol=1e-9)
+            assert sorted(P.live) == sorted(R.live)
+            backends.add(s.backend)
+            c.integrate_inplace(s.qdot, DT)
     assert "daqp" in backends  # the rows bound
-    np.testing.assert_allclose(fast, ref, rtol=0, atol=1e-9)
 
 
 def test_free_and_ball_joints_index_qpos_by_its_own_length(monkeypatch):

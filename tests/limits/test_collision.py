@@ -292,6 +292,10 @@ def test_bind_refuses_another_model():
     limit.bind(qpik.scenes.load("ur5e"))  # another copy of the same scene is fine
     with pytest.raises(qpik.InvalidValueError, match="nv=6"):
         limit.bind(load("panda"))
+    other = qpik.scenes.load("ur5e")  # the same sizes, a geom of another type
+    other.geom_type[geom_id(other, "wrist_3")] = mujoco.mjtGeom.mjGEOM_SPHERE
+    with pytest.raises(qpik.InvalidValueError, match="wrist_3 is a cylinder; in this model"):
+        limit.bind(other)
 
 
 # -- the rows -----------------------------------------------------------------------------------
