@@ -35,10 +35,10 @@ functions (:data:`~qpik.compiled.mujoco_c.ADDRESSES`), model and data, of the re
 tables with their sizes, and of the per-tick floats and the outputs; the collision
 limits' records (:mod:`qpik.compiled.collision`) and the address of the callback that
 writes their rows (:mod:`qpik.compiled.collision_call`), the problem's rows ``G, h``
-(``n_G`` of them) and its live rows,
-and the command step's skip policy (whether this tick's QP is solved without trying the
-closed form first, and the policy after a binding answer). One table instead of a dozen
-arguments: numba unboxes every array argument at every call."""
+(``n_G`` of them) and its live rows, and the command step's skip policy (whether this
+tick's QP is solved without trying the closed form first, and the policy after a
+binding answer). One table instead of a dozen arguments: numba unboxes every array
+argument at every call."""
 H = rows.offsets("Head", HEAD)
 """The header's slots by name."""
 
