@@ -51,7 +51,6 @@ class _Lane:
             row0 += t.dim
         self.keep: list = []
         self.target_buffers = np.zeros((len(frames), 7))
-        self.target_views = [(row[:3], row[3:]) for row in self.target_buffers]
         records = []
         for f, t in enumerate(frames):
             rec = frame_record(t, starts[id(t)], self.data, nv, self.keep)
@@ -59,10 +58,17 @@ class _Lane:
             rec[rows.F.quat_d] = self.target_buffers[f, 3:].ctypes.data
             records.append(rec)
         self.frames = np.array(records, dtype=np.int64).reshape(len(records), rows.FRAME_WIDTH)
+        self.own_targets = np.array(  # each frame task's own target buffers (watched)
+            [[t._p_d.ctypes.data, t._quat_d.ctypes.data] for t in frames], dtype=np.int64
+        ).reshape(len(frames), 2)
         self.postures = posture_records(postures, [starts[id(t)] for t in postures], nv, self.keep)
         self.boxes, dynamic = box_records(solver.limits, nv, self.keep)
         self.box_buffers = np.empty((max(2 * sum(not isinstance(d, Box) for d in dynamic), 1), nv))
-        self.zeros = np.zeros(nv)
+        for rec in self.boxes:  # a changing box's bounds: rows of the lane's buffer
+            if rec[rows.B.kind] != 0:
+                for field in (rows.B.lower, rows.B.upper):
+                    rec[field] = self.box_buffers[rec[field]].ctypes.data
+        self.zeros, self.scratch = np.zeros(nv), np.zeros(3 * nv)
         self.A, self.b = np.zeros((row0, nv)), np.zeros(row0)
         n = max(nv, row0)
         self.work = np.zeros(4 * n * n + 4 * n)
@@ -70,24 +76,27 @@ class _Lane:
         self.monitor_rows = np.array(
             [starts[id(t)] + r for t in frames for r in range(t.dim)], dtype=np.int64
         )
-        self.keep += [self.frames, self.postures, self.boxes, self.data]
+        self.keep += [self.frames, self.postures, self.boxes, self.data, frames]
 
     def table(self, gains: tuple[np.ndarray, np.ndarray], box_gains: np.ndarray) -> np.ndarray:
         """The lane's table for the kernel (:data:`qpik.compiled.lockstep.LANE`), with the
         solver's gain arrays (which live as long as the solver's compiled lockstep)."""
         from ..compiled.lockstep import LANE
+        from ..compiled.mujoco_c import ADDRESSES
         from ..compiled.pointers import any_address as at
 
+        model = self.data.model
         fields = dict(
-            qpos=at(self.data.qpos), frames=at(self.frames),
+            fns=at(ADDRESSES), n_fns=len(ADDRESSES), model=model._address,
+            data=self.data._address, nv=model.nv, qpos=at(self.data.qpos), frames=at(self.frames),
             n_frames=len(self.frames), target_buffers=at(self.target_buffers),
-            postures=at(self.postures), n_postures=self.postures.shape[0],
-            posture_width=self.postures.shape[1], boxes=at(self.boxes),
-            n_boxes=self.boxes.shape[0], box_width=self.boxes.shape[1],
-            box_buffers=at(self.box_buffers), zeros=at(self.zeros), A=at(self.A), b=at(self.b),
-            m=len(self.b), monitor_rows=at(self.monitor_rows), n_monitor=len(self.monitor_rows),
-            work=at(self.work), n_work=len(self.work), frame_gains=at(gains[0]),
-            posture_gains=at(gains[1]), box_gains=at(box_gains),
+            own_targets=at(self.own_targets), postures=at(self.postures),
+            n_postures=self.postures.shape[0], posture_width=self.postures.shape[1],
+            boxes=at(self.boxes), n_boxes=self.boxes.shape[0], box_width=self.boxes.shape[1],
+            zeros=at(self.zeros), A=at(self.A), b=at(self.b), m=len(self.b),
+            monitor_rows=at(self.monitor_rows), n_monitor=len(self.monitor_rows),
+            work=at(self.work), n_work=len(self.work), scratch=at(self.scratch),
+            frame_gains=at(gains[0]), posture_gains=at(gains[1]), box_gains=at(box_gains),
         )  # fmt: skip
         return np.array([fields[name] for name in LANE], dtype=np.int64)
 
@@ -116,7 +125,7 @@ class CompiledLockstep:
         self._lanes = [_Lane(solver, self._frames, self._postures) for _ in range(count)]
         self._gain_arrays = (np.zeros((len(self._frames), 2)), np.zeros(len(self._postures)))
         self._pool: ThreadPoolExecutor | None = None
-        self._box_gains = np.array([getattr(x, "gain", 0.0) for x in solver.limits], dtype=float)
+        self._box_gains = np.zeros(len(solver.limits))
         self._tables = [lane.table(self._gain_arrays, self._box_gains) for lane in self._lanes]
         watched = [
             (t, name)
@@ -126,50 +135,69 @@ class CompiledLockstep:
         self._owners = tuple(o for o, _ in watched)
         self._names = tuple(n for _, n in watched)
         self._values = tuple(map(getattr, self._owners, self._names))
+        frame_gains, posture_gains = self._gain_arrays
+        gains = (  # (owner, name, the array and index the kernel reads it at)
+            [(t, "_gain", frame_gains, (f, 0)) for f, t in enumerate(self._frames)]
+            + [(t, "_has_omega", frame_gains, (f, 1)) for f, t in enumerate(self._frames)]
+            + [(t, "_gain", posture_gains, p) for p, t in enumerate(self._postures)]
+            + [(x, "gain", self._box_gains, k) for k, x in enumerate(solver.limits)
+               if hasattr(x, "gain")]
+        )  # fmt: skip
+        self._gain_owners = tuple(g[0] for g in gains)
+        self._gain_names = tuple(g[1] for g in gains)
+        self._gain_slots = tuple(g[2:] for g in gains)
+        self._gain_values: tuple = ()  # none read yet: the first check writes them all
         nf = len(self._frames)
         self._no_targets = (np.empty((0, nf, 7)), np.empty((0, nf, 9)), np.zeros(nf, np.int64))
         self._frame_index = {id(t): f for f, t in enumerate(self._frames)}
         self._modes = {"qp": kernel.QP_MODE, "clip": kernel.CLIP_MODE, "scale": kernel.SCALE_MODE}
+        self.monitored_rows = len(self._lanes[0].monitor_rows)
+        """The frame tasks' rows of A each member's answer holds (k)."""
+        self._width = kernel.packed_size(1, solver.model.nv, self.monitored_rows)
 
-    def stale(self) -> bool:
-        """Whether a task's array the tables hold was replaced (then make a new one)."""
-        return not all(map(is_, map(getattr, self._owners, self._names), self._values))
+    def current(self) -> bool:
+        """Whether the tables still describe the solver's tasks — no task's array they
+        hold was replaced (else make a new one) — and if so, the settable gains (a
+        task's K, a frame task's angular-feedforward flag, a range limit's gain) read
+        into the arrays the tables point at when one changed: one pass a tick."""
+        if not all(map(is_, map(getattr, self._owners, self._names), self._values)):
+            return False
+        gains = tuple(map(getattr, self._gain_owners, self._gain_names))
+        if gains != self._gain_values:
+            for value, (array, at) in zip(gains, self._gain_slots):
+                array[at] = value
+            self._gain_values = gains
+        return True
 
     def solve(
         self, Q: np.ndarray, dt: float, targets: tuple[np.ndarray, np.ndarray, np.ndarray]
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(qdot, code, lower, upper, qp, monitored)`` of every member (the kernel's
-        outputs; ``targets`` the members' targets from :meth:`targets`)."""
-        solver = self._solver
-        n, nv = len(Q), solver.model.nv
-        Q = np.ascontiguousarray(Q, dtype=float)
+    ) -> tuple[np.ndarray, int]:
+        """Every member's outputs, packed (:data:`qpik.compiled.lockstep.OUTPUTS`), and
+        how many members need the backend chain — or -1 where a configuration is not
+        finite (then nothing was computed); ``targets`` the members' targets from
+        :meth:`targets`."""
+        solver, kernel = self._solver, self._kernel
+        n = len(Q)
+        if not Q.flags.c_contiguous:
+            Q = np.ascontiguousarray(Q)
+        out = np.empty(n * self._width)
         T, rotations, per_member = targets
-        qdot, lower, upper = np.empty((3, n, nv))  # one block: three fresh arrays
-        out = (
-            qdot, np.zeros(n, dtype=np.int64), lower, upper, np.zeros(n, dtype=bool),
-            np.empty((n, len(self._lanes[0].monitor_rows), nv)),
-        )  # fmt: skip
-        self._gains()
-        k, mode, lam2 = self._kernel, self._modes[solver.limit_mode], solver.damping**2
-        per = T.shape[0] != 0  # per-member targets: sliced with the members
-        if not per:  # the tasks' own targets, copied now: one target for the whole tick
-            for lane in self._lanes[: self._lane_count(n)]:
-                for (p_d, quat_d), t in zip(lane.target_views, self._frames):
-                    np.copyto(p_d, t._p_d)
-                    np.copyto(quat_d, t._quat_d)
+        mode, lam2 = self._modes[solver.limit_mode], solver.damping**2
+        tables, own = self._tables, T.shape[0] == 0
+        if n < 2 * THREAD_MEMBERS or len(tables) == 1:  # one lane: no thread
+            if own:
+                return out, kernel.lockstep_own(tables[0], Q, 0, n, dt, lam2, mode, out)
+            return out, kernel.lockstep(tables[0], Q, T, rotations, per_member, 0, n, dt, lam2,
+                                        mode, out)  # fmt: skip
 
-        def run(lane: int, a: int, b: int) -> None:
-            whole = a == 0 and b == n  # one lane: the arrays themselves, no slices
-            qdot, code, lower, upper, qp, monitored = out if whole else (x[a:b] for x in out)
-            k.lockstep(
-                self._fns, solver.model._address, self._lanes[lane].data._address,
-                self._tables[lane], Q if whole else Q[a:b], T[a:b] if per else T,
-                rotations[a:b] if per else rotations, per_member, dt, lam2, mode, qdot, lower,
-                upper, code, qp, monitored,
-            )  # fmt: skip
+        def run(lane: int, a: int, b: int) -> int:
+            if own:
+                return kernel.lockstep_own(tables[lane], Q, a, b, dt, lam2, mode, out)
+            return kernel.lockstep(tables[lane], Q, T, rotations, per_member, a, b, dt, lam2,
+                                   mode, out)  # fmt: skip
 
-        self._on_lanes(run, n)
-        return out
+        counts = self._on_lanes(run, n)
+        return out, -1 if min(counts) < 0 else sum(counts)
 
     def floor(self, Q: np.ndarray, frame: FrameTask) -> None:
         """MuJoCo's kinematics and ``frame``'s Jacobian for every member, on the same
@@ -193,13 +221,13 @@ class CompiledLockstep:
         """How many lanes ``n`` members run on."""
         return min(len(self._lanes), max(1, n // THREAD_MEMBERS))
 
-    def _on_lanes(self, run: Any, n: int) -> None:
+    def _on_lanes(self, run: Any, n: int) -> list:
         """``run(lane, a, b)`` over the members ``0 … n`` split among the lanes (``lane``
-        its index; in threads from :data:`THREAD_MEMBERS` members a lane on)."""
+        its index; in threads from :data:`THREAD_MEMBERS` members a lane on): the
+        lanes' results."""
         lanes = self._lane_count(n)
         if lanes == 1:
-            run(0, 0, n)
-            return
+            return [run(0, 0, n)]
         if self._pool is None:
             self._pool = ThreadPoolExecutor(len(self._lanes), "qpik-lockstep")
         cuts = np.linspace(0, n, lanes + 1).astype(int).tolist()
@@ -207,20 +235,7 @@ class CompiledLockstep:
             self._pool.submit(run, lane, a, b)
             for lane, a, b in zip(range(lanes), cuts[:-1], cuts[1:])
         ]
-        for job in jobs:
-            job.result()
-
-    def _gains(self) -> None:
-        """The frame tasks' ``[K, whether an angular feedforward]`` rows, the posture
-        tasks' K and the box limits' gains, read this tick (the gains are settable) into
-        the arrays the lanes' tables point at."""
-        frames, postures = self._gain_arrays
-        for f, t in enumerate(self._frames):
-            frames[f, 0], frames[f, 1] = t._gain, getattr(t, "_has_omega", False)
-        for p, posture in enumerate(self._postures):
-            postures[p] = posture._gain
-        for k, limit in enumerate(self._solver.limits):
-            self._box_gains[k] = getattr(limit, "gain", 0.0)
+        return [job.result() for job in jobs]
 
     def targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every member's target of every frame task, for :meth:`solve`: ``(T, R,

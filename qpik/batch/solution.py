@@ -36,6 +36,45 @@ class BatchSolution:
     speed_limits: np.ndarray | None = None
     """The VelocityLimit box's half-width (nv,), when there is one."""
 
+    @classmethod
+    def packed(
+        cls,
+        out: np.ndarray,
+        shape: tuple[int, int, int],
+        statuses: np.ndarray,
+        speed_limits: np.ndarray | None,
+    ) -> BatchSolution:
+        """The answers the compiled lockstep packed into one array ``out``
+        (:data:`qpik.compiled.lockstep.OUTPUTS`) for ``shape`` = (N members, nv, k
+        monitored rows); ``statuses`` the Status of each kernel code. Each field but
+        ``qdot`` is its view of ``out`` made when first read: a tick's caller often reads
+        only ``qdot``."""
+        self = cls.__new__(cls)
+        self.__dict__["_packed"] = (out, *shape, statuses)
+        self.qdot = out[: shape[0] * shape[1]].reshape(shape[0], shape[1])  # read by all
+        self.speed_limits = speed_limits
+        return self
+
+    def __getattr__(self, name: str) -> object:
+        """A field of a packed answer (:meth:`packed`), its view made now and kept."""
+        packed = self.__dict__.get("_packed")
+        if packed is None or name not in _PACKED:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        out, n, nv, k, statuses = packed
+        a, c = n * nv, (3 + k) * n * nv  # a field's size; the codes' start
+        if name == "lower":
+            value = out[a : 2 * a].reshape(n, nv)
+        elif name == "upper":
+            value = out[2 * a : 3 * a].reshape(n, nv)
+        elif name == "monitored":
+            value = out[3 * a : c].reshape(n, k, nv)
+        elif name == "status":
+            value = statuses[out[c : c + n].astype(np.intp)]
+        else:
+            value = out[c + n :] != 0.0
+        self.__dict__[name] = value
+        return value
+
     @property
     def singular_values(self) -> np.ndarray:
         """(N × k) singular values of each member's monitored Jacobian, descending."""
@@ -64,6 +103,10 @@ class BatchSolution:
         if self.speed_limits is None:
             return np.zeros(self.qdot.shape, dtype=bool)
         return on_bound(self.qdot, -self.speed_limits, self.speed_limits)
+
+
+_PACKED = ("status", "lower", "upper", "qp", "monitored")
+"""The fields of a packed answer made when first read (:meth:`BatchSolution.packed`)."""
 
 
 def on_bound(qdot: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

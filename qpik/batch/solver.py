@@ -45,7 +45,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import cast
 
 import mujoco
 import numpy as np
@@ -152,8 +151,9 @@ class BatchSolver:
         target; feedforward, gain and costs are the task's."""
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
-        Q = _check_configurations(Q, self.model)
-        member_targets = self._targets(targets, len(Q))
+        # Without per-member targets the compiled kernel checks that Q is finite first.
+        Q = _check_configurations(Q, self.model, targets is not None or self._compiled is None)
+        member_targets = {} if targets is None else self._targets(targets, len(Q))
         if self._compiled is not None:
             done = self._compiled_solve(Q, dt, member_targets)
             if done is not None:
@@ -177,17 +177,19 @@ class BatchSolver:
     def _compiled_solve(self, Q: np.ndarray, dt: float, targets: dict) -> BatchSolution | None:
         """The tick by the compiled lockstep (:mod:`qpik.batch.compiled_lockstep`); None
         when a member's box QP needs the backend chain (then the NumPy code runs)."""
-        lockstep = cast("CompiledLockstep", self._compiled)
-        if lockstep.stale():
+        lockstep: CompiledLockstep = self._compiled  # type: ignore[assignment]
+        if not lockstep.current():
             lockstep = self._compiled = CompiledLockstep(self)
+            lockstep.current()
         member_targets = lockstep.targets(targets, len(Q))  # the poses first, as the reference
+        out, chain = lockstep.solve(Q, dt, member_targets)
+        if chain < 0:  # a configuration is not finite: raised naming it, as the reference
+            _check_configurations(Q, self.model)
         self._check_targets(targets)
-        qdot, code, lower, upper, qp, monitored = lockstep.solve(Q, dt, member_targets)
-        small = len(code) <= 16  # a list's membership test beats NumPy's on a few
-        if (NEEDS_CHAIN in code.tolist()) if small else bool((code == NEEDS_CHAIN).any()):
+        if chain:
             return None
-        status = _STATUS_ARRAY[code]
-        return BatchSolution(qdot, status, lower, upper, qp, monitored, self._speed_limits)
+        shape = (len(Q), self.model.nv, lockstep.monitored_rows)
+        return BatchSolution.packed(out, shape, _STATUS_ARRAY, self._speed_limits)
 
     def _check_targets(self, targets: dict) -> None:
         """Raises TargetNotSetError for a task with no target and no per-member ones."""
@@ -298,19 +300,21 @@ def _check_tasks(tasks: Sequence[object]) -> list:
     return tasks
 
 
-def _check_configurations(Q: object, model: mujoco.MjModel) -> np.ndarray:
+def _check_configurations(Q: object, model: mujoco.MjModel, finite: bool = True) -> np.ndarray:
+    """``Q`` as an N × nq float array, checked finite if ``finite`` (else by the caller)."""
     if (  # a float array of the right shape: one sum checks it (NaN or inf shows)
         type(Q) is np.ndarray
         and Q.dtype == np.float64
         and Q.ndim == 2
         and Q.shape[1] == model.nq
         and len(Q)
-        and (short_finite(Q) if Q.size <= 64 else math.isfinite(float(Q.sum())))
+        and (not finite or (short_finite(Q) if Q.size <= 64 else math.isfinite(float(Q.sum()))))
     ):  # (a few members: floats beat NumPy's reduction)
         return Q
     what = f"an N x {model.nq} array of finite numbers (rad)"
     Q = as_float_array(Q, "configurations", what, copy=False)
     if Q.ndim != 2 or Q.shape[1] != model.nq:
         raise InvalidValueError(f"configurations must be {what}, got shape {Q.shape}")
-    check_members_finite(Q, "configurations", "rad")
+    if finite:
+        check_members_finite(Q, "configurations", "rad")
     return Q

@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import mink
 import numpy as np
 
 from .. import scenes
@@ -43,7 +42,7 @@ from ..configuration import Configuration
 from ..ik import solve_ik, solve_ik_batch
 from ..limits import ConfigurationLimit, VelocityLimit
 from ..problem import Problem, build_problem
-from ..sampling import random_configuration, random_quaternion
+from ..sampling import random_configuration
 from ..solver import Solver
 from ..tasks import FrameTask
 from ..terminal import count
@@ -52,6 +51,7 @@ from .checks import Checks
 from .ik_judge import ORIENTATION_TOL, POSITION_TOL, Judge
 from .report import Report, Table, add_markdown_argument, finish, run_environment
 from .scale_maps import MAP, has_ray, reachability, time_maps  # noqa: F401 - MAP: importable here
+from .scale_small import near_target, small_fleets
 from .targets import poses
 from .tick_peers import reference_path
 
@@ -85,6 +85,7 @@ def main(args: argparse.Namespace) -> int:
     checks = Checks()
     timed = time_maps()  # printed last; measured before the lockstep's MjData (time_maps)
     lockstep(args.robots, args.repeats, report)
+    small_fleets(report)
     tiny_damping(args.robots, args.repeats, report)
     table = report.table(
         "Batch IK: ms per pose; each ratio: that column's time over solve_ik_batch's",
@@ -156,7 +157,7 @@ def _lockstep_case(n: int, repeats: int, case: str) -> dict[str, float]:
     rng = np.random.default_rng(0)
     if case == "near targets":
         Q = np.array([random_configuration(model, rng, shrink=0.8) for _ in range(n)])
-        targets = np.array([_near(model, site, q, rng) for q in Q])
+        targets = np.array([near_target(model, site, q, rng) for q in Q])
     else:
         lo, hi = model.jnt_range.T
         home = model.key_qpos[0]
@@ -208,7 +209,7 @@ def tiny_damping(n: int, repeats: int, report: Report | None = None) -> None:
     problems: dict[float, list[Problem]] = {1e-12: [], 1e-4: []}
     for _ in range(n):
         cfg = Configuration(model, random_configuration(model, rng, shrink=0.8))
-        task.set_target(_near(model, site, cfg.q, rng))
+        task.set_target(near_target(model, site, cfg.q, rng))
         for lam2, kept in problems.items():
             kept.append(build_problem(cfg, [task], float(np.sqrt(lam2)), [], 0.002))
     us = {}
@@ -234,14 +235,6 @@ def tiny_damping(n: int, repeats: int, report: Report | None = None) -> None:
     if report is not None:
         report.note(f"Tiny damping, ur5e, {n} tick problems (µs per problem): "
                     f"{line.split(': ', 1)[1]}.")  # fmt: skip
-
-
-def _near(model, site, q, rng) -> np.ndarray:
-    T = Configuration(model, q).get_transform_frame_to_world(site, "site")
-    dT = mink.SE3.from_rotation_and_translation(
-        mink.SO3(random_quaternion(rng, max_angle=0.05)), rng.uniform(-0.02, 0.02, 3)
-    )
-    return (T @ dT).as_matrix()
 
 
 def batch_ik(scene: str, n: int, checks: Checks, table: Table | None = None) -> None:

@@ -17,7 +17,7 @@ from ..pose import ROTATION_TOL
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import Fn, call_pp
-from .pointers import int64_view, view
+from .pointers import int64_shaped, int64_view, shaped, view
 
 OPTIMAL, CLIPPED, SCALED, NEEDS_CHAIN = range(4)
 """A member's outcome: the closed form or the certified box QP, clipped, scaled, or a
@@ -79,67 +79,114 @@ def _member_targets(
                 target_buffers[f, j] = targets[i, f, j]
 
 
-LANE = ("qpos", "frames", "n_frames", "target_buffers", "postures",
-        "n_postures", "posture_width", "boxes", "n_boxes", "box_width", "box_buffers",
-        "zeros", "A", "b",
-        "m", "monitor_rows", "n_monitor", "work", "n_work", "frame_gains", "posture_gains",
-        "box_gains")  # fmt: skip
-"""A lane's table (int64): the addresses of its scratch ``qpos``, its records (the frame
-records, on the lane's target buffers; the posture and box records), buffers and gains,
-with their sizes — fixed for the lane's life, so one argument instead of a dozen arrays
-(each unboxed at every call)."""
+LANE = ("fns", "n_fns", "model", "data", "nv", "qpos", "frames", "n_frames",
+        "target_buffers", "own_targets", "postures", "n_postures", "posture_width", "boxes",
+        "n_boxes", "box_width", "zeros", "A", "b", "m", "monitor_rows", "n_monitor", "work",
+        "n_work", "scratch", "frame_gains", "posture_gains", "box_gains")  # fmt: skip
+"""A lane's table (int64): MuJoCo's function table, the model and the lane's scratch
+data; the addresses of its scratch ``qpos``, its records (the frame records, on the
+lane's target buffers; the frame tasks' own target buffers, ``p_d`` and ``quat_d`` a
+row each; the posture records; the box records, a changing box's bounds the addresses
+of the lane's buffer rows), buffers and gains, with their sizes — fixed for the lane's
+life, so one argument instead of a dozen arrays (each unboxed at every call)."""
 L = rows.offsets("Lane", LANE)
 """The lane table's slots by name."""
+OUTPUTS = ("qdot", "lower", "upper", "monitored", "code", "qp")
+"""The kernel's outputs for N members, one after the other in one float array: the
+commands, the boxes' lower and upper bounds (N × nv each), the frame tasks' rows of A
+(N × k × nv), each member's code and whether its box QP was solved (N each, as 0.0 or
+1.0) — one array, so one allocation and one argument per call."""
+
+
+def packed_size(n: int, nv: int, k: int) -> int:
+    """The length of :data:`OUTPUTS` for ``n`` members (``k`` monitored rows)."""
+    return n * (3 * nv + k * nv + 2)
 
 
 @njit(cache=True, nogil=True)
 def _table(t: np.ndarray, at: int, n: int, width: int) -> np.ndarray:
     """The ``n × width`` int64 table at slot ``at`` of lane table ``t``."""
-    return int64_view(t[at], n * width).reshape((n, width))
+    return int64_shaped(t[at], (n, width))
+
+
+@njit(cache=True, nogil=True)
+def _all_finite(Q: np.ndarray, first: int, stop: int) -> bool:
+    """Whether rows ``first … stop`` of ``Q`` hold finite numbers only."""
+    total = 0.0
+    for i in range(first, stop):
+        for j in range(Q.shape[1]):
+            total += Q[i, j] * 0.0  # NaN for a NaN or an infinity
+    return total == 0.0
+
+
+@njit(cache=True, nogil=True)
+def _outputs(out: np.ndarray, n: int, nv: int, k: int) -> tuple:
+    """The views of :data:`OUTPUTS` in ``out`` (N members, ``k`` monitored rows)."""
+    at, size = out.ctypes.data, 8 * n * nv
+    c = at + (3 + k) * size
+    return (
+        shaped(at, (n, nv)), shaped(at + size, (n, nv)), shaped(at + 2 * size, (n, nv)),
+        shaped(at + 3 * size, (n, k, nv)), view(c, n), view(c + 8 * n, n),
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _target_buffers(lane: np.ndarray, own: bool) -> np.ndarray:
+    """The lane's target buffers (frames × 7), holding the tasks' own targets if
+    ``own``."""
+    nf = lane[L.n_frames]
+    buffers = shaped(lane[L.target_buffers], (nf, 7))
+    if own:
+        targets = _table(lane, L.own_targets, nf, 2)
+        for f in range(nf):
+            buffers[f, :3] = view(targets[f, 0], 3)
+            buffers[f, 3:] = view(targets[f, 1], 4)
+    return buffers
 
 
 @njit(cache=True, nogil=True)
 def lockstep(
-    fns: np.ndarray, model: int, data: int, lane: np.ndarray, Q: np.ndarray,
-    targets: np.ndarray, rotations: np.ndarray, per_member: np.ndarray, dt: float,
-    lam2: float, mode: int, qdot: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-    code: np.ndarray, qp: np.ndarray, monitored: np.ndarray,
-) -> None:  # fmt: skip
-    """Every member's tick (module docstring). ``Q`` (N × nq) the members'
-    configurations, written one by one into the lane's scratch ``qpos``; the lane's
-    frame / posture / box records those of :mod:`qpik.compiled.rows` (:data:`LANE`).
-    Each member's ``targets[i, f]`` — position, then the (w, x, y, z) quaternion, or the
-    quaternion made of ``rotations[i, f]`` (a row-major R_d) where ``per_member[f]`` —
-    is copied into the lane's target buffers, which its frame records point at; with no
-    ``targets`` (0 rows) the buffers hold the tasks' own targets (the caller's copy). Out, per
-    member: ``qdot``, its box, ``code``, whether the box QP was solved (``qp``) and the
-    frame tasks' rows of A (``monitored``)."""
-    n, nv, nq = Q.shape[0], qdot.shape[1], Q.shape[1]
-    nf, m, fw = lane[L.n_frames], lane[L.m], rows.FRAME_WIDTH
+    lane: np.ndarray, Q: np.ndarray, targets: np.ndarray, rotations: np.ndarray,
+    per_member: np.ndarray, first: int, stop: int, dt: float, lam2: float, mode: int,
+    out: np.ndarray,
+) -> int:  # fmt: skip
+    """The ticks of members ``first … stop`` (module docstring). ``Q`` (N × nq) the
+    members' configurations, checked finite first, then written one by one into the
+    lane's scratch ``qpos``; the lane's records those of :mod:`qpik.compiled.rows`
+    (:data:`LANE`). Each member's ``targets[i, f]`` — position, then the (w, x, y, z)
+    quaternion, or the quaternion made of ``rotations[i, f]`` (a row-major R_d) where
+    ``per_member[f]`` — is copied into the lane's target buffers, which its frame
+    records point at; with no ``targets`` (0 rows) the buffers take the tasks' own
+    targets. Out: the members' rows of :data:`OUTPUTS` in ``out`` (the whole N
+    members' array). Returns how many members need the backend chain, or -1 (nothing
+    computed) where a configuration is not finite."""
+    if not _all_finite(Q, first, stop):
+        return -1
+    n, nq = Q.shape[0], Q.shape[1]
+    fns, model, data = int64_view(lane[L.fns], lane[L.n_fns]), lane[L.model], lane[L.data]
+    nv, nf, m, fw = lane[L.nv], lane[L.n_frames], lane[L.m], rows.FRAME_WIDTH
     frames = _table(lane, L.frames, nf, fw)
     postures = _table(lane, L.postures, lane[L.n_postures], lane[L.posture_width])
     boxes = _table(lane, L.boxes, lane[L.n_boxes], lane[L.box_width])
     qpos, A_at, b_at = view(lane[L.qpos], nq), lane[L.A], lane[L.b]
-    A, b = view(A_at, m * nv).reshape((m, nv)), view(b_at, m)
-    gains = view(lane[L.frame_gains], 2 * nf).reshape((nf, 2))
+    A, b = shaped(A_at, (m, nv)), view(b_at, m)
+    gains = shaped(lane[L.frame_gains], (nf, 2))
     posture_gains, box_gains = view(lane[L.posture_gains], postures.shape[0]), view(
         lane[L.box_gains], boxes.shape[0])  # fmt: skip
-    buffers = view(lane[L.target_buffers], 7 * nf).reshape((nf, 7))
+    buffers = _target_buffers(lane, targets.shape[0] == 0)
     monitor_rows = int64_view(lane[L.monitor_rows], lane[L.n_monitor])
     work, zeros_at = view(lane[L.work], lane[L.n_work]), lane[L.zeros]
-    diag = np.full(nv, lam2)
-    x, y = np.empty(nv), np.empty(nv)
-    absolute = boxes.copy()  # the box records with their buffer rows as addresses
-    for k in range(boxes.shape[0]):
-        if boxes[k, rows.B.kind] != 0:
-            for field in (rows.B.lower, rows.B.upper):
-                absolute[k, field] = lane[L.box_buffers] + 8 * nv * boxes[k, field]
-    for i in range(n):
+    scratch = view(lane[L.scratch], 3 * nv)
+    diag, x, y = scratch[:nv], scratch[nv : 2 * nv], scratch[2 * nv :]
+    diag[:] = lam2
+    qdot, lower, upper, monitored, code, qp = _outputs(out, n, nv, monitor_rows.shape[0])
+    chain = 0
+    for i in range(first, stop):
         for j in range(nq):
             qpos[j] = Q[i, j]
         call_pp(fns[Fn.kinematics], model, data)
         call_pp(fns[Fn.com_pos], model, data)
-        if targets.shape[0] != 0:  # else the buffers hold the tasks' own targets
+        if targets.shape[0] != 0:
             _member_targets(fns, i, targets, rotations, per_member, buffers)
         for f in range(nf):
             rows.frame_rows(fns, frames[f], gains[f, 0], gains[f, 1] != 0.0, model, data, nv,
@@ -147,17 +194,32 @@ def lockstep(
         for p in range(postures.shape[0]):
             rows.posture_rows(fns, postures[p], posture_gains[p], model, lane[L.qpos], nv,
                               A_at, b_at)  # fmt: skip
-        for k in range(boxes.shape[0]):
-            rows.write_box(absolute[k], dt, box_gains[k], lane[L.qpos], zeros_at, nv, nq)
+        for r in range(boxes.shape[0]):
+            rows.write_box(boxes[r], dt, box_gains[r], lane[L.qpos], zeros_at, nv, nq)
         lo, hi = lower[i], upper[i]
         if boxes.shape[0]:
-            rows.intersect(absolute, lo, hi, nv)
+            rows.intersect(boxes, lo, hi, nv)
         else:
             lo[:], hi[:] = -np.inf, np.inf
         for r in range(monitor_rows.shape[0]):
             for j in range(nv):
                 monitored[i, r, j] = A[monitor_rows[r], j]
-        code[i], qp[i] = _command(A, b, diag, lam2, mode, lo, hi, x, y, work, qdot[i])
+        outcome, solved = _command(A, b, diag, lam2, mode, lo, hi, x, y, work, qdot[i])
+        code[i], qp[i] = outcome, 1.0 if solved else 0.0
+        chain += outcome == NEEDS_CHAIN
+    return chain
+
+
+@njit(cache=True, nogil=True)
+def lockstep_own(
+    lane: np.ndarray, Q: np.ndarray, first: int, stop: int, dt: float, lam2: float,
+    mode: int, out: np.ndarray,
+) -> int:  # fmt: skip
+    """:func:`lockstep` with every member on the tasks' own targets (fewer arguments to
+    unbox: the common call)."""
+    nf = lane[L.n_frames]
+    return lockstep(lane, Q, np.empty((0, nf, 7)), np.empty((0, nf, 9)),
+                    np.zeros(nf, np.int64), first, stop, dt, lam2, mode, out)  # fmt: skip
 
 
 @njit(cache=True, nogil=True)

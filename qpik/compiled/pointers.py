@@ -85,3 +85,17 @@ def address(array: np.ndarray) -> int:
     if array.dtype != np.float64 or not array.flags.c_contiguous:
         raise ValueError("a C-contiguous float64 array is needed")
     return int(array.ctypes.data)
+
+
+@njit(cache=True, inline="always")
+def shaped(address: int, shape: tuple) -> np.ndarray:
+    """The float64 values at ``address`` as a C-ordered array of ``shape`` (compiled code
+    only; cheaper than a view's ``reshape``, which calls out to a helper)."""
+    return carray(_float_pointer(address), shape)
+
+
+@njit(cache=True, inline="always")
+def int64_shaped(address: int, shape: tuple) -> np.ndarray:
+    """The int64 values at ``address`` as a C-ordered array of ``shape`` (compiled code
+    only)."""
+    return carray(_int64_pointer(address), shape)

@@ -90,6 +90,7 @@ class FrameTask(Task):
         self._R_d = np.eye(3)
         self._quat_d = np.array([1.0, 0.0, 0.0, 0.0])
         self._velocity = np.zeros(6)
+        self._has_omega = False  # whether the feedforward has an angular part
         self._model: mujoco.MjModel | None = None
         self._fid = -1
         if model is not None:

@@ -2,6 +2,8 @@
 IK's claimed successes hold by MuJoCo's FK, the engines give the same map); its
 timings are printed, never asserted."""
 
+import re
+
 import pytest
 
 from qpik import cli
@@ -17,7 +19,12 @@ def test_bench_scale_runs_and_passes_its_check(capsys):
         assert line in out
     rows = {line.split()[0] + " " + line.split()[1] for line in out.splitlines()[2:5]}
     assert {"near targets", "limits binding"} <= rows
-    assert "target" not in out.replace("near targets", "") and "met)" not in out
+    assert not re.search(r"targets? (met|missed)|met\)", out)  # figures, never verdicts
+    assert "small fleets, ur5e, near targets, µs per call" in out
+    sizes = [line.split()[0] for line in out.splitlines() if re.match(r"\s+\d+\s+\d", line)]
+    assert sizes == ["1", "4", "16", "64"]
+    assert re.search(r"one member, its task's own target: BatchSolver.solve [\d.]+ µs, "
+                     r"Solver.solve [\d.]+ µs \([\d.]+x\)", out)  # fmt: skip
     for scene in ("ur5e", "panda"):
         assert f"batch IK, {scene}, 6 poses: " in out
     assert "on its NumPy reference" in out

@@ -271,3 +271,58 @@ def test_a_bad_pose_is_named_before_a_missing_target(pure, monkeypatch):
     solver = qpik.BatchSolver(model, [task, posture])
     with pytest.raises(qpik.InvalidValueError, match=r"targets\[1\]"):
         solver.solve(_members(model, 3, 0.1), 0.002, T)
+
+
+@pytest.mark.parametrize("pure", [False, True], ids=["compiled", "reference"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_configuration_is_named_before_a_missing_target(pure, bad, monkeypatch):
+    """The compiled kernel checks the configurations first (without per-member
+    targets): a NaN or an infinity is named as the reference names it, before a task
+    without a target, in one lane and in threads."""
+    from qpik.batch import compiled_lockstep
+
+    use_path(monkeypatch, pure)
+    model = qpik.scenes.load("ur5e")
+    task, posture = qpik.FrameTask("attachment_site"), qpik.PostureTask(model, cost=1e-3)
+    for n in (3, 3 * compiled_lockstep.THREAD_MEMBERS):
+        Q = _members(model, n, 0.1)
+        Q[n - 2, 4] = bad  # in the last lane's members
+        with pytest.raises(qpik.InvalidValueError, match="finite"):
+            qpik.BatchSolver(model, [task, posture]).solve(Q, 0.002)
+        task.set_target(np.eye(4))
+        posture.set_target(qpik.configuration.home_qpos(model))
+        with pytest.raises(qpik.InvalidValueError, match="finite"):
+            qpik.BatchSolver(model, [task, posture]).solve(Q, 0.002)
+        task, posture = qpik.FrameTask("attachment_site"), qpik.PostureTask(model, cost=1e-3)
+
+
+def test_a_packed_answer_reads_as_an_answer(monkeypatch):
+    """The compiled path's answer (one array, its fields views made when first read)
+    has the reference answer's fields, types and shapes, each read twice the same
+    object; an unknown attribute is an AttributeError."""
+    fast = _solve("panda", monkeypatch, False)
+    ref = _solve("panda", monkeypatch, True)
+    for name in ("qdot", "status", "lower", "upper", "qp", "monitored"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert a is getattr(fast, name)
+        assert (a.shape, a.dtype, a.flags.c_contiguous) == (b.shape, b.dtype, True), name
+    assert all(isinstance(s, qpik.Status) for s in fast.status)
+    np.testing.assert_allclose(fast.sigma_min, ref.sigma_min, rtol=1e-9)
+    np.testing.assert_array_equal(fast.active_bounds, ref.active_bounds)
+    np.testing.assert_array_equal(fast.at_velocity_limit, ref.at_velocity_limit)
+    assert "BatchSolution(qdot=array(" in repr(fast)
+    with pytest.raises(AttributeError, match="kappa"):
+        _ = fast.kappa
+
+
+def test_configurations_in_any_memory_order_give_the_same_answer(monkeypatch):
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    task.set_target(np.eye(4))
+    solver = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)])
+    Q = _members(model, 9, 0.3)
+    a = solver.solve(Q, 0.002)
+    for other in (np.asfortranarray(Q), np.repeat(Q, 2, axis=0)[::2]):
+        assert not other.flags.c_contiguous
+        np.testing.assert_array_equal(solver.solve(other, 0.002).qdot, a.qdot)
