@@ -50,7 +50,7 @@ from ..tasks.frame_task import FrameTask
 from ..tasks.posture_task import PostureTask
 from ..validation import check_dt, short_finite
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
-from . import collision, path, rows
+from . import collision, path, pose_target, rows
 from .kernel import (
     BOXED,
     CHANGED,
@@ -94,6 +94,10 @@ class CompiledTick:
         ready()
         self._frames = [t for t in tasks if type(t) is FrameTask]
         self._postures = [t for t in tasks if type(t) is PostureTask]
+        pose_target.ready()
+        for t in self._frames:  # their resting targets set by compiled code from now on
+            buffers = (t._R_d, t._p_d, t._quat_d, t._velocity)
+            t.use_compiled(pose_target.write_pose, pose_target.table(*buffers))
         self._P: Problem | None = None
         self._model: object = None  # the plan's model, data and limit mode
         self._data: object = None

@@ -9,7 +9,7 @@ reference is what the fast path must equal.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import mink
 import mujoco
@@ -91,6 +91,12 @@ class FrameTask(Task):
         self._quat_d = np.array([1.0, 0.0, 0.0, 0.0])
         self._velocity = np.zeros(6)
         self._has_omega = False  # whether the feedforward has an angular part
+        # A compiled set_target of resting poses (given by a compiled tick: use_compiled).
+        self._write_pose: Any = None
+        self._pose_table: np.ndarray | None = None
+        self._p_d_list: list[float] | None = None  # the target as floats, for fill
+        self._quat_d_list: list[float] = [1.0, 0.0, 0.0, 0.0]
+        self._vel_list: list[float] = [0.0, 0.0, 0.0]
         self._model: mujoco.MjModel | None = None
         self._fid = -1
         if model is not None:
@@ -188,7 +194,22 @@ class FrameTask(Task):
             InvalidValueError: a pose that is not a rigid transform, or a velocity of
                 another shape or not finite (the target is then left as it was).
         """
-        R, p = checked_pose(T_world_target, "T_world_target")
+        T = T_world_target
+        if (  # a resting float 4 × 4: checked and written in one compiled call, if given
+            velocity is None
+            and self._write_pose is not None
+            and type(T) is np.ndarray
+            and T.dtype == np.float64
+            and T.shape == (4, 4)
+            and T.flags.c_contiguous
+            and self._write_pose(T, self._pose_table)
+        ):
+            self._p_d_list = None  # the reference rows' floats: made when first read
+            self._vel_list = [0.0, 0.0, 0.0]
+            self._has_omega = False
+            self._has_target = True
+            return
+        R, p = checked_pose(T, "T_world_target")
         if velocity is None:
             omega = False
         else:
@@ -207,6 +228,21 @@ class FrameTask(Task):
         self._quat_d_list = self._quat_d.tolist()
         self._has_omega = omega
         self._has_target = True
+
+    def use_compiled(self, write_pose: Any, table: np.ndarray) -> None:
+        """Set resting 4 × 4 targets by ``write_pose(T, table)`` from now on: compiled
+        code that checks ``T`` as :func:`~qpik.pose.checked_pose` does and writes the
+        same floats into this task's target buffers (``table`` their addresses), True
+        when it did (:mod:`qpik.compiled.pose_target`; a compiled tick gives it to its
+        frame tasks). Any other target, or one it refuses, is set here in Python."""
+        self._write_pose, self._pose_table = write_pose, table
+
+    def __getstate__(self) -> dict:
+        """The state a copy or a pickle takes: without the compiled set_target, whose
+        table holds the addresses of this task's own buffers."""
+        state = self.__dict__.copy()
+        state["_write_pose"] = state["_pose_table"] = None
+        return state
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
         """Set the target to the frame's current pose (resting)."""
@@ -284,6 +320,8 @@ class FrameTask(Task):
         self._jac_func(self._model, data, jacp, self._jacr_raw if rotation else None, self._fid)
         K = self._gain
         x, y, z = self._xpos.tolist()
+        if self._p_d_list is None:  # a compiled set_target wrote the buffers only
+            self._p_d_list, self._quat_d_list = self._p_d.tolist(), self._quat_d.tolist()
         pd, vd = self._p_d_list, self._vel_list
         vx, vy, vz = K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2]
         if rotation:
