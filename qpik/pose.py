@@ -28,6 +28,23 @@ def _matrix(T: mink.SE3 | np.ndarray, name: str) -> np.ndarray:
     return M
 
 
+def rotation_defect(
+    a: float, b: float, c: float, d: float, e: float, f: float, g: float, h: float, i: float
+) -> tuple[float, float]:
+    """``max |RᵀR − I|`` and ``det R`` of the rotation with rows ``(a b c), (d e f),
+    (g h i)``, in floats — the pose checks' arithmetic, which compiled code compiles
+    from this source (:mod:`qpik.compiled.pose_target`)."""
+    off = max(
+        abs(a * a + d * d + g * g - 1.0),
+        abs(b * b + e * e + h * h - 1.0),
+        abs(c * c + f * f + i * i - 1.0),
+        abs(a * b + d * e + g * h),
+        abs(a * c + d * f + g * i),
+        abs(b * c + e * f + h * i),
+    )
+    return off, a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
 def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]:
     """Rotation rows and translation of a pose, as Python floats, after checking it.
 
@@ -47,15 +64,7 @@ def checked_pose(T: mink.SE3 | np.ndarray, name: str = "T") -> tuple[list, list]
         raise InvalidValueError(f"{name} must be finite, got {rows}")
     if bottom != [0.0, 0.0, 0.0, 1.0]:
         raise InvalidValueError(f"{name} bottom row must be [0, 0, 0, 1], got {bottom}")
-    off = max(
-        abs(a * a + d * d + g * g - 1.0),
-        abs(b * b + e * e + h * h - 1.0),
-        abs(c * c + f * f + i * i - 1.0),
-        abs(a * b + d * e + g * h),
-        abs(a * c + d * f + g * i),
-        abs(b * c + e * f + h * i),
-    )
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    off, det = rotation_defect(a, b, c, d, e, f, g, h, i)
     if not off <= ROTATION_TOL or det < 0.0:
         raise InvalidValueError(f"{name} rotation block is not a rotation: {M[:3, :3].tolist()}")
     return [[a, b, c], [d, e, f], [g, h, i]], [x, y, z]

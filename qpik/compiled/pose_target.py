@@ -16,7 +16,7 @@ import functools
 import numpy as np
 from numba import njit
 
-from ..pose import ROTATION_TOL
+from ..pose import ROTATION_TOL, rotation_defect
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import ADDRESSES, Fn, call_pp
 from .pointers import address, int64_view, view
@@ -25,6 +25,7 @@ TABLE = ("fns", "n_fns", "R_d", "p_d", "quat_d", "velocity")
 """A task's table (int64): MuJoCo's function table and the addresses of the task's
 target buffers, which it writes in place and never replaces."""
 FNS, N_FNS, R_D, P_D, QUAT_D, VELOCITY = range(len(TABLE))
+_rotation_defect = njit(cache=True, nogil=True)(rotation_defect)  # the reference's source
 
 
 def table(R_d: np.ndarray, p_d: np.ndarray, quat_d: np.ndarray, velocity: np.ndarray) -> np.ndarray:
@@ -59,15 +60,7 @@ def write_pose(T: np.ndarray, at: np.ndarray) -> bool:
         return False
     a, b, c, d, e, f = T[0, 0], T[0, 1], T[0, 2], T[1, 0], T[1, 1], T[1, 2]
     g, h, i = T[2, 0], T[2, 1], T[2, 2]
-    off = max(
-        abs(a * a + d * d + g * g - 1.0),
-        abs(b * b + e * e + h * h - 1.0),
-        abs(c * c + f * f + i * i - 1.0),
-        abs(a * b + d * e + g * h),
-        abs(a * c + d * f + g * i),
-        abs(b * c + e * f + h * i),
-    )
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    off, det = _rotation_defect(a, b, c, d, e, f, g, h, i)
     if not off <= ROTATION_TOL or det < 0.0:
         return False
     R, p, v = view(at[R_D], 9), view(at[P_D], 3), view(at[VELOCITY], 6)
