@@ -275,21 +275,24 @@ def write_rows(
     dt: float,
     prev: np.ndarray,
     wish: Callable[[Problem], np.ndarray] | None,
+    written: Sequence[object] = (),
 ) -> None:
     """The constraint tasks' ``E, f``, then the row limits' ``G, h`` (given ``prev``, or
-    the tick's wish — ``P.wish``, computed once — for a limit that uses it), then a
-    check that no row limit wrote a non-finite G or a NaN / −inf h."""
+    the tick's wish — ``P.wish``, computed once — for a limit that uses it; the limits
+    in ``written`` have written theirs already, in compiled code), then a check that no
+    row limit wrote a non-finite G or a NaN / −inf h."""
     for t, E_rows, f_rows in P.constraint_views:
         t.fill(configuration, dt, E_rows, f_rows)
     wished = None
     live: list[int] | None = []
     for limit, G_rows, h_rows, start in P.row_views:
-        if limit.uses_wish and wish is not None:
-            if wished is None:  # A, b, D, E and f are written
-                wished = wish(P)
-            limit.compute_rows(configuration, dt, wished, G_rows, h_rows)
-        else:
-            limit.compute_rows(configuration, dt, prev, G_rows, h_rows)
+        if not any(limit is w for w in written):
+            given = prev
+            if limit.uses_wish and wish is not None:
+                if wished is None:  # A, b, D, E and f are written
+                    wished = wish(P)
+                given = wished
+            limit.compute_rows(configuration, dt, given, G_rows, h_rows)
         if live is not None:
             rows = limit.live_rows()
             if rows is None:

@@ -28,7 +28,8 @@ HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "can_step", "qpos"
         "n_collisions", "collide", "G", "h", "n_G", "live", "skip", "skip_binding")  # fmt: skip
 """The kernel's header (int64): sizes (nv, nq, the rows m), the limit mode (0 QP, 1 clip,
 2 scale), flags (a uniform D = λ²I, the box QP allowed, the row limits — 0 none, 1 rows
-of their own, 2 collision limits only, whose rows the kernel writes — the model stepped
+of their own, 2 collision limits only, whose rows the kernel writes, 3 collision limits
+whose rows the kernel writes beside others that write their own — the model stepped
 by the kinematic step: no equality constraints), then the addresses of the
 problem's arrays and of the plan's buffers (``work_n``: the work's size), of MuJoCo's
 functions (:data:`~qpik.compiled.mujoco_c.ADDRESSES`), model and data, of the records'
@@ -133,15 +134,10 @@ def _kinematic_step(fns: np.ndarray, head: np.ndarray, qdot: np.ndarray, dt: flo
 
 
 @njit(cache=True)
-def _collision_rows(
-    fns: np.ndarray, head: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-    dt: float,
-) -> int:  # fmt: skip
-    """The collision limits' rows (and the problem's live rows), then what the reference's
-    command step does with them: ``_GO_ON`` when none is live (the tick is then the box's
-    alone, decided as without rows: the closed form first, whatever the skip policy),
-    the closed form when it meets the box and the live rows (and the skip policy does
-    not send the tick to the QP), else the QP or the reference's step."""
+def _write_collision_rows(head: np.ndarray, dt: float) -> int:
+    """The collision limits' rows, their live rows in the problem's numbering into the
+    head's live rows (and their count into ``out[3]``); how many are live, or -1 where
+    a limit's rows are not the reference's to give (the reference then runs)."""
     nv, model, data = head[H.nv], head[H.model], head[H.data]
     records = _table(head, H.collisions, head[H.n_collisions], collision.LIMIT_WIDTH)
     n_rows = 0
@@ -154,12 +150,30 @@ def _collision_rows(
         count = call_llllldl(head[H.collide], head[H.fns], head[H.n_fns], model, data,
                              rec.ctypes.data, dt, nv)  # fmt: skip
         if count < 0:
-            return NEEDS_REFERENCE
+            return -1
         own = int64_view(rec[collision.L.live], rec[collision.L.n_rows])
         for i in range(count):
             live[n_live + i] = rec[collision.L.start] + own[i]
         n_live += count
     view(head[H.out], 4)[3] = n_live
+    return n_live
+
+
+@njit(cache=True)
+def _collision_rows(
+    fns: np.ndarray, head: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+    dt: float,
+) -> int:  # fmt: skip
+    """The collision limits' rows (and the problem's live rows), then what the reference's
+    command step does with them: ``_GO_ON`` when none is live (the tick is then the box's
+    alone, decided as without rows: the closed form first, whatever the skip policy),
+    the closed form when it meets the box and the live rows (and the skip policy does
+    not send the tick to the QP), else the QP or the reference's step."""
+    nv = head[H.nv]
+    n_live = _write_collision_rows(head, dt)
+    if n_live < 0:
+        return NEEDS_REFERENCE
+    live = int64_view(head[H.live], max(n_live, 1))
     if n_live == 0:
         return _GO_ON
     if head[H.mode] != 0:
@@ -219,6 +233,8 @@ def kernel(
     code = _GO_ON
     if head[H.rows] == 1:
         return ROWS
+    if head[H.rows] == 3:  # the collision rows here, the other row limits' after
+        return ROWS if _write_collision_rows(head, dt) >= 0 else NEEDS_REFERENCE
     if head[H.rows] == 2:
         code = _collision_rows(fns, head, x, lower, upper, dt)
         if code != CLOSED and code != _GO_ON:

@@ -9,8 +9,9 @@ the closed form, the three limit modes and the box QP. When every row limit is a
 live, the box QP answers; the others go to the backend chain (in the limit modes clip
 and scale, to the reference's command step). Other row limits (the
 Cartesian speed limit, any :class:`~qpik.limits.rows.RowLimit`) write their own rows
-after the kernel, and the reference's command step solves that tick from the kernel's
-closed form (their QP goes through the backends). It writes the very arrays of the
+after the kernel — which has written the collision limits' among them — and the
+reference's command step solves that tick from the kernel's closed form (their QP goes
+through the backends). It writes the very arrays of the
 reference's :class:`~qpik.problem.Problem` (so the :class:`~qpik.Solution` is the same
 object), and hands a tick back to the reference where the compiled code would differ
 from it: a closed form the reference takes by SVD, a box QP the compiled active set does
@@ -200,7 +201,7 @@ class CompiledTick:
         head = dict(
             nv=nv, nq=model.nq, m=m, mode=mode, uniform=int(layout.uniform_diagonal),
             box_qp=int(self._step.name == "daqp"),
-            rows=(2 if len(self._collision_table) else 1) if P.row_views else 0,
+            rows=_row_flag(len(P.row_views), len(self._collision_table)),
             can_step=int(model.neq == 0), qpos=address(data.qpos),
             A=address(P.A), b=address(P.b), diag=address(P.diag), lower=address(P.lower),
             upper=address(P.upper), layout_diag=address(layout.diagonal),
@@ -226,15 +227,13 @@ class CompiledTick:
         self._P, self._layout, self._nv = P, layout, nv
 
     def _collision_records(self, P: Problem, model: object, data: object) -> np.ndarray:
-        """The collision limits' records (:mod:`qpik.compiled.collision`) when every row
-        limit is one (then the kernel writes their rows), else none; and the buffer of
-        the problem's live rows."""
-        views = P.row_views
+        """The collision limits' records (:mod:`qpik.compiled.collision`: the kernel
+        writes their rows), and the buffer of the problem's live rows."""
+        views = [v for v in P.row_views if type(v[0]) is CollisionAvoidanceLimit]
         self._live = np.zeros(max(len(P.h), 1), dtype=np.int64)
         self._keep.append(self._live)
         self._collision_limits = [limit for limit, *_ in views]
-        if not views or any(type(limit) is not CollisionAvoidanceLimit for limit, *_ in views):
-            self._collision_limits = []
+        if not views:
             return np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
         from . import collision_call  # the rows' callback: compiled or loaded now
 
@@ -334,7 +333,7 @@ class CompiledTick:
             x = self._x.copy()
             zeros = cast_layout(P).zeros
             write_rows(P, configuration, dt, zeros if previous is None else previous,
-                       lambda _: x)  # fmt: skip
+                       lambda _: x, self._collision_limits)  # fmt: skip
             return P, self._step(P, previous, None, x), None, False
         if code == ROWS_STEP:  # collision rows written, some live: clip or scale
             return P, self._step(P, previous, None, self._x.copy()), None, False
@@ -366,7 +365,7 @@ class CompiledTick:
         if (
             P is None or not any(t is task for t in self._frames)
             or configuration.data is not self._data or self._head[H.can_step] == 0
-            or self._head[H.rows] == 1 or self._stale(configuration)
+            or self._head[H.rows] in (1, 3) or self._stale(configuration)
         ):  # fmt: skip
             return first, previous, mu  # (rows of their own: every tick is a whole one)
         if previous is not None:
@@ -426,6 +425,16 @@ class CompiledTick:
             status = Status.CLIPPED if clip else Status.SCALED
             return _new(Command, (qdot, status, CLOSED_FORM, "", None))
         return _new(Command, (qdot, Status.OPTIMAL, BOX_QP, "", kkt))
+
+
+def _row_flag(row_limits: int, collision_limits: int) -> int:
+    """The header's row flag (:data:`~qpik.compiled.kernel.HEAD`): no row limit; rows
+    of their own only; collision limits only; collision limits beside others."""
+    if row_limits == 0:
+        return 0
+    if collision_limits == 0:
+        return 1
+    return 2 if collision_limits == row_limits else 3
 
 
 _new = tuple.__new__

@@ -97,9 +97,14 @@ def _setups():
         speed = qpik.FrameVelocityLimit(*_frame(name), max_linear=0.3)
         return tasks, [*limits, speed], options
 
+    def collide_and_speed_scale(model, name):  # the same, scaled joint by joint
+        tasks, limits, options = collide_and_speed(model, name)
+        return tasks, limits, {**options, "limit_mode": "scale"}
+
     makers = (pose, posture_accel, position_only_weighted, clip, scale, body_frame_two_tasks)
     setups = [(scene, make) for scene in ("ur5e", "panda") for make in (*makers, cartesian_speed)]
-    collisions = (collide, collide_clip, collide_two_limits, collide_and_speed)
+    collisions = (collide, collide_clip, collide_two_limits, collide_and_speed,
+                  collide_and_speed_scale)  # fmt: skip
     return [*setups, *(("ur5e", make) for make in collisions)]
 
 
@@ -155,6 +160,36 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
     assert statuses  # the runs made commands; which statuses depends on the case
     if make.__name__ in ("collide", "cartesian_speed", "collide_two_limits"):  # QP ticks
         assert "daqp" in backends, backends
+
+
+def test_beside_other_row_limits_the_kernel_writes_the_collision_rows(monkeypatch):
+    """A Cartesian speed limit beside a collision limit writes its own rows at every
+    tick; the collision limit's rows are the kernel's (its Python rows never run on a
+    steady plan)."""
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    calls = {"collision": 0, "speed": 0}
+    for cls, key in (
+        (qpik.CollisionAvoidanceLimit, "collision"),
+        (qpik.FrameVelocityLimit, "speed"),
+    ):
+        original = cls.compute_rows
+
+        def counted(self, *args, original=original, key=key):
+            calls[key] += 1
+            return original(self, *args)
+
+        monkeypatch.setattr(cls, "compute_rows", counted)
+    collision = qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
+    speed = qpik.FrameVelocityLimit(*_frame("ur5e"), max_linear=0.3)
+    task = qpik.FrameTask(*_frame("ur5e"), gain=50.0)
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), collision, speed])
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T0 = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
+    for k in range(50):
+        task.set_target(moving_target(T0[:3, 3], T0[:3, :3], k * DT, "collide"))
+        solver.solve_and_integrate(cfg, DT)
+    assert calls == {"collision": 0, "speed": 50}
 
 
 def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
