@@ -20,6 +20,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..limits import ConfigurationLimit, VelocityLimit
 from ..limits.base import Box
 from ..tasks import FrameTask, PostureTask
 from .rows import pose_targets
@@ -127,11 +128,15 @@ class CompiledLockstep:
         self._pool: ThreadPoolExecutor | None = None
         self._box_gains = np.zeros(len(solver.limits))
         self._tables = [lane.table(self._gain_arrays, self._box_gains) for lane in self._lanes]
-        watched = [
-            (t, name)
-            for t in self._frames
-            for name in ("_weights", "_rows", "_rows_slice", "_velocity", "_p_d", "_quat_d")
-        ] + [(t, name) for t in self._postures for name in ("_q_d", "cost")]
+        frame_arrays = ("_weights", "_rows", "_rows_slice", "_velocity", "_p_d", "_quat_d")
+        range_arrays = ("_q_min", "_q_max", "dof_indices", "qpos_indices", "_dense")
+        watched = (  # every attribute whose array (or value) a table holds
+            [(t, name) for t in self._frames for name in frame_arrays]
+            + [(t, name) for t in self._postures for name in ("_q_d", "cost", "_weights", "_rows")]
+            + [(x, "_box") for x in solver.limits if type(x) is VelocityLimit]
+            + [(x, name) for x in solver.limits if type(x) is ConfigurationLimit
+               for name in range_arrays]
+        )  # fmt: skip
         self._owners = tuple(o for o, _ in watched)
         self._names = tuple(n for _, n in watched)
         self._values = tuple(map(getattr, self._owners, self._names))
@@ -154,6 +159,7 @@ class CompiledLockstep:
         self.monitored_rows = len(self._lanes[0].monitor_rows)
         """The frame tasks' rows of A each member's answer holds (k)."""
         self._width = kernel.packed_size(1, solver.model.nv, self.monitored_rows)
+        self.current()  # the gains written now
 
     def current(self) -> bool:
         """Whether the tables still describe the solver's tasks — no task's array they
@@ -174,12 +180,13 @@ class CompiledLockstep:
     ) -> tuple[np.ndarray, int]:
         """Every member's outputs, packed (:data:`qpik.compiled.lockstep.OUTPUTS`), and
         how many members need the backend chain — or -1 where a configuration is not
-        finite (then nothing was computed); ``targets`` the members' targets from
-        :meth:`targets`."""
+        finite (then the outputs are not an answer); ``targets`` the members' targets
+        from :meth:`targets`. ``Q`` that numba would take as another type (not aligned,
+        not writeable, not C-contiguous) is copied first: no new compile at a call."""
         solver, kernel = self._solver, self._kernel
         n = len(Q)
-        if not Q.flags.c_contiguous:
-            Q = np.ascontiguousarray(Q)
+        if not Q.flags.carray:  # C-contiguous, aligned and writeable
+            Q = np.array(Q, order="C")
         out = np.empty(n * self._width)
         T, rotations, per_member = targets
         mode, lam2 = self._modes[solver.limit_mode], solver.damping**2
@@ -190,9 +197,10 @@ class CompiledLockstep:
             return out, kernel.lockstep(tables[0], Q, T, rotations, per_member, 0, n, dt, lam2,
                                         mode, out)  # fmt: skip
 
+        if own:  # one copy of the tasks' targets for every lane: one target a tick
+            T, rotations, per_member = self._own_targets(n)
+
         def run(lane: int, a: int, b: int) -> int:
-            if own:
-                return kernel.lockstep_own(tables[lane], Q, a, b, dt, lam2, mode, out)
             return kernel.lockstep(tables[lane], Q, T, rotations, per_member, a, b, dt, lam2,
                                    mode, out)  # fmt: skip
 
@@ -236,6 +244,14 @@ class CompiledLockstep:
             for lane, a, b in zip(range(lanes), cuts[:-1], cuts[1:])
         ]
         return [job.result() for job in jobs]
+
+    def _own_targets(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The tasks' own targets as every member's (:meth:`targets`' form), copied now."""
+        nf = len(self._frames)
+        T = np.empty((n, nf, 7))
+        for f, t in enumerate(self._frames):
+            T[:, f, :3], T[:, f, 3:] = t._p_d, t._quat_d
+        return T, np.empty((n, nf, 9)), np.zeros(nf, np.int64)
 
     def targets(self, targets: dict, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every member's target of every frame task, for :meth:`solve`: ``(T, R,

@@ -46,9 +46,10 @@ class BatchSolution:
     ) -> BatchSolution:
         """The answers the compiled lockstep packed into one array ``out``
         (:data:`qpik.compiled.lockstep.OUTPUTS`) for ``shape`` = (N members, nv, k
-        monitored rows); ``statuses`` the Status of each kernel code. Each field but
-        ``qdot`` is its view of ``out`` made when first read: a tick's caller often reads
-        only ``qdot``."""
+        monitored rows); ``statuses`` the Status of each kernel code. ``qdot`` is a
+        view of ``out`` (which it keeps alive); each other field is made from ``out``
+        when first read — a view, or for ``status`` and ``qp`` an array of their own —
+        since a tick's caller often reads only ``qdot``."""
         self = cls.__new__(cls)
         self.__dict__["_packed"] = (out, *shape, statuses)
         self.qdot = out[: shape[0] * shape[1]].reshape(shape[0], shape[1])  # read by all

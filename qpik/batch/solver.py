@@ -180,21 +180,23 @@ class BatchSolver:
         lockstep: CompiledLockstep = self._compiled  # type: ignore[assignment]
         if not lockstep.current():
             lockstep = self._compiled = CompiledLockstep(self)
-            lockstep.current()
         member_targets = lockstep.targets(targets, len(Q))  # the poses first, as the reference
+        self._check_targets(targets, Q)
         out, chain = lockstep.solve(Q, dt, member_targets)
         if chain < 0:  # a configuration is not finite: raised naming it, as the reference
             _check_configurations(Q, self.model)
-        self._check_targets(targets)
         if chain:
             return None
         shape = (len(Q), self.model.nv, lockstep.monitored_rows)
         return BatchSolution.packed(out, shape, _STATUS_ARRAY, self._speed_limits)
 
-    def _check_targets(self, targets: dict) -> None:
-        """Raises TargetNotSetError for a task with no target and no per-member ones."""
+    def _check_targets(self, targets: dict, Q: np.ndarray | None = None) -> None:
+        """Raises TargetNotSetError for a task with no target and no per-member ones —
+        after the error of a ``Q`` not yet checked finite, if given (the reference's order)."""
         for t in self.tasks:
             if not t.has_target and id(t) not in targets:
+                if Q is not None:
+                    _check_configurations(Q, self.model)
                 raise TargetNotSetError(
                     f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
                     "pass per-member targets to solve)"
@@ -204,8 +206,6 @@ class BatchSolver:
         """``{id(frame task): poses (N × 4 × 4)}`` of the per-member targets, their
         shapes checked (the poses themselves by :func:`~qpik.batch.rows.pose_targets`, or
         on the compiled path as it checks them)."""
-        if targets is None:
-            return {}
         frames = [t for t in self.tasks if isinstance(t, FrameTask)]
         if not isinstance(targets, dict):
             if len(frames) != 1:
@@ -222,7 +222,7 @@ class BatchSolver:
                 raise InvalidValueError(
                     f"targets of {task.frame_name!r} must be {n} x 4 x 4 poses, got {T.shape}"
                 )
-            out[id(task)] = np.ascontiguousarray(T)
+            out[id(task)] = T if T.flags.carray else np.array(T, order="C")  # numba's type
         return out
 
     def _rows(self, Q: np.ndarray, targets: dict) -> tuple[np.ndarray, np.ndarray]:

@@ -201,7 +201,7 @@ class FrameTask(Task):
             and type(T) is np.ndarray
             and T.dtype == np.float64
             and T.shape == (4, 4)
-            and T.flags.c_contiguous
+            and T.flags.carray  # C-contiguous, aligned, writeable: the compiled type
             and self._write_pose(T, self._pose_table)
         ):
             self._p_d_list = None  # the reference rows' floats: made when first read

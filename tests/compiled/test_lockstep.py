@@ -326,3 +326,79 @@ def test_configurations_in_any_memory_order_give_the_same_answer(monkeypatch):
     for other in (np.asfortranarray(Q), np.repeat(Q, 2, axis=0)[::2]):
         assert not other.flags.c_contiguous
         np.testing.assert_array_equal(solver.solve(other, 0.002).qdot, a.qdot)
+
+
+def test_a_task_without_a_target_stops_the_tick_before_the_kernel(monkeypatch):
+    """A posture task with no target has no target buffer the kernel could read: the
+    error is raised before the compiled call (after a bad q's, as the reference)."""
+    from qpik.batch import compiled_lockstep
+
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    calls = []
+    original = compiled_lockstep.CompiledLockstep.solve
+    monkeypatch.setattr(
+        compiled_lockstep.CompiledLockstep, "solve", lambda *a: calls.append(1) or original(*a)
+    )
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site")
+    task.set_target(np.eye(4))
+    solver = qpik.BatchSolver(model, [task, qpik.PostureTask(model, cost=1e-2)])
+    Q = _members(model, 4, 0.1)
+    with pytest.raises(qpik.TargetNotSetError):
+        solver.solve(Q, 0.002)
+    Q[2, 1] = np.nan
+    with pytest.raises(qpik.InvalidValueError, match="finite"):
+        solver.solve(Q, 0.002)
+    assert calls == []
+
+
+def test_replaced_limit_bounds_are_read(monkeypatch):
+    """A range limit's bounds replaced through its setters (the old arrays freed): the
+    next compiled tick reads the new ones, as a new BatchSolver does."""
+    import gc
+
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]
+    task.set_target(T)
+    Q = _members(model, 5, 0.2)
+    ranges, speed = qpik.ConfigurationLimit(model, gain=0.5), qpik.VelocityLimit(model)
+    batch = qpik.BatchSolver(model, [task], [ranges, speed], damping=0.01)
+    batch.solve(Q, 0.002)
+    ranges.q_max = Q.max(axis=0) + 1e-3
+    ranges.q_min = Q.min(axis=0) - 1e-3
+    gc.collect()
+    _ = [np.full(6, 1e6) for _ in range(2000)]  # the freed arrays' memory, written over
+    again = batch.solve(Q, 0.002)
+    fresh = qpik.BatchSolver(model, [task], [ranges, speed], damping=0.01).solve(Q, 0.002)
+    np.testing.assert_array_equal(again.upper, fresh.upper)
+    np.testing.assert_array_equal(again.qdot, fresh.qdot)
+
+
+def test_read_only_inputs_are_taken_without_a_new_compile(monkeypatch):
+    from qpik.compiled import lockstep, pose_target
+
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    task.set_target(np.eye(4))
+    qpik.Solver([task], [qpik.VelocityLimit(model)])  # set_target compiled from now on
+    batch = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)])
+    Q = _members(model, 5, 0.2)
+    T = np.tile(np.eye(4), (5, 1, 1))
+    T[:, :3, 3] = 0.3
+    first = (batch.solve(Q, 0.002).qdot, batch.solve(Q, 0.002, T).qdot)
+    kernels = (lockstep.lockstep, lockstep.lockstep_own, lockstep.member_poses,
+               pose_target.write_pose)  # fmt: skip
+    signatures = [len(f.signatures) for f in kernels]
+    for a in (Q, T, T[0]):
+        a.setflags(write=False)
+    task.set_target(T[0])
+    np.testing.assert_array_equal(task._p_d, [0.3, 0.3, 0.3])
+    np.testing.assert_array_equal(batch.solve(Q, 0.002, T).qdot, first[1])
+    task.set_target(np.eye(4))
+    np.testing.assert_array_equal(batch.solve(Q, 0.002).qdot, first[0])
+    assert signatures == [len(f.signatures) for f in kernels]
