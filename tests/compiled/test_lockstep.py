@@ -13,6 +13,16 @@ from helpers import use_path
 pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 
+def _far_task(model):
+    """A UR5e tool task, its target 0.4 m from home: the speed limits bind."""
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
+    T[:3, 3] += [0.3, 0.2, -0.2]
+    task.set_target(T)
+    return task
+
+
 def _members(model, n, spread, seed=0):
     home = qpik.configuration.home_qpos(model)
     rng = np.random.default_rng(seed)
@@ -125,11 +135,7 @@ def test_lanes_in_threads_give_the_one_lane_answers(monkeypatch):
 
     monkeypatch.delenv("QPIK_PURE", raising=False)
     model = qpik.scenes.load("ur5e")
-    task = qpik.FrameTask("attachment_site", gain=40.0)
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
-    T[:3, 3] += [0.3, 0.2, -0.2]
-    task.set_target(T)
+    task = _far_task(model)
     solver = qpik.BatchSolver(
         model, [task], [qpik.VelocityLimit(model), qpik.ConfigurationLimit(model)]
     )
@@ -359,11 +365,7 @@ def test_replaced_limit_bounds_are_read(monkeypatch):
 
     monkeypatch.delenv("QPIK_PURE", raising=False)
     model = qpik.scenes.load("ur5e")
-    task = qpik.FrameTask("attachment_site", gain=40.0)
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    T = cfg.get_transform_frame_to_world("attachment_site", "site").as_matrix()
-    T[:3, 3] += [0.3, 0.2, -0.2]
-    task.set_target(T)
+    task = _far_task(model)
     Q = _members(model, 5, 0.2)
     ranges, speed = qpik.ConfigurationLimit(model, gain=0.5), qpik.VelocityLimit(model)
     batch = qpik.BatchSolver(model, [task], [ranges, speed], damping=0.01)
