@@ -45,7 +45,7 @@ class BatchSolution:
         speed_limits: np.ndarray | None,
     ) -> BatchSolution:
         """The answers the compiled lockstep packed into one array ``out``
-        (:data:`qpik.compiled.lockstep.OUTPUTS`) for ``shape`` = (N members, nv, k
+        (``qpik.compiled.lockstep.OUTPUTS``) for ``shape`` = (N members, nv, k
         monitored rows); ``statuses`` the Status of each kernel code. ``qdot`` is a
         view of ``out`` (which it keeps alive); each other field is made from ``out``
         when first read — a view, or for ``status`` and ``qp`` an array of their own —

@@ -231,9 +231,9 @@ class FrameTask(Task):
 
     def use_compiled(self, write_pose: Any, table: np.ndarray) -> None:
         """Set resting 4 × 4 targets by ``write_pose(T, table)`` from now on: compiled
-        code that checks ``T`` as :func:`~qpik.pose.checked_pose` does and writes the
+        code that checks ``T`` as ``qpik.pose.checked_pose`` does and writes the
         same floats into this task's target buffers (``table`` their addresses), True
-        when it did (:mod:`qpik.compiled.pose_target`; a compiled tick gives it to its
+        when it did (``qpik.compiled.pose_target``; a compiled tick gives it to its
         frame tasks). Any other target, or one it refuses, is set here in Python."""
         self._write_pose, self._pose_table = write_pose, table
 
