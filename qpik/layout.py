@@ -149,7 +149,7 @@ def check_lists(
 ) -> None:
     """Raise unless ``tasks`` and ``constraints`` are qpik tasks (none twice, names
     unique), every constraint is a row task with an error to meet, and every limit is
-    a qpik box or row limit."""
+    a qpik box or row limit, none twice (its rows have one place in the problem)."""
     check_tasks([*tasks, *constraints])
     for t in constraints:
         if not isinstance(t, Task) or getattr(t, "objective_only", False):
@@ -161,6 +161,9 @@ def check_lists(
             raise InvalidValueError(
                 f"not a qpik limit: {limit!r} (wrap mink limits in qpik.MinkLimit)"
             )
+    if len({id(x) for x in limits}) != len(limits):
+        twice = next(x for i, x in enumerate(limits) if any(x is y for y in limits[:i]))
+        raise InvalidValueError(f"the same limit object appears twice in the limit list: {twice!r}")
 
 
 def check_tasks(tasks: Sequence[object]) -> None:

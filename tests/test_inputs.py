@@ -142,6 +142,10 @@ def calls():
         ("not a task", lambda w: qpik.Solver([mink.FrameTask("tcp", "site", 1.0, 1.0)])),
         ("not a limit", lambda w: qpik.Solver([w.tool], [object()])),
         ("same task twice", lambda w: qpik.Solver([w.tool, w.tool])),
+        (
+            "same limit twice",
+            lambda w: qpik.Solver([w.tool], [*w.solver.limits, w.solver.limits[0]]),
+        ),
         ("frame type", lambda w: qpik.FrameTask("tcp", "joint")),
         ("unknown frame", lambda w: qpik.FrameTask("tcp", model=w.model)),
         ("unknown keyframe", lambda w: w.cfg.update_from_keyframe("rest")),

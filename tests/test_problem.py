@@ -98,6 +98,7 @@ def test_bad_input_fails_before_anything_is_written(models):
         ([object()], limits, "not a qpik task"),
         ([task, task], limits, "twice"),
         (tasks, [object()], "not a qpik limit"),
+        (tasks, [*limits, limits[0]], "limit object appears twice"),
         (tasks, [qpik.VelocityLimit(models["panda"])], "nv=7"),
     ]:
         with pytest.raises(qpik.InvalidValueError, match=match):

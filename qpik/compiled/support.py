@@ -26,9 +26,11 @@ TASKS = (FrameTask, PostureTask, DampingTask)
 """The task types the compiled tick computes (exactly these: a subclass may change them)."""
 LIMITS = (VelocityLimit, ConfigurationLimit, AccelerationLimit)
 """The box limit types the compiled tick computes. Row limits of every type are carried:
-the collision limits' rows in compiled code when they are the only row limits, else
-each limit writes its own rows (:meth:`~qpik.limits.rows.RowLimit.compute_rows`) after
-the kernel and the reference's command step solves the tick from its closed form."""
+the collision limits' rows in compiled code when they come before every other row
+limit, and the other limits' rows (all of them, if a collision limit follows another
+row limit) written by each limit (:meth:`~qpik.limits.rows.RowLimit.compute_rows`)
+after the kernel; with other row limits, the reference's command step solves the tick
+from the kernel's closed form."""
 
 
 def unsupported(

@@ -228,12 +228,16 @@ class CompiledTick:
 
     def _collision_records(self, P: Problem, model: object, data: object) -> np.ndarray:
         """The collision limits' records (:mod:`qpik.compiled.collision`: the kernel
-        writes their rows), and the buffer of the problem's live rows."""
-        views = [v for v in P.row_views if type(v[0]) is CollisionAvoidanceLimit]
+        writes their rows) when they come before every other row limit — so a later
+        limit that raises finds their state as the reference's order leaves it — else
+        none; and the buffer of the problem's live rows."""
+        collides = [type(limit) is CollisionAvoidanceLimit for limit, *_ in P.row_views]
+        views = [v for v, c in zip(P.row_views, collides) if c]
         self._live = np.zeros(max(len(P.h), 1), dtype=np.int64)
         self._keep.append(self._live)
         self._collision_limits = [limit for limit, *_ in views]
-        if not views:
+        if not views or collides != sorted(collides, reverse=True):
+            self._collision_limits = []
             return np.zeros((0, collision.LIMIT_WIDTH), dtype=np.int64)
         from . import collision_call  # the rows' callback: compiled or loaded now
 
@@ -327,7 +331,7 @@ class CompiledTick:
         P.damping, P.written_damping = lam, lam
         P.svd = P.singular_values = None
         P.boxes = self._boxes(buffer)
-        if collides:
+        if collides and self._head[H.rows] == 2:
             self._live_rows(P)
         if code == ROWS:  # the row limits' own rows, then the reference's command step
             x = self._x.copy()

@@ -94,8 +94,12 @@ def _setups():
 
     def collide_and_speed(model, name):  # a row limit of another type: rows of their own
         tasks, limits, options = collide(model, name)
-        speed = qpik.FrameVelocityLimit(*_frame(name), max_linear=0.3)
+        speed = qpik.FrameVelocityLimit(*_frame(name), max_linear=1.0)  # the floor reached
         return tasks, [*limits, speed], options
+
+    def speed_then_collide(model, name):  # a collision limit after another row limit
+        tasks, limits, options = collide_and_speed(model, name)
+        return tasks, [*limits[:-2], limits[-1], limits[-2]], options
 
     def collide_and_speed_scale(model, name):  # the same, scaled joint by joint
         tasks, limits, options = collide_and_speed(model, name)
@@ -104,7 +108,7 @@ def _setups():
     makers = (pose, posture_accel, position_only_weighted, clip, scale, body_frame_two_tasks)
     setups = [(scene, make) for scene in ("ur5e", "panda") for make in (*makers, cartesian_speed)]
     collisions = (collide, collide_clip, collide_two_limits, collide_and_speed,
-                  collide_and_speed_scale)  # fmt: skip
+                  collide_and_speed_scale, speed_then_collide)  # fmt: skip
     return [*setups, *(("ur5e", make) for make in collisions)]
 
 
@@ -127,7 +131,8 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
             t.set_target(T, velocity=np.r_[0.0, 0.05, 0.0, 0.0, 0.0, 0.1] if k % 7 else None)
         sol = solver.solve(cfg, DT)
         P = solver.problem
-        rows = (P.G.copy(), P.h.copy(), None if P.live is None else sorted(P.live))
+        live = sum(len(x.live_rows()) for x in limits if type(x) is qpik.CollisionAvoidanceLimit)
+        rows = (P.G.copy(), P.h.copy(), None if P.live is None else sorted(P.live), live)
         out.append(
             (sol, P.A.copy(), P.b.copy(), P.lower.copy(), P.upper.copy(), cfg.q.copy(), rows)
         )
@@ -144,7 +149,7 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
         np.testing.assert_allclose(q, rq, rtol=0, atol=1e-9)  # the trajectories
         np.testing.assert_allclose(rows[0], r_rows[0], rtol=0, atol=1e-9)  # G, h, live
         np.testing.assert_allclose(rows[1], r_rows[1], rtol=1e-9, atol=1e-9)
-        assert rows[2] == r_rows[2]
+        assert rows[2:] == r_rows[2:]  # the problem's live rows, the collision limits' own
         np.testing.assert_allclose(A, rA, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b, rb, rtol=0, atol=1e-9 * (1 + np.abs(rb).max()))
         np.testing.assert_allclose(lo, rlo, rtol=0, atol=1e-9)
@@ -160,6 +165,8 @@ def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
     assert statuses  # the runs made commands; which statuses depends on the case
     if make.__name__ in ("collide", "cartesian_speed", "collide_two_limits"):  # QP ticks
         assert "daqp" in backends, backends
+    if make.__name__.startswith(("collide", "speed_then")):  # the collision rows bind
+        assert any(rows[3] for *_, rows in fast), "no live collision row"
 
 
 def test_beside_other_row_limits_the_kernel_writes_the_collision_rows(monkeypatch):
@@ -181,15 +188,18 @@ def test_beside_other_row_limits_the_kernel_writes_the_collision_rows(monkeypatc
 
         monkeypatch.setattr(cls, "compute_rows", counted)
     collision = qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
-    speed = qpik.FrameVelocityLimit(*_frame("ur5e"), max_linear=0.3)
+    speed = qpik.FrameVelocityLimit(*_frame("ur5e"), max_linear=1.0)
     task = qpik.FrameTask(*_frame("ur5e"), gain=50.0)
     solver = qpik.Solver([task], [qpik.VelocityLimit(model), collision, speed])
     cfg = qpik.Configuration.from_keyframe(model, "home")
     T0 = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
-    for k in range(50):
+    live = 0
+    for k in range(200):
         task.set_target(moving_target(T0[:3, 3], T0[:3, :3], k * DT, "collide"))
         solver.solve_and_integrate(cfg, DT)
-    assert calls == {"collision": 0, "speed": 50}
+        live += len(collision.live_rows())
+    assert calls == {"collision": 0, "speed": 200}
+    assert live, "no live collision row"
 
 
 def test_binding_limits_are_met_by_the_certified_box_qp(monkeypatch):
@@ -696,3 +706,58 @@ def test_a_damping_or_curvature_of_another_number_type_compiles_nothing(monkeypa
         solver.solve(cfg, DT)
         solver.solve(cfg, DT)
     assert list(kernel.signatures) == signatures
+
+
+class _Flaky(qpik.limits.rows.RowLimit):
+    """A row limit with one unbinding row, that raises while ``fail`` is set."""
+
+    fail = False
+
+    def num_rows(self, model):
+        return 1
+
+    def row_names(self):
+        return ["flaky"]
+
+    def compute_rows(self, configuration, dt, qdot_prev, G, h):
+        if self.fail:
+            raise qpik.InvalidValueError("flaky failed")
+        G[:], h[:] = 0.0, np.inf
+
+
+def _fail_once(model, flaky_first, monkeypatch, pure):
+    """Ticks toward the floor with a flaky row limit that raises once, on a tick with
+    live collision rows: the collision limit's and the problem's state right after the
+    raise, and the commands of the ticks after it."""
+    use_path(monkeypatch, pure)
+    task, flaky = qpik.FrameTask(*_frame("ur5e"), gain=50.0), _Flaky()
+    collision = qpik.CollisionAvoidanceLimit(model, COLLISION_PAIRS["ur5e"], **COLLISION_SETTINGS)
+    rows = [flaky, collision] if flaky_first else [collision, flaky]
+    solver = qpik.Solver([task], [qpik.VelocityLimit(model), *rows])
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    T = cfg.get_transform_frame_to_world(*_frame("ur5e")).as_matrix()
+    T[2, 3] = 0.02  # toward the floor: the collision rows bind
+    task.set_target(T)
+    for _ in range(300):
+        solver.solve_and_integrate(cfg, DT)
+    assert collision.live_rows()
+    cfg.integrate_inplace(np.full(model.nv, 0.01), DT)  # this tick's distances are new
+    flaky.fail = True
+    with pytest.raises(qpik.InvalidValueError, match="flaky failed"):
+        solver.solve(cfg, DT)
+    flaky.fail = False
+    state = (collision.distances.copy(), list(collision.live_rows()), solver.problem.live)
+    return state, [solver.solve_and_integrate(cfg, DT).qdot.copy() for _ in range(20)]
+
+
+@pytest.mark.parametrize("flaky_first", [False, True], ids=["collision-first", "flaky-first"])
+def test_a_row_limit_that_raises_leaves_the_state_the_reference_leaves(flaky_first, monkeypatch):
+    """Both paths raise the limit's error and leave the collision limit's distances and
+    live rows and the problem's live rows alike (the kernel writes collision rows only
+    when no other row limit comes first); the ticks after are the same again."""
+    model = qpik.scenes.load("ur5e")
+    fast, fast_ticks = _fail_once(model, flaky_first, monkeypatch, pure=False)
+    ref, ref_ticks = _fail_once(model, flaky_first, monkeypatch, pure=True)
+    np.testing.assert_allclose(fast[0], ref[0], rtol=0, atol=1e-12)
+    assert fast[1:] == ref[1:]
+    np.testing.assert_allclose(fast_ticks, ref_ticks, rtol=0, atol=1e-9)
