@@ -58,20 +58,18 @@ from ..damping import ConstantDamping
 from ..exceptions import InvalidValueError, TargetNotSetError, UnknownNameError
 from ..limits import VelocityLimit
 from ..problem import Problem
-from ..registry import TASKS, lockstep_names, lockstep_types
 from ..solution import Status
 from ..solver import LIMIT_MODES
 from ..tasks import FrameTask, PostureTask
 from ..validation import (
     as_float_array,
     check_dt,
-    check_members_finite,
     check_model,
-    short_finite,
 )
 from . import boxes
 from .box_qp import solve_box_batch
 from .compiled_lockstep import CompiledLockstep
+from .inputs import check_configurations, check_tasks
 from .kinematics import FrameKinematics
 from .members import dls_by_svd, scale_members, side_by_side
 from .rows import frame_rows, pose_targets, posture_rows
@@ -111,7 +109,8 @@ class BatchSolver:
         if limit_mode not in LIMIT_MODES:
             raise UnknownNameError("limit_mode", limit_mode, LIMIT_MODES)
         self.model, self.limit_mode = model, limit_mode
-        self.tasks = _check_tasks(tasks)
+        self.tasks = check_tasks(tasks)
+        self._frame_tasks = [t for t in self.tasks if isinstance(t, FrameTask)]
         self.limits = boxes.check_limits(limits)
         lam = damping.lam if isinstance(damping, ConstantDamping) else damping
         if isinstance(lam, bool) or not isinstance(lam, int | float) or not 0.0 < lam < np.inf:
@@ -152,7 +151,7 @@ class BatchSolver:
         if type(dt) is not float or not 0.0 < dt < math.inf:
             dt = check_dt(dt)
         # Without per-member targets the compiled kernel checks that Q is finite first.
-        Q = _check_configurations(Q, self.model, targets is not None or self._compiled is None)
+        Q = check_configurations(Q, self.model, targets is not None or self._compiled is None)
         member_targets = {} if targets is None else self._targets(targets, len(Q))
         if self._compiled is not None:
             done = self._compiled_solve(Q, dt, member_targets)
@@ -184,7 +183,7 @@ class BatchSolver:
         self._check_targets(targets, Q)
         out, chain = lockstep.solve(Q, dt, member_targets)
         if chain < 0:  # a configuration is not finite: raised naming it, as the reference
-            _check_configurations(Q, self.model)
+            check_configurations(Q, self.model)
         if chain:
             return None
         shape = (len(Q), self.model.nv, lockstep.monitored_rows)
@@ -196,7 +195,7 @@ class BatchSolver:
         for t in self.tasks:
             if not t.has_target and id(t) not in targets:
                 if Q is not None:
-                    _check_configurations(Q, self.model)
+                    check_configurations(Q, self.model)
                 raise TargetNotSetError(
                     f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
                     "pass per-member targets to solve)"
@@ -206,7 +205,16 @@ class BatchSolver:
         """``{id(frame task): poses (N × 4 × 4)}`` of the per-member targets, their
         shapes checked (the poses themselves by :func:`~qpik.batch.rows.pose_targets`, or
         on the compiled path as it checks them)."""
-        frames = [t for t in self.tasks if isinstance(t, FrameTask)]
+        frames = self._frame_tasks
+        T = targets  # the common call first: one frame task's poses, as the kernel takes them
+        if (
+            type(T) is np.ndarray
+            and len(frames) == 1
+            and T.shape == (n, 4, 4)
+            and T.dtype == np.float64
+            and T.flags.carray
+        ):
+            return {id(frames[0]): T}
         if not isinstance(targets, dict):
             if len(frames) != 1:
                 raise InvalidValueError(
@@ -285,36 +293,3 @@ NEEDS_CHAIN = 3
 _STATUS = (Status.OPTIMAL, Status.CLIPPED, Status.SCALED)
 _STATUS_ARRAY = np.array(_STATUS, dtype=object)  # indexed by the kernel's codes
 """The statuses of its other codes (:mod:`qpik.compiled.lockstep`), by code."""
-
-
-def _check_tasks(tasks: Sequence[object]) -> list:
-    tasks = list(tasks)
-    if not tasks:
-        raise InvalidValueError("batch solving needs at least one task")
-    for t in tasks:
-        if not isinstance(t, lockstep_types(TASKS)):
-            raise InvalidValueError(
-                f"batch solving takes {lockstep_names(TASKS)}, got {t!r}; "
-                "use qpik.Solver per configuration for the others"
-            )
-    return tasks
-
-
-def _check_configurations(Q: object, model: mujoco.MjModel, finite: bool = True) -> np.ndarray:
-    """``Q`` as an N × nq float array, checked finite if ``finite`` (else by the caller)."""
-    if (  # a float array of the right shape: one sum checks it (NaN or inf shows)
-        type(Q) is np.ndarray
-        and Q.dtype == np.float64
-        and Q.ndim == 2
-        and Q.shape[1] == model.nq
-        and len(Q)
-        and (not finite or (short_finite(Q) if Q.size <= 64 else math.isfinite(float(Q.sum()))))
-    ):  # (a few members: floats beat NumPy's reduction)
-        return Q
-    what = f"an N x {model.nq} array of finite numbers (rad)"
-    Q = as_float_array(Q, "configurations", what, copy=False)
-    if Q.ndim != 2 or Q.shape[1] != model.nq:
-        raise InvalidValueError(f"configurations must be {what}, got shape {Q.shape}")
-    if finite:
-        check_members_finite(Q, "configurations", "rad")
-    return Q
