@@ -34,12 +34,18 @@ class VelocityLimit(BoxLimit):
         self.nv = model.nv
         if limits is None:
             limits = scenes.velocity_limits(model)
-        self.limits = per_dof(model, limits, "velocity limits")
-        self.limits.setflags(write=False)  # the box is built from it once
-        lower, upper = -self.limits, self.limits.copy()
+        self._limits = per_dof(model, limits, "velocity limits")
+        self._limits.setflags(write=False)  # the box is built from it once
+        lower, upper = -self._limits, self._limits.copy()
         for bound in (lower, upper):  # one constant box, returned every tick
             bound.setflags(write=False)
         self._box = Box(lower, upper, BoxKind.VELOCITY)
+
+    @property
+    def limits(self) -> np.ndarray:
+        """The speed limits q̇_max (nv,; rad/s, m/s), read-only: the box is built from
+        them once (make a new VelocityLimit for others)."""
+        return self._limits
 
     def bind(self, model: mujoco.MjModel) -> None:
         check_model(self, self.nv, model)

@@ -495,3 +495,15 @@ def test_intersect_writes_into_its_own_bounds_safely():
         np.testing.assert_array_equal(lower, lo)
         np.testing.assert_array_equal(upper, hi)
         assert np.all(lower <= upper)
+
+
+def test_velocity_limits_are_read_only():
+    """The speed box is built once from the limits: they cannot be changed after (in
+    place or by a new array), so no path reads other numbers than another."""
+    model = qpik.scenes.load("ur5e")
+    limit = qpik.VelocityLimit(model, 0.5)
+    with pytest.raises(AttributeError):
+        limit.limits = np.full(model.nv, 2.0)
+    with pytest.raises(ValueError, match="read-only"):
+        limit.limits[0] = 2.0
+    np.testing.assert_array_equal(limit.limits, np.full(model.nv, 0.5))
