@@ -98,7 +98,7 @@ class CompiledTick:
         pose_target.ready()
         for t in self._frames:  # their resting targets set by compiled code from now on
             buffers = (t._R_d, t._p_d, t._quat_d, t._velocity)
-            t.use_compiled(pose_target.write_pose, pose_target.table(*buffers))
+            t.use_compiled(pose_target.write_pose, pose_target.table(*buffers), pose_target.RESTING)
         self._P: Problem | None = None
         self._model: object = None  # the plan's model, data and limit mode
         self._data: object = None

@@ -94,6 +94,7 @@ class FrameTask(Task):
         # A compiled set_target of resting poses (given by a compiled tick: use_compiled).
         self._write_pose: Any = None
         self._pose_table: np.ndarray | None = None
+        self._resting: np.ndarray | None = None
         self._p_d_list: list[float] | None = None  # the target as floats, for fill
         self._quat_d_list: list[float] = [1.0, 0.0, 0.0, 0.0]
         self._vel_list: list[float] = [0.0, 0.0, 0.0]
@@ -194,21 +195,9 @@ class FrameTask(Task):
             InvalidValueError: a pose that is not a rigid transform, or a velocity of
                 another shape or not finite (the target is then left as it was).
         """
-        T = T_world_target
-        if (  # a resting float 4 × 4: checked and written in one compiled call, if given
-            velocity is None
-            and self._write_pose is not None
-            and type(T) is np.ndarray
-            and T.dtype == np.float64
-            and T.shape == (4, 4)
-            and T.flags.carray  # C-contiguous, aligned, writeable: the compiled type
-            and self._write_pose(T, self._pose_table)
-        ):
-            self._p_d_list = None  # the reference rows' floats: made when first read
-            self._vel_list = [0.0, 0.0, 0.0]
-            self._has_omega = False
-            self._has_target = True
+        if self._write_pose is not None and self._compiled_target(T_world_target, velocity):
             return
+        T = T_world_target
         R, p = checked_pose(T, "T_world_target")
         if velocity is None:
             omega = False
@@ -229,19 +218,37 @@ class FrameTask(Task):
         self._has_omega = omega
         self._has_target = True
 
-    def use_compiled(self, write_pose: Any, table: np.ndarray) -> None:
-        """Set resting 4 × 4 targets by ``write_pose(T, table)`` from now on: compiled
-        code that checks ``T`` as ``qpik.pose.checked_pose`` does and writes the
-        same floats into this task's target buffers (``table`` their addresses), True
-        when it did (``qpik.compiled.pose_target``; a compiled tick gives it to its
-        frame tasks). Any other target, or one it refuses, is set here in Python."""
-        self._write_pose, self._pose_table = write_pose, table
+    def use_compiled(self, write_pose: Any, table: np.ndarray, resting: np.ndarray) -> None:
+        """Set float 4 × 4 targets (and 6-vector twists) by ``write_pose(T, V, table)``
+        from now on: compiled code that checks them as :meth:`set_target` does and
+        writes the same floats into this task's target buffers (``table`` their
+        addresses; ``resting``, the ``V`` of no twist), returning 0 when it refused, 2
+        for a twist with an angular part, else 1 (``qpik.compiled.pose_target``; a
+        compiled tick gives it to its frame tasks). Any other target, or one it
+        refuses, is set in Python."""
+        self._write_pose, self._pose_table, self._resting = write_pose, table, resting
+
+    def _compiled_target(self, T: object, velocity: object) -> bool:
+        """Whether the compiled writer took this target (arrays of the type it is
+        compiled for: float64, C-contiguous, aligned, writeable)."""
+        V = self._resting if velocity is None else velocity
+        if not (
+            type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4)
+            and T.flags.carray and type(V) is np.ndarray and V.dtype == np.float64
+            and V.ndim == 1 and V.shape[0] in (0, 6) and V.flags.carray
+        ):  # fmt: skip
+            return False
+        code = self._write_pose(T, V, self._pose_table)
+        if code:
+            self._p_d_list = None  # the reference rows' floats: made when first read
+            self._has_omega, self._has_target = code == 2, True
+        return bool(code)
 
     def __getstate__(self) -> dict:
         """The state a copy or a pickle takes: without the compiled set_target, whose
         table holds the addresses of this task's own buffers."""
         state = self.__dict__.copy()
-        state["_write_pose"] = state["_pose_table"] = None
+        state["_write_pose"] = state["_pose_table"] = state["_resting"] = None
         return state
 
     def set_target_from_configuration(self, configuration: Configuration) -> None:
@@ -322,6 +329,7 @@ class FrameTask(Task):
         x, y, z = self._xpos.tolist()
         if self._p_d_list is None:  # a compiled set_target wrote the buffers only
             self._p_d_list, self._quat_d_list = self._p_d.tolist(), self._quat_d.tolist()
+            self._vel_list = self._velocity[:3].tolist()
         pd, vd = self._p_d_list, self._vel_list
         vx, vy, vz = K * (pd[0] - x) + vd[0], K * (pd[1] - y) + vd[1], K * (pd[2] - z) + vd[2]
         if rotation:

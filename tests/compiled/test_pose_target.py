@@ -46,7 +46,8 @@ def _assert_same_buffers(fast, ref):
     for name in BUFFERS:
         np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
     assert (fast._has_omega, fast._has_target) == (ref._has_omega, ref._has_target)
-    assert fast._vel_list == ref._vel_list
+    if fast._p_d_list is not None:  # (else made from the buffers when the rows read them)
+        assert fast._vel_list == ref._vel_list
 
 
 def test_the_compiled_target_is_the_references_float_for_float():
@@ -55,20 +56,23 @@ def test_the_compiled_target_is_the_references_float_for_float():
     rng = np.random.default_rng(0)
     ref.set_target(_pose(rng), velocity=np.array([0.1, 0, 0, 0, 0, 0.3]))
     fast.set_target(ref.target.as_matrix(), velocity=np.array([0.1, 0, 0, 0, 0, 0.3]))
-    for k in range(200):
+    cfg = qpik.Configuration.from_keyframe(model, "home")
+    twists = [None, rng.normal(size=6), np.r_[rng.normal(size=3), 0.0, 0.0, -0.0]]
+    for k in range(300):
         T = _pose(rng, 1e-8 * (k % 3))  # within the rotation tolerance too
-        fast.set_target(T)
-        ref.set_target(T)
+        V = twists[k % 3]
+        fast.set_target(T, velocity=V)
+        ref.set_target(T, velocity=V)
         assert fast._p_d_list is None  # written by the compiled call
         _assert_same_buffers(fast, ref)
-    cfg = qpik.Configuration.from_keyframe(model, "home")
-    problems = []
-    for task in (fast, ref):  # the reference rows read the floats made from the buffers
-        P = qpik.problem.build_problem(cfg, [task], 0.01, [], 0.002)
-        problems.append((P.A.copy(), P.b.copy()))
-    np.testing.assert_array_equal(problems[0][0], problems[1][0])
-    np.testing.assert_array_equal(problems[0][1], problems[1][1])
-    assert (fast._p_d_list, fast._quat_d_list) == (ref._p_d_list, ref._quat_d_list)
+        if k % 10 == 0:  # the reference rows read the floats made from the buffers
+            problems = [
+                qpik.problem.build_problem(cfg, [task], 0.01, [], 0.002) for task in (fast, ref)
+            ]
+            np.testing.assert_array_equal(problems[0].A, problems[1].A)
+            np.testing.assert_array_equal(problems[0].b, problems[1].b)
+            lists = ("_p_d_list", "_quat_d_list", "_vel_list")
+            assert [getattr(fast, n) for n in lists] == [getattr(ref, n) for n in lists]
 
 
 SPOILS = {
@@ -78,6 +82,7 @@ SPOILS = {
     "bottom-nan": lambda M: M.__setitem__((3, 3), np.nan),
     "reflection": lambda M: M.__setitem__((slice(None, 3), 0), -M[:3, 0]),
     "off-rotation": lambda M: M.__setitem__((0, 0), M[0, 0] + 1e-5),
+    "nan-twist": "twist",
 }
 
 
@@ -90,12 +95,15 @@ def test_a_bad_pose_raises_the_references_error_and_writes_nothing(spoil):
     fast.set_target(T0)
     ref.set_target(T0)
     before = _state(fast)
-    T = _pose(rng)
-    SPOILS[spoil](T)
+    T, V = _pose(rng), np.array([0.1, 0.0, 0.0, 0.0, 0.2, 0.0])
+    if spoil == "nan-twist":
+        V[4] = np.nan
+    else:
+        SPOILS[spoil](T)
     errors = []
     for task in (fast, ref):
         with pytest.raises(qpik.InvalidValueError) as e:
-            task.set_target(T)
+            task.set_target(T, velocity=V)
         errors.append(str(e.value))
     assert errors[0] == errors[1]
     after = _state(fast)
@@ -105,14 +113,17 @@ def test_a_bad_pose_raises_the_references_error_and_writes_nothing(spoil):
 
 
 def test_what_the_compiled_call_does_not_take_is_set_by_the_reference():
-    """A twist, a mink.SE3, a float32, a non-contiguous or a wrongly shaped pose go to
-    the reference, with its floats (and its errors)."""
+    """A twist as a pair (v, ω) or a 2 × 3 array, a mink.SE3, a float32, a
+    non-contiguous or a wrongly shaped pose go to the reference, with its floats (and
+    its errors)."""
     model = qpik.scenes.load("ur5e")
     fast, ref = _pair(model)
     rng = np.random.default_rng(2)
     T = _pose(rng)
     others = [
-        (T, {"velocity": np.array([0.0, 0.1, 0.0, 0.2, 0.0, 0.0])}),
+        (T, {"velocity": (np.array([0.0, 0.1, 0.0]), np.array([0.2, 0.0, 0.0]))}),
+        (T, {"velocity": np.array([[0.0, 0.1, 0.0], [0.0, 0.0, 0.3]])}),
+        (T, {"velocity": np.array([0.0, 0.1, 0.0, 0.2, 0.0, 0.0], dtype=np.float32)}),
         (mink.SE3.from_matrix(T), {}),
         (T.astype(np.float32), {}),
         (np.asfortranarray(T), {}),
