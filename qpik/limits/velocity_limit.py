@@ -43,8 +43,8 @@ class VelocityLimit(BoxLimit):
 
     @property
     def limits(self) -> np.ndarray:
-        """The speed limits q̇_max (nv,; rad/s, m/s), read-only: the box is built from
-        them once (make a new VelocityLimit for others)."""
+        """The speed limits q̇_max per degree of freedom (rad/s, m/s). Read-only, since
+        the box is built from them once; make a new VelocityLimit for others."""
         return self._limits
 
     def bind(self, model: mujoco.MjModel) -> None:
