@@ -67,9 +67,11 @@ def write_pose(T: np.ndarray, V: np.ndarray, at: np.ndarray) -> int:
     off, det = _rotation_defect(a, b, c, d, e, f, g, h, i)
     if not off <= ROTATION_TOL or det < 0.0:
         return 0
+    twist = np.zeros(6)  # read before anything is written: V may share a buffer's memory
     for j in range(V.shape[0]):
         if not np.isfinite(V[j]):
             return 0
+        twist[j] = V[j]
     R, p, v = view(at[R_D], 9), view(at[P_D], 3), view(at[VELOCITY], 6)
     for r in range(3):
         p[r] = T[r, 3]
@@ -77,8 +79,5 @@ def write_pose(T: np.ndarray, V: np.ndarray, at: np.ndarray) -> int:
             R[3 * r + k] = T[r, k]
     fns = int64_view(at[FNS], at[N_FNS])
     call_pp(fns[Fn.mat_to_quat], at[QUAT_D], at[R_D])
-    if V.shape[0] == 0:
-        v[:] = 0.0
-        return 1
-    v[:] = V
-    return 2 if V[3] != 0.0 or V[4] != 0.0 or V[5] != 0.0 else 1
+    v[:] = twist
+    return 2 if twist[3] != 0.0 or twist[4] != 0.0 or twist[5] != 0.0 else 1

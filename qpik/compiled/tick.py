@@ -96,7 +96,7 @@ class CompiledTick:
         self._frames = [t for t in tasks if type(t) is FrameTask]
         self._postures = [t for t in tasks if type(t) is PostureTask]
         pose_target.ready()
-        for t in self._frames:  # their resting targets set by compiled code from now on
+        for t in self._frames:  # their 4 × 4 targets set by compiled code from now on
             buffers = (t._R_d, t._p_d, t._quat_d, t._velocity)
             t.use_compiled(pose_target.write_pose, pose_target.table(*buffers), pose_target.RESTING)
         self._P: Problem | None = None

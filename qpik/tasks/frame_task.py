@@ -91,7 +91,7 @@ class FrameTask(Task):
         self._quat_d = np.array([1.0, 0.0, 0.0, 0.0])
         self._velocity = np.zeros(6)
         self._has_omega = False  # whether the feedforward has an angular part
-        # A compiled set_target of resting poses (given by a compiled tick: use_compiled).
+        # A compiled set_target of 4 × 4 targets (given by a compiled tick: use_compiled).
         self._write_pose: Any = None
         self._pose_table: np.ndarray | None = None
         self._resting: np.ndarray | None = None
@@ -235,7 +235,7 @@ class FrameTask(Task):
         if not (
             type(T) is np.ndarray and T.dtype == np.float64 and T.shape == (4, 4)
             and T.flags.carray and type(V) is np.ndarray and V.dtype == np.float64
-            and V.ndim == 1 and V.shape[0] in (0, 6) and V.flags.carray
+            and (V.shape == (6,) or velocity is None) and V.flags.carray
         ):  # fmt: skip
             return False
         code = self._write_pose(T, V, self._pose_table)

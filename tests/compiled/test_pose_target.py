@@ -179,3 +179,29 @@ def test_a_copy_or_a_pickle_sets_its_own_target():
         other.set_target(_pose(rng))
         np.testing.assert_array_equal(fast._p_d, T0[:3, 3])
         assert not np.array_equal(other._p_d, fast._p_d)
+
+
+def test_a_twist_of_no_entries_is_refused_and_one_on_a_buffer_is_read_first():
+    """A 0-length velocity is the reference's error, not a resting target; a twist
+    whose memory is the task's own rotation buffer is read before the new rotation is
+    written there, as the reference copies it first."""
+    model = qpik.scenes.load("ur5e")
+    fast, ref = _pair(model)
+    T = np.eye(4)
+    T[:3, 3] = 0.3
+    errors = []
+    for task in (fast, ref):
+        with pytest.raises(qpik.InvalidValueError) as e:
+            task.set_target(T, velocity=np.zeros(0))
+        errors.append(str(e.value))
+        assert not task.has_target
+    assert errors[0] == errors[1]
+    T2 = np.eye(4)
+    T2[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    for task in (fast, ref):
+        task.set_target(np.eye(4))
+        V = task._R_d.reshape(-1)[:6]  # the old rotation's entries, in the task's buffer
+        task.set_target(T2, velocity=V)
+    assert fast._p_d_list is None  # the compiled call took it
+    _assert_same_buffers(fast, ref)
+    np.testing.assert_array_equal(fast._velocity, [1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
