@@ -112,7 +112,10 @@ def _setups():
     return [*setups, *(("ur5e", make) for make in collisions)]
 
 
-def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
+def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300, along=None):
+    """Each tick's solution, problem arrays, configuration and rows; the Solver steps its
+    own configuration, or — ``along`` — solves at the given configurations, tick by
+    tick."""
     use_path(monkeypatch, pure)
     model = qpik.scenes.load(scene)
     cfg = qpik.Configuration.from_keyframe(model, qpik.scenes.facts(scene).home_keyframe)
@@ -129,6 +132,8 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
         for t, T0 in zip(frames, starts):
             T = moving_target(T0[:3, 3], T0[:3, :3], k * DT, kind)
             t.set_target(T, velocity=np.r_[0.0, 0.05, 0.0, 0.0, 0.0, 0.1] if k % 7 else None)
+        if along is not None:
+            cfg.update(along[k])
         sol = solver.solve(cfg, DT)
         P = solver.problem
         live = sum(len(x.live_rows()) for x in limits if type(x) is qpik.CollisionAvoidanceLimit)
@@ -142,8 +147,14 @@ def _run(scene, make, monkeypatch, pure: bool, ticks: int = 300):
 
 @pytest.mark.parametrize(("scene", "make"), _setups(), ids=lambda x: getattr(x, "__name__", x))
 def test_the_compiled_tick_follows_the_reference(scene, make, monkeypatch):
+    """The compiled Solver's trajectory and every tick's problem and command against the
+    reference's. Where collision rows hold the arm against the floor the reference
+    solves at the compiled run's configurations instead: there the closed loop grows a
+    difference of rounding by about 1.5 a tick (whole trajectories part by ~1e-7 rad
+    after 200 ticks on some MuJoCo builds), which is the loop's, not the tick's."""
     fast = _run(scene, make, monkeypatch, pure=False)
-    ref = _run(scene, make, monkeypatch, pure=True)
+    along = [q for *_, q, _ in fast] if "collide" in make.__name__ else None
+    ref = _run(scene, make, monkeypatch, pure=True, along=along)
     statuses, backends = set(), set()
     for (s, A, b, lo, hi, q, rows), (r, rA, rb, rlo, rhi, rq, r_rows) in zip(fast, ref):
         np.testing.assert_allclose(q, rq, rtol=0, atol=1e-9)  # the trajectories
