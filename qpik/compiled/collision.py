@@ -25,7 +25,7 @@ from ..limits.collision_avoidance_limit import NORMAL_MIN_DISTANCE, SAME_POINT
 from ..limits.flat_pairs import BOX_CORNERS, RIM_DIRECTIONS, SUPPORT_BAND, support_count
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_ppiidp, call_pppppi
-from .pointers import address, any_address, int64_view, view
+from .pointers import address, any_address, int64_shaped, int64_view, shaped, view
 from .rows import offsets
 
 PAIR_FIELDS = ("g1", "g2", "body1", "body2", "moves1", "moves2", "plane", "sign", "geom",
@@ -132,8 +132,8 @@ def limit_rows(fns: np.ndarray, model: int, data: int, rec: np.ndarray, dt: floa
     G, h = view(rec[L.G], n_rows * nv), view(rec[L.h], n_rows)
     G[:] = 0.0
     h[:] = np.inf
-    pairs = int64_view(rec[L.pairs], n_pairs * PAIR_WIDTH).reshape((n_pairs, PAIR_WIDTH))
-    tests = int64_view(rec[L.tests], n_tests * TEST_WIDTH).reshape((n_tests, TEST_WIDTH))
+    pairs = int64_shaped(rec[L.pairs], (n_pairs, PAIR_WIDTH))
+    tests = int64_shaped(rec[L.tests], (n_tests, TEST_WIDTH))
     reach, st = view(rec[L.reach], n_tests), view(rec[L.settings], len(SETTINGS))
     distances = view(rec[L.distances], n_pairs)
     distances[:] = np.inf
@@ -284,7 +284,7 @@ def _support_rows(
     plane_first = plane == p[Q.g1]
     xpos, xmat = view(rec[L.xpos], 3 * rec[L.ngeom]), view(rec[L.xmat], 9 * rec[L.ngeom])
     z = (xmat[9 * plane + 2], xmat[9 * plane + 5], xmat[9 * plane + 8])
-    support = view(rec[L.support], 24).reshape((8, 3))
+    support = shaped(rec[L.support], (8, 3))
     count = _support_points(rec, p, z, support)
     fromto = view(rec[L.fromto], 6)
     w = 3 if plane_first else 0  # the witness point on the geom

@@ -19,7 +19,7 @@ from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import rows, solve
 from .mujoco_c import Fn, call_pp
-from .pointers import int64_view, view
+from .pointers import int64_view, shaped, view
 
 CONVERGED, FAILED, NEEDS_REFERENCE = range(3)
 """The attempt's outcomes: both errors within their tolerances (``q`` the iterate), the
@@ -99,7 +99,7 @@ def attempt(
     max_iterations, window = ints[I_MAX], ints[I_WINDOW]
     exact, position_only, unit = ints[I_EXACT] != 0, ints[I_POSITION_ONLY] != 0, ints[I_UNIT] != 0
     A_at, b_at = ints[I_A], ints[I_B]
-    A, b = view(A_at, dim * nv).reshape((dim, nv)), view(b_at, dim)
+    A, b = shaped(A_at, (dim, nv)), view(b_at, dim)
     lo, hi, glo, ghi = bounds[0], bounds[1], bounds[2], bounds[3]
     x, xs, lower, upper, diag = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     for i in range(nv):  # the restart: q, the wrapping joints in their windows, FK
@@ -171,10 +171,10 @@ def attempt_at(head: np.ndarray, start: np.ndarray) -> int:
         int64_view(head[AH.fns], head[AH.n_fns]), head[AH.model], head[AH.data],
         int64_view(head[AH.record], rows.FRAME_WIDTH), view(head[AH.qpos], nv), start,
         view(head[AH.scalars], 6), int64_view(head[AH.ints], 7),
-        view(head[AH.bounds], 4 * nv).reshape((4, nv)), int64_view(head[AH.wrap_idx], n_wrap),
+        shaped(head[AH.bounds], (4, nv)), int64_view(head[AH.wrap_idx], n_wrap),
         view(head[AH.wrap_centre], n_wrap), view(head[AH.weights], dim),
         view(head[AH.history], head[AH.n_history]), view(head[AH.best], nv),
-        view(head[AH.scratch], 5 * nv).reshape((5, nv)), view(head[AH.work], head[AH.n_work]),
+        shaped(head[AH.scratch], (5, nv)), view(head[AH.work], head[AH.n_work]),
         view(head[AH.out], 3),
     )  # fmt: skip
 
@@ -201,7 +201,7 @@ def _normal_step(
     nv, dim = A.shape[1], A.shape[0]
     for i in range(nv):
         diag[i] = lam2
-    H = work.reshape((nv, nv))
+    H = shaped(work.ctypes.data, (nv, nv))
     solve.normal_matrix(A, diag, H)
     for j in range(nv):
         s = 0.0
@@ -231,7 +231,7 @@ def member_attempt(
     position_only = ints[I_POSITION_ONLY] != 0
     exact = ints[I_ATTEMPT] >= ints[I_CLIPPED]
     A_at, b_at = ints[I_A], ints[I_B]
-    A, b = view(A_at, dim * nv).reshape((dim, nv)), view(b_at, dim)
+    A, b = shaped(A_at, (dim, nv)), view(b_at, dim)
     lo, hi = bounds[0], bounds[1]
     x, y, lower, upper, diag = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     for i in range(nv):

@@ -19,7 +19,7 @@ from ..backends.base import EXACT_TOLERANCE
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from . import collision, rows, solve
 from .mujoco_c import Fn, call_llllldl, call_pp, call_pppd
-from .pointers import int64_view, view
+from .pointers import int64_shaped, int64_view, shaped, view
 
 HEAD = ("nv", "nq", "m", "mode", "uniform", "box_qp", "rows", "can_step", "qpos", "A", "b",
         "diag", "lower", "upper", "layout_diag", "monitor", "x", "work", "work_n", "fns",
@@ -120,7 +120,7 @@ def _residual_term(A: np.ndarray, b: np.ndarray, monitor: np.ndarray, qdot: np.n
 @njit(cache=True)
 def _table(head: np.ndarray, at: int, n: int, width: int) -> np.ndarray:
     """The ``n × width`` int64 table whose address is in slot ``at`` of ``head``."""
-    return int64_view(head[at], n * width).reshape((n, width))
+    return int64_shaped(head[at], (n, width))
 
 
 @njit(cache=True)
@@ -217,7 +217,7 @@ def kernel(
         if not math.isfinite(qpos[j]):
             return NEEDS_REFERENCE  # before anything is written: the reference names it
     i = _task_rows(fns, model, data, head, frames, postures, s)
-    A, b = view(head[H.A], m * nv).reshape((m, nv)), view(head[H.b], m)
+    A, b = shaped(head[H.A], (m, nv)), view(head[H.b], m)
     diag, base = view(head[H.diag], nv), view(head[H.layout_diag], nv)
     for j in range(nv):
         diag[j] = base[j] + lam2

@@ -16,7 +16,7 @@ from numba import njit
 
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
 from .mujoco_c import Fn, call_pp, call_ppip
-from .pointers import int32_view, int64_view, view
+from .pointers import int32_view, int64_view, shaped, view
 from .rows import offsets
 
 MAX_VALUE = 1e10
@@ -109,8 +109,8 @@ def run_period(
         return BAD_REFERENCE
     fns = int64_view(table[J.fns], table[J.n_fns])
     model, data = table[J.model], table[J.data]
-    gains = view(table[J.gains], 4 * nv).reshape((4, nv))
-    out = view(table[J.out], 3 * nv).reshape((3, nv))
+    gains = shaped(table[J.gains], (4, nv))
+    out = shaped(table[J.out], (3, nv))
     top = max(table[J.reset_0], table[J.reset_1], table[J.reset_2])
     counts = int32_view(table[J.warnings], (top + 1) * WARNING_STRIDE)
     before = np.empty(3, dtype=np.int64)

@@ -20,6 +20,7 @@ from numba import njit
 from ..backends.closed_form import BLOCK_TRIES, CLAMPED_TOL, TINY_DAMPING, TINY_DIAGONAL
 from ..optimality import SCALE_FLOOR
 from . import cache as _cache  # noqa: F401 - numba's cache stamped by every source
+from .pointers import int64_view, shaped, view
 
 BOX_QP_PASSES = 32
 """Active sets the compiled box QP tries before it leaves the problem to the backend
@@ -29,8 +30,10 @@ chain (each pass exchanges the joints that break the KKT conditions: see
 
 @njit(cache=True)
 def cholesky_solve(G: np.ndarray, r: np.ndarray) -> bool:
-    """Solve ``G x = r`` in place (``r`` becomes ``x``; ``G`` its Cholesky factor, lower
-    triangle) for symmetric positive definite ``G``; False when it is not."""
+    """Solve ``G x = r`` in place (``r`` becomes ``x``; ``G`` its Cholesky factor ``L``,
+    lower triangle, with ``1 / L_jj`` on the diagonal) for symmetric positive definite
+    ``G``; False when it is not. Each pivot is divided into 1 once and multiplied
+    after: in a system this small the chain of divisions bounds the time."""
     n = G.shape[0]
     for j in range(n):
         s = G[j, j]
@@ -38,23 +41,23 @@ def cholesky_solve(G: np.ndarray, r: np.ndarray) -> bool:
             s -= G[j, k] * G[j, k]
         if not s > 0.0:
             return False
-        d = math.sqrt(s)
-        G[j, j] = d
+        inv = 1.0 / math.sqrt(s)
+        G[j, j] = inv
         for i in range(j + 1, n):
             t = G[i, j]
             for k in range(j):
                 t -= G[i, k] * G[j, k]
-            G[i, j] = t / d
+            G[i, j] = t * inv
     for i in range(n):  # L y = r
         t = r[i]
         for k in range(i):
             t -= G[i, k] * r[k]
-        r[i] = t / G[i, i]
+        r[i] = t * G[i, i]
     for i in range(n - 1, -1, -1):  # Lᵀ x = y
         t = r[i]
         for k in range(i + 1, n):
             t -= G[k, i] * r[k]
-        r[i] = t / G[i, i]
+        r[i] = t * G[i, i]
     return True
 
 
@@ -91,7 +94,8 @@ def closed_form(
             if not diag[j] > TINY_DIAGONAL:
                 return False
     if uniform and m <= n:  # (AAᵀ + λ²I) y = b, x = Aᵀ y
-        G = work[: m * m].reshape((m, m))
+        at = work.ctypes.data  # views by address: a view's reshape calls out to a helper
+        G = shaped(at, (m, m))
         for i in range(m):
             for j in range(i, m):
                 s = 0.0
@@ -99,7 +103,7 @@ def closed_form(
                     s += A[i, k] * A[j, k]
                 G[i, j] = G[j, i] = s
             G[i, i] += lam2
-        y = work[m * m : m * m + m]
+        y = view(at + 8 * m * m, m)
         y[:] = b
         if not cholesky_solve(G, y):
             return False
@@ -109,7 +113,7 @@ def closed_form(
                 s += y[i] * A[i, j]
             x[j] = s
         return True
-    H = work[: n * n].reshape((n, n))
+    H = shaped(work.ctypes.data, (n, n))
     normal_matrix(A, diag, H)
     for j in range(n):
         s = 0.0
@@ -167,10 +171,12 @@ def box_qp(
     sets); the number of the pass whose set the KKT conditions certify, 0 when none
     does. ``work``: at least ``2n² + 4n`` floats."""
     m, n = A.shape
-    H, K = work[: n * n].reshape((n, n)), work[n * n : 2 * n * n].reshape((n, n))
-    c, side = work[2 * n * n : 2 * n * n + n], work[2 * n * n + n : 2 * n * n + 2 * n]
-    r = work[2 * n * n + 2 * n : 2 * n * n + 3 * n]
-    free = work[2 * n * n + 3 * n : 2 * n * n + 4 * n]  # indices, held as floats: no allocation
+    at = work.ctypes.data  # views by address: a view's reshape calls out to a helper
+    H, K = shaped(at, (n, n)), at + 8 * n * n
+    vectors = at + 16 * n * n
+    c, side = view(vectors, n), view(vectors + 8 * n, n)
+    r = view(vectors + 16 * n, n)
+    free = int64_view(vectors + 24 * n, n)  # the free joints' indices (no allocation)
     normal_matrix(A, diag, H)
     for j in range(n):
         s = 0.0
@@ -187,20 +193,20 @@ def box_qp(
             if side[j] == 0.0:
                 free[nf] = j
                 nf += 1
-        KF = K.reshape(-1)[: nf * nf].reshape((nf, nf))
+        KF = shaped(K, (nf, nf))
         for a in range(nf):
-            i = int(free[a])
+            i = free[a]
             t = -c[i]
             for j in range(n):
                 if side[j] != 0.0:
                     t -= H[i, j] * y[j]
             r[a] = t
             for e in range(nf):
-                KF[a, e] = H[i, int(free[e])]
-        if not cholesky_solve(KF, r[:nf]):
+                KF[a, e] = H[i, free[e]]
+        if not cholesky_solve(KF, view(r.ctypes.data, nf)):
             return 0
         for a in range(nf):
-            y[int(free[a])] = r[a]
+            y[free[a]] = r[a]
         tol = _gradient(H, c, y, r)  # r = g = Hy + c from here on
         if tol < 0.0:
             return 0
@@ -278,7 +284,7 @@ def kkt_residual(
     step ``‖x − clip(x − (Hx + c))‖∞`` relative to ``max(‖Hx‖∞, ‖c‖∞)``. ``work``: at
     least ``m`` floats (no allocation: threads share the allocator's counters)."""
     m, n = A.shape
-    Ax = work[:m]
+    Ax = view(work.ctypes.data, m)
     for i in range(m):
         s = 0.0
         for j in range(n):
