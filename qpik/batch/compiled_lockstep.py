@@ -128,7 +128,9 @@ class CompiledLockstep:
         self._pool: ThreadPoolExecutor | None = None
         self._box_gains = np.zeros(len(solver.limits))
         self._tables = [lane.table(self._gain_arrays, self._box_gains) for lane in self._lanes]
-        frame_arrays = ("_weights", "_rows", "_rows_slice", "_velocity", "_p_d", "_quat_d")
+        # A frame task's weights, which its cost setters replace with its kept rows;
+        # its target buffers are its own, written in place by set_target.
+        frame_arrays = ("_weights",)
         range_arrays = ("_q_min", "_q_max", "dof_indices", "qpos_indices", "_dense")
         watched = (  # every attribute whose array (or value) a table holds
             [(t, name) for t in self._frames for name in frame_arrays]
@@ -158,7 +160,9 @@ class CompiledLockstep:
         self._modes = {"qp": kernel.QP_MODE, "clip": kernel.CLIP_MODE, "scale": kernel.SCALE_MODE}
         self.monitored_rows = len(self._lanes[0].monitor_rows)
         """The frame tasks' rows of A each member's answer holds (k)."""
-        self._width = kernel.packed_size(1, solver.model.nv, self.monitored_rows)
+        nv = solver.model.nv
+        self._nv, self._row = nv, max(nv, 1)
+        self._member_floats = (3 + self.monitored_rows) * nv + 2  # as packed_rows counts
         self.current()  # the gains written now
 
     def current(self) -> bool:
@@ -178,7 +182,8 @@ class CompiledLockstep:
     def solve(
         self, Q: np.ndarray, dt: float, targets: tuple[np.ndarray, np.ndarray, np.ndarray]
     ) -> tuple[np.ndarray, int]:
-        """Every member's outputs, packed (:data:`qpik.compiled.lockstep.OUTPUTS`), and
+        """Every member's outputs, packed (:data:`qpik.compiled.lockstep.OUTPUTS`, rows
+        of nv floats: :func:`~qpik.compiled.lockstep.packed_rows`), and
         how many members need the backend chain — or -1 where a configuration is not
         finite (then the outputs are not an answer); ``targets`` the members' targets
         from :meth:`targets`. ``Q`` that numba would take as another type (not aligned,
@@ -187,10 +192,11 @@ class CompiledLockstep:
         n = len(Q)
         if not Q.flags.carray:  # C-contiguous, aligned and writeable
             Q = np.array(Q, order="C")
-        out = np.empty(n * self._width)
+        row = self._row  # packed_rows(n, nv, k) rows
+        out = np.empty(((n * self._member_floats + row - 1) // row, row))
         T, rotations, per_member = targets
         mode, lam2 = self._modes[solver.limit_mode], solver.damping**2
-        tables, own = self._tables, T.shape[0] == 0
+        tables, own = self._tables, targets is self._no_targets
         if n < 2 * THREAD_MEMBERS or len(tables) == 1:  # one lane: no thread
             if own:
                 return out, kernel.lockstep_own(tables[0], Q, 0, n, dt, lam2, mode, out)

@@ -29,11 +29,15 @@ def check_tasks(tasks: Sequence[object]) -> list:
     return tasks
 
 
+_FLOAT64 = np.dtype(np.float64)
+"""The native float64 dtype (one object: ``is`` tells it at once)."""
+
+
 def check_configurations(Q: object, model: mujoco.MjModel, finite: bool = True) -> np.ndarray:
     """``Q`` as an N × nq float array, checked finite if ``finite`` (else by the caller)."""
     if (  # a float array of the right shape: one sum checks it (NaN or inf shows)
         type(Q) is np.ndarray
-        and Q.dtype == np.float64
+        and Q.dtype is _FLOAT64
         and Q.ndim == 2
         and Q.shape[1] == model.nq
         and len(Q)

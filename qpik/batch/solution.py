@@ -45,14 +45,15 @@ class BatchSolution:
         speed_limits: np.ndarray | None,
     ) -> BatchSolution:
         """The answers the compiled lockstep packed into one array ``out``
-        (``qpik.compiled.lockstep.OUTPUTS``) for ``shape`` = (N members, nv, k
-        monitored rows); ``statuses`` the Status of each kernel code. ``qdot`` is a
-        view of ``out`` (which it keeps alive); each other field is made from ``out``
-        when first read — a view, or for ``status`` and ``qp`` an array of their own —
-        since a tick's caller often reads only ``qdot``."""
+        (``qpik.compiled.lockstep.OUTPUTS``, rows of nv floats) for ``shape`` = (N
+        members, nv, k monitored rows); ``statuses`` the Status of each kernel code.
+        ``qdot`` is a view of ``out``'s first N rows (which it keeps alive); each other
+        field is made from ``out`` when first read — a view, or for ``status`` and
+        ``qp`` an array of their own — since a tick's caller often reads only ``qdot``."""
         self = cls.__new__(cls)
-        self.__dict__["_packed"] = (out, *shape, statuses)
-        self.qdot = out[: shape[0] * shape[1]].reshape(shape[0], shape[1])  # read by all
+        n, nv, k = shape
+        self.__dict__["_packed"] = (out, n, nv, k, statuses)
+        self.qdot = out[:n] if nv else out[:n, :0]  # read by all
         self.speed_limits = speed_limits
         return self
 
@@ -61,7 +62,8 @@ class BatchSolution:
         packed = self.__dict__.get("_packed")
         if packed is None or name not in _PACKED:
             raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-        out, n, nv, k, statuses = packed
+        rows, n, nv, k, statuses = packed
+        out = rows.reshape(-1)
         a, c = n * nv, (3 + k) * n * nv  # a field's size; the codes' start
         if name == "lower":
             value = out[a : 2 * a].reshape(n, nv)
@@ -72,7 +74,7 @@ class BatchSolution:
         elif name == "status":
             value = statuses[out[c : c + n].astype(np.intp)]
         else:
-            value = out[c + n :] != 0.0
+            value = out[c + n : c + 2 * n] != 0.0
         self.__dict__[name] = value
         return value
 

@@ -125,6 +125,7 @@ class BatchSolver:
         speed = [lim.limits for lim in self.limits if isinstance(lim, VelocityLimit)]
         self._speed_limits = np.min(speed, axis=0) if speed else None
         self._compiled: CompiledLockstep | None = None
+        self._targets_set: list | None = None  # the task list whose every target is set
         self.path = self._choose_path()
 
     def _choose_path(self) -> str:
@@ -191,15 +192,23 @@ class BatchSolver:
 
     def _check_targets(self, targets: dict, Q: np.ndarray | None = None) -> None:
         """Raises TargetNotSetError for a task with no target and no per-member ones —
-        after the error of a ``Q`` not yet checked finite, if given (the reference's order)."""
+        after the error of a ``Q`` not yet checked finite, if given (the reference's order).
+        A task's target, once set, stays set: once every task has one, nothing is read."""
+        if self._targets_set is self.tasks:
+            return
+        every = True
         for t in self.tasks:
-            if not t.has_target and id(t) not in targets:
-                if Q is not None:
-                    check_configurations(Q, self.model)
-                raise TargetNotSetError(
-                    f"{t!r} has no target: call its set_target(...) (or, for a frame task, "
-                    "pass per-member targets to solve)"
-                )
+            if not t.has_target:
+                every = False
+                if id(t) not in targets:
+                    if Q is not None:
+                        check_configurations(Q, self.model)
+                    raise TargetNotSetError(
+                        f"{t!r} has no target: call its set_target(...) (or, for a frame "
+                        "task, pass per-member targets to solve)"
+                    )
+        if every:
+            self._targets_set = self.tasks
 
     def _targets(self, targets: object, n: int) -> dict:
         """``{id(frame task): poses (N × 4 × 4)}`` of the per-member targets, their

@@ -95,12 +95,16 @@ OUTPUTS = ("qdot", "lower", "upper", "monitored", "code", "qp")
 """The kernel's outputs for N members, one after the other in one float array: the
 commands, the boxes' lower and upper bounds (N × nv each), the frame tasks' rows of A
 (N × k × nv), each member's code and whether its box QP was solved (N each, as 0.0 or
-1.0) — one array, so one allocation and one argument per call."""
+1.0) — one array, so one allocation and one argument per call. It is held as rows of
+``nv`` floats (:func:`packed_rows`; one float for a model without dofs), so that the
+commands are its first N rows."""
 
 
-def packed_size(n: int, nv: int, k: int) -> int:
-    """The length of :data:`OUTPUTS` for ``n`` members (``k`` monitored rows)."""
-    return n * (3 * nv + k * nv + 2)
+def packed_rows(n: int, nv: int, k: int) -> int:
+    """The rows of ``max(nv, 1)`` floats that hold :data:`OUTPUTS` for ``n`` members
+    (``k`` monitored rows): the codes and flags fill the last ``⌈2n / nv⌉``."""
+    width = max(nv, 1)
+    return (n * ((3 + k) * nv + 2) + width - 1) // width
 
 
 @njit(cache=True, nogil=True)
@@ -158,8 +162,8 @@ def lockstep(
     ``per_member[f]`` — is copied into the lane's target buffers, which its frame
     records point at; with no ``targets`` (0 rows) the buffers take the tasks' own
     targets. Out: the members' rows of :data:`OUTPUTS` in ``out`` (the whole N
-    members' array). Returns how many members need the backend chain, or -1 (nothing
-    computed) where a configuration is not finite."""
+    members' array, :func:`packed_rows` × nv). Returns how many members need the
+    backend chain, or -1 (nothing computed) where a configuration is not finite."""
     if not _all_finite(Q, first, stop):
         return -1
     n, nq = Q.shape[0], Q.shape[1]
@@ -216,10 +220,10 @@ def lockstep_own(
     mode: int, out: np.ndarray,
 ) -> int:  # fmt: skip
     """:func:`lockstep` with every member on the tasks' own targets (fewer arguments to
-    unbox: the common call)."""
-    nf = lane[L.n_frames]
-    return lockstep(lane, Q, np.empty((0, nf, 7)), np.empty((0, nf, 9)),
-                    np.zeros(nf, np.int64), first, stop, dt, lam2, mode, out)  # fmt: skip
+    unbox: the common call; the empty targets are views, not allocations)."""
+    nf, at = lane[L.n_frames], lane[L.target_buffers]
+    return lockstep(lane, Q, shaped(at, (0, nf, 7)), shaped(at, (0, nf, 9)),
+                    int64_view(lane[L.frames], 0), first, stop, dt, lam2, mode, out)  # fmt: skip
 
 
 @njit(cache=True, nogil=True)

@@ -321,6 +321,26 @@ def test_a_packed_answer_reads_as_an_answer(monkeypatch):
         _ = fast.kappa
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 7])
+def test_the_packed_rows_hold_every_members_outputs_and_no_more(n, monkeypatch):
+    """The outputs array (rows of nv floats) has the rows packed_rows counts: the
+    N × (3 + k) rows of qdot, bounds and monitored rows, then the codes and flags."""
+    from qpik.compiled import lockstep
+
+    monkeypatch.delenv("QPIK_PURE", raising=False)
+    model = qpik.scenes.load("panda")
+    task = qpik.FrameTask("attachment_site", gain=40.0)
+    task.set_target(np.eye(4))
+    solver = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)])
+    compiled = solver._compiled
+    out, chain = compiled.solve(_members(model, n, 0.3), 0.002, compiled.targets({}, n))
+    nv, k = model.nv, compiled.monitored_rows
+    rows = lockstep.packed_rows(n, nv, k)
+    assert chain == 0 and out.shape == (rows, nv)
+    assert (rows - 1) * nv < n * ((3 + k) * nv + 2) <= rows * nv
+    assert lockstep.packed_rows(n, 0, k) == 2 * n  # no dofs: rows of one float
+
+
 def test_configurations_in_any_memory_order_give_the_same_answer(monkeypatch):
     monkeypatch.delenv("QPIK_PURE", raising=False)
     model = qpik.scenes.load("ur5e")
@@ -356,6 +376,24 @@ def test_a_task_without_a_target_stops_the_tick_before_the_kernel(monkeypatch):
     with pytest.raises(qpik.InvalidValueError, match="finite"):
         solver.solve(Q, 0.002)
     assert calls == []
+
+
+@pytest.mark.parametrize("pure", [False, True])
+def test_a_target_given_per_member_only_is_needed_at_every_call(pure, monkeypatch):
+    """A frame task without a target of its own solves with per-member targets, and a
+    call without them still raises; once the task has its own, it needs none."""
+    use_path(monkeypatch, pure)
+    model = qpik.scenes.load("ur5e")
+    task = qpik.FrameTask("attachment_site")
+    solver = qpik.BatchSolver(model, [task])
+    Q = _members(model, 3, 0.1)
+    T = np.tile(np.eye(4), (3, 1, 1))
+    for _ in range(2):
+        assert solver.solve(Q, 0.002, T).qdot.shape == (3, model.nv)
+        with pytest.raises(qpik.TargetNotSetError):
+            solver.solve(Q, 0.002)
+    task.set_target(np.eye(4))
+    np.testing.assert_array_equal(solver.solve(Q, 0.002).qdot, solver.solve(Q, 0.002, T).qdot)
 
 
 def test_replaced_limit_bounds_are_read(monkeypatch):
