@@ -414,10 +414,10 @@ class CompiledTick:
     def _boxes(self, buffer: np.ndarray) -> list[Box]:
         """The limits' boxes of this tick: the constant ones, and views on the rows of
         this tick's ``buffer`` the kernel wrote (built as plain tuples: every tick)."""
-        boxes = cast(list[Box], self._constant_boxes.copy())  # its Nones replaced now
+        boxes = self._constant_boxes.copy()  # its Nones replaced now (no cast: every tick)
         for i, k, limit in self._dynamic:
             boxes[i] = _new(Box, (buffer[k], buffer[k + 1], limit))
-        return boxes
+        return boxes  # type: ignore[return-value]
 
     def _command(self, code: int, qdot: np.ndarray, kkt: float) -> Command:
         """The command of a kernel outcome the compiled code settled, built as a plain
