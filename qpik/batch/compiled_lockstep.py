@@ -1,7 +1,9 @@
 """:class:`~qpik.BatchSolver`'s tick on the compiled path: every member's tick in one
 compiled call (:mod:`qpik.compiled.lockstep`), the batched NumPy code staying the
-reference. The tables are built once per solver and stay valid while its tasks' arrays
-are the same objects (watched as the single tick watches them).
+reference. The tables are built once per solver and stay valid while the arrays they
+hold are the same objects: the tasks' and limits' arrays their setters replace are
+watched (:meth:`CompiledLockstep.current`); the target buffers a task writes in place
+are not.
 
 The members are independent, so with many of them they are split among *lanes* — each
 its own scratch ``MjData``, tables and buffers — run by threads at once (the kernel
@@ -132,7 +134,7 @@ class CompiledLockstep:
         # its target buffers are its own, written in place by set_target.
         frame_arrays = ("_weights",)
         range_arrays = ("_q_min", "_q_max", "dof_indices", "qpos_indices", "_dense")
-        watched = (  # every attribute whose array (or value) a table holds
+        watched = (  # every attribute a table holds an array (or value) of, that is replaced
             [(t, name) for t in self._frames for name in frame_arrays]
             + [(t, name) for t in self._postures for name in ("_q_d", "cost", "_weights", "_rows")]
             + [(x, "_box") for x in solver.limits if type(x) is VelocityLimit]
@@ -161,7 +163,7 @@ class CompiledLockstep:
         self.monitored_rows = len(self._lanes[0].monitor_rows)
         """The frame tasks' rows of A each member's answer holds (k)."""
         nv = solver.model.nv
-        self._nv, self._row = nv, max(nv, 1)
+        self._row = max(nv, 1)  # the outputs' row width (packed_rows)
         self._member_floats = (3 + self.monitored_rows) * nv + 2  # as packed_rows counts
         self.current()  # the gains written now
 

@@ -102,7 +102,8 @@ commands are its first N rows."""
 
 def packed_rows(n: int, nv: int, k: int) -> int:
     """The rows of ``max(nv, 1)`` floats that hold :data:`OUTPUTS` for ``n`` members
-    (``k`` monitored rows): the codes and flags fill the last ``⌈2n / nv⌉``."""
+    (``k`` monitored rows): ``n (3 + k)`` rows of commands, bounds and monitored rows,
+    then the ``2n`` codes and flags, the last row padded."""
     width = max(nv, 1)
     return (n * ((3 + k) * nv + 2) + width - 1) // width
 

@@ -82,7 +82,8 @@ def closed_form(
     """The unconstrained minimiser into ``x``: for ``D = λ² I`` from the smaller normal
     system, ``Aᵀ(AAᵀ + λ²I)⁻¹b`` or ``(AᵀA + λ²I)⁻¹Aᵀb``; for another diagonal ``D``,
     ``(AᵀA + D)⁻¹Aᵀb``. False where the reference takes the SVD (D ≤ ``TINY_DIAGONAL`` somewhere)
-    or the system is not positive definite."""
+    or the system is not positive definite. ``work``: at least ``max(m² + m, n²)``
+    floats."""
     m, n = A.shape
     if m == 0:
         x[:] = 0.0

@@ -322,23 +322,28 @@ def test_a_packed_answer_reads_as_an_answer(monkeypatch):
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 5, 7])
-def test_the_packed_rows_hold_every_members_outputs_and_no_more(n, monkeypatch):
-    """The outputs array (rows of nv floats) has the rows packed_rows counts: the
-    N × (3 + k) rows of qdot, bounds and monitored rows, then the codes and flags."""
+def test_every_field_of_a_few_members_packed_answer_is_the_references(n, monkeypatch):
+    """For a few members (the codes' rows padded or not) each field read from the
+    packed rows is the reference's, and the rows are those packed_rows counts."""
     from qpik.compiled import lockstep
 
-    monkeypatch.delenv("QPIK_PURE", raising=False)
     model = qpik.scenes.load("panda")
-    task = qpik.FrameTask("attachment_site", gain=40.0)
-    task.set_target(np.eye(4))
-    solver = qpik.BatchSolver(model, [task], [qpik.VelocityLimit(model)])
-    compiled = solver._compiled
-    out, chain = compiled.solve(_members(model, n, 0.3), 0.002, compiled.targets({}, n))
-    nv, k = model.nv, compiled.monitored_rows
-    rows = lockstep.packed_rows(n, nv, k)
-    assert chain == 0 and out.shape == (rows, nv)
-    assert (rows - 1) * nv < n * ((3 + k) * nv + 2) <= rows * nv
-    assert lockstep.packed_rows(n, 0, k) == 2 * n  # no dofs: rows of one float
+    task = _far_task(model)
+    limits = [qpik.ConfigurationLimit(model), qpik.VelocityLimit(model)]
+    solvers = []
+    for pure in (False, True):
+        use_path(monkeypatch, pure)
+        solvers.append(qpik.BatchSolver(model, [task], limits, damping=0.02))
+    Q = _members(model, n, 0.3)
+    fast, ref = (s.solve(Q, 0.002) for s in solvers)
+    for name in ("qdot", "lower", "upper", "monitored"):
+        np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), atol=1e-9)
+    np.testing.assert_array_equal(fast.status, ref.status)
+    np.testing.assert_array_equal(fast.qp, ref.qp)
+    assert fast.qp.any()  # the box QP's flag read from its row
+    compiled = solvers[0]._compiled
+    out, _ = compiled.solve(Q, 0.002, compiled.targets({}, n))
+    assert out.shape == (lockstep.packed_rows(n, model.nv, compiled.monitored_rows), model.nv)
 
 
 def test_configurations_in_any_memory_order_give_the_same_answer(monkeypatch):

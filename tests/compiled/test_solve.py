@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import qpik
 from qpik.compiled import solve
+
+pytestmark = pytest.mark.skipif(not qpik.compiled.enabled(), reason="the compiled path is off")
 
 
 @pytest.mark.parametrize("n", [0, 1, 2, 3, 6, 7, 12])
